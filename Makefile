@@ -1,0 +1,79 @@
+# gyrod build. Everything goes to build/ (BUILD=...); nothing is built in the tree.
+#   make            core library, adapters, gyrod, gyrosim, gyroctl
+#   make test       unit tests, then the vcan integration tests through scripts/vcan-run.sh
+#   make unit       unit tests only (no kernel CAN needed)
+#   make demo       the closed-loop demo on vcan (10 s at 1 kHz), outputs under out/demo/
+#   SANITIZE=1      build with -fsanitize=address,undefined
+CC      ?= gcc
+BUILD   ?= build
+OUT     ?= out
+
+WARN := -Wall -Wextra -Werror -pedantic -Wconversion -Wsign-conversion \
+        -Wdouble-promotion -Wfloat-equal -Wswitch-enum -Wundef -Wshadow \
+        -Wstrict-prototypes -Wmissing-prototypes
+CPPFLAGS += -Iinclude -I$(BUILD)/gen -D_GNU_SOURCE -MMD -MP
+CFLAGS   ?= -O2 -g
+CFLAGS   += -std=c11 $(WARN)
+LDLIBS   += -lm
+
+ifeq ($(SANITIZE),1)
+CFLAGS  += -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
+LDFLAGS += -fsanitize=address,undefined
+endif
+
+CORE_SRC := $(sort $(wildcard src/core/*.c))
+IO_SRC   := $(sort $(wildcard src/io/*.c))
+CORE_OBJ := $(CORE_SRC:%.c=$(BUILD)/obj/%.o)
+IO_OBJ   := $(IO_SRC:%.c=$(BUILD)/obj/%.o)
+CORE_LIB := $(BUILD)/libgyrcore.a
+IO_LIB   := $(BUILD)/libgyrio.a
+
+PROGS := $(BUILD)/gyroctl $(BUILD)/gyrod $(BUILD)/gyrosim
+PROG_SRC := src/gyroctl.c src/gyrod.c sim/gyrosim.c
+
+UNIT_SRC := $(sort $(wildcard tests/unit/test_*.c))
+UNIT_BIN := $(UNIT_SRC:tests/unit/%.c=$(BUILD)/tests/%)
+
+.PHONY: all test unit vcan-test demo clean
+all: $(CORE_LIB) $(IO_LIB) $(PROGS)
+
+$(BUILD)/obj/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
+
+$(CORE_LIB): $(CORE_OBJ)
+	@mkdir -p $(dir $@)
+	$(AR) rcs $@ $^
+
+$(IO_LIB): $(IO_OBJ)
+	@mkdir -p $(dir $@)
+	$(AR) rcs $@ $^
+
+$(BUILD)/gyroctl: $(BUILD)/obj/src/gyroctl.o $(CORE_LIB)
+	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS)
+
+$(BUILD)/gyrod: $(BUILD)/obj/src/gyrod.o $(IO_LIB) $(CORE_LIB)
+	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS)
+
+$(BUILD)/gyrosim: $(BUILD)/obj/sim/gyrosim.o $(IO_LIB) $(CORE_LIB)
+	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS)
+
+$(BUILD)/tests/%: $(BUILD)/obj/tests/unit/%.o $(CORE_LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) -lcmocka
+
+unit: $(UNIT_BIN) $(PROGS)
+	@scripts/run-unit-tests.sh $(UNIT_BIN)
+
+vcan-test: all
+	@scripts/vcan-run.sh -- tests/vcan/run-all.sh $(BUILD)
+
+test: unit vcan-test
+
+demo: all
+	@scripts/vcan-run.sh -- scripts/demo.sh $(BUILD) $(OUT)/demo
+
+clean:
+	rm -rf $(BUILD) $(OUT)
+
+-include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)

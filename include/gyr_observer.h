@@ -1,0 +1,51 @@
+/*
+ * gyr_observer.h - the per-channel discrete observer and modal control that
+ * run in the cycle: one call a period, constant time, no allocation, no I/O.
+ *
+ * Timing convention (the sampled-data loop): at tick k the sample gamma[k]
+ * arrives; the command I[k] = sat(p1 x1[k] + p2 x2[k]) is computed from the
+ * estimate held since the last tick and applied (held) over [t_k, t_k+1);
+ * then the estimate is advanced with gamma[k] and the APPLIED I[k]:
+ *   x[k+1] = ad x[k] + by gamma[k] + bi I[k].
+ * Feeding the saturated current back into the observer is what keeps the
+ * estimates true when the current limit is hit (the observer-form
+ * anti-windup): the model sees the current the motor really got.
+ * Without a sample, the model alone predicts: x[k+1] = am x[k] + bm I[k].
+ */
+#ifndef GYR_OBSERVER_H
+#define GYR_OBSERVER_H
+
+#include <stdbool.h>
+
+#include "gyr_design.h"
+
+struct gyr_observer {
+	struct gyr_discrete d;
+	double i_limit;     /* |I| limit, A, > 0 (INFINITY for none) */
+	double x[3];        /* estimates: gamma (rad), gamma' (rad/s), X3 = M/J (rad/s^2) */
+	double innovation;  /* gamma[k] - x1[k] of the last update, rad */
+};
+
+struct gyr_observer_out {
+	double current;    /* applied (saturated) command I[k], A */
+	bool saturated;    /* the unsaturated command exceeded i_limit */
+	double x[3];       /* estimates at tick k (before the advance) */
+	double innovation; /* gamma[k] - x1[k], rad (0 when predicting) */
+};
+
+/* Zero estimates, copy the discrete design.  i_limit <= 0 or NaN -> no limit. */
+void gyr_observer_init(struct gyr_observer *obs, const struct gyr_discrete *d, double i_limit);
+
+/* Swap in a new discrete design between cycles, keeping the estimates. */
+void gyr_observer_set_design(struct gyr_observer *obs, const struct gyr_discrete *d);
+
+/* One tick with a measurement gamma (rad).  Writes out; returns out->current. */
+double gyr_observer_step(struct gyr_observer *obs, double gamma, struct gyr_observer_out *out);
+
+/* One tick with no measurement: command from the estimate, the model predicts. */
+double gyr_observer_predict(struct gyr_observer *obs, struct gyr_observer_out *out);
+
+/* Zero the estimates (after a divergence). */
+void gyr_observer_reset(struct gyr_observer *obs);
+
+#endif

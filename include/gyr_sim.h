@@ -1,0 +1,62 @@
+/*
+ * gyr_sim.h - the paper's single-motor experiment, offline (gyroctl simulate).
+ *
+ * Two runs of one gyromotor from zero initial conditions under a step
+ * disturbance M at t = 0: without observer and control (open loop), and with
+ * them.  Continuous mode integrates eq. (12) as the paper did (classical RK4,
+ * fixed step).  Sampled mode runs the loop gyrod runs: the motor continuous
+ * (RK4 sub-steps), the discrete observer and control (gyr_observer) at the
+ * loop rate with the current held between ticks; it also integrates the
+ * continuous closed loop beside it so the cost of sampling is measured in
+ * the same run.
+ *
+ * Pure: no I/O, no allocation; rows go to a caller's callback.
+ */
+#ifndef GYR_SIM_H
+#define GYR_SIM_H
+
+#include <stddef.h>
+
+#include "gyr_design.h"
+#include "gyr_motor.h"
+
+struct gyr_sim_config {
+	struct gyr_motor_params plant; /* the true motor */
+	struct gyr_design_spec spec;   /* observer model, forms, T, w0 */
+	double M;                      /* step disturbance at t = 0, cN*cm */
+	double duration;               /* s, > 0 */
+	double rate_hz;                /* 0: continuous eq. (12); > 0: sampled loop */
+	double dt;                     /* continuous RK4 step, s */
+	double out_dt;                 /* row spacing in continuous mode, s */
+	unsigned substeps;             /* motor RK4 sub-steps per period (sampled) */
+	double i_limit;                /* current limit, A; <= 0 for none */
+};
+
+struct gyr_sim_row {
+	double t;
+	double gamma_ol, gammadot_ol;          /* open loop */
+	double gamma, gammadot;                /* with observer and control */
+	double gamma_est, gammadot_est, x3_est;
+	double current;                        /* A */
+};
+
+struct gyr_sim_summary {
+	double peak_gamma_ol, peak_gamma, ratio_gamma;
+	double peak_gammadot_ol, peak_gammadot, ratio_gammadot;
+	double x3_final;                       /* last X3 estimate, rad/s^2 */
+	double settling_ol, settling;          /* 5% band about the final value, s */
+	double sampling_error;  /* sampled mode: max |gamma - gamma_cont| / peak_gamma_cont */
+	size_t rows;
+};
+
+typedef void (*gyr_sim_row_fn)(void *ctx, const struct gyr_sim_row *row);
+
+/* The paper's inputs: paper motor as plant and model, M = 0.12, 1 s,
+ * continuous with dt = 1e-5 s, rows every 1 ms, 10 sub-steps, no limit. */
+void gyr_sim_config_default(struct gyr_sim_config *cfg);
+
+/* Run; row may be NULL.  GYR_OK, or an error from the design (why says). */
+int gyr_sim_paper(const struct gyr_sim_config *cfg, gyr_sim_row_fn row, void *ctx,
+		  struct gyr_sim_summary *sum, char *why, size_t why_len);
+
+#endif

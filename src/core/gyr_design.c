@@ -1,0 +1,308 @@
+/* gyr_design.c - gains from standard forms, Ackermann, ZOH discretisation. */
+#include "gyr_design.h"
+
+#include <complex.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+
+static int fail(int rc, char *why, size_t why_len, const char *fmt, ...)
+{
+	va_list ap;
+
+	if (why && why_len > 0) {
+		va_start(ap, fmt);
+		vsnprintf(why, why_len, fmt, ap);
+		va_end(ap);
+	}
+	return rc;
+}
+
+void gyr_design_spec_default(struct gyr_design_spec *spec)
+{
+	spec->model.J = GYR_MOTOR_PAPER_J;
+	spec->model.n = GYR_MOTOR_PAPER_N;
+	spec->model.m = GYR_MOTOR_PAPER_M;
+	spec->model.chi = GYR_MOTOR_PAPER_CHI;
+	spec->observer_form = GYR_FORM_PAPER;
+	spec->T = 0.05;
+	spec->control_form = GYR_FORM_BINOMIAL;
+	spec->w0 = 50.0;
+}
+
+static int check_spec(const struct gyr_design_spec *s, char *why, size_t why_len)
+{
+	const struct gyr_motor_params *p = &s->model;
+
+	if (!isfinite(p->J) || p->J <= 0.0)
+		return fail(GYR_EINVAL, why, why_len, "J must be finite and > 0 (got %g)", p->J);
+	if (!isfinite(p->n) || p->n < 0.0)
+		return fail(GYR_EINVAL, why, why_len, "n must be finite and >= 0 (got %g)", p->n);
+	if (!isfinite(p->m) || p->m <= 0.0)
+		return fail(GYR_EINVAL, why, why_len, "m must be finite and > 0 (got %g)", p->m);
+	if (!isfinite(p->chi) || !(fabs(p->chi) > 0.0))
+		return fail(GYR_EINVAL, why, why_len, "chi must be finite and non-zero (got %g)",
+			    p->chi);
+	if (!isfinite(s->T) || s->T <= 0.0)
+		return fail(GYR_EINVAL, why, why_len, "T must be finite and > 0 (got %g)", s->T);
+	if (!isfinite(s->w0) || s->w0 <= 0.0)
+		return fail(GYR_EINVAL, why, why_len, "w0 must be finite and > 0 (got %g)", s->w0);
+	if ((unsigned)s->observer_form > GYR_FORM_ITAE)
+		return fail(GYR_EINVAL, why, why_len, "unknown observer form");
+	if ((unsigned)s->control_form > GYR_FORM_ITAE || s->control_form == GYR_FORM_PAPER)
+		return fail(GYR_EINVAL, why, why_len,
+			    "the control form must be binomial, butterworth or itae");
+	return GYR_OK;
+}
+
+int gyr_design_gains(const struct gyr_design_spec *spec, struct gyr_gains *gains, char *why,
+		     size_t why_len)
+{
+	const struct gyr_motor_params *p;
+	double a[4], c[3], w_obs;
+	struct gyr_gains g;
+	int rc;
+
+	if (!spec || !gains)
+		return fail(GYR_EINVAL, why, why_len, "null argument");
+	rc = check_spec(spec, why, why_len);
+	if (rc != GYR_OK)
+		return rc;
+	p = &spec->model;
+	w_obs = 1.0 / spec->T;
+	if (gyr_form_poly(spec->observer_form, 3, w_obs, a) != GYR_OK ||
+	    gyr_form_poly(spec->control_form, 2, spec->w0, c) != GYR_OK)
+		return fail(GYR_EINVAL, why, why_len, "form not defined at this order");
+
+	g.k1 = a[2] - p->n / p->J;
+	g.k2 = a[1] - (p->m + p->n * g.k1) / p->J;
+	g.k3 = a[0];
+	g.p1 = (c[0] * p->J - p->m) / p->chi;
+	g.p2 = (c[1] * p->J - p->n) / p->chi;
+	if (gyr_poly_roots(a, 3, g.observer_poles) != GYR_OK ||
+	    gyr_poly_roots(c, 2, g.control_poles) != GYR_OK)
+		return fail(GYR_ENOCONV, why, why_len, "root finder did not converge");
+	if (!isfinite(g.k1) || !isfinite(g.k2) || !isfinite(g.k3) || !isfinite(g.p1) ||
+	    !isfinite(g.p2))
+		return fail(GYR_EINVAL, why, why_len, "gains overflow for these parameters");
+	*gains = g;
+	return GYR_OK;
+}
+
+/* phi(A) = A^n + poly[n-1] A^(n-1) + ... + poly[0] I, by Horner. */
+static void poly_of_matrix(const struct gyr_mat *a, const double *poly, struct gyr_mat *r)
+{
+	unsigned n = a->rows;
+	struct gyr_mat t;
+
+	gyr_mat_identity(r, n);
+	for (unsigned k = n; k-- > 0;) {
+		gyr_mat_mul(r, a, &t);
+		for (unsigned i = 0; i < n; i++)
+			t.a[i][i] += poly[k];
+		*r = t;
+	}
+}
+
+int gyr_ackermann(const struct gyr_mat *a, const struct gyr_mat *b, const double *poly,
+		  struct gyr_mat *k)
+{
+	struct gyr_mat ctrb, ab, ctrb_t, en, q, phi;
+	unsigned n;
+	int rc;
+
+	if (!a || !b || !poly || !k || a->rows != a->cols || b->rows != a->rows || b->cols != 1)
+		return GYR_EINVAL;
+	n = a->rows;
+	/* Controllability matrix [b, Ab, ..., A^(n-1) b]. */
+	gyr_mat_zero(&ctrb, n, n);
+	ab = *b;
+	for (unsigned j = 0; j < n; j++) {
+		struct gyr_mat next;
+		for (unsigned i = 0; i < n; i++)
+			ctrb.a[i][j] = ab.a[i][0];
+		gyr_mat_mul(a, &ab, &next);
+		ab = next;
+	}
+	/* k = e_n^T ctrb^-1 phi(A): solve ctrb^T q = e_n, then k = q^T phi(A). */
+	gyr_mat_zero(&ctrb_t, n, n);
+	for (unsigned i = 0; i < n; i++)
+		for (unsigned j = 0; j < n; j++)
+			ctrb_t.a[i][j] = ctrb.a[j][i];
+	gyr_mat_zero(&en, n, 1);
+	en.a[n - 1][0] = 1.0;
+	rc = gyr_mat_solve(&ctrb_t, &en, &q);
+	if (rc != GYR_OK)
+		return rc;
+	poly_of_matrix(a, poly, &phi);
+	gyr_mat_zero(k, 1, n);
+	for (unsigned j = 0; j < n; j++)
+		for (unsigned i = 0; i < n; i++)
+			k->a[0][j] += q.a[i][0] * phi.a[i][j];
+	return GYR_OK;
+}
+
+int gyr_ackermann_observer(const struct gyr_mat *a, const struct gyr_mat *c, const double *poly,
+			   struct gyr_mat *l)
+{
+	struct gyr_mat at, ct, kt;
+	int rc;
+
+	if (!a || !c || !l || c->rows != 1 || c->cols != a->cols || a->rows != a->cols)
+		return GYR_EINVAL;
+	/* Duality: the observer of (A, c) is the state feedback of (A^T, c^T). */
+	gyr_mat_zero(&at, a->rows, a->cols);
+	gyr_mat_zero(&ct, c->cols, 1);
+	for (unsigned i = 0; i < a->rows; i++) {
+		for (unsigned j = 0; j < a->cols; j++)
+			at.a[i][j] = a->a[j][i];
+		ct.a[i][0] = c->a[0][i];
+	}
+	rc = gyr_ackermann(&at, &ct, poly, &kt);
+	if (rc != GYR_OK)
+		return rc;
+	gyr_mat_zero(l, a->rows, 1);
+	for (unsigned i = 0; i < a->rows; i++)
+		l->a[i][0] = kt.a[0][i];
+	return GYR_OK;
+}
+
+void gyr_design_model(const struct gyr_motor_params *p, struct gyr_mat *a, struct gyr_mat *b,
+		      struct gyr_mat *c)
+{
+	gyr_mat_zero(a, 3, 3);
+	a->a[0][1] = 1.0;
+	a->a[1][0] = -p->m / p->J;
+	a->a[1][1] = -p->n / p->J;
+	a->a[1][2] = 1.0;
+	gyr_mat_zero(b, 3, 1);
+	b->a[1][0] = -p->chi / p->J;
+	gyr_mat_zero(c, 1, 3);
+	c->a[0][0] = 1.0;
+}
+
+/* [e f] with e = exp(a h), f = integral_0^h exp(a t) dt b, via the exponential
+ * of the block matrix [[a, b], [0, 0]] h. */
+static int zoh(const struct gyr_mat *a, const struct gyr_mat *b, double h, struct gyr_mat *e,
+	       struct gyr_mat *f)
+{
+	unsigned n = a->rows, m = b->cols;
+	struct gyr_mat blk, ex;
+	int rc;
+
+	if (n + m > GYR_MAT_MAX)
+		return GYR_EINVAL;
+	gyr_mat_zero(&blk, n + m, n + m);
+	for (unsigned i = 0; i < n; i++) {
+		for (unsigned j = 0; j < n; j++)
+			blk.a[i][j] = a->a[i][j] * h;
+		for (unsigned j = 0; j < m; j++)
+			blk.a[i][n + j] = b->a[i][j] * h;
+	}
+	rc = gyr_mat_expm(&blk, &ex);
+	if (rc != GYR_OK)
+		return rc;
+	gyr_mat_zero(e, n, n);
+	gyr_mat_zero(f, n, m);
+	for (unsigned i = 0; i < n; i++) {
+		for (unsigned j = 0; j < n; j++)
+			e->a[i][j] = ex.a[i][j];
+		for (unsigned j = 0; j < m; j++)
+			f->a[i][j] = ex.a[i][n + j];
+	}
+	return GYR_OK;
+}
+
+int gyr_design_discretize(const struct gyr_design_spec *spec, const struct gyr_gains *g,
+			  double h, struct gyr_discrete *d, char *why, size_t why_len)
+{
+	struct gyr_mat a, b, c, ao, bo, ad, bd, am, bm, ap, bp, f, gp, cl;
+	double cp[6], wmax = 0.0, sigma = INFINITY;
+	int rc;
+
+	if (!spec || !g || !d)
+		return fail(GYR_EINVAL, why, why_len, "null argument");
+	if (!isfinite(h) || h <= 0.0)
+		return fail(GYR_EINVAL, why, why_len, "period must be finite and > 0 (got %g s)", h);
+	rc = check_spec(spec, why, why_len);
+	if (rc != GYR_OK)
+		return rc;
+
+	/* Observer: xo' = (A - l c) xo + [l b] [gamma; I]. */
+	gyr_design_model(&spec->model, &a, &b, &c);
+	ao = a;
+	ao.a[0][0] -= g->k1;
+	ao.a[1][0] -= g->k2;
+	ao.a[2][0] -= g->k3;
+	gyr_mat_zero(&bo, 3, 2);
+	bo.a[0][0] = g->k1;
+	bo.a[1][0] = g->k2;
+	bo.a[2][0] = g->k3;
+	bo.a[1][1] = b.a[1][0];
+	if (zoh(&ao, &bo, h, &ad, &bd) != GYR_OK || zoh(&a, &b, h, &am, &bm) != GYR_OK)
+		return fail(GYR_EINVAL, why, why_len, "matrix exponential failed at h = %g s", h);
+	d->h = h;
+	d->p1 = g->p1;
+	d->p2 = g->p2;
+	for (unsigned i = 0; i < 3; i++) {
+		for (unsigned j = 0; j < 3; j++) {
+			d->ad[i][j] = ad.a[i][j];
+			d->am[i][j] = am.a[i][j];
+		}
+		d->by[i] = bd.a[i][0];
+		d->bi[i] = bd.a[i][1];
+		d->bm[i] = bm.a[i][0];
+	}
+
+	/* The sampled-data loop: the model's motor [gamma, gamma'] under a held
+	 * current, the discrete observer, I = p1 xo1 + p2 xo2. */
+	gyr_mat_zero(&ap, 2, 2);
+	ap.a[0][1] = 1.0;
+	ap.a[1][0] = a.a[1][0];
+	ap.a[1][1] = a.a[1][1];
+	gyr_mat_zero(&bp, 2, 1);
+	bp.a[1][0] = b.a[1][0];
+	zoh(&ap, &bp, h, &f, &gp);
+	gyr_mat_zero(&cl, 5, 5);
+	for (unsigned i = 0; i < 2; i++) {
+		for (unsigned j = 0; j < 2; j++)
+			cl.a[i][j] = f.a[i][j];
+		cl.a[i][2] = gp.a[i][0] * g->p1;
+		cl.a[i][3] = gp.a[i][0] * g->p2;
+	}
+	for (unsigned i = 0; i < 3; i++) {
+		cl.a[2 + i][0] = d->by[i];
+		for (unsigned j = 0; j < 3; j++)
+			cl.a[2 + i][2 + j] = d->ad[i][j];
+		cl.a[2 + i][2] += d->bi[i] * g->p1;
+		cl.a[2 + i][3] += d->bi[i] * g->p2;
+	}
+	gyr_mat_charpoly(&cl, cp);
+	if (gyr_poly_roots(cp, 5, d->cl_poles) != GYR_OK)
+		return fail(GYR_ENOCONV, why, why_len, "root finder did not converge");
+	d->rho = 0.0;
+	for (unsigned i = 0; i < 5; i++)
+		d->rho = fmax(d->rho, cabs(d->cl_poles[i]));
+
+	for (unsigned i = 0; i < 3; i++) {
+		wmax = fmax(wmax, cabs(g->observer_poles[i]));
+		sigma = fmin(sigma, fabs(creal(g->observer_poles[i])));
+	}
+	for (unsigned i = 0; i < 2; i++) {
+		wmax = fmax(wmax, cabs(g->control_poles[i]));
+		sigma = fmin(sigma, fabs(creal(g->control_poles[i])));
+	}
+	d->wh = wmax * h;
+	d->rho_limit = exp(-GYR_DESIGN_MIN_MARGIN * sigma * h);
+	if (d->wh > GYR_DESIGN_MAX_WH)
+		return fail(GYR_EPERIOD, why, why_len,
+			    "period %g s too long for the poles: h*max|s| = %.3f > %.2f "
+			    "(fastest pole %.1f rad/s needs h <= %.3g s)",
+			    h, d->wh, GYR_DESIGN_MAX_WH, wmax, GYR_DESIGN_MAX_WH / wmax);
+	if (!(d->rho <= d->rho_limit))
+		return fail(GYR_EUNSTABLE, why, why_len,
+			    "sampled loop at h = %g s lacks margin: max|z| = %.6f > %.6f "
+			    "(= exp(-%.1f * %.1f rad/s * h))",
+			    h, d->rho, d->rho_limit, GYR_DESIGN_MIN_MARGIN, sigma);
+	return GYR_OK;
+}

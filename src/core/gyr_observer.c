@@ -1,0 +1,69 @@
+/* gyr_observer.c - the discrete observer/control step (see gyr_observer.h). */
+#include "gyr_observer.h"
+
+#include <math.h>
+
+void gyr_observer_init(struct gyr_observer *obs, const struct gyr_discrete *d, double i_limit)
+{
+	obs->d = *d;
+	obs->i_limit = (i_limit > 0.0) ? i_limit : (double)INFINITY;
+	gyr_observer_reset(obs);
+}
+
+void gyr_observer_set_design(struct gyr_observer *obs, const struct gyr_discrete *d)
+{
+	obs->d = *d;
+}
+
+void gyr_observer_reset(struct gyr_observer *obs)
+{
+	obs->x[0] = obs->x[1] = obs->x[2] = 0.0;
+	obs->innovation = 0.0;
+}
+
+static double command(const struct gyr_observer *obs, struct gyr_observer_out *out)
+{
+	double i = obs->d.p1 * obs->x[0] + obs->d.p2 * obs->x[1];
+
+	out->saturated = !(fabs(i) <= obs->i_limit);
+	if (out->saturated)
+		i = isnan(i) ? 0.0 : copysign(obs->i_limit, i);
+	out->current = i;
+	out->x[0] = obs->x[0];
+	out->x[1] = obs->x[1];
+	out->x[2] = obs->x[2];
+	return i;
+}
+
+static void advance(struct gyr_observer *obs, double (*a)[3], const double *bu, double u,
+		    const double *by, double y)
+{
+	double n[3];
+
+	for (unsigned r = 0; r < 3; r++)
+		n[r] = a[r][0] * obs->x[0] + a[r][1] * obs->x[1] + a[r][2] * obs->x[2] +
+		       bu[r] * u + (by ? by[r] * y : 0.0);
+	obs->x[0] = n[0];
+	obs->x[1] = n[1];
+	obs->x[2] = n[2];
+}
+
+double gyr_observer_step(struct gyr_observer *obs, double gamma, struct gyr_observer_out *out)
+{
+	double i = command(obs, out);
+
+	obs->innovation = gamma - obs->x[0];
+	out->innovation = obs->innovation;
+	advance(obs, obs->d.ad, obs->d.bi, i, obs->d.by, gamma);
+	return i;
+}
+
+double gyr_observer_predict(struct gyr_observer *obs, struct gyr_observer_out *out)
+{
+	double i = command(obs, out);
+
+	obs->innovation = 0.0;
+	out->innovation = 0.0;
+	advance(obs, obs->d.am, obs->d.bm, i, 0, 0.0);
+	return i;
+}

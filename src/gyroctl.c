@@ -1,0 +1,318 @@
+/*
+ * gyroctl - design, offline simulation and protocol tool for gyrod.
+ *
+ *   gyroctl gains    [design options] [--rate HZ]
+ *   gyroctl simulate --scenario paper [--csv FILE] [--plot DIR] [--rate HZ]
+ *                    [design options] [--M TORQUE] [--duration S]
+ *   gyroctl dbc      (the DBC text of the CAN protocol, from the codec's table)
+ *
+ * Design options set the motor for all three channels (plant and observer
+ * model alike, as in the paper's run): --J --n --m --chi --T --w0
+ * --observer-form paper|binomial|butterworth|itae
+ * --control-form binomial|butterworth|itae.  Everything in the paper's units.
+ */
+#include <complex.h>
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "gyr_can.h"
+#include "gyr_design.h"
+#include "gyr_sim.h"
+
+#define CHANNELS 3
+
+static void usage(FILE *f)
+{
+	fputs("usage: gyroctl gains    [--J X] [--n X] [--m X] [--chi X] [--T S] [--w0 RAD_S]\n"
+	      "                        [--observer-form F] [--control-form F] [--rate HZ]\n"
+	      "       gyroctl simulate --scenario paper [--csv FILE] [--plot DIR] [--rate HZ]\n"
+	      "                        [--M TORQUE] [--duration S] [design options as for gains]\n"
+	      "       gyroctl dbc\n"
+	      "Units are the paper's: cN*cm, s, rad, A.  Forms: paper binomial butterworth itae.\n",
+	      f);
+}
+
+static int parse_double(const char *opt, const char *s, double *v)
+{
+	char *end;
+
+	if (!s) {
+		fprintf(stderr, "gyroctl: %s needs a value\n", opt);
+		return -1;
+	}
+	errno = 0;
+	*v = strtod(s, &end);
+	if (errno || end == s || *end || !isfinite(*v)) {
+		fprintf(stderr, "gyroctl: %s: not a finite number: '%s'\n", opt, s);
+		return -1;
+	}
+	return 0;
+}
+
+struct opts {
+	struct gyr_sim_config sim;
+	const char *scenario, *csv, *plot;
+};
+
+/* Parse the options common to gains and simulate.  Returns 0, or -1 after a
+ * message on stderr. */
+static int parse_opts(int argc, char **argv, struct opts *o, int simulate)
+{
+	struct gyr_motor_params *mp = &o->sim.spec.model;
+
+	gyr_sim_config_default(&o->sim);
+	o->scenario = o->csv = o->plot = NULL;
+	for (int i = 0; i < argc; i++) {
+		const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+		double *dst = NULL;
+
+		if (!strcmp(a, "--J"))
+			dst = &mp->J;
+		else if (!strcmp(a, "--n"))
+			dst = &mp->n;
+		else if (!strcmp(a, "--m"))
+			dst = &mp->m;
+		else if (!strcmp(a, "--chi"))
+			dst = &mp->chi;
+		else if (!strcmp(a, "--T"))
+			dst = &o->sim.spec.T;
+		else if (!strcmp(a, "--w0"))
+			dst = &o->sim.spec.w0;
+		else if (!strcmp(a, "--rate"))
+			dst = &o->sim.rate_hz;
+		else if (simulate && !strcmp(a, "--M"))
+			dst = &o->sim.M;
+		else if (simulate && !strcmp(a, "--duration"))
+			dst = &o->sim.duration;
+		if (dst) {
+			if (parse_double(a, v, dst))
+				return -1;
+			i++;
+			continue;
+		}
+		if (!strcmp(a, "--observer-form") || !strcmp(a, "--control-form")) {
+			enum gyr_form *f = a[2] == 'o' ? &o->sim.spec.observer_form
+						       : &o->sim.spec.control_form;
+			if (!v || gyr_form_parse(v, f) != GYR_OK) {
+				fprintf(stderr, "gyroctl: %s: unknown form '%s'\n", a, v ? v : "");
+				return -1;
+			}
+			i++;
+		} else if (simulate && (!strcmp(a, "--scenario") || !strcmp(a, "--csv") ||
+					!strcmp(a, "--plot"))) {
+			if (!v) {
+				fprintf(stderr, "gyroctl: %s needs a value\n", a);
+				return -1;
+			}
+			if (a[2] == 's')
+				o->scenario = v;
+			else if (a[2] == 'c')
+				o->csv = v;
+			else
+				o->plot = v;
+			i++;
+		} else {
+			fprintf(stderr, "gyroctl: unknown option '%s'\n", a);
+			usage(stderr);
+			return -1;
+		}
+	}
+	if (o->sim.rate_hz < 0.0) {
+		fprintf(stderr, "gyroctl: --rate must be >= 0\n");
+		return -1;
+	}
+	o->sim.plant = *mp;
+	return 0;
+}
+
+static void print_poles(const char *name, const double complex *p, unsigned n)
+{
+	printf("\"%s\":[", name);
+	for (unsigned i = 0; i < n; i++)
+		printf("%s[%.10g,%.10g]", i ? "," : "", creal(p[i]), cimag(p[i]));
+	printf("]");
+}
+
+static int cmd_gains(int argc, char **argv)
+{
+	struct opts o;
+	struct gyr_gains g;
+	struct gyr_discrete d;
+	char why[256];
+	int rc;
+
+	if (parse_opts(argc, argv, &o, 0))
+		return 2;
+	rc = gyr_design_gains(&o.sim.spec, &g, why, sizeof why);
+	if (rc != GYR_OK) {
+		fprintf(stderr, "gyroctl: design rejected: %s\n", why);
+		return 1;
+	}
+	if (o.sim.rate_hz > 0.0) {
+		rc = gyr_design_discretize(&o.sim.spec, &g, 1.0 / o.sim.rate_hz, &d, why,
+					   sizeof why);
+		if (rc != GYR_OK) {
+			fprintf(stderr, "gyroctl: design rejected at %g Hz: %s\n", o.sim.rate_hz,
+				why);
+			return 1;
+		}
+	}
+	printf("{\"channels\":[");
+	for (unsigned ch = 0; ch < CHANNELS; ch++) {
+		printf("%s{\"k1\":%.10g,\"k2\":%.10g,\"k3\":%.10g,\"p1\":%.10g,\"p2\":%.10g,",
+		       ch ? "," : "", g.k1, g.k2, g.k3, g.p1, g.p2);
+		print_poles("observer_poles", g.observer_poles, 3);
+		printf(",");
+		print_poles("control_poles", g.control_poles, 2);
+		if (o.sim.rate_hz > 0.0) {
+			printf(",\"rate_hz\":%.10g,\"discrete_rho\":%.10g,\"discrete_rho_limit\":%.10g,",
+			       o.sim.rate_hz, d.rho, d.rho_limit);
+			print_poles("discrete_poles", d.cl_poles, 5);
+		}
+		printf("}");
+	}
+	printf("]}\n");
+	return 0;
+}
+
+static void csv_row(void *ctx, const struct gyr_sim_row *r)
+{
+	fprintf((FILE *)ctx, "%.6f,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g\n", r->t,
+		r->gamma_ol, r->gammadot_ol, r->gamma, r->gammadot, r->gamma_est, r->gammadot_est,
+		r->x3_est, r->current);
+}
+
+/* Fig. 2 and Fig. 3 of the paper from the CSV, with gnuplot. */
+static int plot(const char *csv, const char *dir)
+{
+	char cmd[64];
+	FILE *gp;
+	int rc;
+
+	snprintf(cmd, sizeof cmd, "gnuplot");
+	gp = popen(cmd, "w");
+	if (!gp) {
+		fprintf(stderr, "gyroctl: cannot run gnuplot: %s\n", strerror(errno));
+		return -1;
+	}
+	fprintf(gp,
+		"set terminal pngcairo size 900,540 noenhanced\n"
+		"set datafile separator ','\n"
+		"set grid\nset key top right\nset xlabel 't, s'\n"
+		"set output '%s/fig2_gamma.png'\n"
+		"set title 'Fig. 2: rotor hunting angle gamma (step M at t = 0)'\n"
+		"set ylabel 'gamma, rad'\n"
+		"plot '%s' every ::1 using 1:2 with lines dt 2 lw 2 title 'without observer', "
+		"'' every ::1 using 1:4 with lines lw 2 title 'with observer and control', "
+		"'' every ::1 using 1:6 with lines lw 1 title 'estimate gamma^o'\n"
+		"set output '%s/fig3_gammadot.png'\n"
+		"set title 'Fig. 3: rotor hunting rate gamma'' (step M at t = 0)'\n"
+		"set ylabel 'gamma'', rad/s'\n"
+		"plot '%s' every ::1 using 1:3 with lines dt 2 lw 2 title 'without observer', "
+		"'' every ::1 using 1:5 with lines lw 2 title 'with observer and control', "
+		"'' every ::1 using 1:7 with lines lw 1 title 'estimate gamma''^o'\n"
+		"set output '%s/x3_estimate.png'\n"
+		"set title 'Disturbance estimate X3^o against M/J'\n"
+		"set ylabel 'X3, rad/s^2'\n"
+		"plot '%s' every ::1 using 1:8 with lines lw 2 title 'X3 estimate'\n",
+		dir, csv, dir, csv, dir, csv);
+	rc = pclose(gp);
+	if (rc != 0) {
+		fprintf(stderr, "gyroctl: gnuplot failed (status %d); is gnuplot installed?\n", rc);
+		return -1;
+	}
+	return 0;
+}
+
+static int cmd_simulate(int argc, char **argv)
+{
+	struct opts o;
+	struct gyr_sim_summary s;
+	char why[256], csvbuf[4096];
+	const char *csv;
+	FILE *f = NULL;
+	int rc;
+
+	if (parse_opts(argc, argv, &o, 1))
+		return 2;
+	if (!o.scenario || strcmp(o.scenario, "paper") != 0) {
+		fprintf(stderr, "gyroctl: simulate needs --scenario paper (the only offline "
+				"single-motor scenario; the block scenarios run in gyrosim)\n");
+		return 2;
+	}
+	csv = o.csv;
+	if (!csv && o.plot) {
+		snprintf(csvbuf, sizeof csvbuf, "%s/paper.csv", o.plot);
+		csv = csvbuf;
+	}
+	if (csv) {
+		f = fopen(csv, "w");
+		if (!f) {
+			fprintf(stderr, "gyroctl: %s: %s\n", csv, strerror(errno));
+			return 1;
+		}
+		fprintf(f, "t,gamma_ol,gammadot_ol,gamma,gammadot,gamma_est,gammadot_est,x3_est,"
+			   "current\n");
+	}
+	rc = gyr_sim_paper(&o.sim, f ? csv_row : NULL, f, &s, why, sizeof why);
+	if (f && fclose(f) != 0) {
+		fprintf(stderr, "gyroctl: %s: write failed\n", csv);
+		return 1;
+	}
+	if (rc != GYR_OK) {
+		fprintf(stderr, "gyroctl: simulation rejected: %s\n", why);
+		return 1;
+	}
+	printf("{\"scenario\":\"paper\",\"mode\":\"%s\",\"rate_hz\":%.10g,"
+	       "\"peak_gamma_ol\":%.10g,\"peak_gamma\":%.10g,\"ratio_gamma\":%.10g,"
+	       "\"peak_gammadot_ol\":%.10g,\"peak_gammadot\":%.10g,\"ratio_gammadot\":%.10g,"
+	       "\"x3_final\":%.10g,\"settling_ol\":%.10g,\"settling\":%.10g",
+	       o.sim.rate_hz > 0.0 ? "sampled" : "continuous", o.sim.rate_hz, s.peak_gamma_ol,
+	       s.peak_gamma, s.ratio_gamma, s.peak_gammadot_ol, s.peak_gammadot, s.ratio_gammadot,
+	       s.x3_final, s.settling_ol, s.settling);
+	if (o.sim.rate_hz > 0.0)
+		printf(",\"sampling_error\":%.10g", s.sampling_error);
+	printf(",\"rows\":%zu}\n", s.rows);
+	if (o.plot && plot(csv, o.plot) != 0)
+		return 1;
+	return 0;
+}
+
+static int cmd_dbc(int argc, char **argv)
+{
+	static char buf[65536];
+	size_t n;
+
+	(void)argv;
+	if (argc != 0) {
+		fprintf(stderr, "gyroctl: dbc takes no options\n");
+		return 2;
+	}
+	n = gyr_can_dbc_write(buf, sizeof buf);
+	if (n >= sizeof buf) {
+		fprintf(stderr, "gyroctl: DBC text too long (%zu)\n", n);
+		return 1;
+	}
+	fwrite(buf, 1, n, stdout);
+	return 0;
+}
+
+int main(int argc, char **argv)
+{
+	if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h")) {
+		usage(argc < 2 ? stderr : stdout);
+		return argc < 2 ? 2 : 0;
+	}
+	if (!strcmp(argv[1], "gains"))
+		return cmd_gains(argc - 2, argv + 2);
+	if (!strcmp(argv[1], "simulate"))
+		return cmd_simulate(argc - 2, argv + 2);
+	if (!strcmp(argv[1], "dbc"))
+		return cmd_dbc(argc - 2, argv + 2);
+	fprintf(stderr, "gyroctl: unknown command '%s'\n", argv[1]);
+	usage(stderr);
+	return 2;
+}

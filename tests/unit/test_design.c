@@ -1,0 +1,492 @@
+/*
+ * test_design.c - gains, poles, separation, discretisation and the paper's
+ * run, each checked against an independent derivation: fractions worked by
+ * hand, characteristic polynomials expanded by hand and compared through a
+ * determinant computed here (not by the code under test), closed forms, and
+ * a fine-step RK4 reference.
+ */
+#include <complex.h>
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "gyr_design.h"
+#include "gyr_observer.h"
+#include "gyr_sim.h"
+
+#define IM ((double complex)_Complex_I)
+#define J0 0.03
+#define N0 0.2
+#define M0 12.0
+#define CHI0 1.0
+
+static void assert_close(double got, double want, double tol)
+{
+	if (!(fabs(got - want) <= tol))
+		fail_msg("got %.15g, want %.15g (tol %.3g)", got, want, tol);
+}
+
+/* det(s I - a) of an n x n real matrix at complex s, by Gaussian elimination
+ * with partial pivoting: written here so the test does not lean on gyr_mat. */
+static double complex det_si_minus(unsigned n, double a[][6], double complex s)
+{
+	double complex m[6][6], det = 1.0;
+
+	for (unsigned i = 0; i < n; i++)
+		for (unsigned j = 0; j < n; j++)
+			m[i][j] = (i == j ? s : 0.0) - a[i][j];
+	for (unsigned c = 0; c < n; c++) {
+		unsigned p = c;
+		for (unsigned r = c + 1; r < n; r++)
+			if (cabs(m[r][c]) > cabs(m[p][c]))
+				p = r;
+		if (p != c) {
+			for (unsigned j = 0; j < n; j++) {
+				double complex t = m[c][j];
+				m[c][j] = m[p][j];
+				m[p][j] = t;
+			}
+			det = -det;
+		}
+		det *= m[c][c];
+		if (cabs(m[c][c]) == 0.0)
+			return 0.0;
+		for (unsigned r = c + 1; r < n; r++) {
+			double complex f = m[r][c] / m[c][c];
+			for (unsigned j = c; j < n; j++)
+				m[r][j] -= f * m[c][j];
+		}
+	}
+	return det;
+}
+
+static double complex horner(const double *c, unsigned deg, double complex s)
+{
+	double complex v = c[deg];
+	for (unsigned i = deg; i-- > 0;)
+		v = v * s + c[i];
+	return v;
+}
+
+static void paper_gains(struct gyr_design_spec *spec, struct gyr_gains *g)
+{
+	gyr_design_spec_default(spec);
+	assert_int_equal(gyr_design_gains(spec, g, NULL, 0), GYR_OK);
+}
+
+/* k1 = 4/T - n/J = 80 - 20/3 = 220/3; k2 = 8/T^2 - m/J - 4n/(TJ) + n^2/J^2
+ * = 3200 - 400 - 1600/3 + 400/9 = 20800/9; k3 = 8/T^3 = 64000;
+ * p1 = (2500*0.03 - 12)/1 = 63; p2 = (100*0.03 - 0.2)/1 = 2.8. */
+static void test_paper_gains_by_hand(void **state)
+{
+	struct gyr_design_spec spec;
+	struct gyr_gains g;
+
+	(void)state;
+	paper_gains(&spec, &g);
+	assert_close(g.k1, 220.0 / 3.0, 1e-12);
+	assert_close(g.k2, 20800.0 / 9.0, 1e-9);
+	assert_close(g.k3, 64000.0, 1e-9);
+	assert_close(g.p1, 63.0, 1e-12);
+	assert_close(g.p2, 2.8, 1e-12);
+	/* The paper's printed k2 (with -n^2/J^2) would be 80/9 = 8.9 lower. */
+	assert_true(fabs(g.k2 - (3200.0 - 400.0 - 1600.0 / 3.0 - 400.0 / 9.0)) > 88.0);
+}
+
+/* The observer error matrix A - l c (paper eq. 15) for model (J, n, m). */
+static void error_matrix(const struct gyr_design_spec *s, const struct gyr_gains *g,
+			 double a[][6])
+{
+	const struct gyr_motor_params *p = &s->model;
+	double e[3][3] = {
+		{ -g->k1, 1.0, 0.0 },
+		{ -p->m / p->J - g->k2, -p->n / p->J, 1.0 },
+		{ -g->k3, 0.0, 0.0 },
+	};
+	for (unsigned i = 0; i < 3; i++)
+		for (unsigned j = 0; j < 3; j++)
+			a[i][j] = e[i][j];
+}
+
+/* Each form's roots are the error matrix's eigenvalues: det(sI - (A - lc))
+ * vanishes at every root given by the closed forms below. */
+static void test_observer_poles_every_form(void **state)
+{
+	const double T = 0.05, w = 1.0 / T, r3 = sqrt(3.0);
+	struct {
+		enum gyr_form form;
+		double complex root[3];
+	} cases[] = {
+		{ GYR_FORM_PAPER, { -2.0 / T, (-1.0 - IM * r3) / T, (-1.0 + IM * r3) / T } },
+		{ GYR_FORM_BINOMIAL, { -w, -w, -w } },
+		{ GYR_FORM_BUTTERWORTH, { -w, w * (-0.5 - IM * r3 / 2), w * (-0.5 + IM * r3 / 2) } },
+	};
+	(void)state;
+	for (unsigned c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+		struct gyr_design_spec spec;
+		struct gyr_gains g;
+		double a[6][6] = { { 0 } };
+
+		gyr_design_spec_default(&spec);
+		spec.observer_form = cases[c].form;
+		spec.model.n = 0.35; /* off the paper's value so n-terms matter */
+		assert_int_equal(gyr_design_gains(&spec, &g, NULL, 0), GYR_OK);
+		error_matrix(&spec, &g, a);
+		for (unsigned k = 0; k < 3; k++) {
+			double complex d = det_si_minus(3, a, cases[c].root[k]);
+			/* scale: |s|^3 ~ 8e5 for the paper form */
+			assert_true(cabs(d) < 1e-7 * pow(cabs(cases[c].root[k]), 3.0));
+		}
+		/* and the code's reported poles are those roots */
+		for (unsigned k = 0; k < 3; k++) {
+			double best = INFINITY;
+			for (unsigned q = 0; q < 3; q++)
+				best = fmin(best, cabs(g.observer_poles[k] - cases[c].root[q]));
+			assert_true(best < 1e-4 * cabs(cases[c].root[k]));
+		}
+	}
+	/* ITAE: s^3 + 1.75 w s^2 + 2.15 w^2 s + w^3; compare det at 4 points */
+	{
+		struct gyr_design_spec spec;
+		struct gyr_gains g;
+		double a[6][6] = { { 0 } };
+		double itae[4] = { w * w * w, 2.15 * w * w, 1.75 * w, 1.0 };
+		double complex pts[4] = { 1.0, -7.0 + 3.0 * IM, 11.0 * IM, -40.0 };
+
+		gyr_design_spec_default(&spec);
+		spec.observer_form = GYR_FORM_ITAE;
+		assert_int_equal(gyr_design_gains(&spec, &g, NULL, 0), GYR_OK);
+		error_matrix(&spec, &g, a);
+		for (unsigned k = 0; k < 4; k++) {
+			double complex want = horner(itae, 3, pts[k]);
+			assert_true(cabs(det_si_minus(3, a, pts[k]) - want) < 1e-9 * cabs(want));
+		}
+	}
+}
+
+/* Separation (paper eq. 13): the 5x5 closed loop of motor, observer and
+ * control has det(sI - A) = (s^2 + 100 s + 2500)(s^3 + 80 s^2 + 3200 s + 64000),
+ * the product expanded by hand; two degree-5 monic polynomials that agree at
+ * 6 points are equal. */
+static void test_separation_principle(void **state)
+{
+	struct gyr_design_spec spec;
+	struct gyr_gains g;
+	const double J = J0, n = N0, m = M0, chi = CHI0;
+	/* (s^2+100s+2500)(s^3+80s^2+3200s+64000):
+	 * s^5 + 180 s^4 + (3200+8000+2500) s^3 + (64000+320000+200000) s^2
+	 * + (6400000+8000000) s + 160000000 */
+	const double want[6] = { 160000000.0, 14400000.0, 584000.0, 13700.0, 180.0, 1.0 };
+	const double complex pts[6] = { 0.0, 1.0, -10.0 + 5.0 * IM, 20.0 * IM, -100.0, 3.0 - 60.0 * IM };
+	double a[6][6] = { { 0 } };
+
+	(void)state;
+	paper_gains(&spec, &g);
+	/* states X1, X2, X1o, X2o, X3o; eq. 12 with I = p1 X1o + p2 X2o */
+	a[0][1] = 1.0;
+	a[1][0] = -m / J;
+	a[1][1] = -n / J;
+	a[1][2] = -chi * g.p1 / J;
+	a[1][3] = -chi * g.p2 / J;
+	a[2][0] = g.k1;
+	a[2][2] = -g.k1;
+	a[2][3] = 1.0;
+	a[3][0] = g.k2;
+	a[3][2] = -m / J - g.k2 - chi * g.p1 / J;
+	a[3][3] = -n / J - chi * g.p2 / J;
+	a[3][4] = 1.0;
+	a[4][0] = g.k3;
+	a[4][2] = -g.k3;
+	for (unsigned k = 0; k < 6; k++) {
+		double complex w = horner(want, 5, pts[k]);
+		double complex d = det_si_minus(5, a, pts[k]);
+		assert_true(cabs(d - w) <= 1e-9 * fmax(cabs(w), 1.0));
+	}
+}
+
+/* Ackermann's formula agrees with the closed-form gains (two independent
+ * routes to the same poles). */
+static void test_ackermann_matches_closed_form(void **state)
+{
+	struct gyr_design_spec spec;
+	struct gyr_gains g;
+	struct gyr_mat a, b, c, a2, b2, k, l;
+	double obs[4], ctl[3];
+
+	(void)state;
+	paper_gains(&spec, &g);
+	gyr_design_model(&spec.model, &a, &b, &c);
+	assert_int_equal(gyr_form_poly(GYR_FORM_PAPER, 3, 1.0 / spec.T, obs), GYR_OK);
+	assert_int_equal(gyr_ackermann_observer(&a, &c, obs, &l), GYR_OK);
+	assert_close(l.a[0][0], g.k1, 1e-9);
+	assert_close(l.a[1][0], g.k2, 1e-7);
+	assert_close(l.a[2][0], g.k3, 1e-6);
+
+	/* The current enters as -chi I / J: with u = I, A - (-b) K. */
+	gyr_mat_zero(&a2, 2, 2);
+	a2.a[0][1] = 1.0;
+	a2.a[1][0] = -M0 / J0;
+	a2.a[1][1] = -N0 / J0;
+	gyr_mat_zero(&b2, 2, 1);
+	b2.a[1][0] = CHI0 / J0;
+	assert_int_equal(gyr_form_poly(GYR_FORM_BINOMIAL, 2, spec.w0, ctl), GYR_OK);
+	assert_int_equal(gyr_ackermann(&a2, &b2, ctl, &k), GYR_OK);
+	assert_close(k.a[0][0], g.p1, 1e-9);
+	assert_close(k.a[0][1], g.p2, 1e-9);
+
+	/* uncontrollable pair -> refused */
+	b2.a[1][0] = 0.0;
+	assert_int_equal(gyr_ackermann(&a2, &b2, ctl, &k), GYR_ESINGULAR);
+}
+
+static void test_control_forms(void **state)
+{
+	struct gyr_design_spec spec;
+	struct gyr_gains g;
+
+	(void)state;
+	gyr_design_spec_default(&spec);
+	spec.control_form = GYR_FORM_BUTTERWORTH;
+	assert_int_equal(gyr_design_gains(&spec, &g, NULL, 0), GYR_OK);
+	/* s^2 + sqrt2 w0 s + w0^2: p2 = (sqrt2*50*0.03 - 0.2), p1 = 63 */
+	assert_close(g.p1, 63.0, 1e-12);
+	assert_close(g.p2, sqrt(2.0) * 1.5 - 0.2, 1e-12);
+	assert_close(creal(g.control_poles[0]), -50.0 / sqrt(2.0), 1e-9);
+	assert_close(fabs(cimag(g.control_poles[0])), 50.0 / sqrt(2.0), 1e-9);
+	spec.control_form = GYR_FORM_ITAE;
+	assert_int_equal(gyr_design_gains(&spec, &g, NULL, 0), GYR_OK);
+	assert_close(g.p2, 1.4 * 1.5 - 0.2, 1e-12);
+}
+
+static void test_rejects_bad_parameters(void **state)
+{
+	struct gyr_design_spec base, s;
+	struct gyr_gains g = { 0 };
+	char why[128];
+	double bad[] = { 0.0, -1.0, NAN, INFINITY };
+
+	(void)state;
+	gyr_design_spec_default(&base);
+	for (unsigned i = 0; i < 4; i++) {
+		s = base;
+		s.model.J = bad[i];
+		assert_int_equal(gyr_design_gains(&s, &g, why, sizeof why), GYR_EINVAL);
+		s = base;
+		s.T = bad[i];
+		assert_int_equal(gyr_design_gains(&s, &g, why, sizeof why), GYR_EINVAL);
+		s = base;
+		s.w0 = bad[i];
+		assert_int_equal(gyr_design_gains(&s, &g, why, sizeof why), GYR_EINVAL);
+		s = base;
+		s.model.m = bad[i];
+		assert_int_equal(gyr_design_gains(&s, &g, why, sizeof why), GYR_EINVAL);
+	}
+	s = base;
+	s.model.chi = 0.0;
+	assert_int_equal(gyr_design_gains(&s, &g, why, sizeof why), GYR_EINVAL);
+	assert_non_null(strstr(why, "chi"));
+	s = base;
+	s.model.n = -0.1;
+	assert_int_equal(gyr_design_gains(&s, &g, why, sizeof why), GYR_EINVAL);
+	s = base;
+	s.control_form = GYR_FORM_PAPER;
+	assert_int_equal(gyr_design_gains(&s, &g, why, sizeof why), GYR_EINVAL);
+	assert_true(g.k1 == 0.0 && g.p1 == 0.0); /* untouched: never gains */
+}
+
+/* The ZOH step equals the continuous observer, integrated here by RK4 at
+ * h/2000 with the inputs held over each period. */
+static void obs_deriv(const struct gyr_design_spec *s, const struct gyr_gains *g, const double *x,
+		      double y, double i, double *dx)
+{
+	const struct gyr_motor_params *p = &s->model;
+	double e = y - x[0];
+	dx[0] = x[1] + g->k1 * e;
+	dx[1] = x[2] - p->n / p->J * x[1] - p->m / p->J * x[0] - p->chi * i / p->J + g->k2 * e;
+	dx[2] = g->k3 * e;
+}
+
+static void test_discrete_step_matches_rk4(void **state)
+{
+	struct gyr_design_spec spec;
+	struct gyr_gains g;
+	struct gyr_discrete d;
+	struct gyr_observer obs;
+	struct gyr_observer_out out;
+	const double h = 1e-3;
+	double x[3] = { 0 }, maxerr = 0.0, maxval = 0.0;
+
+	(void)state;
+	paper_gains(&spec, &g);
+	assert_int_equal(gyr_design_discretize(&spec, &g, h, &d, NULL, 0), GYR_OK);
+	gyr_observer_init(&obs, &d, 0.0);
+	for (unsigned k = 0; k < 300; k++) {
+		double y = 0.01 * sin(0.05 * k) + 0.002 * cos(0.31 * k);
+		double i = gyr_observer_step(&obs, y, &out);
+		double want_i = g.p1 * x[0] + g.p2 * x[1];
+		assert_close(i, want_i, 1e-12 + 1e-9 * fabs(want_i));
+		for (unsigned f = 0; f < 2000; f++) {
+			const double dt = h / 2000.0;
+			double k1[3], k2[3], k3[3], k4[3], t[3];
+			obs_deriv(&spec, &g, x, y, i, k1);
+			for (unsigned r = 0; r < 3; r++)
+				t[r] = x[r] + 0.5 * dt * k1[r];
+			obs_deriv(&spec, &g, t, y, i, k2);
+			for (unsigned r = 0; r < 3; r++)
+				t[r] = x[r] + 0.5 * dt * k2[r];
+			obs_deriv(&spec, &g, t, y, i, k3);
+			for (unsigned r = 0; r < 3; r++)
+				t[r] = x[r] + dt * k3[r];
+			obs_deriv(&spec, &g, t, y, i, k4);
+			for (unsigned r = 0; r < 3; r++)
+				x[r] += dt / 6.0 * (k1[r] + 2 * k2[r] + 2 * k3[r] + k4[r]);
+		}
+		for (unsigned r = 0; r < 3; r++) {
+			maxerr = fmax(maxerr, fabs(obs.x[r] - x[r]) / (1.0 + fabs(x[r])));
+			maxval = fmax(maxval, fabs(x[r]));
+		}
+	}
+	assert_true(maxval > 1.0);   /* the inputs really moved the estimates */
+	assert_true(maxerr < 1e-10);
+}
+
+/* Sampled-data design check: the period rule and the margin rule. */
+static void test_discretize_refuses_long_period(void **state)
+{
+	struct gyr_design_spec spec;
+	struct gyr_gains g;
+	struct gyr_discrete d;
+	char why[256];
+
+	(void)state;
+	paper_gains(&spec, &g);
+	assert_int_equal(gyr_design_discretize(&spec, &g, 1e-3, &d, why, sizeof why), GYR_OK);
+	assert_true(d.rho < d.rho_limit && d.rho < 1.0);
+	/* fastest pole 50 rad/s: h = 20 ms gives h*|s| = 1 > 0.5 */
+	assert_int_equal(gyr_design_discretize(&spec, &g, 0.02, &d, why, sizeof why), GYR_EPERIOD);
+	assert_non_null(strstr(why, "too long"));
+	assert_int_equal(gyr_design_discretize(&spec, &g, NAN, &d, why, sizeof why), GYR_EINVAL);
+	assert_int_equal(gyr_design_discretize(&spec, &g, -1e-3, &d, why, sizeof why), GYR_EINVAL);
+	/* At small h the sampled loop's poles approach exp(s_i h) of the design:
+	 * the radius is within O(h) of exp(-20 h) (the slowest design pole). */
+	assert_int_equal(gyr_design_discretize(&spec, &g, 1e-4, &d, why, sizeof why), GYR_OK);
+	assert_close(d.rho, exp(-20.0 * 1e-4), 2e-4);
+}
+
+/* The paper's run: peaks, ratios, X3 -> M/J = 4 and the cost of sampling. */
+static void test_paper_run(void **state)
+{
+	struct gyr_sim_config cfg;
+	struct gyr_sim_summary c, s1, s10;
+
+	(void)state;
+	gyr_sim_config_default(&cfg);
+	assert_int_equal(gyr_sim_paper(&cfg, NULL, NULL, &c, NULL, 0), GYR_OK);
+	/* Open loop: zeta = n/(2 sqrt(mJ)) = 1/6, peak = M/m (1 + exp(-pi zeta/
+	 * sqrt(1 - zeta^2))) = 0.01 (1 + exp(-pi/sqrt(35))) = 0.0158799 */
+	assert_close(c.peak_gamma_ol, 0.01 * (1.0 + exp(-M_PI / sqrt(35.0))), 2e-7);
+	assert_true(c.ratio_gamma > 3.6 && c.ratio_gamma < 3.9);
+	assert_true(c.ratio_gammadot > 1.7 && c.ratio_gammadot < 1.95);
+	assert_close(c.x3_final, 0.12 / 0.03, 1e-6);
+
+	cfg.rate_hz = 1000.0;
+	assert_int_equal(gyr_sim_paper(&cfg, NULL, NULL, &s1, NULL, 0), GYR_OK);
+	assert_close(s1.x3_final, 4.0, 1e-6);
+	assert_true(s1.sampling_error > 0.005 && s1.sampling_error < 0.025);
+	cfg.rate_hz = 10000.0;
+	assert_int_equal(gyr_sim_paper(&cfg, NULL, NULL, &s10, NULL, 0), GYR_OK);
+	/* first-order in h: ten times the rate, about a tenth of the error */
+	assert_true(s10.sampling_error < 0.15 * s1.sampling_error);
+	assert_true(s10.sampling_error > 0.05 * s1.sampling_error);
+}
+
+/* Saturation: the applied current is clamped and the observer advances with
+ * the clamped value (checked against the matrices by hand). */
+static void test_saturation_feeds_applied_current(void **state)
+{
+	struct gyr_design_spec spec;
+	struct gyr_gains g;
+	struct gyr_discrete d;
+	struct gyr_observer obs;
+	struct gyr_observer_out out;
+	double x0[3] = { 0.01, 0.2, 3.0 }, want[3], i;
+
+	(void)state;
+	paper_gains(&spec, &g);
+	assert_int_equal(gyr_design_discretize(&spec, &g, 1e-3, &d, NULL, 0), GYR_OK);
+	gyr_observer_init(&obs, &d, 0.1);
+	for (unsigned r = 0; r < 3; r++)
+		obs.x[r] = x0[r];
+	i = gyr_observer_step(&obs, 0.012, &out);
+	assert_true(out.saturated);
+	assert_close(i, 0.1, 0.0); /* 63*0.01 + 2.8*0.2 = 1.19 A, clamped */
+	for (unsigned r = 0; r < 3; r++)
+		want[r] = d.ad[r][0] * x0[0] + d.ad[r][1] * x0[1] + d.ad[r][2] * x0[2] +
+			  d.by[r] * 0.012 + d.bi[r] * 0.1;
+	for (unsigned r = 0; r < 3; r++)
+		assert_close(obs.x[r], want[r], 1e-12 * (1.0 + fabs(want[r])));
+	assert_close(out.innovation, 0.002, 1e-15);
+}
+
+static void test_poly_and_expm(void **state)
+{
+	/* (s+1)(s+2)(s+3)(s^2+2s+5): roots -1,-2,-3,-1+-2i */
+	const double c[6] = { 30, 67, 58, 28, 8, 1 };
+	double complex r[5];
+	struct gyr_mat a, e;
+	double cp[4];
+
+	(void)state;
+	assert_int_equal(gyr_poly_roots(c, 5, r), GYR_OK);
+	{
+		const double complex want[5] = { -1.0, -2.0, -3.0, -1.0 + 2.0 * IM, -1.0 - 2.0 * IM };
+		for (unsigned k = 0; k < 5; k++) {
+			double best = INFINITY;
+			for (unsigned q = 0; q < 5; q++)
+				best = fmin(best, cabs(r[q] - want[k]));
+			assert_true(best < 1e-10);
+		}
+	}
+	/* exp of [[0, w], [-w, 0]] t is a rotation by w t */
+	gyr_mat_zero(&a, 2, 2);
+	a.a[0][1] = 7.5;
+	a.a[1][0] = -7.5;
+	assert_int_equal(gyr_mat_expm(&a, &e), GYR_OK);
+	assert_close(e.a[0][0], cos(7.5), 1e-13);
+	assert_close(e.a[0][1], sin(7.5), 1e-13);
+	/* charpoly of a companion matrix returns its polynomial */
+	gyr_mat_zero(&a, 3, 3);
+	a.a[0][1] = 1.0;
+	a.a[1][2] = 1.0;
+	a.a[2][0] = -6.0;
+	a.a[2][1] = -11.0;
+	a.a[2][2] = -6.0;
+	assert_int_equal(gyr_mat_charpoly(&a, cp), GYR_OK);
+	assert_close(cp[0], 6.0, 1e-12);
+	assert_close(cp[1], 11.0, 1e-12);
+	assert_close(cp[2], 6.0, 1e-12);
+	assert_close(cp[3], 1.0, 0.0);
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test(test_paper_gains_by_hand),
+		cmocka_unit_test(test_observer_poles_every_form),
+		cmocka_unit_test(test_separation_principle),
+		cmocka_unit_test(test_ackermann_matches_closed_form),
+		cmocka_unit_test(test_control_forms),
+		cmocka_unit_test(test_rejects_bad_parameters),
+		cmocka_unit_test(test_discrete_step_matches_rk4),
+		cmocka_unit_test(test_discretize_refuses_long_period),
+		cmocka_unit_test(test_paper_run),
+		cmocka_unit_test(test_saturation_feeds_applied_current),
+		cmocka_unit_test(test_poly_and_expm),
+	};
+	return cmocka_run_group_tests(tests, NULL, NULL);
+}
