@@ -1,0 +1,129 @@
+/*
+ * gyr_loop.h - one cycle of gyrod, as a pure function of the frames that
+ * arrived and the time: the part of the daemon that is testable without a
+ * bus.  The daemon (src/gyrod.c) feeds it received frames and the clock and
+ * sends the frames it returns; replay and tests call it the same way.
+ *
+ * Per cycle: frames since the last cycle go to gyr_loop_rx() (each decoded,
+ * checked and counted; the newest valid sample per channel is kept), then
+ * gyr_loop_step() runs the three observers and controls, and returns the
+ * command, rate, acceleration and status frames to send.
+ *
+ * Sensor faults, per channel:
+ *   - no new sample this cycle: the observer predicts with its model
+ *     (flag STALE, counter stale_ticks);
+ *   - no sample for longer than hold_max_s: the command goes to zero, the
+ *     channel is flagged NO_DATA/DEGRADED (counter dead_ticks); when samples
+ *     return, the observer restarts from zero and the channel recovers;
+ *   - a repeated counter (a stuck or duplicating sender) is rejected; a
+ *     jump (lost frames) is counted and the sample used: it is the newest
+ *     measurement there is;
+ *   - wrong length / format / unknown id / out-of-range value: rejected and
+ *     counted, the frame is not used.
+ *
+ * No allocation, no I/O, no clock reads: time comes in as now_ns.
+ */
+#ifndef GYR_LOOP_H
+#define GYR_LOOP_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "gyr_can.h"
+#include "gyr_design.h"
+#include "gyr_observer.h"
+
+#define GYR_LOOP_CHANNELS 3u
+#define GYR_LOOP_MAX_FRAMES 6u
+
+struct gyr_loop_config {
+	struct gyr_design_spec spec[GYR_LOOP_CHANNELS]; /* per-channel design */
+	double rate_hz;        /* loop rate, Hz */
+	double i_limit_A;      /* |stator current| limit, A (> 0) */
+	double gamma_max_rad;  /* |gamma| above this is an implausible sample */
+	double stale_after_s;  /* a sample is fresh for this long after arrival */
+	double hold_max_s;     /* predict at most this long, then zero current */
+	double H_nom[GYR_LOOP_CHANNELS];  /* nominal angular momentum, cN*cm*s */
+	double k_d[GYR_LOOP_CHANNELS];    /* torque-sensor gain, cN*cm/A */
+	struct gyr_can_ids ids;
+	bool fd;               /* commands in one COMMAND_FD frame */
+};
+
+/* The paper's design on all channels, 1 kHz, 1 A limit, gamma_max 0.5 rad,
+ * stale after 1.5 periods, hold 20 ms, the plant's nominal gyro, default ids. */
+void gyr_loop_config_default(struct gyr_loop_config *cfg);
+
+struct gyr_loop_counters {
+	uint64_t ticks;
+	uint64_t rx_frames;       /* every frame handed to gyr_loop_rx */
+	uint64_t rx_samples;      /* sensor samples accepted */
+	uint64_t rx_sync;
+	uint64_t rx_unknown_id, rx_bad_len, rx_bad_format, rx_bad_value;
+	uint64_t rx_seq_repeat, rx_seq_jump;
+	uint64_t rx_ignored;      /* valid frames that are not for gyrod (own TX kinds) */
+	uint64_t stale_ticks[GYR_LOOP_CHANNELS];
+	uint64_t dead_ticks[GYR_LOOP_CHANNELS];
+	uint64_t saturated_ticks[GYR_LOOP_CHANNELS];
+	uint64_t observer_restarts[GYR_LOOP_CHANNELS];
+	uint64_t tx_saturated_signals; /* encoder clamps on output frames */
+};
+
+struct gyr_loop_channel {
+	struct gyr_observer obs;
+	struct gyr_can_seq_state seq;
+	bool have_sample;   /* an accepted sample not yet used */
+	bool ever;          /* any sample since start */
+	bool dead;
+	bool rejected;      /* a frame was rejected since the last step */
+	double gamma_rad, tr_current_A;
+	uint64_t last_rx_ns;
+};
+
+struct gyr_loop {
+	struct gyr_loop_config cfg;
+	struct gyr_loop_channel ch[GYR_LOOP_CHANNELS];
+	struct gyr_loop_counters n;
+	uint8_t sync_counter;   /* last SYNC counter seen */
+	bool sync_seen;         /* a SYNC arrived since the last step */
+	uint32_t overruns;      /* set by the scheduler, reported in STATUS */
+	uint32_t rx_errors;     /* set by the adapter (error frames), in STATUS */
+};
+
+struct gyr_loop_output {
+	struct gyr_can_frame frames[GYR_LOOP_MAX_FRAMES];
+	unsigned n_frames;
+	struct gyr_observer_out obs[GYR_LOOP_CHANNELS];
+	double gamma_meas[GYR_LOOP_CHANNELS];  /* sample used (NAN when none) */
+	double tr_current[GYR_LOOP_CHANNELS];  /* A, last accepted */
+	double current[GYR_LOOP_CHANNELS];     /* stator command sent, A */
+	double rate[3];                        /* body rate, rad/s (xi, eta, zeta) */
+	double accel[3];                       /* body angular acceleration, rad/s^2 */
+	uint8_t ch_flags[GYR_LOOP_CHANNELS];   /* GYR_CAN_CH_* */
+	uint8_t state;                         /* enum gyr_can_state */
+	uint64_t tick;
+};
+
+/* Design and discretise every channel; zero the state.  GYR_OK, or an error
+ * of gyr_design_* with the channel and reason in why. */
+int gyr_loop_init(struct gyr_loop *lp, const struct gyr_loop_config *cfg, char *why,
+		  size_t why_len);
+
+/* Check a config and compute its designs without touching a running loop
+ * (for a reload: gyr_loop_swap_design() then applies them between cycles). */
+int gyr_loop_prepare(const struct gyr_loop_config *cfg, struct gyr_discrete d[GYR_LOOP_CHANNELS],
+		     char *why, size_t why_len);
+void gyr_loop_swap_design(struct gyr_loop *lp, const struct gyr_loop_config *cfg,
+			  const struct gyr_discrete d[GYR_LOOP_CHANNELS]);
+
+/* One received frame at now_ns (monotonic). Returns the decode result
+ * (0 or a GYR_CAN_E* code) so the caller may log it. */
+int gyr_loop_rx(struct gyr_loop *lp, const struct gyr_can_frame *f, uint64_t now_ns);
+
+/* One cycle at now_ns. */
+void gyr_loop_step(struct gyr_loop *lp, uint64_t now_ns, struct gyr_loop_output *out);
+
+/* Frames that say "zero current" on every channel (for a clean stop). */
+unsigned gyr_loop_zero_commands(const struct gyr_loop *lp, struct gyr_can_frame *frames);
+
+#endif

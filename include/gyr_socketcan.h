@@ -1,0 +1,58 @@
+/*
+ * gyr_socketcan.h - thin SocketCAN (CAN_RAW) adapter: open with kernel
+ * filters, non-blocking receive with kernel timestamps and drop counts,
+ * non-blocking send.  Converts between struct gyr_can_frame (the codec's
+ * neutral frame) and the kernel's can_frame / canfd_frame.
+ *
+ * Everything is acquired in gyr_socketcan_open(); receive and send never
+ * allocate and never block (MSG_DONTWAIT), so they may run in the cycle.
+ */
+#ifndef GYR_SOCKETCAN_H
+#define GYR_SOCKETCAN_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "gyr_can.h"
+
+struct gyr_socketcan {
+	int fd;
+	int ifindex;
+	bool fd_frames;        /* CAN FD enabled on the socket */
+	char iface[32];
+	uint32_t rx_dropped;   /* kernel queue overflow count (SO_RXQ_OVFL), cumulative */
+	uint64_t rx_error_frames;
+	uint32_t last_error_class; /* CAN_ERR_* class bits of the last error frame */
+};
+
+/* Open a CAN_RAW socket on iface, receiving only the ids given (exact
+ * 11-bit match) plus error frames (CAN_RAW_ERR_FILTER: bus-off, controller,
+ * restarted...), with CAN FD frames enabled when fd is true, kernel
+ * timestamps (SO_TIMESTAMPNS) and queue-overflow counts (SO_RXQ_OVFL); own
+ * frames are not looped back to this socket.  Returns 0 or -errno, with a
+ * reason in why. */
+int gyr_socketcan_open(struct gyr_socketcan *s, const char *iface, const uint32_t *ids,
+		       unsigned n_ids, bool fd, char *why, size_t why_len);
+
+/* Receive one frame without blocking.  Returns 1 with *f (and *ts_ns, the
+ * kernel's CLOCK_REALTIME receive time, if ts_ns is not NULL), 0 when the
+ * queue is empty, 2 when an error frame was consumed (counted in
+ * s->rx_error_frames; *f untouched), or -errno (ENETDOWN when the interface
+ * went down). */
+int gyr_socketcan_recv(struct gyr_socketcan *s, struct gyr_can_frame *f, int64_t *ts_ns);
+
+/* Send one frame without blocking.  0, or -errno: -ENOBUFS / -EAGAIN when
+ * the transmit queue is full, -ENETDOWN when the interface is down. */
+int gyr_socketcan_send(struct gyr_socketcan *s, const struct gyr_can_frame *f);
+
+/* Wait up to timeout_ns for the socket to become readable.  1 readable,
+ * 0 timed out, -errno (EINTR when a signal arrived). */
+int gyr_socketcan_wait(struct gyr_socketcan *s, int64_t timeout_ns);
+
+/* Is the interface administratively up and running (IFF_UP | IFF_RUNNING)? */
+bool gyr_socketcan_link_up(struct gyr_socketcan *s);
+
+void gyr_socketcan_close(struct gyr_socketcan *s);
+
+#endif

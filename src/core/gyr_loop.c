@@ -1,0 +1,306 @@
+/* gyr_loop.c - one gyrod cycle (see gyr_loop.h). */
+#include "gyr_loop.h"
+
+#include <math.h>
+#include <stdio.h>
+
+#include "gyr_plant.h"
+
+void gyr_loop_config_default(struct gyr_loop_config *cfg)
+{
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+		gyr_design_spec_default(&cfg->spec[j]);
+		cfg->H_nom[j] = GYR_PLANT_DEFAULT_H;
+		cfg->k_d[j] = GYR_PLANT_DEFAULT_K_D;
+	}
+	cfg->rate_hz = 1000.0;
+	cfg->i_limit_A = 1.0;
+	cfg->gamma_max_rad = 0.5;
+	cfg->stale_after_s = 1.5e-3;
+	cfg->hold_max_s = 20e-3;
+	gyr_can_ids_default(&cfg->ids);
+	cfg->fd = false;
+}
+
+int gyr_loop_prepare(const struct gyr_loop_config *cfg, struct gyr_discrete d[GYR_LOOP_CHANNELS],
+		     char *why, size_t why_len)
+{
+	char sub[200];
+
+	if (!(cfg->rate_hz > 0.0) || !isfinite(cfg->rate_hz) || !(cfg->i_limit_A > 0.0) ||
+	    !(cfg->gamma_max_rad > 0.0) || !(cfg->stale_after_s > 0.0) ||
+	    !(cfg->hold_max_s >= cfg->stale_after_s) || !isfinite(cfg->hold_max_s)) {
+		if (why)
+			snprintf(why, why_len, "loop settings out of range (rate, limits, timeouts)");
+		return GYR_EINVAL;
+	}
+	if (gyr_can_ids_validate(&cfg->ids) != 0) {
+		if (why)
+			snprintf(why, why_len, "CAN identifiers duplicate or above 0x7FF");
+		return GYR_EINVAL;
+	}
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+		struct gyr_gains g;
+		int rc;
+
+		if (!(cfg->H_nom[j] > 0.0) || !(cfg->k_d[j] > 0.0) || !isfinite(cfg->H_nom[j]) ||
+		    !isfinite(cfg->k_d[j])) {
+			if (why)
+				snprintf(why, why_len, "channel %u: H and k_d must be > 0", j);
+			return GYR_EINVAL;
+		}
+		rc = gyr_design_gains(&cfg->spec[j], &g, sub, sizeof sub);
+		if (rc == GYR_OK)
+			rc = gyr_design_discretize(&cfg->spec[j], &g, 1.0 / cfg->rate_hz, &d[j], sub,
+						   sizeof sub);
+		if (rc != GYR_OK) {
+			if (why)
+				snprintf(why, why_len, "channel %u: %s", j, sub);
+			return rc;
+		}
+	}
+	return GYR_OK;
+}
+
+int gyr_loop_init(struct gyr_loop *lp, const struct gyr_loop_config *cfg, char *why,
+		  size_t why_len)
+{
+	struct gyr_discrete d[GYR_LOOP_CHANNELS];
+	struct gyr_loop zero = { 0 };
+	int rc = gyr_loop_prepare(cfg, d, why, why_len);
+
+	if (rc != GYR_OK)
+		return rc;
+	*lp = zero;
+	lp->cfg = *cfg;
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+		gyr_observer_init(&lp->ch[j].obs, &d[j], cfg->i_limit_A);
+	return GYR_OK;
+}
+
+void gyr_loop_swap_design(struct gyr_loop *lp, const struct gyr_loop_config *cfg,
+			  const struct gyr_discrete d[GYR_LOOP_CHANNELS])
+{
+	lp->cfg = *cfg;
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+		gyr_observer_set_design(&lp->ch[j].obs, &d[j]);
+		lp->ch[j].obs.i_limit = cfg->i_limit_A;
+	}
+}
+
+static void accept_sample(struct gyr_loop *lp, unsigned j, const struct gyr_can_sensor *s,
+			  uint64_t now_ns)
+{
+	struct gyr_loop_channel *c = &lp->ch[j];
+
+	if (!(fabs(s->gamma_rad) <= lp->cfg.gamma_max_rad) || !isfinite(s->tr_current_A)) {
+		lp->n.rx_bad_value++;
+		c->rejected = true;
+		return;
+	}
+	switch (gyr_can_seq_check(&c->seq, s->counter, GYR_CAN_SEQ_MOD_U8)) {
+	case GYR_CAN_SEQ_REPEAT:
+		lp->n.rx_seq_repeat++;
+		c->rejected = true;
+		return;
+	case GYR_CAN_SEQ_JUMP:
+		lp->n.rx_seq_jump++;
+		break;
+	case GYR_CAN_SEQ_FIRST:
+	case GYR_CAN_SEQ_OK:
+		break;
+	}
+	c->gamma_rad = s->gamma_rad;
+	c->tr_current_A = s->tr_current_A;
+	c->have_sample = true;
+	c->ever = true;
+	c->last_rx_ns = now_ns;
+	lp->n.rx_samples++;
+}
+
+int gyr_loop_rx(struct gyr_loop *lp, const struct gyr_can_frame *f, uint64_t now_ns)
+{
+	struct gyr_can_msg m;
+	int rc = gyr_can_decode(&lp->cfg.ids, f, &m);
+
+	lp->n.rx_frames++;
+	switch (rc) {
+	case 0:
+		break;
+	case GYR_CAN_EUNKNOWN_ID:
+		lp->n.rx_unknown_id++;
+		return rc;
+	case GYR_CAN_EBAD_LEN:
+		lp->n.rx_bad_len++;
+		break;
+	case GYR_CAN_EBAD_FORMAT:
+		lp->n.rx_bad_format++;
+		break;
+	default:
+		lp->n.rx_bad_value++;
+		break;
+	}
+	if (rc != 0) {
+		if (m.kind == GYR_CAN_SENSOR && m.channel < GYR_LOOP_CHANNELS)
+			lp->ch[m.channel].rejected = true;
+		if (m.kind == GYR_CAN_SENSOR_FD)
+			for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+				lp->ch[j].rejected = true;
+		return rc;
+	}
+	switch (m.kind) {
+	case GYR_CAN_SENSOR:
+		accept_sample(lp, m.channel, &m.u.sensor, now_ns);
+		break;
+	case GYR_CAN_SENSOR_FD:
+		for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+			accept_sample(lp, j, &m.u.sensor_fd[j], now_ns);
+		break;
+	case GYR_CAN_SYNC:
+		lp->n.rx_sync++;
+		lp->sync_counter = m.u.sync_counter;
+		lp->sync_seen = true;
+		break;
+	case GYR_CAN_UNKNOWN:
+	case GYR_CAN_COMMAND:
+	case GYR_CAN_COMMAND_FD:
+	case GYR_CAN_RATE:
+	case GYR_CAN_ACCEL:
+	case GYR_CAN_STATUS:
+		lp->n.rx_ignored++;
+		break;
+	}
+	return 0;
+}
+
+static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns,
+			struct gyr_loop_output *out)
+{
+	struct gyr_loop_channel *c = &lp->ch[j];
+	double age = c->ever ? (double)(now_ns - c->last_rx_ns) * 1e-9 : (double)INFINITY;
+	uint8_t flags = c->rejected ? GYR_CAN_CH_REJECTED : 0;
+
+	out->gamma_meas[j] = NAN;
+	out->tr_current[j] = c->tr_current_A;
+	if (c->have_sample && age <= lp->cfg.stale_after_s) {
+		if (c->dead) {
+			/* Data is back after an outage: restart from zero. */
+			gyr_observer_reset(&c->obs);
+			lp->n.observer_restarts[j]++;
+			flags |= GYR_CAN_CH_OBS_RESET;
+			c->dead = false;
+		}
+		out->gamma_meas[j] = c->gamma_rad;
+		out->current[j] = gyr_observer_step(&c->obs, c->gamma_rad, &out->obs[j]);
+	} else if (!c->dead && c->ever && age <= lp->cfg.hold_max_s) {
+		flags |= GYR_CAN_CH_STALE;
+		lp->n.stale_ticks[j]++;
+		out->current[j] = gyr_observer_predict(&c->obs, &out->obs[j]);
+	} else {
+		struct gyr_observer_out o = { 0 };
+		flags |= GYR_CAN_CH_STALE | GYR_CAN_CH_NO_DATA;
+		lp->n.dead_ticks[j]++;
+		c->dead = true;
+		out->obs[j] = o;
+		out->current[j] = 0.0;
+	}
+	if (out->obs[j].saturated) {
+		flags |= GYR_CAN_CH_SATURATED;
+		lp->n.saturated_ticks[j]++;
+	}
+	c->have_sample = false;
+	c->rejected = false;
+	out->ch_flags[j] = flags;
+}
+
+static void push(struct gyr_loop *lp, struct gyr_loop_output *out, int rc)
+{
+	if (rc >= 0) {
+		lp->n.tx_saturated_signals += (uint64_t)rc;
+		out->n_frames++;
+	}
+}
+
+void gyr_loop_step(struct gyr_loop *lp, uint64_t now_ns, struct gyr_loop_output *out)
+{
+	const struct gyr_can_ids *ids = &lp->cfg.ids;
+	struct gyr_can_command cmd[GYR_LOOP_CHANNELS];
+	struct gyr_can_vec3 rate, accel;
+	struct gyr_can_status st;
+	uint8_t ctr = (uint8_t)(lp->n.ticks & 0xFFu);
+	bool degraded = false, init = false;
+
+	out->n_frames = 0;
+	out->tick = lp->n.ticks;
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+		run_channel(lp, j, now_ns, out);
+		if (out->ch_flags[j] & GYR_CAN_CH_NO_DATA)
+			degraded = true;
+		if (!lp->ch[j].ever)
+			init = true;
+		cmd[j].stator_current_A = out->current[j];
+		cmd[j].correction_current_A = 0.0;
+		cmd[j].flags = (uint8_t)(((out->ch_flags[j] & GYR_CAN_CH_NO_DATA) ? 0
+									   : GYR_CAN_CMD_VALID) |
+					 (out->obs[j].saturated ? GYR_CAN_CMD_SATURATED : 0) |
+					 ((out->ch_flags[j] & GYR_CAN_CH_STALE)
+						  ? GYR_CAN_CMD_DEGRADED
+						  : 0));
+		cmd[j].counter = ctr;
+	}
+	/* Gyro j senses input axis j; motor j spins about axis (j+2) mod 3, so
+	 * its X3 is that axis' angular acceleration (bearing friction not yet
+	 * removed: see the compensation module). */
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+		rate.v[j] = lp->cfg.k_d[j] * out->tr_current[j] / lp->cfg.H_nom[j];
+		accel.v[(j + 2) % 3] = out->obs[j].x[2];
+	}
+	for (unsigned a = 0; a < 3; a++) {
+		out->rate[a] = rate.v[a];
+		out->accel[a] = accel.v[a];
+	}
+	rate.counter = accel.counter = (uint8_t)(ctr & 0x0Fu);
+	out->state = init ? GYR_CAN_STATE_INIT
+			  : (degraded ? GYR_CAN_STATE_DEGRADED : GYR_CAN_STATE_RUN);
+	st.state = out->state;
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+		st.ch_flags[j] = out->ch_flags[j];
+	st.overruns = lp->overruns;
+	st.rx_errors = lp->rx_errors;
+	st.counter = ctr;
+
+	if (lp->cfg.fd) {
+		push(lp, out, gyr_can_encode_command_fd(ids, cmd, &out->frames[out->n_frames]));
+	} else {
+		for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+			push(lp, out,
+			     gyr_can_encode_command(ids, j, &cmd[j], &out->frames[out->n_frames]));
+	}
+	push(lp, out, gyr_can_encode_rate(ids, &rate, &out->frames[out->n_frames]));
+	push(lp, out, gyr_can_encode_accel(ids, &accel, &out->frames[out->n_frames]));
+	push(lp, out, gyr_can_encode_status(ids, &st, &out->frames[out->n_frames]));
+	lp->sync_seen = false;
+	lp->n.ticks++;
+}
+
+unsigned gyr_loop_zero_commands(const struct gyr_loop *lp, struct gyr_can_frame *frames)
+{
+	struct gyr_can_command cmd[GYR_LOOP_CHANNELS];
+	unsigned n = 0;
+
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+		cmd[j].stator_current_A = 0.0;
+		cmd[j].correction_current_A = 0.0;
+		cmd[j].flags = 0;
+		cmd[j].counter = (uint8_t)(lp->n.ticks & 0xFFu);
+	}
+	if (lp->cfg.fd) {
+		if (gyr_can_encode_command_fd(&lp->cfg.ids, cmd, &frames[0]) >= 0)
+			n = 1;
+	} else {
+		for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+			if (gyr_can_encode_command(&lp->cfg.ids, j, &cmd[j], &frames[n]) >= 0)
+				n++;
+	}
+	return n;
+}

@@ -1,0 +1,78 @@
+/* gyr_sched.c - schedule arithmetic and histogram (see gyr_sched.h). */
+#include "gyr_sched.h"
+
+#include <string.h>
+
+void gyr_sched_start(struct gyr_sched *s, int64_t period_ns, int64_t now_ns)
+{
+	memset(s, 0, sizeof *s);
+	s->period_ns = period_ns;
+	s->next_ns = now_ns + period_ns;
+}
+
+uint64_t gyr_sched_before_sleep(struct gyr_sched *s, int64_t now_ns)
+{
+	uint64_t missed;
+
+	if (now_ns <= s->next_ns)
+		return 0;
+	missed = (uint64_t)((now_ns - s->next_ns) / s->period_ns) + 1u;
+	s->next_ns += (int64_t)missed * s->period_ns;
+	s->overruns++;
+	s->skipped += missed;
+	return missed;
+}
+
+int64_t gyr_sched_after_wake(struct gyr_sched *s, int64_t now_ns)
+{
+	int64_t late = now_ns - s->next_ns;
+
+	s->next_ns += s->period_ns;
+	s->cycles++;
+	return late;
+}
+
+void gyr_hist_reset(struct gyr_hist *h)
+{
+	memset(h, 0, sizeof *h);
+	h->min_ns = INT64_MAX;
+}
+
+void gyr_hist_add(struct gyr_hist *h, int64_t ns)
+{
+	uint64_t b;
+
+	if (ns < 0)
+		ns = 0;
+	b = (uint64_t)ns / 1000u;
+	if (b >= GYR_HIST_BINS)
+		b = GYR_HIST_BINS - 1;
+	h->bin[b]++;
+	h->count++;
+	h->sum_ns += (double)ns;
+	if (ns > h->max_ns)
+		h->max_ns = ns;
+	if (ns < h->min_ns)
+		h->min_ns = ns;
+}
+
+int64_t gyr_hist_quantile_ns(const struct gyr_hist *h, double q)
+{
+	uint64_t want, acc = 0;
+
+	if (h->count == 0)
+		return 0;
+	if (q >= 1.0)
+		return h->max_ns;
+	want = (uint64_t)(q * (double)h->count);
+	if (want < 1)
+		want = 1;
+	for (unsigned b = 0; b < GYR_HIST_BINS; b++) {
+		acc += h->bin[b];
+		if (acc >= want) {
+			int64_t edge = (int64_t)(b + 1) * 1000;
+			return edge < h->max_ns ? edge : h->max_ns;
+		}
+	}
+	return h->max_ns;
+}

@@ -1,0 +1,177 @@
+/* gyr_socketcan.c - SocketCAN CAN_RAW adapter (see gyr_socketcan.h). */
+#include "gyr_socketcan.h"
+
+#include <errno.h>
+#include <net/if.h>
+#include <poll.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/ioctl.h>
+#include <sys/socket.h>
+#include <sys/uio.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <linux/can.h>
+#include <linux/can/error.h>
+#include <linux/can/raw.h>
+
+#define MAX_FILTERS 32
+
+static int fail(int err, char *why, size_t why_len, const char *what, const char *iface)
+{
+	if (why && why_len)
+		snprintf(why, why_len, "%s %s: %s", what, iface, strerror(err));
+	return -err;
+}
+
+int gyr_socketcan_open(struct gyr_socketcan *s, const char *iface, const uint32_t *ids,
+		       unsigned n_ids, bool fd, char *why, size_t why_len)
+{
+	struct can_filter flt[MAX_FILTERS];
+	struct sockaddr_can addr;
+	can_err_mask_t err_mask = CAN_ERR_MASK;
+	int one = 1, zero = 0, err;
+
+	memset(s, 0, sizeof *s);
+	s->fd = -1;
+	if (!iface || strlen(iface) >= IFNAMSIZ || n_ids > MAX_FILTERS)
+		return fail(EINVAL, why, why_len, "bad interface name or filter count for", "CAN");
+	snprintf(s->iface, sizeof s->iface, "%s", iface);
+	s->fd = socket(PF_CAN, SOCK_RAW | SOCK_CLOEXEC, CAN_RAW);
+	if (s->fd < 0)
+		return fail(errno, why, why_len, "socket(PF_CAN) for", iface);
+	s->ifindex = (int)if_nametoindex(iface);
+	if (s->ifindex == 0) {
+		err = errno;
+		goto out_close;
+	}
+	for (unsigned i = 0; i < n_ids; i++) {
+		flt[i].can_id = ids[i];
+		flt[i].can_mask = CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG;
+	}
+	if (setsockopt(s->fd, SOL_CAN_RAW, CAN_RAW_FILTER, flt,
+		       (socklen_t)(n_ids * sizeof flt[0])) < 0 ||
+	    setsockopt(s->fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &err_mask, sizeof err_mask) < 0 ||
+	    setsockopt(s->fd, SOL_CAN_RAW, CAN_RAW_RECV_OWN_MSGS, &zero, sizeof zero) < 0 ||
+	    setsockopt(s->fd, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one) < 0 ||
+	    setsockopt(s->fd, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one) < 0) {
+		err = errno;
+		goto out_close;
+	}
+	if (fd && setsockopt(s->fd, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, &one, sizeof one) < 0) {
+		err = errno;
+		goto out_close;
+	}
+	s->fd_frames = fd;
+	memset(&addr, 0, sizeof addr);
+	addr.can_family = AF_CAN;
+	addr.can_ifindex = s->ifindex;
+	if (bind(s->fd, (struct sockaddr *)&addr, sizeof addr) < 0) {
+		err = errno;
+		goto out_close;
+	}
+	return 0;
+
+out_close:
+	close(s->fd);
+	s->fd = -1;
+	return fail(err, why, why_len, "CAN socket setup on", iface);
+}
+
+int gyr_socketcan_recv(struct gyr_socketcan *s, struct gyr_can_frame *f, int64_t *ts_ns)
+{
+	struct canfd_frame cf;
+	char ctrl[CMSG_SPACE(sizeof(struct timespec)) + CMSG_SPACE(sizeof(uint32_t))];
+	struct iovec iov = { .iov_base = &cf, .iov_len = sizeof cf };
+	struct msghdr msg = {
+		.msg_iov = &iov,
+		.msg_iovlen = 1,
+		.msg_control = ctrl,
+		.msg_controllen = sizeof ctrl,
+	};
+	struct cmsghdr *c;
+	ssize_t n;
+
+	n = recvmsg(s->fd, &msg, MSG_DONTWAIT);
+	if (n < 0)
+		return (errno == EAGAIN || errno == EWOULDBLOCK) ? 0 : -errno;
+	for (c = CMSG_FIRSTHDR(&msg); c; c = CMSG_NXTHDR(&msg, c)) {
+		if (c->cmsg_level != SOL_SOCKET)
+			continue;
+		if (c->cmsg_type == SO_TIMESTAMPNS && ts_ns) {
+			struct timespec ts;
+			memcpy(&ts, CMSG_DATA(c), sizeof ts);
+			*ts_ns = (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
+		} else if (c->cmsg_type == SO_RXQ_OVFL) {
+			memcpy(&s->rx_dropped, CMSG_DATA(c), sizeof s->rx_dropped);
+		}
+	}
+	if (n != CAN_MTU && n != CANFD_MTU)
+		return -EPROTO;
+	if (cf.can_id & CAN_ERR_FLAG) {
+		s->rx_error_frames++;
+		s->last_error_class = cf.can_id & CAN_ERR_MASK;
+		return 2;
+	}
+	f->id = cf.can_id & CAN_EFF_MASK;
+	if (cf.can_id & (CAN_EFF_FLAG | CAN_RTR_FLAG))
+		f->id |= 0x80000000u; /* never a valid 11-bit id: the codec rejects it */
+	f->fd = (n == CANFD_MTU);
+	f->len = cf.len;
+	if (f->len > (f->fd ? CANFD_MAX_DLEN : CAN_MAX_DLEN))
+		f->len = f->fd ? (uint8_t)CANFD_MAX_DLEN : (uint8_t)CAN_MAX_DLEN;
+	memcpy(f->data, cf.data, f->len);
+	memset(f->data + f->len, 0, sizeof f->data - f->len);
+	return 1;
+}
+
+int gyr_socketcan_send(struct gyr_socketcan *s, const struct gyr_can_frame *f)
+{
+	struct canfd_frame cf;
+	size_t mtu = f->fd ? CANFD_MTU : CAN_MTU;
+	ssize_t n;
+
+	if (f->len > (f->fd ? CANFD_MAX_DLEN : CAN_MAX_DLEN) || (f->fd && !s->fd_frames))
+		return -EINVAL;
+	memset(&cf, 0, sizeof cf);
+	cf.can_id = f->id & CAN_SFF_MASK;
+	cf.len = f->len;
+	if (f->fd)
+		cf.flags = CANFD_BRS;
+	memcpy(cf.data, f->data, f->len);
+	n = send(s->fd, &cf, mtu, MSG_DONTWAIT);
+	if (n < 0)
+		return -errno;
+	return n == (ssize_t)mtu ? 0 : -EIO;
+}
+
+int gyr_socketcan_wait(struct gyr_socketcan *s, int64_t timeout_ns)
+{
+	struct pollfd p = { .fd = s->fd, .events = POLLIN };
+	struct timespec ts = { .tv_sec = (time_t)(timeout_ns / 1000000000LL),
+			       .tv_nsec = (long)(timeout_ns % 1000000000LL) };
+	int rc = ppoll(&p, 1, &ts, NULL);
+
+	if (rc < 0)
+		return -errno;
+	return rc > 0 ? 1 : 0;
+}
+
+bool gyr_socketcan_link_up(struct gyr_socketcan *s)
+{
+	struct ifreq ifr;
+
+	memset(&ifr, 0, sizeof ifr);
+	memcpy(ifr.ifr_name, s->iface, sizeof ifr.ifr_name - 1);
+	if (ioctl(s->fd, SIOCGIFFLAGS, &ifr) < 0)
+		return false;
+	return (ifr.ifr_flags & IFF_UP) && (ifr.ifr_flags & IFF_RUNNING);
+}
+
+void gyr_socketcan_close(struct gyr_socketcan *s)
+{
+	if (s->fd >= 0)
+		close(s->fd);
+	s->fd = -1;
+}

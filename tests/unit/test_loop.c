@@ -1,0 +1,254 @@
+/*
+ * test_loop.c - the gyrod cycle without a bus: frames in, frames out.
+ * The closed loop through the codec (plant -> SENSOR frames -> gyr_loop ->
+ * COMMAND frames -> plant) must reproduce the offline sampled-data run of
+ * gyr_sim_paper up to the codec's quantisation; faults must be counted and
+ * answered with the documented behaviour.
+ */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "gyr_loop.h"
+#include "gyr_plant.h"
+#include "gyr_sched.h"
+#include "gyr_sim.h"
+
+#define MS 1000000ull
+
+static struct gyr_loop lp;
+static struct gyr_loop_output out;
+
+static void init_loop(void)
+{
+	struct gyr_loop_config cfg;
+	char why[200];
+
+	gyr_loop_config_default(&cfg);
+	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
+}
+
+static void send_sensor(unsigned ch, double gamma, uint8_t ctr, uint64_t now)
+{
+	struct gyr_can_sensor s = { .tr_current_A = 0.0, .gamma_rad = gamma, .counter = ctr };
+	struct gyr_can_frame f;
+
+	assert_true(gyr_can_encode_sensor(NULL, ch, &s, &f) >= 0);
+	assert_int_equal(gyr_loop_rx(&lp, &f, now), 0);
+}
+
+static double command_of(unsigned ch)
+{
+	struct gyr_can_msg m;
+
+	for (unsigned i = 0; i < out.n_frames; i++) {
+		if (gyr_can_decode(NULL, &out.frames[i], &m) == 0 && m.kind == GYR_CAN_COMMAND &&
+		    m.channel == ch)
+			return m.u.command.stator_current_A;
+	}
+	fail_msg("no command frame for channel %u", ch);
+	return NAN;
+}
+
+static uint8_t status_flags(unsigned ch)
+{
+	struct gyr_can_msg m;
+
+	for (unsigned i = 0; i < out.n_frames; i++)
+		if (gyr_can_decode(NULL, &out.frames[i], &m) == 0 && m.kind == GYR_CAN_STATUS)
+			return m.u.status.ch_flags[ch];
+	fail_msg("no status frame");
+	return 0;
+}
+
+/* Closed loop through the codec at 1 kHz against gyr_sim_paper --rate 1000.
+ * Bound: gamma is carried with a 1e-7 rad LSB (error <= 5e-8 rad) and the
+ * command with 1e-6 A (<= 5e-7 A, a torque of 5e-7 cN cm against M = 0.12);
+ * propagated through the stable loop these stay below 1e-6 rad, i.e. 2.5e-4
+ * of the 4.3e-3 rad peak. */
+struct ref {
+	double gamma[1001];
+	size_t n;
+};
+
+static void ref_row(void *ctx, const struct gyr_sim_row *r)
+{
+	struct ref *ref = ctx;
+	if (ref->n < 1001)
+		ref->gamma[ref->n++] = r->gamma;
+}
+
+static void test_closed_loop_through_codec_matches_offline(void **state)
+{
+	static struct ref ref;
+	struct gyr_sim_config sc;
+	struct gyr_sim_summary sum;
+	struct gyr_motor_params p = { GYR_MOTOR_PAPER_J, GYR_MOTOR_PAPER_N, GYR_MOTOR_PAPER_M,
+				      GYR_MOTOR_PAPER_CHI };
+	double x[3][2] = { { 0 } }, maxdiff = 0.0, peak = 0.0;
+
+	(void)state;
+	gyr_sim_config_default(&sc);
+	sc.rate_hz = 1000.0;
+	ref.n = 0;
+	assert_int_equal(gyr_sim_paper(&sc, ref_row, &ref, &sum, NULL, 0), GYR_OK);
+	assert_int_equal((int)ref.n, 1001);
+	init_loop();
+	for (unsigned k = 0; k <= 1000; k++) {
+		uint64_t now = (uint64_t)k * MS;
+		for (unsigned j = 0; j < 3; j++)
+			send_sensor(j, x[j][0], (uint8_t)k, now);
+		gyr_loop_step(&lp, now, &out);
+		for (unsigned j = 0; j < 3; j++) {
+			double d = fabs(x[j][0] - ref.gamma[k]);
+			maxdiff = fmax(maxdiff, d);
+			peak = fmax(peak, fabs(x[j][0]));
+		}
+		for (unsigned j = 0; j < 3; j++)
+			gyr_plant_motor_step_rk4(&p, x[j], GYR_MOTOR_PAPER_STEP_M, command_of(j), 1e-3,
+						 sc.substeps);
+	}
+	assert_true(peak > 4e-3);
+	assert_true(maxdiff > 0.0);  /* quantisation is there ... */
+	assert_true(maxdiff < 1e-6); /* ... and bounded */
+	assert_int_equal((int)lp.n.rx_samples, 3 * 1001);
+	assert_int_equal((int)lp.n.stale_ticks[0], 0);
+	/* X3 of motor 0 is the acceleration about zeta (its spin axis) */
+	assert_true(fabs(out.accel[2] - 4.0) < 1e-3);
+	assert_true(fabs(out.accel[0] - 4.0) < 1e-3 && fabs(out.accel[1] - 4.0) < 1e-3);
+}
+
+static void test_stale_predict_then_zero_then_recover(void **state)
+{
+	uint64_t t = 0;
+	unsigned k;
+
+	(void)state;
+	init_loop();
+	for (k = 0; k < 50; k++, t += MS) {
+		for (unsigned j = 0; j < 3; j++)
+			send_sensor(j, 0.004, (uint8_t)k, t);
+		gyr_loop_step(&lp, t, &out);
+	}
+	assert_int_equal(out.state, GYR_CAN_STATE_RUN);
+	assert_true(fabs(command_of(0)) > 0.01);
+	/* channel 0 goes silent: predicting for up to 20 ms */
+	for (unsigned q = 0; q < 5; q++, t += MS) {
+		for (unsigned j = 1; j < 3; j++)
+			send_sensor(j, 0.004, (uint8_t)(k + q), t);
+		gyr_loop_step(&lp, t, &out);
+	}
+	assert_true(status_flags(0) & GYR_CAN_CH_STALE);
+	assert_false(status_flags(0) & GYR_CAN_CH_NO_DATA);
+	assert_true(fabs(command_of(0)) > 0.0); /* still commanding from the model */
+	assert_int_equal((int)lp.n.stale_ticks[0], 5);
+	for (unsigned q = 0; q < 30; q++, t += MS)
+		gyr_loop_step(&lp, t, &out);
+	assert_true(status_flags(0) & GYR_CAN_CH_NO_DATA);
+	assert_int_equal(out.state, GYR_CAN_STATE_DEGRADED);
+	assert_false(fabs(command_of(0)) > 0.0); /* zero current */
+	assert_true(lp.n.dead_ticks[0] > 0);
+	/* data returns: the observer restarts and the channel recovers */
+	send_sensor(0, 0.004, 200, t);
+	send_sensor(1, 0.004, 201, t);
+	send_sensor(2, 0.004, 202, t);
+	gyr_loop_step(&lp, t, &out);
+	assert_true(status_flags(0) & GYR_CAN_CH_OBS_RESET);
+	assert_int_equal((int)lp.n.observer_restarts[0], 1);
+	assert_int_equal(out.state, GYR_CAN_STATE_RUN);
+}
+
+static void test_rejections_are_counted(void **state)
+{
+	struct gyr_can_frame f;
+	struct gyr_can_sensor s = { 0.01, 0.001, 7 };
+
+	(void)state;
+	init_loop();
+	send_sensor(0, 0.001, 7, 0);
+	/* same counter again: rejected */
+	assert_true(gyr_can_encode_sensor(NULL, 0, &s, &f) >= 0);
+	assert_int_equal(gyr_loop_rx(&lp, &f, 0), 0);
+	assert_int_equal((int)lp.n.rx_seq_repeat, 1);
+	/* a jump: counted, used */
+	s.counter = 20;
+	s.gamma_rad = 0.002;
+	gyr_can_encode_sensor(NULL, 0, &s, &f);
+	gyr_loop_rx(&lp, &f, 0);
+	assert_int_equal((int)lp.n.rx_seq_jump, 1);
+	assert_true(fabs(lp.ch[0].gamma_rad - 0.002) < 1e-9);
+	/* wrong length */
+	f.len = 7;
+	assert_int_equal(gyr_loop_rx(&lp, &f, 0), GYR_CAN_EBAD_LEN);
+	assert_int_equal((int)lp.n.rx_bad_len, 1);
+	/* unknown id */
+	f.id = 0x555;
+	f.len = 8;
+	assert_int_equal(gyr_loop_rx(&lp, &f, 0), GYR_CAN_EUNKNOWN_ID);
+	assert_int_equal((int)lp.n.rx_unknown_id, 1);
+	/* implausible gamma (codec range 0.84 rad, plausibility 0.5 rad) */
+	s.counter = 21;
+	s.gamma_rad = 0.7;
+	gyr_can_encode_sensor(NULL, 0, &s, &f);
+	gyr_loop_rx(&lp, &f, 0);
+	assert_int_equal((int)lp.n.rx_bad_value, 1);
+	assert_true(fabs(lp.ch[0].gamma_rad - 0.002) < 1e-9); /* not taken */
+	gyr_loop_step(&lp, 0, &out);
+	assert_true(status_flags(0) & GYR_CAN_CH_REJECTED);
+	assert_int_equal((int)lp.n.rx_frames, 6);
+}
+
+static void test_saturation_flagged(void **state)
+{
+	(void)state;
+	init_loop();
+	for (unsigned k = 0; k < 20; k++) {
+		for (unsigned j = 0; j < 3; j++)
+			send_sensor(j, 0.3, (uint8_t)k, k * MS);
+		gyr_loop_step(&lp, k * MS, &out);
+	}
+	assert_true(fabs(fabs(command_of(1)) - 1.0) < 1e-6); /* the 1 A default limit */
+	assert_true(status_flags(1) & GYR_CAN_CH_SATURATED);
+	assert_true(lp.n.saturated_ticks[1] > 0);
+}
+
+static void test_schedule_skips_never_bursts(void **state)
+{
+	struct gyr_sched s;
+	struct gyr_hist *h = test_malloc(sizeof *h);
+
+	(void)state;
+	gyr_sched_start(&s, 1000, 0); /* next = 1000 */
+	assert_int_equal((int)gyr_sched_before_sleep(&s, 500), 0);
+	assert_int_equal((int)gyr_sched_after_wake(&s, 1003), 3); /* 3 ns late; next 2000 */
+	/* the work ran until 4500: deadlines 2000, 3000, 4000 are gone */
+	assert_int_equal((int)gyr_sched_before_sleep(&s, 4500), 3);
+	assert_int_equal((int)s.next_ns, 5000);
+	assert_int_equal((int)s.overruns, 1);
+	assert_int_equal((int)s.skipped, 3);
+
+	gyr_hist_reset(h);
+	for (int i = 1; i <= 1000; i++)
+		gyr_hist_add(h, i * 1000 - 500); /* 0.5 us .. 999.5 us */
+	assert_int_equal((int)gyr_hist_quantile_ns(h, 0.5), 500000);
+	assert_int_equal((int)gyr_hist_quantile_ns(h, 0.99), 990000);
+	assert_int_equal((int)gyr_hist_quantile_ns(h, 1.0), 999500);
+	test_free(h);
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test(test_closed_loop_through_codec_matches_offline),
+		cmocka_unit_test(test_stale_predict_then_zero_then_recover),
+		cmocka_unit_test(test_rejections_are_counted),
+		cmocka_unit_test(test_saturation_flagged),
+		cmocka_unit_test(test_schedule_skips_never_bursts),
+	};
+	return cmocka_run_group_tests(tests, NULL, NULL);
+}
