@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Install what gyrod needs to build, test and run its demo on Debian 12.
+# Run as root (or through sudo).  Idempotent; safe to run again.
+set -euo pipefail
+export DEBIAN_FRONTEND=noninteractive
+
+pkgs=(
+	build-essential pkg-config            # the C toolchain
+	libcmocka-dev                         # unit tests
+	liblcm-dev liblcm-bin liblcm-java     # LCM: C library, lcm-gen/lcm-logger, lcm.jar
+	libglib2.0-dev                        # lcm.pc requires glib-2.0
+	libjchart2d-java default-jdk-headless # lcm-spy's charts; javac for the types jar
+	can-utils iproute2                    # candump/cansend, ip link add ... type vcan
+	qemu-system-x86 busybox-static kmod cpio   # the vcan guest (scripts/vcan-run.sh)
+	gnuplot-nox                           # plots
+	python3 python3-pip                   # the DBC cross-check (cantools, from PyPI)
+)
+
+if [ "$(id -u)" -ne 0 ]; then
+	echo "install-deps: run as root (sudo $0)" >&2
+	exit 1
+fi
+missing=()
+for p in "${pkgs[@]}"; do
+	dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing+=("$p")
+done
+if [ "${#missing[@]}" -gt 0 ]; then
+	apt-get update -q
+	apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
+if ! python3 -c 'import cantools' 2>/dev/null; then
+	python3 -m pip install -q cantools 2>/dev/null ||
+		python3 -m pip install -q --break-system-packages cantools
+fi
+echo "install-deps: ok"
