@@ -64,6 +64,7 @@ $(BUILD)/tests/%: $(BUILD)/obj/tests/unit/%.o $(CORE_LIB)
 
 unit: $(UNIT_BIN) $(PROGS)
 	@scripts/run-unit-tests.sh $(UNIT_BIN)
+	@python3 tests/unit/test_can_dbc.py
 
 vcan-test: all
 	@scripts/vcan-run.sh -- tests/vcan/run-all.sh $(BUILD)
@@ -75,5 +76,8 @@ demo: all
 
 clean:
 	rm -rf $(BUILD) $(OUT)
+
+include mk/lcm.mk
+$(LCM_PROGS): LDLIBS += -pthread
 
 -include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)

@@ -1,0 +1,154 @@
+/*
+ * gyr_lcm.h - LCM publisher of gyrod (adapter, docs/lcm.md).
+ *
+ * The real-time thread must not call lcm_publish() (it takes a mutex and
+ * may block in sendmsg) nor the generated gyrod_*_t_publish() (which also
+ * mallocs).  Instead it encodes each message with the generated
+ * gyrod_*_t_encode() into a stack buffer and pushes the bytes into a
+ * lock-free SPSC ring (gyr_ring.h); a normal-priority thread started here
+ * pops them and calls lcm_publish().  The push side never blocks, never
+ * allocates and never makes a system call; a full ring drops the message and
+ * counts it per channel.
+ *
+ * Threads: gyr_lcm_pub_start/stop from a control thread; the gyr_lcm_pub_*
+ * push functions from ONE producer thread (the real-time loop) between
+ * start and stop; gyr_lcm_pub_stats/fill_health/summary from any thread.
+ */
+#ifndef GYR_LCM_H
+#define GYR_LCM_H
+
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdbool.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#include <lcm/lcm.h>
+
+#include "gyr_ring.h"
+#include "lcmtypes/gyrod_command_t.h"
+#include "lcmtypes/gyrod_health_t.h"
+#include "lcmtypes/gyrod_observer_t.h"
+#include "lcmtypes/gyrod_rate_t.h"
+#include "lcmtypes/gyrod_raw_t.h"
+#include "lcmtypes/gyrod_timing_t.h"
+#include "lcmtypes/gyrod_truth_t.h"
+
+/* Default provider: UDP multicast, ttl=0 = this host only.  ttl=1 reaches
+ * hosts on the local network (a ground station); see docs/lcm.md. */
+#define GYR_LCM_URL_DEFAULT "udpm://239.255.76.67:7667?ttl=0"
+
+/* Channel names. */
+#define GYR_LCM_CH_RAW      "GYROD_RAW"
+#define GYR_LCM_CH_OBSERVER "GYROD_OBSERVER"
+#define GYR_LCM_CH_COMMAND  "GYROD_COMMAND"
+#define GYR_LCM_CH_RATE     "GYROD_RATE"
+#define GYR_LCM_CH_TIMING   "GYROD_TIMING"
+#define GYR_LCM_CH_HEALTH   "GYROD_HEALTH"
+#define GYR_LCM_CH_TRUTH    "GYROSIM_TRUTH"
+
+/* Channel index: ring channel id and index of the health_t lcm_* arrays. */
+enum gyr_lcm_chan {
+	GYR_LCM_RAW = 0,     /* gyrod_raw_t */
+	GYR_LCM_OBSERVER,    /* gyrod_observer_t */
+	GYR_LCM_COMMAND,     /* gyrod_command_t */
+	GYR_LCM_RATE,        /* gyrod_rate_t */
+	GYR_LCM_TIMING,      /* gyrod_timing_t */
+	GYR_LCM_HEALTH,      /* gyrod_health_t */
+	GYR_LCM_TRUTH,       /* gyrod_truth_t (gyrosim) */
+	GYR_LCM_NCHAN
+};
+
+#define GYR_LCM_SLOT_BYTES     512u     /* largest encoded message */
+#define GYR_LCM_SLOTS_DEFAULT  2048u    /* ~0.3 s of 6 messages per 1 ms tick */
+#define GYR_LCM_DRAIN_SLEEP_NS 200000L  /* drainer's nap when the ring is empty */
+
+/* Encoder and encoded-size functions of one message type, with the
+ * signatures of the generated ones but taking the message as const void *
+ * (gyr_lcm.c wraps each generated gyrod_*_t pair; calling the generated
+ * functions through a cast pointer would be undefined behaviour). */
+typedef int (*gyr_lcm_encode_fn)(void *buf, int offset, int maxlen, const void *msg);
+typedef int (*gyr_lcm_size_fn)(const void *msg);
+
+struct gyr_lcm_stats {
+	uint64_t pushed;         /* queued in the ring */
+	uint64_t published;      /* handed to lcm_publish, which returned 0 */
+	uint64_t dropped;        /* ring full: dropped by the real-time side */
+	uint64_t rejected;       /* not queued: encode failed / larger than a slot */
+	uint64_t publish_errors; /* lcm_publish failed (the message is lost) */
+};
+
+/* Treat as opaque. */
+struct gyr_lcm_pub {
+	struct gyr_ring ring;
+	lcm_t *lcm;
+	void *storage;
+	unsigned slots;
+	pthread_t thread;
+	bool started;
+	atomic_bool stop;
+	atomic_uint_least64_t rejected[GYR_LCM_NCHAN];       /* producer */
+	atomic_uint_least64_t published[GYR_LCM_NCHAN];      /* drainer */
+	atomic_uint_least64_t publish_errors[GYR_LCM_NCHAN]; /* drainer */
+};
+
+/* Create the lcm_t for url (NULL: GYR_LCM_URL_DEFAULT), allocate and
+ * pre-fault the ring storage for `slots` slots (0: GYR_LCM_SLOTS_DEFAULT;
+ * else a power of two >= 2) of GYR_LCM_SLOT_BYTES, check every message type
+ * fits a slot, and start the drainer thread (SCHED_OTHER, explicitly, even
+ * if the caller runs SCHED_FIFO; all signals blocked; it inherits the
+ * caller's CPU affinity, so start it before pinning the real-time thread).
+ * Nothing is allocated after this.  0, or -EINVAL (bad argument), -ENOMEM,
+ * -EMSGSIZE (a type is larger than a slot), -EIO (lcm_create failed), or
+ * -errno of pthread_create; on error nothing is left allocated. */
+int gyr_lcm_pub_start(struct gyr_lcm_pub *pub, const char *url, unsigned slots);
+
+/* Stop: the drainer publishes what is still in the ring, exits and is
+ * joined; the lcm_t is destroyed and the storage freed.  The producer must
+ * have stopped pushing.  Counters stay readable.  0, or -EINVAL (not
+ * started). */
+int gyr_lcm_pub_stop(struct gyr_lcm_pub *pub);
+
+/* Real-time side, generic: encode msg with enc into a stack buffer (after
+ * checking size(msg) <= GYR_LCM_SLOT_BYTES if size is not NULL) and queue
+ * it on channel chan.  Never blocks, no allocation, no system call.
+ *   0          queued
+ *   -ENOSPC    ring full: dropped (stats.dropped)
+ *   -EMSGSIZE  too large or encode failed (stats.rejected)
+ *   -EINVAL    pub not started, chan >= GYR_LCM_NCHAN, msg or enc NULL
+ *              (counted in stats.rejected when chan is valid) */
+int gyr_lcm_pub_push(struct gyr_lcm_pub *pub, unsigned chan, const void *msg,
+		     gyr_lcm_encode_fn enc, gyr_lcm_size_fn size);
+
+/* Real-time side, one per type (gyr_lcm_pub_push on the type's channel). */
+int gyr_lcm_pub_raw(struct gyr_lcm_pub *pub, const gyrod_raw_t *msg);
+int gyr_lcm_pub_observer(struct gyr_lcm_pub *pub, const gyrod_observer_t *msg);
+int gyr_lcm_pub_command(struct gyr_lcm_pub *pub, const gyrod_command_t *msg);
+int gyr_lcm_pub_rate(struct gyr_lcm_pub *pub, const gyrod_rate_t *msg);
+int gyr_lcm_pub_timing(struct gyr_lcm_pub *pub, const gyrod_timing_t *msg);
+int gyr_lcm_pub_health(struct gyr_lcm_pub *pub, const gyrod_health_t *msg);
+int gyr_lcm_pub_truth(struct gyr_lcm_pub *pub, const gyrod_truth_t *msg);
+
+/* Counters of channel chan (all zero for chan out of range or pub NULL). */
+void gyr_lcm_pub_stats(const struct gyr_lcm_pub *pub, unsigned chan, struct gyr_lcm_stats *out);
+
+/* Fill h->lcm_published, lcm_dropped and lcm_errors (= rejected +
+ * publish_errors) for every channel; the other fields are untouched. */
+void gyr_lcm_pub_fill_health(const struct gyr_lcm_pub *pub, gyrod_health_t *h);
+
+/* Print a per-channel table of the counters and the ring's high water mark
+ * (e.g. at exit, after gyr_lcm_pub_stop). */
+void gyr_lcm_pub_summary(const struct gyr_lcm_pub *pub, FILE *f);
+
+/* The lcm_t (e.g. to subscribe in-process on memq://), NULL if not started.
+ * Do not publish on it from the real-time thread. */
+lcm_t *gyr_lcm_pub_lcm(struct gyr_lcm_pub *pub);
+
+/* Channel name of chan (GYR_LCM_CH_*), or NULL. */
+const char *gyr_lcm_channel_name(unsigned chan);
+
+/* CLOCK_REALTIME in microseconds (the utime of every message; vDSO, no
+ * system call on the usual clock sources). */
+int64_t gyr_lcm_utime_now(void);
+
+#endif

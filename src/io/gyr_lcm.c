@@ -1,0 +1,378 @@
+/*
+ * gyr_lcm.c - LCM publisher: real-time side encodes into the SPSC ring, a
+ * normal-priority drainer thread publishes (see gyr_lcm.h, docs/lcm.md).
+ */
+#include "gyr_lcm.h"
+
+#include <errno.h>
+#include <inttypes.h>
+#include <sched.h>
+#include <signal.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+_Static_assert(GYR_LCM_NCHAN <= GYR_RING_MAX_CHAN, "LCM channels must fit ring ids");
+_Static_assert(GYR_LCM_NCHAN == GYROD_HEALTH_T_LCM_CHANNELS,
+	       "health_t.lcm LCM_CHANNELS must equal GYR_LCM_NCHAN");
+_Static_assert(sizeof(((gyrod_health_t *)0)->lcm_dropped) ==
+		       GYR_LCM_NCHAN * sizeof(int64_t),
+	       "health_t.lcm lcm_* arrays must have GYR_LCM_NCHAN entries");
+
+/* ---- per-type encoder adapters (const void * -> the generated type) ---- */
+
+#define GYR_LCM_ADAPT(T)                                                   \
+	static int enc_##T(void *buf, int offset, int maxlen, const void *msg) \
+	{                                                                      \
+		return T##_encode(buf, offset, maxlen, (const T *)msg);        \
+	}                                                                      \
+	static int size_##T(const void *msg)                                   \
+	{                                                                      \
+		return T##_encoded_size((const T *)msg);                       \
+	}
+
+GYR_LCM_ADAPT(gyrod_raw_t)
+GYR_LCM_ADAPT(gyrod_observer_t)
+GYR_LCM_ADAPT(gyrod_command_t)
+GYR_LCM_ADAPT(gyrod_rate_t)
+GYR_LCM_ADAPT(gyrod_timing_t)
+GYR_LCM_ADAPT(gyrod_health_t)
+GYR_LCM_ADAPT(gyrod_truth_t)
+
+struct chan_desc {
+	const char *name;
+	gyr_lcm_encode_fn enc;
+	gyr_lcm_size_fn size;
+};
+
+static const struct chan_desc chans[GYR_LCM_NCHAN] = {
+	[GYR_LCM_RAW]      = { GYR_LCM_CH_RAW,      enc_gyrod_raw_t,      size_gyrod_raw_t },
+	[GYR_LCM_OBSERVER] = { GYR_LCM_CH_OBSERVER, enc_gyrod_observer_t, size_gyrod_observer_t },
+	[GYR_LCM_COMMAND]  = { GYR_LCM_CH_COMMAND,  enc_gyrod_command_t,  size_gyrod_command_t },
+	[GYR_LCM_RATE]     = { GYR_LCM_CH_RATE,     enc_gyrod_rate_t,     size_gyrod_rate_t },
+	[GYR_LCM_TIMING]   = { GYR_LCM_CH_TIMING,   enc_gyrod_timing_t,   size_gyrod_timing_t },
+	[GYR_LCM_HEALTH]   = { GYR_LCM_CH_HEALTH,   enc_gyrod_health_t,   size_gyrod_health_t },
+	[GYR_LCM_TRUTH]    = { GYR_LCM_CH_TRUTH,    enc_gyrod_truth_t,    size_gyrod_truth_t },
+};
+
+const char *gyr_lcm_channel_name(unsigned chan)
+{
+	return chan < GYR_LCM_NCHAN ? chans[chan].name : NULL;
+}
+
+int64_t gyr_lcm_utime_now(void)
+{
+	struct timespec ts;
+	clock_gettime(CLOCK_REALTIME, &ts);
+	return (int64_t)ts.tv_sec * 1000000 + (int64_t)(ts.tv_nsec / 1000);
+}
+
+/* Single-writer counter (see gyr_ring.c). */
+static void count_one(atomic_uint_least64_t *c)
+{
+	uint_least64_t v = atomic_load_explicit(c, memory_order_relaxed);
+	atomic_store_explicit(c, v + 1u, memory_order_relaxed);
+}
+
+static uint64_t counter(const atomic_uint_least64_t *c)
+{
+	return (uint64_t)atomic_load_explicit(c, memory_order_relaxed);
+}
+
+/* ---- real-time side ---- */
+
+int gyr_lcm_pub_push(struct gyr_lcm_pub *pub, unsigned chan, const void *msg,
+		     gyr_lcm_encode_fn enc, gyr_lcm_size_fn size)
+{
+	unsigned char buf[GYR_LCM_SLOT_BYTES];
+
+	if (!pub || chan >= GYR_LCM_NCHAN)
+		return -EINVAL;
+	if (!pub->started || !msg || !enc) {
+		count_one(&pub->rejected[chan]);
+		return -EINVAL;
+	}
+	if (size) {
+		int need = size(msg);
+		if (need < 0 || need > (int)sizeof(buf)) {
+			count_one(&pub->rejected[chan]);
+			return -EMSGSIZE;
+		}
+	}
+	int n = enc(buf, 0, (int)sizeof(buf), msg);
+	if (n < 0) {
+		count_one(&pub->rejected[chan]);
+		return -EMSGSIZE;
+	}
+	/* -ENOSPC is counted by the ring (gyr_ring_drops) */
+	return gyr_ring_push(&pub->ring, chan, buf, (size_t)n);
+}
+
+int gyr_lcm_pub_raw(struct gyr_lcm_pub *pub, const gyrod_raw_t *msg)
+{
+	return gyr_lcm_pub_push(pub, GYR_LCM_RAW, msg, enc_gyrod_raw_t, size_gyrod_raw_t);
+}
+
+int gyr_lcm_pub_observer(struct gyr_lcm_pub *pub, const gyrod_observer_t *msg)
+{
+	return gyr_lcm_pub_push(pub, GYR_LCM_OBSERVER, msg, enc_gyrod_observer_t,
+				size_gyrod_observer_t);
+}
+
+int gyr_lcm_pub_command(struct gyr_lcm_pub *pub, const gyrod_command_t *msg)
+{
+	return gyr_lcm_pub_push(pub, GYR_LCM_COMMAND, msg, enc_gyrod_command_t,
+				size_gyrod_command_t);
+}
+
+int gyr_lcm_pub_rate(struct gyr_lcm_pub *pub, const gyrod_rate_t *msg)
+{
+	return gyr_lcm_pub_push(pub, GYR_LCM_RATE, msg, enc_gyrod_rate_t, size_gyrod_rate_t);
+}
+
+int gyr_lcm_pub_timing(struct gyr_lcm_pub *pub, const gyrod_timing_t *msg)
+{
+	return gyr_lcm_pub_push(pub, GYR_LCM_TIMING, msg, enc_gyrod_timing_t,
+				size_gyrod_timing_t);
+}
+
+int gyr_lcm_pub_health(struct gyr_lcm_pub *pub, const gyrod_health_t *msg)
+{
+	return gyr_lcm_pub_push(pub, GYR_LCM_HEALTH, msg, enc_gyrod_health_t,
+				size_gyrod_health_t);
+}
+
+int gyr_lcm_pub_truth(struct gyr_lcm_pub *pub, const gyrod_truth_t *msg)
+{
+	return gyr_lcm_pub_push(pub, GYR_LCM_TRUTH, msg, enc_gyrod_truth_t, size_gyrod_truth_t);
+}
+
+/* ---- drainer thread ---- */
+
+static void publish_one(struct gyr_lcm_pub *pub, unsigned chan, const void *buf, size_t len)
+{
+	if (chan >= GYR_LCM_NCHAN)
+		return; /* cannot happen: push checks chan */
+	if (lcm_publish(pub->lcm, chans[chan].name, buf, (unsigned)len) == 0)
+		count_one(&pub->published[chan]);
+	else
+		count_one(&pub->publish_errors[chan]);
+}
+
+static void *drain_main(void *arg)
+{
+	struct gyr_lcm_pub *pub = arg;
+	unsigned char buf[GYR_LCM_SLOT_BYTES];
+	const struct timespec nap = { 0, GYR_LCM_DRAIN_SLEEP_NS };
+
+	for (;;) {
+		/* read stop BEFORE draining: everything pushed before stop was
+		 * requested is then seen by the drain below */
+		bool stopping = atomic_load_explicit(&pub->stop, memory_order_acquire);
+		unsigned n = 0;
+		unsigned chan;
+		size_t len;
+
+		/* cap = slot size, so pop never returns -EMSGSIZE */
+		while (gyr_ring_pop(&pub->ring, &chan, buf, sizeof(buf), &len) == 1) {
+			publish_one(pub, chan, buf, len);
+			n++;
+		}
+		if (n == 0) {
+			if (stopping)
+				break;
+			clock_nanosleep(CLOCK_MONOTONIC, 0, &nap, NULL);
+		}
+	}
+	return NULL;
+}
+
+/* ---- start / stop ---- */
+
+/* Encode a zeroed message of every type: checks each fits a slot, and makes
+ * the generated code compute its lazily cached type hash here, on one
+ * thread, rather than first on the real-time path. */
+static int check_types(void)
+{
+	union {
+		gyrod_raw_t raw;
+		gyrod_observer_t observer;
+		gyrod_command_t command;
+		gyrod_rate_t rate;
+		gyrod_timing_t timing;
+		gyrod_health_t health;
+		gyrod_truth_t truth;
+	} zero;
+	unsigned char buf[GYR_LCM_SLOT_BYTES];
+
+	for (unsigned c = 0; c < GYR_LCM_NCHAN; c++) {
+		memset(&zero, 0, sizeof(zero));
+		int need = chans[c].size(&zero);
+		if (need < 0 || need > (int)sizeof(buf))
+			return -EMSGSIZE;
+		if (chans[c].enc(buf, 0, (int)sizeof(buf), &zero) != need)
+			return -EMSGSIZE;
+	}
+	return 0;
+}
+
+static int start_thread(struct gyr_lcm_pub *pub)
+{
+	pthread_attr_t attr;
+	struct sched_param sp;
+	sigset_t all, old;
+	int rc;
+
+	rc = pthread_attr_init(&attr);
+	if (rc)
+		return -rc;
+	memset(&sp, 0, sizeof(sp));
+	sp.sched_priority = 0;
+	rc = pthread_attr_setinheritsched(&attr, PTHREAD_EXPLICIT_SCHED);
+	if (!rc)
+		rc = pthread_attr_setschedpolicy(&attr, SCHED_OTHER);
+	if (!rc)
+		rc = pthread_attr_setschedparam(&attr, &sp);
+	if (rc) {
+		pthread_attr_destroy(&attr);
+		return -rc;
+	}
+	/* the new thread starts with every signal blocked: signals go to the
+	 * daemon's own threads */
+	sigfillset(&all);
+	pthread_sigmask(SIG_SETMASK, &all, &old);
+	rc = pthread_create(&pub->thread, &attr, drain_main, pub);
+	pthread_sigmask(SIG_SETMASK, &old, NULL);
+	pthread_attr_destroy(&attr);
+	if (rc)
+		return -rc;
+	pthread_setname_np(pub->thread, "gyrod-lcm");
+	return 0;
+}
+
+int gyr_lcm_pub_start(struct gyr_lcm_pub *pub, const char *url, unsigned slots)
+{
+	int rc;
+
+	if (!pub)
+		return -EINVAL;
+	memset(pub, 0, sizeof(*pub));
+	atomic_init(&pub->stop, false);
+	for (unsigned c = 0; c < GYR_LCM_NCHAN; c++) {
+		atomic_init(&pub->rejected[c], 0u);
+		atomic_init(&pub->published[c], 0u);
+		atomic_init(&pub->publish_errors[c], 0u);
+	}
+	if (slots == 0u)
+		slots = GYR_LCM_SLOTS_DEFAULT;
+	if (slots < 2u || (slots & (slots - 1u)) != 0u || slots > (1u << 24))
+		return -EINVAL;
+	rc = check_types();
+	if (rc)
+		return rc;
+
+	size_t bytes = GYR_RING_STORAGE_BYTES(slots, GYR_LCM_SLOT_BYTES);
+	pub->storage = malloc(bytes);
+	if (!pub->storage)
+		return -ENOMEM;
+	memset(pub->storage, 0, bytes); /* fault every page in now */
+	rc = gyr_ring_init(&pub->ring, pub->storage, slots, GYR_LCM_SLOT_BYTES);
+	if (rc)
+		goto fail;
+	pub->slots = slots;
+
+	pub->lcm = lcm_create(url ? url : GYR_LCM_URL_DEFAULT);
+	if (!pub->lcm) {
+		rc = -EIO;
+		goto fail;
+	}
+	/* started before the thread: the drainer never reads it, the producer
+	 * may push as soon as start returns */
+	pub->started = true;
+	rc = start_thread(pub);
+	if (rc) {
+		pub->started = false;
+		lcm_destroy(pub->lcm);
+		pub->lcm = NULL;
+		goto fail;
+	}
+	return 0;
+
+fail:
+	free(pub->storage);
+	pub->storage = NULL;
+	pub->ring.storage = NULL;
+	return rc;
+}
+
+int gyr_lcm_pub_stop(struct gyr_lcm_pub *pub)
+{
+	if (!pub || !pub->started)
+		return -EINVAL;
+	atomic_store_explicit(&pub->stop, true, memory_order_release);
+	pthread_join(pub->thread, NULL);
+	pub->started = false;
+	lcm_destroy(pub->lcm);
+	pub->lcm = NULL;
+	free(pub->storage);
+	pub->storage = NULL;
+	pub->ring.storage = NULL;
+	return 0;
+}
+
+lcm_t *gyr_lcm_pub_lcm(struct gyr_lcm_pub *pub)
+{
+	return (pub && pub->started) ? pub->lcm : NULL;
+}
+
+/* ---- counters ---- */
+
+void gyr_lcm_pub_stats(const struct gyr_lcm_pub *pub, unsigned chan, struct gyr_lcm_stats *out)
+{
+	if (!out)
+		return;
+	memset(out, 0, sizeof(*out));
+	if (!pub || chan >= GYR_LCM_NCHAN)
+		return;
+	out->pushed = gyr_ring_pushed(&pub->ring, chan);
+	out->published = counter(&pub->published[chan]);
+	out->dropped = gyr_ring_drops(&pub->ring, chan);
+	out->rejected = counter(&pub->rejected[chan]) + gyr_ring_oversize(&pub->ring, chan);
+	out->publish_errors = counter(&pub->publish_errors[chan]);
+}
+
+static int64_t as_i64(uint64_t v)
+{
+	return v > (uint64_t)INT64_MAX ? INT64_MAX : (int64_t)v;
+}
+
+void gyr_lcm_pub_fill_health(const struct gyr_lcm_pub *pub, gyrod_health_t *h)
+{
+	if (!pub || !h)
+		return;
+	for (unsigned c = 0; c < GYR_LCM_NCHAN; c++) {
+		struct gyr_lcm_stats st;
+		gyr_lcm_pub_stats(pub, c, &st);
+		h->lcm_published[c] = as_i64(st.published);
+		h->lcm_dropped[c] = as_i64(st.dropped);
+		h->lcm_errors[c] = as_i64(st.rejected + st.publish_errors);
+	}
+}
+
+void gyr_lcm_pub_summary(const struct gyr_lcm_pub *pub, FILE *f)
+{
+	if (!pub || !f)
+		return;
+	fprintf(f, "lcm: %-15s %12s %12s %10s %9s %9s\n", "channel", "pushed", "published",
+		"dropped", "rejected", "pub_err");
+	for (unsigned c = 0; c < GYR_LCM_NCHAN; c++) {
+		struct gyr_lcm_stats st;
+		gyr_lcm_pub_stats(pub, c, &st);
+		fprintf(f, "lcm: %-15s %12" PRIu64 " %12" PRIu64 " %10" PRIu64 " %9" PRIu64
+			   " %9" PRIu64 "\n",
+			chans[c].name, st.pushed, st.published, st.dropped, st.rejected,
+			st.publish_errors);
+	}
+	fprintf(f, "lcm: ring %u slots x %u B, high water %zu\n", pub->slots,
+		GYR_LCM_SLOT_BYTES, gyr_ring_high_water(&pub->ring));
+}
