@@ -78,6 +78,7 @@ struct gyr_loop_channel {
 	bool rejected;      /* a frame was rejected since the last step */
 	double gamma_rad, tr_current_A;
 	uint64_t last_rx_ns;
+	uint8_t counter;    /* SENSOR counter of the last accepted sample */
 };
 
 struct gyr_loop {
@@ -95,9 +96,15 @@ struct gyr_loop_output {
 	unsigned n_frames;
 	struct gyr_observer_out obs[GYR_LOOP_CHANNELS];
 	double gamma_meas[GYR_LOOP_CHANNELS];  /* sample used (NAN when none) */
+	bool fresh[GYR_LOOP_CHANNELS];         /* a new sample was used this tick */
+	int counter[GYR_LOOP_CHANNELS];        /* its SENSOR counter (-1: none yet) */
+	int64_t age_ns[GYR_LOOP_CHANNELS];     /* now - its arrival (-1: none yet) */
 	double tr_current[GYR_LOOP_CHANNELS];  /* A, last accepted */
 	double current[GYR_LOOP_CHANNELS];     /* stator command sent, A */
+	double correction[GYR_LOOP_CHANNELS];  /* torque-sensor correction current, A */
+	uint8_t cmd_flags[GYR_LOOP_CHANNELS];  /* GYR_CAN_CMD_* sent */
 	double rate[3];                        /* body rate, rad/s (xi, eta, zeta) */
+	double rate_uncorrected[3];            /* k_d i / H_nom, rad/s */
 	double accel[3];                       /* body angular acceleration, rad/s^2 */
 	uint8_t ch_flags[GYR_LOOP_CHANNELS];   /* GYR_CAN_CH_* */
 	uint8_t state;                         /* enum gyr_can_state */

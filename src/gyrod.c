@@ -20,9 +20,12 @@
 #include <sys/mman.h>
 
 #include "gyr_clock.h"
+#include "gyr_lcm.h"
 #include "gyr_loop.h"
+#include "gyr_replay.h"
 #include "gyr_sched.h"
 #include "gyr_socketcan.h"
+#include "gyr_telemetry.h"
 
 #define GYROD_VERSION "0.1.0"
 
@@ -39,6 +42,10 @@ struct options {
 	int cpu;           /* -1: no affinity */
 	bool mlock;
 	double sync_timeout_s;
+	const char *lcm_url;  /* NULL: no LCM */
+	unsigned decimate;    /* publish the per-cycle channels every N cycles */
+	unsigned lcm_slots;
+	const char *replay, *replay_out;
 };
 
 struct tx_counters {
@@ -54,6 +61,10 @@ static struct {
 	struct gyr_sched sched;
 	struct gyr_hist lateness, exec;
 	struct tx_counters tx;
+	struct gyr_lcm_pub pub;
+	bool lcm_on;
+	struct gyr_telemetry tm;
+	int64_t last_wake_ns, max_late_ns, max_exec_ns;
 	uint64_t rx_netdown, rx_other_err, sync_timeouts;
 	double peak_gamma[GYR_LOOP_CHANNELS], peak_current[GYR_LOOP_CHANNELS];
 	int64_t t_start_ns, t_end_ns;
@@ -82,6 +93,14 @@ static void usage(FILE *f)
 		"  --cpu N             pin to CPU N\n"
 		"  --mlock             lock memory (mlockall), falls back if not permitted\n"
 		"  --sync-timeout S    sync mode: stop after S seconds without SYNC (10)\n"
+		"  --lcm-url URL       LCM provider (" GYR_LCM_URL_DEFAULT ");\n"
+		"                      ttl=1 reaches a ground station on the network\n"
+		"  --lcm-decimate N    publish the per-cycle channels every N cycles (1)\n"
+		"  --lcm-slots N       LCM ring slots, a power of two (8192)\n"
+		"  --no-lcm            do not publish\n"
+		"  --replay LOG        offline: run the observers on LOG's GYROD_RAW, compare\n"
+		"                      with its GYROD_OBSERVER, print the comparison as JSON\n"
+		"  --replay-out FILE   with --replay: write the recomputed channels to FILE\n"
 		"  --version, --help\n");
 }
 
@@ -111,6 +130,12 @@ static int parse_args(int argc, char **argv, struct options *o)
 		{ "cpu", required_argument, 0, 'C' },
 		{ "mlock", no_argument, 0, 'L' },
 		{ "sync-timeout", required_argument, 0, 'T' },
+		{ "lcm-url", required_argument, 0, 'U' },
+		{ "lcm-decimate", required_argument, 0, 'D' },
+		{ "lcm-slots", required_argument, 0, 'S' },
+		{ "no-lcm", no_argument, 0, 'N' },
+		{ "replay", required_argument, 0, 'R' },
+		{ "replay-out", required_argument, 0, 'O' },
 		{ "version", no_argument, 0, 'V' },
 		{ "help", no_argument, 0, 'h' },
 		{ 0, 0, 0, 0 },
@@ -124,6 +149,9 @@ static int parse_args(int argc, char **argv, struct options *o)
 	o->duration_s = 0.0;
 	o->cpu = -1;
 	o->sync_timeout_s = 10.0;
+	o->lcm_url = GYR_LCM_URL_DEFAULT;
+	o->decimate = 1;
+	o->lcm_slots = 8192;
 	while ((c = getopt_long(argc, argv, "", longopts, NULL)) != -1) {
 		switch (c) {
 		case 'i':
@@ -169,6 +197,28 @@ static int parse_args(int argc, char **argv, struct options *o)
 		case 'T':
 			if (parse_num("sync-timeout", optarg, 0.001, 1e6, &o->sync_timeout_s))
 				return -1;
+			break;
+		case 'U':
+			o->lcm_url = optarg;
+			break;
+		case 'D':
+			if (parse_num("lcm-decimate", optarg, 1.0, 1e6, &v))
+				return -1;
+			o->decimate = (unsigned)v;
+			break;
+		case 'S':
+			if (parse_num("lcm-slots", optarg, 2.0, 1048576.0, &v))
+				return -1;
+			o->lcm_slots = (unsigned)v;
+			break;
+		case 'N':
+			o->lcm_url = NULL;
+			break;
+		case 'R':
+			o->replay = optarg;
+			break;
+		case 'O':
+			o->replay_out = optarg;
 			break;
 		case 'V':
 			printf("gyrod %s\n", GYROD_VERSION);
@@ -277,6 +327,50 @@ static int wait_for_sync(void)
 	return -EINTR;
 }
 
+/* Encode this cycle's messages into the ring: no lock, no allocation. */
+static void publish_cycle(int64_t now, int64_t t_exec)
+{
+	const struct gyr_lcm_pub *p = &G.pub;
+	int64_t utime = gyr_lcm_utime_now();
+	int64_t late = G.opt.mode == MODE_TIMER ? now - (G.sched.next_ns - G.sched.period_ns) : 0;
+	gyrod_timing_t *t = &G.tm.timing;
+	uint64_t tick = G.out.tick;
+
+	G.max_late_ns = late > G.max_late_ns ? late : G.max_late_ns;
+	G.max_exec_ns = t_exec > G.max_exec_ns ? t_exec : G.max_exec_ns;
+	if (tick % G.opt.decimate == 0) {
+		gyr_telemetry_fill_cycle(&G.tm, &G.out, utime);
+		gyr_lcm_pub_raw(&G.pub, &G.tm.raw);
+		gyr_lcm_pub_observer(&G.pub, &G.tm.obs);
+		gyr_lcm_pub_command(&G.pub, &G.tm.cmd);
+		gyr_lcm_pub_rate(&G.pub, &G.tm.rate);
+		t->utime = utime;
+		t->tick = (int64_t)tick;
+		t->period_ns = G.last_wake_ns ? now - G.last_wake_ns : 0;
+		t->lateness_ns = late;
+		t->exec_ns = t_exec;
+		t->overruns = (int64_t)G.sched.overruns;
+		t->cycles = (int64_t)G.sched.cycles;
+		t->max_lateness_ns = G.max_late_ns;
+		t->max_exec_ns = G.max_exec_ns;
+		t->nominal_period_ns = G.sched.period_ns;
+		gyr_lcm_pub_timing(&G.pub, t);
+	}
+	/* health at 10 Hz whatever the rate, and on the first cycle */
+	if (tick % (uint64_t)(G.opt.rate_hz / 10.0 > 1.0 ? G.opt.rate_hz / 10.0 : 1.0) == 0) {
+		gyrod_health_t *h = &G.tm.health;
+		gyr_telemetry_fill_health(&G.tm, &G.loop, &G.out, utime);
+		h->tx_frames = (int64_t)G.tx.frames;
+		h->tx_errors = (int64_t)(G.tx.other + G.tx.netdown);
+		h->tx_enobufs = (int64_t)G.tx.enobufs;
+		h->rx_overflow = (int64_t)G.can.rx_dropped;
+		h->rx_error_frames = (int64_t)G.can.rx_error_frames;
+		gyr_lcm_pub_fill_health(p, h);
+		gyr_lcm_pub_health(&G.pub, h);
+	}
+	G.last_wake_ns = now;
+}
+
 static void run(void)
 {
 	int64_t end_ns = 0, period_ns = (int64_t)llround(1e9 / G.opt.rate_hz);
@@ -312,6 +406,8 @@ static void run(void)
 		}
 		t_exec = gyr_clock_mono_ns() - now;
 		gyr_hist_add(&G.exec, t_exec);
+		if (G.lcm_on)
+			publish_cycle(now, t_exec);
 		if (end_ns && now >= end_ns)
 			break;
 	}
@@ -367,6 +463,20 @@ static void write_summary(FILE *f)
 		(unsigned long long)G.tx.frames, (unsigned long long)G.tx.enobufs,
 		(unsigned long long)G.tx.netdown, (unsigned long long)G.tx.other,
 		(unsigned long long)n->tx_saturated_signals);
+	if (G.lcm_on) {
+		fprintf(f, "\"lcm\":{\"decimate\":%u", G.opt.decimate);
+		for (unsigned c = 0; gyr_lcm_channel_name(c); c++) {
+			struct gyr_lcm_stats st;
+			gyr_lcm_pub_stats(&G.pub, c, &st);
+			fprintf(f,
+				",\"%s\":{\"pushed\":%llu,\"published\":%llu,\"dropped\":%llu,"
+				"\"rejected\":%llu,\"errors\":%llu}",
+				gyr_lcm_channel_name(c), (unsigned long long)st.pushed,
+				(unsigned long long)st.published, (unsigned long long)st.dropped,
+				(unsigned long long)st.rejected, (unsigned long long)st.publish_errors);
+		}
+		fprintf(f, "},");
+	}
 	fprintf(f, "\"sync_timeouts\":%llu,\"channels\":[", (unsigned long long)G.sync_timeouts);
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
 		fprintf(f,
@@ -399,6 +509,15 @@ int main(int argc, char **argv)
 	cfg.stale_after_s = 1.5 / G.opt.rate_hz;
 	if (cfg.hold_max_s < cfg.stale_after_s)
 		cfg.hold_max_s = cfg.stale_after_s;
+	if (G.opt.replay) {
+		struct gyr_replay_report rep;
+		if (gyr_replay_run(G.opt.replay, G.opt.replay_out, &cfg, &rep, why, sizeof why)) {
+			fprintf(stderr, "gyrod: replay: %s\n", why);
+			return 1;
+		}
+		gyr_replay_print(stdout, &rep);
+		return 0;
+	}
 	if (gyr_loop_init(&G.loop, &cfg, why, sizeof why) != GYR_OK) {
 		fprintf(stderr, "gyrod: design rejected: %s\n", why);
 		return 1;
@@ -416,6 +535,16 @@ int main(int argc, char **argv)
 	sigemptyset(&sa.sa_mask);
 	sigaction(SIGINT, &sa, NULL);
 	sigaction(SIGTERM, &sa, NULL);
+	/* The publisher's thread starts before the real-time options, so that
+	 * it keeps normal priority and no CPU pinning. */
+	if (G.opt.lcm_url) {
+		int rc = gyr_lcm_pub_start(&G.pub, G.opt.lcm_url, G.opt.lcm_slots);
+		if (rc != 0) {
+			fprintf(stderr, "gyrod: LCM %s: %s\n", G.opt.lcm_url, strerror(-rc));
+			return 1;
+		}
+		G.lcm_on = true;
+	}
 	apply_rt_options(&G.opt);
 
 	fprintf(stderr, "gyrod: %s mode at %g Hz on %s%s\n",
@@ -423,6 +552,8 @@ int main(int argc, char **argv)
 		G.opt.fd ? " (CAN FD)" : "");
 	run();
 	stop_outputs();
+	if (G.lcm_on)
+		gyr_lcm_pub_stop(&G.pub);
 	if (G.opt.summary) {
 		FILE *f = fopen(G.opt.summary, "w");
 		if (!f) {

@@ -115,6 +115,7 @@ static void accept_sample(struct gyr_loop *lp, unsigned j, const struct gyr_can_
 	c->have_sample = true;
 	c->ever = true;
 	c->last_rx_ns = now_ns;
+	c->counter = s->counter;
 	lp->n.rx_samples++;
 }
 
@@ -182,6 +183,9 @@ static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns,
 
 	out->gamma_meas[j] = NAN;
 	out->tr_current[j] = c->tr_current_A;
+	out->fresh[j] = false;
+	out->counter[j] = c->ever ? (int)c->counter : -1;
+	out->age_ns[j] = c->ever ? (int64_t)(now_ns - c->last_rx_ns) : -1;
 	if (c->have_sample && age <= lp->cfg.stale_after_s) {
 		if (c->dead) {
 			/* Data is back after an outage: restart from zero. */
@@ -191,6 +195,7 @@ static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns,
 			c->dead = false;
 		}
 		out->gamma_meas[j] = c->gamma_rad;
+		out->fresh[j] = true;
 		out->current[j] = gyr_observer_step(&c->obs, c->gamma_rad, &out->obs[j]);
 	} else if (!c->dead && c->ever && age <= lp->cfg.hold_max_s) {
 		flags |= GYR_CAN_CH_STALE;
@@ -238,8 +243,9 @@ void gyr_loop_step(struct gyr_loop *lp, uint64_t now_ns, struct gyr_loop_output 
 			degraded = true;
 		if (!lp->ch[j].ever)
 			init = true;
+		out->correction[j] = 0.0;
 		cmd[j].stator_current_A = out->current[j];
-		cmd[j].correction_current_A = 0.0;
+		cmd[j].correction_current_A = out->correction[j];
 		cmd[j].flags = (uint8_t)(((out->ch_flags[j] & GYR_CAN_CH_NO_DATA) ? 0
 									   : GYR_CAN_CMD_VALID) |
 					 (out->obs[j].saturated ? GYR_CAN_CMD_SATURATED : 0) |
@@ -247,6 +253,7 @@ void gyr_loop_step(struct gyr_loop *lp, uint64_t now_ns, struct gyr_loop_output 
 						  ? GYR_CAN_CMD_DEGRADED
 						  : 0));
 		cmd[j].counter = ctr;
+		out->cmd_flags[j] = cmd[j].flags;
 	}
 	/* Gyro j senses input axis j; motor j spins about axis (j+2) mod 3, so
 	 * its X3 is that axis' angular acceleration (bearing friction not yet
@@ -257,6 +264,7 @@ void gyr_loop_step(struct gyr_loop *lp, uint64_t now_ns, struct gyr_loop_output 
 	}
 	for (unsigned a = 0; a < 3; a++) {
 		out->rate[a] = rate.v[a];
+		out->rate_uncorrected[a] = rate.v[a];
 		out->accel[a] = accel.v[a];
 	}
 	rate.counter = accel.counter = (uint8_t)(ctr & 0x0Fu);

@@ -1,0 +1,35 @@
+/*
+ * gyr_replay.h - run the observers and controls offline on a recorded LCM
+ * log's raw inputs (GYROD_RAW), with the same or other parameters, and
+ * write what they compute to a new log; where the input log also holds the
+ * live GYROD_OBSERVER messages, compare tick by tick.
+ *
+ * This runs on an ordinary thread, never in the cycle: it allocates (LCM's
+ * eventlog API does) and does file I/O.
+ */
+#ifndef GYR_REPLAY_H
+#define GYR_REPLAY_H
+
+#include <stdint.h>
+#include <stdio.h>
+
+#include "gyr_loop.h"
+
+struct gyr_replay_report {
+	uint64_t raw_events;      /* GYROD_RAW messages replayed */
+	uint64_t gap_ticks;       /* ticks missing from the log, stepped without samples */
+	uint64_t compared;        /* ticks whose live estimates were found and compared */
+	double max_diff_gamma;    /* max |replayed - logged| gamma estimate, rad */
+	double max_diff_gammadot; /* rad/s */
+	double max_diff_x3;       /* rad/s^2 */
+	double max_diff_current;  /* A */
+};
+
+/* Replay in_path into out_path (NULL: no output log).  Returns 0, or -1 with
+ * a message in why. */
+int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_loop_config *cfg,
+		   struct gyr_replay_report *rep, char *why, size_t why_len);
+
+void gyr_replay_print(FILE *f, const struct gyr_replay_report *rep);
+
+#endif

@@ -1,0 +1,74 @@
+/* gyr_telemetry.c - one cycle's LCM messages (see gyr_telemetry.h). */
+#include "gyr_telemetry.h"
+
+#include <string.h>
+
+void gyr_telemetry_fill_cycle(struct gyr_telemetry *t, const struct gyr_loop_output *out,
+			      int64_t utime)
+{
+	int64_t tick = (int64_t)out->tick;
+
+	t->raw.utime = t->obs.utime = t->cmd.utime = t->rate.utime = utime;
+	t->raw.tick = t->obs.tick = t->cmd.tick = t->rate.tick = tick;
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+		const struct gyr_observer_out *o = &out->obs[j];
+
+		t->raw.tr_current[j] = out->tr_current[j];
+		t->raw.gamma[j] = out->gamma_meas[j];
+		t->raw.counter[j] = (int16_t)out->counter[j];
+		t->raw.age_us[j] = out->age_ns[j] < 0 ? -1
+				   : out->age_ns[j] > 2000000000LL
+					   ? 2000000000
+					   : (int32_t)(out->age_ns[j] / 1000);
+		t->raw.fresh[j] = out->fresh[j];
+		t->raw.ch_flags[j] = out->ch_flags[j];
+
+		t->obs.gamma_est[j] = o->x[0];
+		t->obs.gammadot_est[j] = o->x[1];
+		t->obs.x3_est[j] = o->x[2];
+		t->obs.innovation[j] = o->innovation;
+		t->obs.current[j] = out->current[j];
+		t->obs.saturated[j] = o->saturated;
+		t->obs.predicted[j] = !out->fresh[j];
+
+		t->cmd.stator_current[j] = out->current[j];
+		t->cmd.correction_current[j] = out->correction[j];
+		t->cmd.flags[j] = out->cmd_flags[j];
+		t->cmd.counter[j] = (int16_t)(out->tick & 0xFFu);
+	}
+	for (unsigned a = 0; a < 3; a++) {
+		t->rate.rate[a] = out->rate[a];
+		t->rate.accel[a] = out->accel[a];
+		t->rate.rate_uncorrected[a] = out->rate_uncorrected[a];
+	}
+}
+
+void gyr_telemetry_fill_health(struct gyr_telemetry *t, const struct gyr_loop *lp,
+			       const struct gyr_loop_output *out, int64_t utime)
+{
+	const struct gyr_loop_counters *n = &lp->n;
+	gyrod_health_t *h = &t->health;
+
+	h->utime = utime;
+	h->tick = (int64_t)out->tick;
+	h->state = (int8_t)out->state;
+	h->ticks = (int64_t)n->ticks;
+	h->rx_frames = (int64_t)n->rx_frames;
+	h->rx_samples = (int64_t)n->rx_samples;
+	h->rx_sync = (int64_t)n->rx_sync;
+	h->rx_unknown_id = (int64_t)n->rx_unknown_id;
+	h->rx_bad_len = (int64_t)n->rx_bad_len;
+	h->rx_bad_format = (int64_t)n->rx_bad_format;
+	h->rx_bad_value = (int64_t)n->rx_bad_value;
+	h->rx_seq_repeat = (int64_t)n->rx_seq_repeat;
+	h->rx_seq_jump = (int64_t)n->rx_seq_jump;
+	h->rx_ignored = (int64_t)n->rx_ignored;
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+		h->stale_ticks[j] = (int64_t)n->stale_ticks[j];
+		h->dead_ticks[j] = (int64_t)n->dead_ticks[j];
+		h->saturated_ticks[j] = (int64_t)n->saturated_ticks[j];
+		h->observer_restarts[j] = (int64_t)n->observer_restarts[j];
+	}
+	h->tx_saturated_signals = (int64_t)n->tx_saturated_signals;
+	h->overruns = (int64_t)lp->overruns;
+}
