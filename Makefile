@@ -49,7 +49,7 @@ $(IO_LIB): $(IO_OBJ)
 	@mkdir -p $(dir $@)
 	$(AR) rcs $@ $^
 
-$(BUILD)/gyroctl: $(BUILD)/obj/src/gyroctl.o $(CORE_LIB)
+$(BUILD)/gyroctl: $(BUILD)/obj/src/gyroctl.o $(BUILD)/obj/gen/gyr_lcmcsv.o $(CORE_LIB)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS)
 
 $(BUILD)/gyrod: $(BUILD)/obj/src/gyrod.o $(IO_LIB) $(CORE_LIB)
@@ -77,7 +77,16 @@ demo: all
 clean:
 	rm -rf $(BUILD) $(OUT)
 
+LCM_PROGS := $(BUILD)/gyrod $(BUILD)/gyrosim $(BUILD)/gyroctl
 include mk/lcm.mk
 $(LCM_PROGS): LDLIBS += -pthread
+
+# CSV printers of the LCM types, generated from the same .lcm files.
+$(BUILD)/gen/gyr_lcmcsv.c: scripts/lcm-csv-gen.py $(LCM_SRC)
+	@mkdir -p $(dir $@)
+	python3 scripts/lcm-csv-gen.py $@ $(LCM_SRC)
+$(BUILD)/obj/gen/gyr_lcmcsv.o: $(BUILD)/gen/gyr_lcmcsv.c | $(LCM_GEN_H)
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
 
 -include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)

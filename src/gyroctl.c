@@ -5,6 +5,7 @@
  *   gyroctl simulate --scenario paper [--csv FILE] [--plot DIR] [--rate HZ]
  *                    [design options] [--M TORQUE] [--duration S]
  *   gyroctl dbc      (the DBC text of the CAN protocol, from the codec's table)
+ *   gyroctl log2csv LOG CHANNEL [--out FILE]   (one channel of an LCM log as CSV)
  *
  * Design options set the motor for all three channels (plant and observer
  * model alike, as in the paper's run): --J --n --m --chi --T --w0
@@ -18,8 +19,11 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <lcm/eventlog.h>
+
 #include "gyr_can.h"
 #include "gyr_design.h"
+#include "gyr_lcmcsv.h"
 #include "gyr_sim.h"
 
 #define CHANNELS 3
@@ -31,6 +35,7 @@ static void usage(FILE *f)
 	      "       gyroctl simulate --scenario paper [--csv FILE] [--plot DIR] [--rate HZ]\n"
 	      "                        [--M TORQUE] [--duration S] [design options as for gains]\n"
 	      "       gyroctl dbc\n"
+	      "       gyroctl log2csv LOG CHANNEL [--out FILE]\n"
 	      "Units are the paper's: cN*cm, s, rad, A.  Forms: paper binomial butterworth itae.\n",
 	      f);
 }
@@ -300,6 +305,76 @@ static int cmd_dbc(int argc, char **argv)
 	return 0;
 }
 
+/* The type of an encoded message: its first 8 bytes are the type's hash. */
+static const struct gyr_lcmcsv_type *type_of(const uint8_t *data, int len)
+{
+	uint64_t h = 0;
+
+	if (len < 8)
+		return NULL;
+	for (int i = 0; i < 8; i++)
+		h = (h << 8) | data[i];
+	for (const struct gyr_lcmcsv_type *t = gyr_lcmcsv_types; t->name; t++)
+		if ((uint64_t)t->fingerprint() == h)
+			return t;
+	return NULL;
+}
+
+static int cmd_log2csv(int argc, char **argv)
+{
+	const struct gyr_lcmcsv_type *type = NULL;
+	const char *out_path = NULL;
+	lcm_eventlog_t *log;
+	lcm_eventlog_event_t *ev;
+	unsigned long rows = 0, bad = 0;
+	FILE *out = stdout;
+
+	if (argc == 4 && !strcmp(argv[2], "--out"))
+		out_path = argv[3];
+	else if (argc != 2) {
+		fprintf(stderr, "gyroctl: usage: gyroctl log2csv LOG CHANNEL [--out FILE]\n");
+		return 2;
+	}
+	log = lcm_eventlog_create(argv[0], "r");
+	if (!log) {
+		fprintf(stderr, "gyroctl: cannot read the LCM log %s\n", argv[0]);
+		return 1;
+	}
+	if (out_path && !(out = fopen(out_path, "w"))) {
+		fprintf(stderr, "gyroctl: %s: %s\n", out_path, strerror(errno));
+		lcm_eventlog_destroy(log);
+		return 1;
+	}
+	while ((ev = lcm_eventlog_read_next_event(log)) != NULL) {
+		if (!strcmp(ev->channel, argv[1])) {
+			const struct gyr_lcmcsv_type *t = type_of(ev->data, ev->datalen);
+			if (t && !type) {
+				type = t;
+				type->header(out);
+			}
+			if (t == type && t && t->row(out, ev->data, ev->datalen) == 0)
+				rows++;
+			else
+				bad++;
+		}
+		lcm_eventlog_free_event(ev);
+	}
+	lcm_eventlog_destroy(log);
+	if (out_path && fclose(out) != 0) {
+		fprintf(stderr, "gyroctl: %s: write failed\n", out_path);
+		return 1;
+	}
+	fprintf(stderr, "gyroctl: %s: %lu rows of %s%s", argv[1], rows, type ? type->name : "?",
+		bad ? "" : "\n");
+	if (bad)
+		fprintf(stderr, ", %lu messages of another or unknown type skipped\n", bad);
+	if (!type) {
+		fprintf(stderr, "gyroctl: no message of a known type on channel %s\n", argv[1]);
+		return 1;
+	}
+	return 0;
+}
+
 int main(int argc, char **argv)
 {
 	if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h")) {
@@ -312,6 +387,8 @@ int main(int argc, char **argv)
 		return cmd_simulate(argc - 2, argv + 2);
 	if (!strcmp(argv[1], "dbc"))
 		return cmd_dbc(argc - 2, argv + 2);
+	if (!strcmp(argv[1], "log2csv"))
+		return cmd_log2csv(argc - 2, argv + 2);
 	fprintf(stderr, "gyroctl: unknown command '%s'\n", argv[1]);
 	usage(stderr);
 	return 2;
