@@ -303,8 +303,11 @@ static void send_frames(const struct gyr_can_frame *frames, unsigned n)
 	}
 }
 
-/* Sync mode: wait for the next SYNC, draining sensor frames as they come. */
-static int wait_for_sync(void)
+/* Sync mode: wait for the next SYNC, draining sensor frames as they come.
+ * Time in sync mode is logical (the tick times the SYNCs stand for), so the
+ * loop's freshness rules count ticks, not however long the simulator took:
+ * the run is deterministic. */
+static int wait_for_sync(int64_t logical_ns)
 {
 	int64_t deadline = gyr_clock_mono_ns() + (int64_t)(G.opt.sync_timeout_s * 1e9);
 
@@ -312,7 +315,7 @@ static int wait_for_sync(void)
 		int64_t now = gyr_clock_mono_ns();
 		int rc;
 
-		drain_rx(now, true);
+		drain_rx(logical_ns, true);
 		if (G.loop.sync_seen)
 			return 0;
 		if (now >= deadline) {
@@ -381,7 +384,7 @@ static void run(void)
 	gyr_sched_start(&G.sched, period_ns, G.t_start_ns);
 
 	while (!stop_requested) {
-		int64_t now, t_exec;
+		int64_t now, t_exec, step_ns;
 
 		if (G.opt.mode == MODE_TIMER) {
 			G.loop.overruns = (uint32_t)G.sched.overruns;
@@ -391,13 +394,16 @@ static void run(void)
 			now = gyr_clock_mono_ns();
 			gyr_hist_add(&G.lateness, gyr_sched_after_wake(&G.sched, now));
 			drain_rx(now, false);
+			step_ns = now;
 		} else {
-			if (wait_for_sync() != 0)
+			int64_t logical = (int64_t)G.sched.cycles * period_ns;
+			if (wait_for_sync(logical) != 0)
 				break;
 			now = gyr_clock_mono_ns();
+			step_ns = logical;
 			G.sched.cycles++;
 		}
-		gyr_loop_step(&G.loop, (uint64_t)now, &G.out);
+		gyr_loop_step(&G.loop, (uint64_t)step_ns, &G.out);
 		send_frames(G.out.frames, G.out.n_frames);
 		for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
 			if (!isnan(G.out.gamma_meas[j]))
