@@ -1,0 +1,1331 @@
+/*
+ * gyrosim.c - the plant simulator: the sensor block (three gyromotors and
+ * three rate gyros, include/gyr_plant.h) on a SocketCAN interface, closing
+ * the loop with gyrod.  See docs/gyrosim.md.
+ *
+ * Every tick the plant is measured at t_k and the SENSOR frames are sent;
+ * the stator and correction currents from gyrod's COMMAND frames are held
+ * over [t_k, t_k+1) while the plant is integrated one period.
+ *
+ *   lockstep  (default) SENSOR + SYNC, then wait for this tick's commands;
+ *             deterministic, as fast as both processes allow.
+ *   realtime  a fixed-rate loop of its own (absolute sleeps), newest command
+ *             per channel, no SYNC.
+ *
+ * Everything is set up before the first tick; the tick loop does not
+ * allocate (the state lives in static storage, the truth CSV has a static
+ * stdio buffer).
+ */
+#include <errno.h>
+#include <getopt.h>
+#include <inttypes.h>
+#include <math.h>
+#include <signal.h>
+#include <stdarg.h>
+#include <stdbool.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "gyr_can.h"
+#include "gyr_clock.h"
+#include "gyr_plant.h"
+#include "gyr_sched.h"
+#include "gyr_socketcan.h"
+
+#define GYROSIM_VERSION "0.1.0"
+#define NCH 3u
+
+/* Exit codes. */
+#define EXIT_OK     0
+#define EXIT_FAIL   1 /* start-up or run-time failure */
+#define EXIT_USAGE  2
+
+/* Start-up handshake: tick 0 is repeated at this interval. */
+#define HANDSHAKE_PERIOD_NS 100000000LL
+/* ENOBUFS on SYNC (lockstep): attempts and the pause between them. */
+#define SYNC_ATTEMPTS 5
+#define SYNC_RETRY_NS 200000LL
+/* A receive error (e.g. ENETDOWN) while waiting: pause before polling again. */
+#define RX_ERROR_PAUSE_NS 1000000LL
+/* At most this many frames per drain call (a flood cannot starve a tick). */
+#define DRAIN_MAX 256
+/* Recommended largest RK4 substep (rebalance loop poles at ~1257 rad/s). */
+#define SUBSTEP_MAX_S 2e-4
+
+/* --noise: std of the measurement noise (quantisation = the codec LSBs). */
+#define NOISE_I_STD     2.0e-6 /* A, = 2.7e-5 rad/s of rate */
+#define NOISE_GAMMA_STD 2.0e-5 /* rad, phase-detector noise of the hunting angle */
+#define NOISE_I_LSB     1.0e-9 /* A, SENSOR.tr_current LSB */
+#define NOISE_GAMMA_LSB 1.0e-7 /* rad, SENSOR.gamma LSB */
+
+#define TRUTH_BUF_BYTES (1u << 20)
+
+/* ------------------------------------------------------------------ */
+/* options                                                             */
+
+enum sim_mode { MODE_LOCKSTEP, MODE_REALTIME };
+
+enum scenario {
+	SC_PAPER,
+	SC_REST,
+	SC_MANOEUVRE,
+	SC_VIBRATION,
+	SC_COMBINED,
+	SC_COUNT
+};
+
+static const char *const scenario_names[SC_COUNT] = {
+	"paper", "rest", "manoeuvre", "vibration", "combined"
+};
+
+struct options {
+	const char *iface;
+	enum sim_mode mode;
+	double rate_hz;
+	double duration_s;
+	enum scenario scenario;
+	unsigned substeps;
+	bool fd;
+	bool noise;
+	uint64_t seed;
+	const char *truth_path;
+	const char *summary_path;
+	unsigned sync_timeout_ms;
+	unsigned start_timeout_s;
+};
+
+/* ------------------------------------------------------------------ */
+/* simulator state (static: nothing is allocated)                      */
+
+/* Everything known about one tick: what publish_truth() hands on. */
+struct tick_truth {
+	uint64_t tick;
+	struct gyr_plant_truth truth;   /* true state at t_k */
+	struct gyr_plant_input in;      /* currents applied over [t_k, t_k+1) */
+	double gamma_wire[NCH];         /* gamma sent in SENSOR_j, as decoded, rad */
+	double tr_wire[NCH];            /* tr_current sent in SENSOR_j, as decoded, A */
+	unsigned fresh;                 /* channels with a new command this tick */
+};
+
+struct counters {
+	uint64_t rx_frames;        /* data frames received */
+	uint64_t cmd_frames;       /* COMMAND_j / COMMAND_FD frames accepted */
+	uint64_t cmd_late;         /* lockstep: command frames left over from an
+	                              earlier tick, discarded before a SYNC */
+	uint64_t cmd_repeat;       /* counter equal to the last accepted one */
+	uint64_t cmd_not_valid;    /* accepted commands without the VALID flag */
+	uint64_t rx_unknown_id, rx_bad_len, rx_bad_format, rx_bad_value;
+	uint64_t rx_wrong_kind;    /* decodable, but not a command we expect */
+	uint64_t rx_errors;        /* recv/poll failures other than ENETDOWN */
+	uint64_t rx_enetdown;
+	uint64_t tx_frames;
+	uint64_t tx_errors;        /* failed sends except ENOBUFS/EAGAIN */
+	uint64_t tx_enobufs;       /* transmit queue full */
+	uint64_t tx_enetdown;      /* subset of tx_errors */
+	uint64_t tx_saturated;     /* signals clamped by the encoder */
+	uint64_t sync_retries;
+	uint64_t cmd_sets;         /* lockstep: complete command sets */
+	uint64_t cmd_timeouts;     /* lockstep: ticks whose set did not complete */
+	uint64_t cmd_partial;      /* lockstep: of those, with some channels */
+	uint64_t handshake_syncs;  /* lockstep: tick-0 SYNCs sent */
+	uint64_t ticks_no_cmd;     /* realtime: I/O ticks without any new command */
+	uint64_t catchup_ticks;    /* realtime: ticks integrated without I/O */
+};
+
+struct sim {
+	struct options opt;
+	struct gyr_plant_params par;
+	struct gyr_profile prof;
+	const struct gyr_profile *prof_ptr; /* NULL: body at rest */
+	struct gyr_plant_meas_cfg meas_cfg;
+	const struct gyr_plant_meas_cfg *meas_ptr; /* NULL: ideal */
+	struct gyr_plant_rng rng;
+	struct gyr_plant_state st;
+	struct gyr_plant_input in;      /* held commands */
+	struct gyr_can_ids ids;
+	struct gyr_socketcan can;
+	bool can_open;
+
+	double h;                       /* period, s */
+	uint64_t n_ticks;
+	uint64_t ticks;                 /* ticks completed (integrated) */
+
+	/* this tick's outgoing frames */
+	struct gyr_can_frame tx[NCH];
+	unsigned n_tx;
+	struct tick_truth row;
+
+	/* commands received since the last SYNC (lockstep) / tick (realtime) */
+	struct gyr_can_command rx_cmd[NCH];
+	bool got[NCH];
+	bool accept_cmds;               /* false: drain before a SYNC (late) */
+	bool have_last[NCH];
+	uint8_t last_counter[NCH];
+
+	struct counters n;
+	double peak_gamma[NCH], peak_I[NCH];
+
+	struct gyr_sched sched;
+	struct gyr_hist late_hist;      /* realtime: wake-up lateness */
+	struct gyr_hist rtt_hist;       /* lockstep: SYNC -> complete set */
+
+	FILE *truth_f;
+	FILE *summary_f;
+	int64_t t_start_ns, t_end_ns;
+	const char *status;
+};
+
+static struct sim g_sim;
+static char g_truth_buf[TRUTH_BUF_BYTES];
+static volatile sig_atomic_t g_stop;
+
+/* ------------------------------------------------------------------ */
+/* small helpers                                                       */
+
+static void on_signal(int sig)
+{
+	g_stop = sig;
+}
+
+static int install_signals(void)
+{
+	struct sigaction sa;
+
+	memset(&sa, 0, sizeof sa);
+	sa.sa_handler = on_signal;
+	sigemptyset(&sa.sa_mask);
+	sa.sa_flags = 0; /* no SA_RESTART: sleeps and polls return EINTR */
+	if (sigaction(SIGINT, &sa, NULL) < 0 || sigaction(SIGTERM, &sa, NULL) < 0)
+		return -errno;
+	return 0;
+}
+
+static void die(const char *fmt, ...)
+{
+	va_list ap;
+
+	fputs("gyrosim: ", stderr);
+	va_start(ap, fmt);
+	vfprintf(stderr, fmt, ap);
+	va_end(ap);
+	fputc('\n', stderr);
+	exit(EXIT_FAIL);
+}
+
+static void usage_error(const char *fmt, ...)
+{
+	va_list ap;
+
+	fputs("gyrosim: ", stderr);
+	va_start(ap, fmt);
+	vfprintf(stderr, fmt, ap);
+	va_end(ap);
+	fputs("\nTry 'gyrosim --help'.\n", stderr);
+	exit(EXIT_USAGE);
+}
+
+static int64_t ns_from_s(double s)
+{
+	return (int64_t)llround(s * 1e9);
+}
+
+static double us_from_ns(int64_t ns)
+{
+	return (double)ns * 1e-3;
+}
+
+/* ------------------------------------------------------------------ */
+/* command line                                                        */
+
+static void usage(FILE *f)
+{
+	fputs("usage: gyrosim [OPTIONS]\n"
+	      "Plant simulator for gyrod: three gyromotors + three rate gyros on SocketCAN.\n"
+	      "\n"
+	      "  --iface NAME            CAN interface (vcan0)\n"
+	      "  --mode MODE             lockstep | realtime (lockstep)\n"
+	      "  --rate HZ               tick rate (1000)\n"
+	      "  --duration S            simulated time (10)\n"
+	      "  --scenario NAME         paper | rest | manoeuvre | vibration | combined (paper)\n"
+	      "  --substeps N            RK4 substeps per tick (10)\n"
+	      "  --fd                    sensor data in one SENSOR_FD frame; expect COMMAND_FD\n"
+	      "  --noise                 measurement noise and quantisation (seeded)\n"
+	      "  --seed N                noise seed (1)\n"
+	      "  --truth FILE            CSV of the true state, one row per tick\n"
+	      "  --summary FILE          JSON summary at exit\n"
+	      "  --sync-timeout-ms N     lockstep: wait for a tick's commands (100)\n"
+	      "  --start-timeout-s N     lockstep: wait for gyrod at start-up (10)\n"
+	      "  -h, --help              this text\n"
+	      "  -V, --version           version\n"
+	      "\n"
+	      "lockstep: per tick SENSOR frames + SYNC, then wait for COMMAND frames;\n"
+	      "realtime: own fixed-rate loop, newest COMMAND per channel, no SYNC.\n"
+	      "Exit status: 0 ok (also after SIGINT/SIGTERM), 1 failure, 2 usage error.\n",
+	      f);
+}
+
+static double opt_double(const char *name, const char *s, double lo, double hi)
+{
+	char *end;
+	double v;
+
+	errno = 0;
+	v = strtod(s, &end);
+	if (errno || end == s || *end || !isfinite(v) || v < lo || v > hi)
+		usage_error("--%s: need a number in [%g, %g], got '%s'", name, lo, hi, s);
+	return v;
+}
+
+static uint64_t opt_u64(const char *name, const char *s, uint64_t lo, uint64_t hi)
+{
+	char *end;
+	unsigned long long v;
+
+	errno = 0;
+	if (*s == '-' || *s == '+' || *s == '\0')
+		usage_error("--%s: need an integer in [%" PRIu64 ", %" PRIu64 "], got '%s'",
+			    name, lo, hi, s);
+	v = strtoull(s, &end, 10);
+	if (errno || *end || (uint64_t)v < lo || (uint64_t)v > hi)
+		usage_error("--%s: need an integer in [%" PRIu64 ", %" PRIu64 "], got '%s'",
+			    name, lo, hi, s);
+	return (uint64_t)v;
+}
+
+enum {
+	OPT_IFACE = 256,
+	OPT_MODE,
+	OPT_RATE,
+	OPT_DURATION,
+	OPT_SCENARIO,
+	OPT_SUBSTEPS,
+	OPT_FD,
+	OPT_NOISE,
+	OPT_SEED,
+	OPT_TRUTH,
+	OPT_SUMMARY,
+	OPT_SYNC_TIMEOUT,
+	OPT_START_TIMEOUT
+};
+
+static void parse_options(int argc, char **argv, struct options *o)
+{
+	static const struct option longopts[] = {
+		{ "iface", required_argument, NULL, OPT_IFACE },
+		{ "mode", required_argument, NULL, OPT_MODE },
+		{ "rate", required_argument, NULL, OPT_RATE },
+		{ "duration", required_argument, NULL, OPT_DURATION },
+		{ "scenario", required_argument, NULL, OPT_SCENARIO },
+		{ "substeps", required_argument, NULL, OPT_SUBSTEPS },
+		{ "fd", no_argument, NULL, OPT_FD },
+		{ "noise", no_argument, NULL, OPT_NOISE },
+		{ "seed", required_argument, NULL, OPT_SEED },
+		{ "truth", required_argument, NULL, OPT_TRUTH },
+		{ "summary", required_argument, NULL, OPT_SUMMARY },
+		{ "sync-timeout-ms", required_argument, NULL, OPT_SYNC_TIMEOUT },
+		{ "start-timeout-s", required_argument, NULL, OPT_START_TIMEOUT },
+		{ "help", no_argument, NULL, 'h' },
+		{ "version", no_argument, NULL, 'V' },
+		{ NULL, 0, NULL, 0 }
+	};
+	int c;
+
+	o->iface = "vcan0";
+	o->mode = MODE_LOCKSTEP;
+	o->rate_hz = 1000.0;
+	o->duration_s = 10.0;
+	o->scenario = SC_PAPER;
+	o->substeps = 10;
+	o->fd = false;
+	o->noise = false;
+	o->seed = 1;
+	o->truth_path = NULL;
+	o->summary_path = NULL;
+	o->sync_timeout_ms = 100;
+	o->start_timeout_s = 10;
+
+	while ((c = getopt_long(argc, argv, "hV", longopts, NULL)) != -1) {
+		switch (c) {
+		case OPT_IFACE:
+			if (optarg[0] == '\0' || strlen(optarg) >= 16)
+				usage_error("--iface: need an interface name of 1..15 characters");
+			o->iface = optarg;
+			break;
+		case OPT_MODE:
+			if (strcmp(optarg, "lockstep") == 0)
+				o->mode = MODE_LOCKSTEP;
+			else if (strcmp(optarg, "realtime") == 0)
+				o->mode = MODE_REALTIME;
+			else
+				usage_error("--mode: lockstep or realtime, got '%s'", optarg);
+			break;
+		case OPT_RATE:
+			o->rate_hz = opt_double("rate", optarg, 1.0, 100000.0);
+			break;
+		case OPT_DURATION:
+			o->duration_s = opt_double("duration", optarg, 1e-6, 1e7);
+			break;
+		case OPT_SCENARIO: {
+			unsigned i;
+
+			for (i = 0; i < SC_COUNT; i++)
+				if (strcmp(optarg, scenario_names[i]) == 0)
+					break;
+			if (i == SC_COUNT)
+				usage_error("--scenario: paper, rest, manoeuvre, vibration or "
+					    "combined, got '%s'", optarg);
+			o->scenario = (enum scenario)i;
+			break;
+		}
+		case OPT_SUBSTEPS:
+			o->substeps = (unsigned)opt_u64("substeps", optarg, 1, GYR_PLANT_MAX_SUBSTEPS);
+			break;
+		case OPT_FD:
+			o->fd = true;
+			break;
+		case OPT_NOISE:
+			o->noise = true;
+			break;
+		case OPT_SEED:
+			o->seed = opt_u64("seed", optarg, 0, UINT64_MAX);
+			break;
+		case OPT_TRUTH:
+			o->truth_path = optarg;
+			break;
+		case OPT_SUMMARY:
+			o->summary_path = optarg;
+			break;
+		case OPT_SYNC_TIMEOUT:
+			o->sync_timeout_ms = (unsigned)opt_u64("sync-timeout-ms", optarg, 1, 60000);
+			break;
+		case OPT_START_TIMEOUT:
+			o->start_timeout_s = (unsigned)opt_u64("start-timeout-s", optarg, 0, 86400);
+			break;
+		case 'h':
+			usage(stdout);
+			exit(EXIT_OK);
+		case 'V':
+			printf("gyrosim %s\n", GYROSIM_VERSION);
+			exit(EXIT_OK);
+		default: /* getopt_long has printed the reason */
+			fputs("Try 'gyrosim --help'.\n", stderr);
+			exit(EXIT_USAGE);
+		}
+	}
+	if (optind < argc)
+		usage_error("unexpected argument '%s'", argv[optind]);
+}
+
+/* ------------------------------------------------------------------ */
+/* scenarios (pure: parameters and profile only)                       */
+
+/* A time rounded onto the tick grid (so that disturbance steps fall on a
+ * substep boundary, where RK4 keeps its accuracy). */
+static double on_grid(double t, double rate_hz)
+{
+	return floor(t * rate_hz + 0.5) / rate_hz;
+}
+
+/* Sinusoidal body rates of "vibration": per axis 5, 12, 20 Hz with
+ * amplitudes giving a peak w' = 2 pi f A of about 2.5 rad/s^2. */
+static const double vib_hz[3] = { 5.0, 12.0, 20.0 };
+static const double vib_amp[3] = { 0.08, 0.033, 0.02 }; /* rad/s */
+/* Motor torque ripple of "vibration": amplitude cN*cm, frequency, phase. */
+static const double ripple_amp[3] = { 0.02, 0.02, 0.02 };
+static const double ripple_hz[3] = { 10.0, 13.0, 16.0 };
+static const double ripple_phase[3] = { 0.0, 2.0943951023931957, 4.1887902047863905 };
+/* Small constant bearing friction of "manoeuvre" / "combined", cN*cm. */
+static const double friction[3] = { 0.010, 0.012, 0.008 };
+/* Manoeuvre: start, peak rate (rad/s), ramp length (s). */
+#define MAN_T0    0.5
+#define MAN_RATE  1.0
+#define MAN_RAMP  0.5
+/* Motor steps of "combined": amplitude cN*cm and time s. */
+static const double comb_step_amp[3] = { 0.12, -0.08, 0.10 };
+static const double comb_step_t[3] = { 1.0, 2.0, 3.0 };
+
+static int scenario_setup(enum scenario sc, double rate_hz, struct gyr_plant_params *p,
+			  struct gyr_profile *prof, bool *has_profile, char *why, size_t why_len)
+{
+	bool manoeuvre = false, vibration = false;
+	int rc;
+
+	rc = gyr_plant_params_default(p);
+	if (rc == GYR_PLANT_OK)
+		rc = gyr_profile_init(prof, NULL);
+	if (rc != GYR_PLANT_OK) {
+		snprintf(why, why_len, "default plant parameters rejected (%d)", rc);
+		return rc;
+	}
+	*has_profile = false;
+	switch (sc) {
+	case SC_PAPER:
+		for (unsigned j = 0; j < NCH; j++) {
+			p->dist[j].step_amp = GYR_MOTOR_PAPER_STEP_M;
+			p->dist[j].step_time = 0.0;
+		}
+		break;
+	case SC_REST:
+		break;
+	case SC_MANOEUVRE:
+		manoeuvre = true;
+		break;
+	case SC_VIBRATION:
+		vibration = true;
+		break;
+	case SC_COMBINED:
+		manoeuvre = true;
+		vibration = true;
+		for (unsigned j = 0; j < NCH; j++) {
+			p->dist[j].step_amp = comb_step_amp[j];
+			p->dist[j].step_time = on_grid(comb_step_t[j], rate_hz);
+		}
+		break;
+	case SC_COUNT:
+		snprintf(why, why_len, "unknown scenario");
+		return GYR_PLANT_EINVAL;
+	}
+	if (manoeuvre) {
+		rc = gyr_profile_add_manoeuvre(prof, MAN_T0, MAN_RATE, MAN_RAMP);
+		if (rc != GYR_PLANT_OK) {
+			snprintf(why, why_len, "manoeuvre profile rejected (%d)", rc);
+			return rc;
+		}
+		for (unsigned j = 0; j < NCH; j++)
+			p->dist[j].friction = friction[j];
+		*has_profile = true;
+	}
+	if (vibration) {
+		for (unsigned a = 0; a < 3u; a++) {
+			rc = gyr_profile_add_sine(prof, a, vib_amp[a], vib_hz[a], 0.0);
+			if (rc != GYR_PLANT_OK) {
+				snprintf(why, why_len, "vibration profile rejected (%d)", rc);
+				return rc;
+			}
+		}
+		for (unsigned j = 0; j < NCH; j++) {
+			p->dist[j].ripple_amp = ripple_amp[j];
+			p->dist[j].ripple_hz = ripple_hz[j];
+			p->dist[j].ripple_phase = ripple_phase[j];
+		}
+		*has_profile = true;
+	}
+	rc = gyr_plant_params_validate(p);
+	if (rc == GYR_PLANT_OK)
+		rc = gyr_profile_validate(prof);
+	if (rc != GYR_PLANT_OK) {
+		snprintf(why, why_len, "scenario parameters rejected (%d)", rc);
+		return rc;
+	}
+	return GYR_PLANT_OK;
+}
+
+/* ------------------------------------------------------------------ */
+/* CAN I/O                                                             */
+
+static int send_frame(struct sim *s, const struct gyr_can_frame *f)
+{
+	int rc = gyr_socketcan_send(&s->can, f);
+
+	if (rc == 0) {
+		s->n.tx_frames++;
+		return 0;
+	}
+	if (rc == -ENOBUFS || rc == -EAGAIN) {
+		s->n.tx_enobufs++;
+	} else {
+		s->n.tx_errors++;
+		if (rc == -ENETDOWN)
+			s->n.tx_enetdown++;
+	}
+	return rc;
+}
+
+static void send_sensors(struct sim *s)
+{
+	for (unsigned i = 0; i < s->n_tx; i++)
+		(void)send_frame(s, &s->tx[i]);
+}
+
+/* SYNC with counter k mod 256; a full transmit queue is retried a few times
+ * (the SYNC is what makes gyrod run its cycle). */
+static void send_sync(struct sim *s, uint64_t k)
+{
+	struct gyr_can_frame f;
+
+	if (gyr_can_encode_sync(&s->ids, (uint8_t)(k & 0xFFu), &f) < 0) {
+		s->n.tx_errors++;
+		return;
+	}
+	for (int attempt = 0; attempt < SYNC_ATTEMPTS; attempt++) {
+		int rc = send_frame(s, &f);
+
+		if (rc != -ENOBUFS && rc != -EAGAIN)
+			return;
+		if (attempt + 1 < SYNC_ATTEMPTS) {
+			s->n.sync_retries++;
+			(void)gyr_clock_sleep_until(gyr_clock_mono_ns() + SYNC_RETRY_NS);
+		}
+	}
+}
+
+static void take_command(struct sim *s, unsigned j, const struct gyr_can_command *c)
+{
+	if (s->have_last[j] && c->counter == s->last_counter[j]) {
+		s->n.cmd_repeat++;
+		return;
+	}
+	s->have_last[j] = true;
+	s->last_counter[j] = c->counter;
+	if (!(c->flags & GYR_CAN_CMD_VALID))
+		s->n.cmd_not_valid++;
+	s->rx_cmd[j] = *c;
+	s->got[j] = true;
+}
+
+/* Any frame: decode, count, keep commands.  Never trusts the payload beyond
+ * what the codec validated (all decoded values are finite and in range). */
+static void handle_frame(struct sim *s, const struct gyr_can_frame *f)
+{
+	struct gyr_can_msg m;
+	int rc = gyr_can_decode(&s->ids, f, &m);
+
+	s->n.rx_frames++;
+	switch (rc) {
+	case 0:
+		break;
+	case GYR_CAN_EUNKNOWN_ID:
+		s->n.rx_unknown_id++;
+		return;
+	case GYR_CAN_EBAD_LEN:
+		s->n.rx_bad_len++;
+		return;
+	case GYR_CAN_EBAD_FORMAT:
+		s->n.rx_bad_format++;
+		return;
+	default:
+		s->n.rx_bad_value++;
+		return;
+	}
+	switch (m.kind) {
+	case GYR_CAN_COMMAND:
+		if (s->opt.fd || m.channel >= NCH) {
+			s->n.rx_wrong_kind++;
+			return;
+		}
+		if (!s->accept_cmds) {
+			s->n.cmd_late++;
+			return;
+		}
+		s->n.cmd_frames++;
+		take_command(s, m.channel, &m.u.command);
+		break;
+	case GYR_CAN_COMMAND_FD:
+		if (!s->opt.fd) {
+			s->n.rx_wrong_kind++;
+			return;
+		}
+		if (!s->accept_cmds) {
+			s->n.cmd_late++;
+			return;
+		}
+		s->n.cmd_frames++;
+		for (unsigned j = 0; j < NCH; j++)
+			take_command(s, j, &m.u.command_fd[j]);
+		break;
+	case GYR_CAN_UNKNOWN:
+	case GYR_CAN_SYNC:
+	case GYR_CAN_SENSOR:
+	case GYR_CAN_SENSOR_FD:
+	case GYR_CAN_RATE:
+	case GYR_CAN_ACCEL:
+	case GYR_CAN_STATUS:
+		s->n.rx_wrong_kind++;
+		break;
+	}
+}
+
+/* Read what is queued (at most DRAIN_MAX frames).  Returns 0, or the
+ * negative errno of a receive failure (counted). */
+static int drain(struct sim *s)
+{
+	struct gyr_can_frame f;
+
+	for (int i = 0; i < DRAIN_MAX; i++) {
+		int rc = gyr_socketcan_recv(&s->can, &f, NULL);
+
+		if (rc == 0)
+			return 0;
+		if (rc == 1) {
+			handle_frame(s, &f);
+		} else if (rc == 2) {
+			continue; /* error frame, counted by the adapter */
+		} else {
+			if (rc == -ENETDOWN)
+				s->n.rx_enetdown++;
+			else
+				s->n.rx_errors++;
+			return rc;
+		}
+	}
+	return 0;
+}
+
+static bool commands_complete(const struct sim *s)
+{
+	return s->got[0] && s->got[1] && s->got[2];
+}
+
+static unsigned commands_got(const struct sim *s)
+{
+	return (unsigned)s->got[0] + (unsigned)s->got[1] + (unsigned)s->got[2];
+}
+
+/* Wait until all three channels have a command or deadline_ns passes.
+ * 1 complete, 0 timed out, -1 stop requested. */
+static int wait_commands(struct sim *s, int64_t deadline_ns)
+{
+	for (;;) {
+		int64_t now;
+		int rc = drain(s);
+
+		if (commands_complete(s))
+			return 1;
+		if (g_stop)
+			return -1;
+		now = gyr_clock_mono_ns();
+		if (now >= deadline_ns)
+			return 0;
+		if (rc < 0) {
+			/* The socket reports an error (interface down...): do not
+			 * spin on it, look again a little later. */
+			int64_t t = now + RX_ERROR_PAUSE_NS;
+
+			(void)gyr_clock_sleep_until(t < deadline_ns ? t : deadline_ns);
+			continue;
+		}
+		rc = gyr_socketcan_wait(&s->can, deadline_ns - now);
+		if (rc < 0 && rc != -EINTR) {
+			s->n.rx_errors++;
+			int64_t t = gyr_clock_mono_ns() + RX_ERROR_PAUSE_NS;
+
+			(void)gyr_clock_sleep_until(t < deadline_ns ? t : deadline_ns);
+		}
+	}
+}
+
+/* The received commands become the held inputs; missing channels keep
+ * their previous values.  Returns the number of channels updated. */
+static unsigned apply_commands(struct sim *s)
+{
+	unsigned fresh = 0;
+
+	for (unsigned j = 0; j < NCH; j++) {
+		if (!s->got[j])
+			continue;
+		s->in.I_ctl[j] = s->rx_cmd[j].stator_current_A;
+		s->in.i_corr[j] = s->rx_cmd[j].correction_current_A;
+		s->got[j] = false;
+		fresh++;
+	}
+	return fresh;
+}
+
+/* ------------------------------------------------------------------ */
+/* the tick                                                            */
+
+/* Measure the plant at t_k, encode the SENSOR frames (counter k mod 256)
+ * and take the truth at t_k.  No I/O. */
+static int prepare_tick(struct sim *s, uint64_t k)
+{
+	struct gyr_can_sensor sen[NCH];
+	struct gyr_plant_meas meas;
+	uint8_t ctr = (uint8_t)(k & 0xFFu);
+	int rc;
+
+	s->st.t = (double)k / s->opt.rate_hz; /* no drift from summing h */
+	rc = gyr_plant_measure(&s->par, &s->st, s->meas_ptr, &s->rng, &meas);
+	if (rc == GYR_PLANT_OK)
+		rc = gyr_plant_truth(&s->par, &s->st, s->prof_ptr, &s->row.truth);
+	if (rc != GYR_PLANT_OK)
+		return rc;
+	for (unsigned j = 0; j < NCH; j++) {
+		sen[j].tr_current_A = meas.i[j];
+		sen[j].gamma_rad = meas.gamma[j];
+		sen[j].counter = ctr;
+	}
+	s->n_tx = 0;
+	if (s->opt.fd) {
+		rc = gyr_can_encode_sensor_fd(&s->ids, sen, &s->tx[0]);
+		if (rc < 0)
+			return GYR_PLANT_EINVAL;
+		s->n.tx_saturated += (uint64_t)rc;
+		s->n_tx = 1;
+	} else {
+		for (unsigned j = 0; j < NCH; j++) {
+			rc = gyr_can_encode_sensor(&s->ids, j, &sen[j], &s->tx[j]);
+			if (rc < 0)
+				return GYR_PLANT_EINVAL;
+			s->n.tx_saturated += (uint64_t)rc;
+		}
+		s->n_tx = NCH;
+	}
+	/* What gyrod will see: the frames decoded again. */
+	for (unsigned i = 0; i < s->n_tx; i++) {
+		struct gyr_can_msg m;
+
+		if (gyr_can_decode(&s->ids, &s->tx[i], &m) != 0)
+			return GYR_PLANT_EINVAL;
+		if (m.kind == GYR_CAN_SENSOR_FD) {
+			for (unsigned j = 0; j < NCH; j++) {
+				s->row.gamma_wire[j] = m.u.sensor_fd[j].gamma_rad;
+				s->row.tr_wire[j] = m.u.sensor_fd[j].tr_current_A;
+			}
+		} else if (m.kind == GYR_CAN_SENSOR && m.channel < NCH) {
+			s->row.gamma_wire[m.channel] = m.u.sensor.gamma_rad;
+			s->row.tr_wire[m.channel] = m.u.sensor.tr_current_A;
+		}
+	}
+	s->row.tick = k;
+	return GYR_PLANT_OK;
+}
+
+static void csv_header(FILE *f)
+{
+	static const char *const groups[] = {
+		"gamma", "gammadot", "w", "dw", "I", "icorr", "gamma_meas", "tr",
+		"i_true", "M_O", "x3_", "e_sf", "e_cross", "e_out", "e_spin", "e_h"
+	};
+
+	fputs("t", f);
+	for (size_t g = 0; g < sizeof groups / sizeof groups[0]; g++)
+		for (unsigned j = 0; j < NCH; j++)
+			fprintf(f, ",%s%u", groups[g], j);
+	fputs(",fresh\n", f);
+}
+
+static void csv_vec(FILE *f, const double v[NCH])
+{
+	for (unsigned j = 0; j < NCH; j++)
+		fprintf(f, ",%.10g", v[j]);
+}
+
+static void csv_row(FILE *f, const struct tick_truth *r)
+{
+	const struct gyr_plant_truth *t = &r->truth;
+
+	fprintf(f, "%.9f", t->t);
+	csv_vec(f, t->gamma);
+	csv_vec(f, t->gammadot);
+	csv_vec(f, t->w);
+	csv_vec(f, t->dw);
+	csv_vec(f, r->in.I_ctl);
+	csv_vec(f, r->in.i_corr);
+	csv_vec(f, r->gamma_wire);
+	csv_vec(f, r->tr_wire);
+	csv_vec(f, t->i);
+	csv_vec(f, t->M_O);
+	csv_vec(f, t->x3);
+	csv_vec(f, t->e_sf);
+	csv_vec(f, t->e_cross);
+	csv_vec(f, t->e_out);
+	csv_vec(f, t->e_spin);
+	csv_vec(f, t->e_h);
+	fprintf(f, ",%u\n", r->fresh);
+}
+
+/* The one place every tick's truth goes through: statistics, the CSV
+ * (buffered: a write(2) happens only when the 1 MiB buffer fills), and the
+ * LCM truth publisher still to come. */
+static void publish_truth(struct sim *s, uint64_t tick, const struct tick_truth *truth)
+{
+	(void)tick; /* == truth->tick; for the publishers that key on it */
+	for (unsigned j = 0; j < NCH; j++) {
+		double g = fabs(truth->truth.gamma[j]), c = fabs(truth->in.I_ctl[j]);
+
+		if (g > s->peak_gamma[j] || isnan(g))
+			s->peak_gamma[j] = g;
+		if (c > s->peak_I[j])
+			s->peak_I[j] = c;
+	}
+	if (s->truth_f)
+		csv_row(s->truth_f, truth);
+	/* LCM: publish the truth message here. */
+}
+
+/* Hand on tick k's truth with the inputs held over [t_k, t_k+1) and
+ * integrate the plant one period.  0, or a GYR_PLANT_E* code. */
+static int finish_tick(struct sim *s, uint64_t k, unsigned fresh)
+{
+	int rc;
+
+	s->row.in = s->in;
+	s->row.fresh = fresh;
+	publish_truth(s, k, &s->row);
+	rc = gyr_plant_step(&s->par, &s->st, &s->in, s->prof_ptr, s->h, s->opt.substeps);
+	if (rc != GYR_PLANT_OK)
+		return rc;
+	s->ticks = k + 1;
+	return GYR_PLANT_OK;
+}
+
+static void plant_failed(struct sim *s, uint64_t k, int rc)
+{
+	fprintf(stderr, "gyrosim: plant %s at tick %" PRIu64 " (t = %.6f s)\n",
+		rc == GYR_PLANT_EDIVERGED ? "integration diverged" : "step failed", k,
+		(double)k / s->opt.rate_hz);
+	s->status = rc == GYR_PLANT_EDIVERGED ? "diverged" : "plant_error";
+}
+
+/* ------------------------------------------------------------------ */
+/* lockstep                                                            */
+
+/* Repeat tick 0 (SENSOR + SYNC) every 100 ms until a complete command set
+ * arrives.  Commands keep collecting across the repeats (each repeat
+ * carries the same tick-0 data).  1 ok, 0 no gyrod, -1 stop. */
+static int handshake(struct sim *s)
+{
+	int64_t t0 = gyr_clock_mono_ns();
+	int64_t end = t0 + (int64_t)s->opt.start_timeout_s * 1000000000LL;
+
+	s->accept_cmds = true;
+	for (;;) {
+		int64_t t_sync;
+		int rc;
+
+		send_sensors(s);
+		send_sync(s, 0);
+		s->n.handshake_syncs++;
+		t_sync = gyr_clock_mono_ns();
+		rc = wait_commands(s, t_sync + HANDSHAKE_PERIOD_NS);
+		if (rc == 1) {
+			gyr_hist_add(&s->rtt_hist, gyr_clock_mono_ns() - t_sync);
+			return 1;
+		}
+		if (rc < 0)
+			return -1;
+		if (gyr_clock_mono_ns() >= end)
+			return 0;
+	}
+}
+
+static int run_lockstep(struct sim *s)
+{
+	uint64_t k;
+	int rc;
+
+	rc = prepare_tick(s, 0);
+	if (rc != GYR_PLANT_OK) {
+		plant_failed(s, 0, rc);
+		return EXIT_FAIL;
+	}
+	rc = handshake(s);
+	if (rc == 0) {
+		fprintf(stderr,
+			"gyrosim: no commands from gyrod on %s (%u s, %" PRIu64 " SYNCs sent)\n",
+			s->opt.iface, s->opt.start_timeout_s, s->n.handshake_syncs);
+		s->status = "no_commands";
+		return EXIT_FAIL;
+	}
+	if (rc < 0) {
+		s->status = "interrupted";
+		return EXIT_OK;
+	}
+	s->n.cmd_sets++;
+	rc = finish_tick(s, 0, apply_commands(s));
+	if (rc != GYR_PLANT_OK) {
+		plant_failed(s, 0, rc);
+		return EXIT_FAIL;
+	}
+	for (k = 1; k < s->n_ticks; k++) {
+		int64_t t_sync;
+		unsigned fresh;
+
+		if (g_stop) {
+			s->status = "interrupted";
+			break;
+		}
+		rc = prepare_tick(s, k);
+		if (rc != GYR_PLANT_OK) {
+			plant_failed(s, k, rc);
+			return EXIT_FAIL;
+		}
+		/* Anything queued now answered an earlier SYNC: not this tick's. */
+		s->accept_cmds = false;
+		(void)drain(s);
+		for (unsigned j = 0; j < NCH; j++)
+			s->got[j] = false;
+		s->accept_cmds = true;
+
+		send_sensors(s);
+		send_sync(s, k);
+		t_sync = gyr_clock_mono_ns();
+		rc = wait_commands(s, t_sync + (int64_t)s->opt.sync_timeout_ms * 1000000LL);
+		if (rc < 0) {
+			s->status = "interrupted";
+			break;
+		}
+		if (rc == 1) {
+			s->n.cmd_sets++;
+			gyr_hist_add(&s->rtt_hist, gyr_clock_mono_ns() - t_sync);
+		} else {
+			s->n.cmd_timeouts++;
+			if (commands_got(s) > 0)
+				s->n.cmd_partial++;
+		}
+		fresh = apply_commands(s);
+		rc = finish_tick(s, k, fresh);
+		if (rc != GYR_PLANT_OK) {
+			plant_failed(s, k, rc);
+			return EXIT_FAIL;
+		}
+	}
+	return EXIT_OK;
+}
+
+/* ------------------------------------------------------------------ */
+/* realtime                                                            */
+
+/* Sleep until the schedule's next deadline.  0 woke, -1 stop, or -errno. */
+static int sleep_to_deadline(struct sim *s)
+{
+	for (;;) {
+		int rc = gyr_clock_sleep_until(s->sched.next_ns);
+
+		if (rc == 0)
+			return 0;
+		if (g_stop)
+			return -1;
+		if (rc != -EINTR)
+			return rc;
+	}
+}
+
+static int run_realtime(struct sim *s)
+{
+	int64_t period_ns = ns_from_s(s->h);
+	uint64_t k = 0;
+	int rc;
+
+	if (period_ns < 1)
+		period_ns = 1;
+	s->accept_cmds = true;
+	rc = prepare_tick(s, 0);
+	if (rc != GYR_PLANT_OK) {
+		plant_failed(s, 0, rc);
+		return EXIT_FAIL;
+	}
+	gyr_sched_start(&s->sched, period_ns, gyr_clock_mono_ns());
+	while (k < s->n_ticks) {
+		unsigned fresh;
+		uint64_t missed;
+
+		rc = sleep_to_deadline(s);
+		if (rc == -1 || g_stop) {
+			s->status = "interrupted";
+			break;
+		}
+		if (rc < 0) {
+			fprintf(stderr, "gyrosim: clock_nanosleep: %s\n", strerror(-rc));
+			s->status = "clock_error";
+			return EXIT_FAIL;
+		}
+		gyr_hist_add(&s->late_hist, gyr_sched_after_wake(&s->sched, gyr_clock_mono_ns()));
+
+		/* The timing-critical part: commands in, sensor frames out. */
+		(void)drain(s);
+		fresh = apply_commands(s);
+		if (fresh == 0)
+			s->n.ticks_no_cmd++;
+		send_sensors(s);
+
+		/* Then the work: truth (buffered CSV), integration, next
+		 * measurement, so that the next wake-up only does I/O. */
+		rc = finish_tick(s, k, fresh);
+		if (rc == GYR_PLANT_OK && ++k < s->n_ticks)
+			rc = prepare_tick(s, k);
+		if (rc != GYR_PLANT_OK) {
+			plant_failed(s, k, rc);
+			return EXIT_FAIL;
+		}
+		/* Deadlines already missed: integrate them without I/O so the
+		 * plant stays on wall time (counted as catch-up ticks). */
+		missed = gyr_sched_before_sleep(&s->sched, gyr_clock_mono_ns());
+		while (missed-- > 0 && k < s->n_ticks) {
+			s->n.catchup_ticks++;
+			rc = finish_tick(s, k, 0);
+			if (rc == GYR_PLANT_OK && ++k < s->n_ticks)
+				rc = prepare_tick(s, k);
+			if (rc != GYR_PLANT_OK) {
+				plant_failed(s, k, rc);
+				return EXIT_FAIL;
+			}
+		}
+	}
+	return EXIT_OK;
+}
+
+/* ------------------------------------------------------------------ */
+/* summary                                                             */
+
+static void json_num(FILE *f, double v)
+{
+	if (isfinite(v))
+		fprintf(f, "%.9g", v);
+	else
+		fputs("null", f);
+}
+
+/* "key": "value" with the JSON escapes a user-given string may need. */
+static void json_str(FILE *f, const char *key, const char *v)
+{
+	fprintf(f, "  \"%s\": \"", key);
+	for (const unsigned char *c = (const unsigned char *)v; *c; c++) {
+		if (*c == '"' || *c == '\\')
+			fprintf(f, "\\%c", *c);
+		else if (*c < 0x20)
+			fprintf(f, "\\u%04x", *c);
+		else
+			fputc(*c, f);
+	}
+	fputs("\",\n", f);
+}
+
+static void json_vec(FILE *f, const char *key, const double v[NCH])
+{
+	fprintf(f, "  \"%s\": [", key);
+	for (unsigned j = 0; j < NCH; j++) {
+		if (j)
+			fputs(", ", f);
+		json_num(f, v[j]);
+	}
+	fputs("],\n", f);
+}
+
+static void json_u64(FILE *f, const char *key, uint64_t v)
+{
+	fprintf(f, "  \"%s\": %" PRIu64 ",\n", key, v);
+}
+
+static void json_hist(FILE *f, const char *key, const struct gyr_hist *h)
+{
+	fprintf(f, "  \"%s\": {\"count\": %" PRIu64 ", \"p50\": ", key, h->count);
+	json_num(f, us_from_ns(gyr_hist_quantile_ns(h, 0.5)));
+	fputs(", \"p99\": ", f);
+	json_num(f, us_from_ns(gyr_hist_quantile_ns(h, 0.99)));
+	fputs(", \"max\": ", f);
+	json_num(f, us_from_ns(h->max_ns));
+	fputs("},\n", f);
+}
+
+static uint64_t rx_decode_errors(const struct sim *s)
+{
+	return s->n.rx_unknown_id + s->n.rx_bad_len + s->n.rx_bad_format + s->n.rx_bad_value;
+}
+
+static void write_summary(const struct sim *s, FILE *f)
+{
+	const struct counters *n = &s->n;
+	bool lock = s->opt.mode == MODE_LOCKSTEP;
+	double final_gamma[NCH];
+
+	for (unsigned j = 0; j < NCH; j++)
+		final_gamma[j] = s->st.gamma[j];
+	fputs("{\n", f);
+	fprintf(f, "  \"program\": \"gyrosim\",\n  \"version\": \"%s\",\n", GYROSIM_VERSION);
+	fprintf(f, "  \"status\": \"%s\",\n", s->status);
+	fprintf(f, "  \"mode\": \"%s\",\n", lock ? "lockstep" : "realtime");
+	fprintf(f, "  \"scenario\": \"%s\",\n", scenario_names[s->opt.scenario]);
+	json_str(f, "iface", s->opt.iface);
+	fprintf(f, "  \"fd\": %s,\n  \"noise\": %s,\n", s->opt.fd ? "true" : "false",
+		s->opt.noise ? "true" : "false");
+	json_u64(f, "seed", s->opt.seed);
+	fputs("  \"rate_hz\": ", f);
+	json_num(f, s->opt.rate_hz);
+	fputs(",\n", f);
+	json_u64(f, "substeps", s->opt.substeps);
+	json_u64(f, "ticks", s->ticks);
+	fputs("  \"duration_s\": ", f);
+	json_num(f, (double)s->ticks * s->h);
+	fputs(",\n  \"wall_s\": ", f);
+	json_num(f, (double)(s->t_end_ns - s->t_start_ns) * 1e-9);
+	fputs(",\n", f);
+	json_vec(f, "peak_abs_gamma_rad", s->peak_gamma);
+	json_vec(f, "peak_abs_I_A", s->peak_I);
+	json_vec(f, "final_gamma_rad", final_gamma);
+	json_u64(f, "rx_frames", n->rx_frames);
+	json_u64(f, "command_frames", n->cmd_frames);
+	json_u64(f, "command_repeats", n->cmd_repeat);
+	json_u64(f, "commands_not_valid", n->cmd_not_valid);
+	json_u64(f, "rx_decode_errors", rx_decode_errors(s));
+	json_u64(f, "rx_unknown_id", n->rx_unknown_id);
+	json_u64(f, "rx_bad_len", n->rx_bad_len);
+	json_u64(f, "rx_bad_format", n->rx_bad_format);
+	json_u64(f, "rx_bad_value", n->rx_bad_value);
+	json_u64(f, "rx_wrong_kind", n->rx_wrong_kind);
+	json_u64(f, "rx_errors", n->rx_errors);
+	json_u64(f, "rx_enetdown", n->rx_enetdown);
+	json_u64(f, "rx_error_frames", s->can.rx_error_frames);
+	json_u64(f, "rx_kernel_dropped", s->can.rx_dropped);
+	json_u64(f, "tx_frames", n->tx_frames);
+	json_u64(f, "tx_errors", n->tx_errors);
+	json_u64(f, "tx_enobufs", n->tx_enobufs);
+	json_u64(f, "tx_enetdown", n->tx_enetdown);
+	json_u64(f, "tx_saturated_signals", n->tx_saturated);
+	if (lock) {
+		json_u64(f, "command_sets", n->cmd_sets);
+		json_u64(f, "command_timeouts", n->cmd_timeouts);
+		json_u64(f, "command_partial_timeouts", n->cmd_partial);
+		json_u64(f, "command_late", n->cmd_late);
+		json_u64(f, "handshake_syncs", n->handshake_syncs);
+		json_u64(f, "sync_retries", n->sync_retries);
+		json_hist(f, "round_trip_us", &s->rtt_hist);
+	} else {
+		json_u64(f, "ticks_without_new_command", n->ticks_no_cmd);
+		json_u64(f, "overruns", s->sched.overruns);
+		json_u64(f, "catchup_ticks", n->catchup_ticks);
+		json_hist(f, "lateness_us", &s->late_hist);
+	}
+	/* last member without a trailing comma */
+	fprintf(f, "  \"n_ticks_planned\": %" PRIu64 "\n}\n", s->n_ticks);
+}
+
+static void summary_line(const struct sim *s)
+{
+	const struct counters *n = &s->n;
+	bool lock = s->opt.mode == MODE_LOCKSTEP;
+
+	fprintf(stderr,
+		"gyrosim: %s %s %s: %" PRIu64 " ticks, %.3f s sim, %.3f s wall; "
+		"peak|gamma| %.3e %.3e %.3e rad; %" PRIu64 " cmd frames, ",
+		s->status, lock ? "lockstep" : "realtime", scenario_names[s->opt.scenario],
+		s->ticks, (double)s->ticks * s->h,
+		(double)(s->t_end_ns - s->t_start_ns) * 1e-9, s->peak_gamma[0], s->peak_gamma[1],
+		s->peak_gamma[2], n->cmd_frames);
+	if (lock)
+		fprintf(stderr, "%" PRIu64 " timeouts", n->cmd_timeouts);
+	else
+		fprintf(stderr, "%" PRIu64 " ticks without new cmd", n->ticks_no_cmd);
+	fprintf(stderr, "; rx decode errors %" PRIu64 ", tx errors %" PRIu64 " (ENOBUFS %" PRIu64
+		")", rx_decode_errors(s), n->tx_errors, n->tx_enobufs);
+	if (!lock)
+		fprintf(stderr, "; late p50/p99/max %.0f/%.0f/%.0f us, %" PRIu64 " catch-up ticks",
+			us_from_ns(gyr_hist_quantile_ns(&s->late_hist, 0.5)),
+			us_from_ns(gyr_hist_quantile_ns(&s->late_hist, 0.99)),
+			us_from_ns(s->late_hist.max_ns), n->catchup_ticks);
+	fputc('\n', stderr);
+}
+
+/* ------------------------------------------------------------------ */
+/* start-up                                                            */
+
+static FILE *open_output(const char *path, const char *what)
+{
+	FILE *f = fopen(path, "w");
+
+	if (!f)
+		die("cannot open %s file %s: %s", what, path, strerror(errno));
+	return f;
+}
+
+static void setup(struct sim *s, int argc, char **argv)
+{
+	uint32_t filt[NCH + 1];
+	char why[256];
+	bool has_profile;
+	double ticks;
+	int rc;
+
+	parse_options(argc, argv, &s->opt);
+	s->status = "ok";
+	s->h = 1.0 / s->opt.rate_hz;
+	ticks = floor(s->opt.duration_s * s->opt.rate_hz + 0.5);
+	if (ticks < 1.0)
+		usage_error("--duration %g at --rate %g gives no tick", s->opt.duration_s,
+			    s->opt.rate_hz);
+	if (ticks > 1e12)
+		usage_error("--duration x --rate: too many ticks (%g)", ticks);
+	s->n_ticks = (uint64_t)ticks;
+	if (s->h / (double)s->opt.substeps > SUBSTEP_MAX_S)
+		fprintf(stderr,
+			"gyrosim: warning: substep %.3g s > %.0e s: the rebalance loop is "
+			"integrated inaccurately (raise --substeps)\n",
+			s->h / (double)s->opt.substeps, SUBSTEP_MAX_S);
+
+	rc = scenario_setup(s->opt.scenario, s->opt.rate_hz, &s->par, &s->prof, &has_profile, why,
+			    sizeof why);
+	if (rc != GYR_PLANT_OK)
+		die("scenario %s: %s", scenario_names[s->opt.scenario], why);
+	s->prof_ptr = has_profile ? &s->prof : NULL;
+	if (gyr_plant_state_init(&s->st, 0.0) != GYR_PLANT_OK)
+		die("plant state initialisation failed");
+	memset(&s->in, 0, sizeof s->in);
+	gyr_plant_rng_seed(&s->rng, s->opt.seed);
+	s->meas_cfg.i_std = NOISE_I_STD;
+	s->meas_cfg.gamma_std = NOISE_GAMMA_STD;
+	s->meas_cfg.i_lsb = NOISE_I_LSB;
+	s->meas_cfg.gamma_lsb = NOISE_GAMMA_LSB;
+	s->meas_ptr = s->opt.noise ? &s->meas_cfg : NULL;
+	gyr_hist_reset(&s->late_hist);
+	gyr_hist_reset(&s->rtt_hist);
+	gyr_can_ids_default(&s->ids);
+
+	if (s->opt.truth_path) {
+		s->truth_f = open_output(s->opt.truth_path, "truth");
+		if (setvbuf(s->truth_f, g_truth_buf, _IOFBF, sizeof g_truth_buf) != 0)
+			die("setvbuf on %s failed", s->opt.truth_path);
+		csv_header(s->truth_f);
+	}
+	if (s->opt.summary_path)
+		s->summary_f = open_output(s->opt.summary_path, "summary");
+
+	rc = install_signals();
+	if (rc < 0)
+		die("sigaction: %s", strerror(-rc));
+
+	for (unsigned j = 0; j < NCH; j++)
+		filt[j] = s->ids.command[j];
+	filt[NCH] = s->ids.command_fd;
+	rc = gyr_socketcan_open(&s->can, s->opt.iface, filt, NCH + 1, s->opt.fd, why, sizeof why);
+	if (rc < 0)
+		die("cannot open CAN interface %s: %s", s->opt.iface, why);
+	s->can_open = true;
+	if (!gyr_socketcan_link_up(&s->can))
+		fprintf(stderr, "gyrosim: warning: %s is not up; sending will fail until it is\n",
+			s->opt.iface);
+}
+
+int main(int argc, char **argv)
+{
+	struct sim *s = &g_sim;
+	int code;
+
+	setup(s, argc, argv);
+	s->t_start_ns = gyr_clock_mono_ns();
+	if (s->opt.mode == MODE_LOCKSTEP)
+		code = run_lockstep(s);
+	else
+		code = run_realtime(s);
+	s->t_end_ns = gyr_clock_mono_ns();
+	if (g_stop && code == EXIT_OK)
+		s->status = "interrupted";
+
+	gyr_socketcan_close(&s->can);
+	if (s->truth_f && fclose(s->truth_f) != 0) {
+		fprintf(stderr, "gyrosim: writing %s failed: %s\n", s->opt.truth_path,
+			strerror(errno));
+		code = EXIT_FAIL;
+	}
+	if (s->summary_f) {
+		write_summary(s, s->summary_f);
+		if (fclose(s->summary_f) != 0) {
+			fprintf(stderr, "gyrosim: writing %s failed: %s\n", s->opt.summary_path,
+				strerror(errno));
+			code = EXIT_FAIL;
+		}
+	}
+	summary_line(s);
+	return code;
+}
