@@ -27,6 +27,7 @@
 
 #include "gyr_ring.h"
 #include "lcmtypes/gyrod_command_t.h"
+#include "lcmtypes/gyrod_cycle_t.h"
 #include "lcmtypes/gyrod_health_t.h"
 #include "lcmtypes/gyrod_observer_t.h"
 #include "lcmtypes/gyrod_rate_t.h"
@@ -46,6 +47,7 @@
 #define GYR_LCM_CH_TIMING   "GYROD_TIMING"
 #define GYR_LCM_CH_HEALTH   "GYROD_HEALTH"
 #define GYR_LCM_CH_TRUTH    "GYROSIM_TRUTH"
+#define GYR_LCM_CH_CYCLE    "GYROD_CYCLE"
 
 /* Channel index: ring channel id and index of the health_t lcm_* arrays. */
 enum gyr_lcm_chan {
@@ -56,12 +58,16 @@ enum gyr_lcm_chan {
 	GYR_LCM_TIMING,      /* gyrod_timing_t */
 	GYR_LCM_HEALTH,      /* gyrod_health_t */
 	GYR_LCM_TRUTH,       /* gyrod_truth_t (gyrosim) */
+	GYR_LCM_CYCLE,       /* gyrod_cycle_t: all of a cycle in one message */
 	GYR_LCM_NCHAN
 };
 
-#define GYR_LCM_SLOT_BYTES     512u     /* largest encoded message */
+#define GYR_LCM_SLOT_BYTES     1024u    /* largest encoded message (cycle_t: ~530 B) */
 #define GYR_LCM_SLOTS_DEFAULT  2048u    /* ~0.3 s of 6 messages per 1 ms tick */
-#define GYR_LCM_DRAIN_SLEEP_NS 200000L  /* drainer's nap when the ring is empty */
+/* The drainer's nap when the ring is empty.  2 ms: telemetry waits at most
+ * that long, and the drainer wakes 500 times a second instead of once per
+ * message (context switches are what cost, on a small CPU or in an emulator). */
+#define GYR_LCM_DRAIN_SLEEP_NS 2000000L
 
 /* Encoder and encoded-size functions of one message type, with the
  * signatures of the generated ones but taking the message as const void *
@@ -128,6 +134,7 @@ int gyr_lcm_pub_rate(struct gyr_lcm_pub *pub, const gyrod_rate_t *msg);
 int gyr_lcm_pub_timing(struct gyr_lcm_pub *pub, const gyrod_timing_t *msg);
 int gyr_lcm_pub_health(struct gyr_lcm_pub *pub, const gyrod_health_t *msg);
 int gyr_lcm_pub_truth(struct gyr_lcm_pub *pub, const gyrod_truth_t *msg);
+int gyr_lcm_pub_cycle(struct gyr_lcm_pub *pub, const gyrod_cycle_t *msg);
 
 /* Counters of channel chan (all zero for chan out of range or pub NULL). */
 void gyr_lcm_pub_stats(const struct gyr_lcm_pub *pub, unsigned chan, struct gyr_lcm_stats *out);

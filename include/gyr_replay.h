@@ -1,8 +1,9 @@
 /*
  * gyr_replay.h - run the observers and controls offline on a recorded LCM
- * log's raw inputs (GYROD_RAW), with the same or other parameters, and
- * write what they compute to a new log; where the input log also holds the
- * live GYROD_OBSERVER messages, compare tick by tick.
+ * log's raw inputs (GYROD_CYCLE, or GYROD_RAW in a log without it), with the
+ * same or other parameters, and write what they compute to a new log
+ * (GYROD_RAW, GYROD_OBSERVER, GYROD_COMMAND, GYROD_RATE every tick); compare
+ * tick by tick with the live estimates the log holds.
  *
  * This runs on an ordinary thread, never in the cycle: it allocates (LCM's
  * eventlog API does) and does file I/O.

@@ -23,6 +23,7 @@ struct gyr_socketcan {
 	char iface[32];
 	uint32_t rx_dropped;   /* kernel queue overflow count (SO_RXQ_OVFL), cumulative */
 	uint64_t rx_error_frames;
+	uint64_t rx_malformed;     /* reads of neither CAN_MTU nor CANFD_MTU bytes */
 	uint32_t last_error_class; /* CAN_ERR_* class bits of the last error frame */
 };
 
@@ -45,6 +46,20 @@ int gyr_socketcan_recv(struct gyr_socketcan *s, struct gyr_can_frame *f, int64_t
 /* Send one frame without blocking.  0, or -errno: -ENOBUFS / -EAGAIN when
  * the transmit queue is full, -ENETDOWN when the interface is down. */
 int gyr_socketcan_send(struct gyr_socketcan *s, const struct gyr_can_frame *f);
+
+/* Send n frames in as few system calls as the kernel takes (sendmmsg),
+ * without blocking.  Returns the number sent; a frame the kernel refuses is
+ * skipped and its -errno stored in err[i] (err may be NULL), the others are
+ * still sent.  err[i] = 0 for the frames sent. */
+unsigned gyr_socketcan_send_many(struct gyr_socketcan *s, const struct gyr_can_frame *f,
+				 unsigned n, int *err);
+
+/* Receive up to max frames in one system call (recvmmsg), without blocking.
+ * Error frames are consumed and counted (s->rx_error_frames) and not
+ * returned; malformed ones are counted in s->rx_malformed.  Returns the
+ * number of data frames stored in f[] (0 when the queue is empty), or
+ * -errno (ENETDOWN when the interface went down). */
+int gyr_socketcan_recv_many(struct gyr_socketcan *s, struct gyr_can_frame *f, unsigned max);
 
 /* Wait up to timeout_ns for the socket to become readable.  1 readable,
  * 0 timed out, -errno (EINTR when a signal arrived). */

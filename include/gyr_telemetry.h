@@ -11,6 +11,7 @@
 
 #include "gyr_loop.h"
 #include "lcmtypes/gyrod_command_t.h"
+#include "lcmtypes/gyrod_cycle_t.h"
 #include "lcmtypes/gyrod_health_t.h"
 #include "lcmtypes/gyrod_observer_t.h"
 #include "lcmtypes/gyrod_rate_t.h"
@@ -24,11 +25,15 @@ struct gyr_telemetry {
 	gyrod_rate_t rate;
 	gyrod_timing_t timing;
 	gyrod_health_t health;
+	gyrod_cycle_t cycle;
 };
 
 /* raw, obs, cmd and rate from one cycle's output; utime in us. */
 void gyr_telemetry_fill_cycle(struct gyr_telemetry *t, const struct gyr_loop_output *out,
 			      int64_t utime);
+
+/* cycle from raw, obs, cmd, rate and timing as they stand. */
+void gyr_telemetry_fill_aggregate(struct gyr_telemetry *t);
 
 /* The loop's counters into health (the adapter's own counters - tx, rx
  * overflow, error frames, LCM - are the caller's to add). */

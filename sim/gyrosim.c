@@ -30,6 +30,7 @@
 
 #include "gyr_can.h"
 #include "gyr_clock.h"
+#include "gyr_lcm.h"
 #include "gyr_plant.h"
 #include "gyr_sched.h"
 #include "gyr_socketcan.h"
@@ -61,6 +62,8 @@
 #define NOISE_GAMMA_LSB 1.0e-7 /* rad, SENSOR.gamma LSB */
 
 #define TRUTH_BUF_BYTES (1u << 20)
+/* Truth rows kept in memory (~0.6 kB each); a longer run streams them. */
+#define TRUTH_ROWS_MAX 200000u
 
 /* ------------------------------------------------------------------ */
 /* options                                                             */
@@ -94,6 +97,8 @@ struct options {
 	const char *summary_path;
 	unsigned sync_timeout_ms;
 	unsigned start_timeout_s;
+	const char *lcm_url;       /* NULL: do not publish the truth */
+	unsigned lcm_decimate;     /* publish every N ticks */
 };
 
 /* ------------------------------------------------------------------ */
@@ -172,6 +177,11 @@ struct sim {
 	struct gyr_hist rtt_hist;       /* lockstep: SYNC -> complete set */
 
 	FILE *truth_f;
+	struct tick_truth *rows;   /* truth kept in memory, written after the run */
+	uint64_t n_rows, cap_rows;
+	struct gyr_lcm_pub pub;
+	bool lcm_on;
+	gyrod_truth_t lcm_truth;
 	FILE *summary_f;
 	int64_t t_start_ns, t_end_ns;
 	const char *status;
@@ -257,6 +267,10 @@ static void usage(FILE *f)
 	      "  --summary FILE          JSON summary at exit\n"
 	      "  --sync-timeout-ms N     lockstep: wait for a tick's commands (100)\n"
 	      "  --start-timeout-s N     lockstep: wait for gyrod at start-up (10)\n"
+	      "  --lcm-url URL           publish the truth on GYROSIM_TRUTH (off by default;\n"
+	      "                          e.g. " GYR_LCM_URL_DEFAULT ")\n"
+	      "  --no-lcm                do not publish (the default)\n"
+	      "  --lcm-decimate N        publish the truth every N ticks (1)\n"
 	      "  -h, --help              this text\n"
 	      "  -V, --version           version\n"
 	      "\n"
@@ -307,7 +321,10 @@ enum {
 	OPT_TRUTH,
 	OPT_SUMMARY,
 	OPT_SYNC_TIMEOUT,
-	OPT_START_TIMEOUT
+	OPT_START_TIMEOUT,
+	OPT_LCM_URL,
+	OPT_NO_LCM,
+	OPT_LCM_DECIMATE
 };
 
 static void parse_options(int argc, char **argv, struct options *o)
@@ -326,6 +343,9 @@ static void parse_options(int argc, char **argv, struct options *o)
 		{ "summary", required_argument, NULL, OPT_SUMMARY },
 		{ "sync-timeout-ms", required_argument, NULL, OPT_SYNC_TIMEOUT },
 		{ "start-timeout-s", required_argument, NULL, OPT_START_TIMEOUT },
+		{ "lcm-url", required_argument, NULL, OPT_LCM_URL },
+		{ "no-lcm", no_argument, NULL, OPT_NO_LCM },
+		{ "lcm-decimate", required_argument, NULL, OPT_LCM_DECIMATE },
 		{ "help", no_argument, NULL, 'h' },
 		{ "version", no_argument, NULL, 'V' },
 		{ NULL, 0, NULL, 0 }
@@ -345,6 +365,7 @@ static void parse_options(int argc, char **argv, struct options *o)
 	o->summary_path = NULL;
 	o->sync_timeout_ms = 100;
 	o->start_timeout_s = 10;
+	o->lcm_decimate = 1;
 
 	while ((c = getopt_long(argc, argv, "hV", longopts, NULL)) != -1) {
 		switch (c) {
@@ -402,6 +423,15 @@ static void parse_options(int argc, char **argv, struct options *o)
 			break;
 		case OPT_START_TIMEOUT:
 			o->start_timeout_s = (unsigned)opt_u64("start-timeout-s", optarg, 0, 86400);
+			break;
+		case OPT_LCM_URL:
+			o->lcm_url = optarg;
+			break;
+		case OPT_NO_LCM:
+			o->lcm_url = NULL;
+			break;
+		case OPT_LCM_DECIMATE:
+			o->lcm_decimate = (unsigned)opt_u64("lcm-decimate", optarg, 1, 1000000);
 			break;
 		case 'h':
 			usage(stdout);
@@ -543,10 +573,23 @@ static int send_frame(struct sim *s, const struct gyr_can_frame *f)
 	return rc;
 }
 
+/* The tick's sensor frames in one system call (sendmmsg). */
 static void send_sensors(struct sim *s)
 {
-	for (unsigned i = 0; i < s->n_tx; i++)
-		(void)send_frame(s, &s->tx[i]);
+	int err[sizeof s->tx / sizeof s->tx[0]];
+
+	s->n.tx_frames += gyr_socketcan_send_many(&s->can, s->tx, s->n_tx, err);
+	for (unsigned i = 0; i < s->n_tx; i++) {
+		if (err[i] == 0)
+			continue;
+		if (err[i] == -ENOBUFS || err[i] == -EAGAIN) {
+			s->n.tx_enobufs++;
+		} else {
+			s->n.tx_errors++;
+			if (err[i] == -ENETDOWN)
+				s->n.tx_enetdown++;
+		}
+	}
 }
 
 /* SYNC with counter k mod 256; a full transmit queue is retried a few times
@@ -651,24 +694,22 @@ static void handle_frame(struct sim *s, const struct gyr_can_frame *f)
  * negative errno of a receive failure (counted). */
 static int drain(struct sim *s)
 {
-	struct gyr_can_frame f;
+	struct gyr_can_frame f[16];
 
-	for (int i = 0; i < DRAIN_MAX; i++) {
-		int rc = gyr_socketcan_recv(&s->can, &f, NULL);
+	for (int i = 0; i < DRAIN_MAX; i += 16) {
+		int n = gyr_socketcan_recv_many(&s->can, f, 16);
 
-		if (rc == 0)
+		if (n == 0)
 			return 0;
-		if (rc == 1) {
-			handle_frame(s, &f);
-		} else if (rc == 2) {
-			continue; /* error frame, counted by the adapter */
-		} else {
-			if (rc == -ENETDOWN)
+		if (n < 0) {
+			if (n == -ENETDOWN)
 				s->n.rx_enetdown++;
 			else
 				s->n.rx_errors++;
-			return rc;
+			return n;
 		}
+		for (int q = 0; q < n; q++)
+			handle_frame(s, &f[q]);
 	}
 	return 0;
 }
@@ -850,9 +891,34 @@ static void publish_truth(struct sim *s, uint64_t tick, const struct tick_truth 
 		if (c > s->peak_I[j])
 			s->peak_I[j] = c;
 	}
-	if (s->truth_f)
+	if (s->rows && s->n_rows < s->cap_rows)
+		s->rows[s->n_rows++] = *truth;
+	else if (s->truth_f)
 		csv_row(s->truth_f, truth);
-	/* LCM: publish the truth message here. */
+	if (s->lcm_on && tick % s->opt.lcm_decimate == 0) {
+		gyrod_truth_t *m = &s->lcm_truth;
+		const struct gyr_plant_truth *t = &truth->truth;
+
+		m->utime = gyr_lcm_utime_now();
+		m->tick = (int64_t)tick;
+		m->t = t->t;
+		for (unsigned j = 0; j < NCH; j++) {
+			m->gamma[j] = t->gamma[j];
+			m->gammadot[j] = t->gammadot[j];
+			m->w[j] = t->w[j];
+			m->dw[j] = t->dw[j];
+			m->M_O[j] = t->M_O[j];
+			m->x3[j] = t->x3[j];
+			m->i_rebalance[j] = t->i[j];
+			m->w_meas[j] = t->w_meas[j];
+			m->e_sf[j] = t->e_sf[j];
+			m->e_cross[j] = t->e_cross[j];
+			m->e_out[j] = t->e_out[j];
+			m->e_spin[j] = t->e_spin[j];
+			m->e_h[j] = t->e_h[j];
+		}
+		gyr_lcm_pub_truth(&s->pub, m);
+	}
 }
 
 /* Hand on tick k's truth with the inputs held over [t_k, t_k+1) and
@@ -1277,6 +1343,19 @@ static void setup(struct sim *s, int argc, char **argv)
 		if (setvbuf(s->truth_f, g_truth_buf, _IOFBF, sizeof g_truth_buf) != 0)
 			die("setvbuf on %s failed", s->opt.truth_path);
 		csv_header(s->truth_f);
+		/* Rows are kept in memory and formatted after the run, keeping
+		 * ~50 printf conversions per tick out of the loop; beyond the cap
+		 * (long soaks) they are streamed through the buffer instead. */
+		s->cap_rows = s->n_ticks < TRUTH_ROWS_MAX ? s->n_ticks : TRUTH_ROWS_MAX;
+		s->rows = calloc((size_t)s->cap_rows, sizeof *s->rows);
+		if (!s->rows)
+			die("cannot allocate %" PRIu64 " truth rows", s->cap_rows);
+	}
+	if (s->opt.lcm_url) {
+		rc = gyr_lcm_pub_start(&s->pub, s->opt.lcm_url, 8192);
+		if (rc != 0)
+			die("LCM %s: %s", s->opt.lcm_url, strerror(-rc));
+		s->lcm_on = true;
 	}
 	if (s->opt.summary_path)
 		s->summary_f = open_output(s->opt.summary_path, "summary");
@@ -1313,6 +1392,11 @@ int main(int argc, char **argv)
 		s->status = "interrupted";
 
 	gyr_socketcan_close(&s->can);
+	if (s->lcm_on)
+		gyr_lcm_pub_stop(&s->pub);
+	for (uint64_t i = 0; s->truth_f && i < s->n_rows; i++)
+		csv_row(s->truth_f, &s->rows[i]);
+	free(s->rows);
 	if (s->truth_f && fclose(s->truth_f) != 0) {
 		fprintf(stderr, "gyrosim: writing %s failed: %s\n", s->opt.truth_path,
 			strerror(errno));

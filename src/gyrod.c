@@ -28,6 +28,7 @@
 #include "gyr_telemetry.h"
 
 #define GYROD_VERSION "0.1.0"
+#define RX_BATCH 16
 
 enum mode { MODE_TIMER, MODE_SYNC };
 
@@ -43,7 +44,8 @@ struct options {
 	bool mlock;
 	double sync_timeout_s;
 	const char *lcm_url;  /* NULL: no LCM */
-	unsigned decimate;    /* publish the per-cycle channels every N cycles */
+	unsigned decimate;    /* publish GYROD_CYCLE every N cycles */
+	unsigned split_decimate; /* the per-type channels every N cycles (0: never) */
 	unsigned lcm_slots;
 	const char *replay, *replay_out;
 };
@@ -61,6 +63,8 @@ static struct {
 	struct gyr_sched sched;
 	struct gyr_hist lateness, exec;
 	struct tx_counters tx;
+	struct gyr_can_frame pend[RX_BATCH];
+	unsigned n_pend;
 	struct gyr_lcm_pub pub;
 	bool lcm_on;
 	struct gyr_telemetry tm;
@@ -95,7 +99,9 @@ static void usage(FILE *f)
 		"  --sync-timeout S    sync mode: stop after S seconds without SYNC (10)\n"
 		"  --lcm-url URL       LCM provider (" GYR_LCM_URL_DEFAULT ");\n"
 		"                      ttl=1 reaches a ground station on the network\n"
-		"  --lcm-decimate N    publish the per-cycle channels every N cycles (1)\n"
+		"  --lcm-decimate N    publish GYROD_CYCLE (the whole cycle) every N cycles (1)\n"
+		"  --lcm-split N       publish GYROD_RAW/OBSERVER/COMMAND/RATE/TIMING every\n"
+		"                      N cycles, for viewing (10; 0: never)\n"
 		"  --lcm-slots N       LCM ring slots, a power of two (8192)\n"
 		"  --no-lcm            do not publish\n"
 		"  --replay LOG        offline: run the observers on LOG's GYROD_RAW, compare\n"
@@ -133,6 +139,7 @@ static int parse_args(int argc, char **argv, struct options *o)
 		{ "lcm-url", required_argument, 0, 'U' },
 		{ "lcm-decimate", required_argument, 0, 'D' },
 		{ "lcm-slots", required_argument, 0, 'S' },
+		{ "lcm-split", required_argument, 0, 'X' },
 		{ "no-lcm", no_argument, 0, 'N' },
 		{ "replay", required_argument, 0, 'R' },
 		{ "replay-out", required_argument, 0, 'O' },
@@ -151,6 +158,7 @@ static int parse_args(int argc, char **argv, struct options *o)
 	o->sync_timeout_s = 10.0;
 	o->lcm_url = GYR_LCM_URL_DEFAULT;
 	o->decimate = 1;
+	o->split_decimate = 10;
 	o->lcm_slots = 8192;
 	while ((c = getopt_long(argc, argv, "", longopts, NULL)) != -1) {
 		switch (c) {
@@ -205,6 +213,11 @@ static int parse_args(int argc, char **argv, struct options *o)
 			if (parse_num("lcm-decimate", optarg, 1.0, 1e6, &v))
 				return -1;
 			o->decimate = (unsigned)v;
+			break;
+		case 'X':
+			if (parse_num("lcm-split", optarg, 0.0, 1e6, &v))
+				return -1;
+			o->split_decimate = (unsigned)v;
 			break;
 		case 'S':
 			if (parse_num("lcm-slots", optarg, 2.0, 1048576.0, &v))
@@ -262,41 +275,54 @@ static void apply_rt_options(const struct options *o)
 	}
 }
 
+/* Drain the socket, a batch per system call.  In sync mode the frames that
+ * follow a SYNC in the same batch belong to the next cycle: they wait in
+ * G.pend until then. */
 static void drain_rx(int64_t now_ns, bool stop_at_sync)
 {
-	struct gyr_can_frame f;
-	int rc;
+	struct gyr_can_frame f[RX_BATCH];
+	unsigned i = 0;
+	int n;
 
+	if (G.n_pend) {
+		memcpy(f, G.pend, G.n_pend * sizeof f[0]);
+		n = (int)G.n_pend;
+		G.n_pend = 0;
+		goto feed;
+	}
 	for (;;) {
-		rc = gyr_socketcan_recv(&G.can, &f, NULL);
-		if (rc == 0)
-			return;
-		if (rc == 2) {
-			G.loop.rx_errors = (uint32_t)G.can.rx_error_frames;
-			continue;
-		}
-		if (rc < 0) {
-			if (rc == -ENETDOWN)
+		n = gyr_socketcan_recv_many(&G.can, f, RX_BATCH);
+		G.loop.rx_errors = (uint32_t)G.can.rx_error_frames;
+		if (n <= 0) {
+			if (n == -ENETDOWN)
 				G.rx_netdown++;
-			else
+			else if (n < 0)
 				G.rx_other_err++;
 			return;
 		}
-		gyr_loop_rx(&G.loop, &f, (uint64_t)now_ns);
-		if (stop_at_sync && G.loop.sync_seen)
-			return;
+feed:
+		for (i = 0; i < (unsigned)n; i++) {
+			gyr_loop_rx(&G.loop, &f[i], (uint64_t)now_ns);
+			if (stop_at_sync && G.loop.sync_seen) {
+				G.n_pend = (unsigned)n - i - 1;
+				memcpy(G.pend, &f[i + 1], G.n_pend * sizeof f[0]);
+				return;
+			}
+		}
 	}
 }
 
 static void send_frames(const struct gyr_can_frame *frames, unsigned n)
 {
+	int err[GYR_LOOP_MAX_FRAMES];
+
+	G.tx.frames += gyr_socketcan_send_many(&G.can, frames, n, err);
 	for (unsigned i = 0; i < n; i++) {
-		int rc = gyr_socketcan_send(&G.can, &frames[i]);
-		if (rc == 0)
-			G.tx.frames++;
-		else if (rc == -ENOBUFS || rc == -EAGAIN)
+		if (err[i] == 0)
+			continue;
+		if (err[i] == -ENOBUFS || err[i] == -EAGAIN)
 			G.tx.enobufs++;
-		else if (rc == -ENETDOWN)
+		else if (err[i] == -ENETDOWN)
 			G.tx.netdown++;
 		else
 			G.tx.other++;
@@ -341,12 +367,9 @@ static void publish_cycle(int64_t now, int64_t t_exec)
 
 	G.max_late_ns = late > G.max_late_ns ? late : G.max_late_ns;
 	G.max_exec_ns = t_exec > G.max_exec_ns ? t_exec : G.max_exec_ns;
-	if (tick % G.opt.decimate == 0) {
+	if (tick % G.opt.decimate == 0 ||
+	    (G.opt.split_decimate && tick % G.opt.split_decimate == 0)) {
 		gyr_telemetry_fill_cycle(&G.tm, &G.out, utime);
-		gyr_lcm_pub_raw(&G.pub, &G.tm.raw);
-		gyr_lcm_pub_observer(&G.pub, &G.tm.obs);
-		gyr_lcm_pub_command(&G.pub, &G.tm.cmd);
-		gyr_lcm_pub_rate(&G.pub, &G.tm.rate);
 		t->utime = utime;
 		t->tick = (int64_t)tick;
 		t->period_ns = G.last_wake_ns ? now - G.last_wake_ns : 0;
@@ -357,6 +380,18 @@ static void publish_cycle(int64_t now, int64_t t_exec)
 		t->max_lateness_ns = G.max_late_ns;
 		t->max_exec_ns = G.max_exec_ns;
 		t->nominal_period_ns = G.sched.period_ns;
+	}
+	/* The whole cycle in one message: what the logs are made of. */
+	if (tick % G.opt.decimate == 0) {
+		gyr_telemetry_fill_aggregate(&G.tm);
+		gyr_lcm_pub_cycle(&G.pub, &G.tm.cycle);
+	}
+	/* The same structs on a channel each, for watching (lcm-spy). */
+	if (G.opt.split_decimate && tick % G.opt.split_decimate == 0) {
+		gyr_lcm_pub_raw(&G.pub, &G.tm.raw);
+		gyr_lcm_pub_observer(&G.pub, &G.tm.obs);
+		gyr_lcm_pub_command(&G.pub, &G.tm.cmd);
+		gyr_lcm_pub_rate(&G.pub, &G.tm.rate);
 		gyr_lcm_pub_timing(&G.pub, t);
 	}
 	/* health at 10 Hz whatever the rate, and on the first cycle */
@@ -470,7 +505,8 @@ static void write_summary(FILE *f)
 		(unsigned long long)G.tx.netdown, (unsigned long long)G.tx.other,
 		(unsigned long long)n->tx_saturated_signals);
 	if (G.lcm_on) {
-		fprintf(f, "\"lcm\":{\"decimate\":%u", G.opt.decimate);
+		fprintf(f, "\"lcm\":{\"decimate\":%u,\"split\":%u", G.opt.decimate,
+			G.opt.split_decimate);
 		for (unsigned c = 0; gyr_lcm_channel_name(c); c++) {
 			struct gyr_lcm_stats st;
 			gyr_lcm_pub_stats(&G.pub, c, &st);

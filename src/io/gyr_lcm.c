@@ -38,6 +38,7 @@ GYR_LCM_ADAPT(gyrod_rate_t)
 GYR_LCM_ADAPT(gyrod_timing_t)
 GYR_LCM_ADAPT(gyrod_health_t)
 GYR_LCM_ADAPT(gyrod_truth_t)
+GYR_LCM_ADAPT(gyrod_cycle_t)
 
 struct chan_desc {
 	const char *name;
@@ -53,6 +54,7 @@ static const struct chan_desc chans[GYR_LCM_NCHAN] = {
 	[GYR_LCM_TIMING]   = { GYR_LCM_CH_TIMING,   enc_gyrod_timing_t,   size_gyrod_timing_t },
 	[GYR_LCM_HEALTH]   = { GYR_LCM_CH_HEALTH,   enc_gyrod_health_t,   size_gyrod_health_t },
 	[GYR_LCM_TRUTH]    = { GYR_LCM_CH_TRUTH,    enc_gyrod_truth_t,    size_gyrod_truth_t },
+	[GYR_LCM_CYCLE]    = { GYR_LCM_CH_CYCLE,    enc_gyrod_cycle_t,    size_gyrod_cycle_t },
 };
 
 const char *gyr_lcm_channel_name(unsigned chan)
@@ -145,6 +147,11 @@ int gyr_lcm_pub_health(struct gyr_lcm_pub *pub, const gyrod_health_t *msg)
 int gyr_lcm_pub_truth(struct gyr_lcm_pub *pub, const gyrod_truth_t *msg)
 {
 	return gyr_lcm_pub_push(pub, GYR_LCM_TRUTH, msg, enc_gyrod_truth_t, size_gyrod_truth_t);
+}
+
+int gyr_lcm_pub_cycle(struct gyr_lcm_pub *pub, const gyrod_cycle_t *msg)
+{
+	return gyr_lcm_pub_push(pub, GYR_LCM_CYCLE, msg, enc_gyrod_cycle_t, size_gyrod_cycle_t);
 }
 
 /* ---- drainer thread ---- */

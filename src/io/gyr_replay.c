@@ -2,6 +2,7 @@
 #include "gyr_replay.h"
 
 #include <math.h>
+#include <stdbool.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -102,6 +103,9 @@ int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_l
 	lcm_eventlog_t *in, *outlog = NULL;
 	lcm_eventlog_event_t *ev;
 	int64_t next_tick = -1, period_ns = (int64_t)llround(1e9 / cfg->rate_hz);
+	gyrod_observer_t live;
+	bool have_live = false;
+	int source = 0; /* 1: GYROD_CYCLE, 2: GYROD_RAW + GYROD_OBSERVER */
 	int rc = 0;
 
 	memset(rep, 0, sizeof *rep);
@@ -123,10 +127,27 @@ int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_l
 		}
 	}
 	while ((ev = lcm_eventlog_read_next_event(in)) != NULL) {
-		if (!strcmp(ev->channel, GYR_LCM_CH_RAW)) {
+		bool is_cycle = !strcmp(ev->channel, GYR_LCM_CH_CYCLE);
+		bool is_raw = !strcmp(ev->channel, GYR_LCM_CH_RAW);
+
+		/* GYROD_CYCLE holds every cycle; GYROD_RAW/OBSERVER may be a
+		 * decimated copy.  Use whichever comes first (gyrod publishes the
+		 * cycle first) and only that. */
+		if (source == 0 && (is_cycle || is_raw))
+			source = is_cycle ? 1 : 2;
+		if ((is_cycle && source == 1) || (is_raw && source == 2)) {
 			gyrod_raw_t raw;
 
-			if (gyrod_raw_t_decode(ev->data, 0, ev->datalen, &raw) < 0) {
+			if (is_cycle) {
+				gyrod_cycle_t cyc;
+				if (gyrod_cycle_t_decode(ev->data, 0, ev->datalen, &cyc) < 0) {
+					lcm_eventlog_free_event(ev);
+					continue;
+				}
+				raw = cyc.raw;
+				live = cyc.observer;
+				have_live = true;
+			} else if (gyrod_raw_t_decode(ev->data, 0, ev->datalen, &raw) < 0) {
 				lcm_eventlog_free_event(ev);
 				continue;
 			}
@@ -145,6 +166,10 @@ int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_l
 			gyr_telemetry_fill_cycle(&tm, &out, raw.utime);
 			window[(uint64_t)raw.tick % WINDOW].tick = raw.tick;
 			window[(uint64_t)raw.tick % WINDOW].obs = tm.obs;
+			if (have_live) {
+				compare(rep, &live);
+				have_live = false;
+			}
 			if (outlog &&
 			    (write_event(outlog, GYR_LCM_CH_RAW, ev->timestamp, &tm.raw, enc_raw,
 					 gyrod_raw_t_encoded_size(&tm.raw)) ||
@@ -159,9 +184,7 @@ int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_l
 				lcm_eventlog_free_event(ev);
 				break;
 			}
-		} else if (!strcmp(ev->channel, GYR_LCM_CH_OBSERVER)) {
-			gyrod_observer_t live;
-
+		} else if (source == 2 && !strcmp(ev->channel, GYR_LCM_CH_OBSERVER)) {
 			if (gyrod_observer_t_decode(ev->data, 0, ev->datalen, &live) >= 0)
 				compare(rep, &live);
 		}

@@ -79,24 +79,17 @@ out_close:
 	return fail(err, why, why_len, "CAN socket setup on", iface);
 }
 
-int gyr_socketcan_recv(struct gyr_socketcan *s, struct gyr_can_frame *f, int64_t *ts_ns)
-{
-	struct canfd_frame cf;
-	char ctrl[CMSG_SPACE(sizeof(struct timespec)) + CMSG_SPACE(sizeof(uint32_t))];
-	struct iovec iov = { .iov_base = &cf, .iov_len = sizeof cf };
-	struct msghdr msg = {
-		.msg_iov = &iov,
-		.msg_iovlen = 1,
-		.msg_control = ctrl,
-		.msg_controllen = sizeof ctrl,
-	};
-	struct cmsghdr *c;
-	ssize_t n;
+#define BATCH 16
+#define CTRL_LEN (CMSG_SPACE(sizeof(struct timespec)) + CMSG_SPACE(sizeof(uint32_t)))
 
-	n = recvmsg(s->fd, &msg, MSG_DONTWAIT);
-	if (n < 0)
-		return (errno == EAGAIN || errno == EWOULDBLOCK) ? 0 : -errno;
-	for (c = CMSG_FIRSTHDR(&msg); c; c = CMSG_NXTHDR(&msg, c)) {
+/* One received datagram into *f.  1 data frame, 2 error frame, -EPROTO
+ * malformed.  Updates the drop count and the timestamp from the cmsgs. */
+static int take(struct gyr_socketcan *s, const struct canfd_frame *cf, ssize_t n,
+		struct msghdr *msg, struct gyr_can_frame *f, int64_t *ts_ns)
+{
+	struct cmsghdr *c;
+
+	for (c = CMSG_FIRSTHDR(msg); c; c = CMSG_NXTHDR(msg, c)) {
 		if (c->cmsg_level != SOL_SOCKET)
 			continue;
 		if (c->cmsg_type == SO_TIMESTAMPNS && ts_ns) {
@@ -107,43 +100,153 @@ int gyr_socketcan_recv(struct gyr_socketcan *s, struct gyr_can_frame *f, int64_t
 			memcpy(&s->rx_dropped, CMSG_DATA(c), sizeof s->rx_dropped);
 		}
 	}
-	if (n != CAN_MTU && n != CANFD_MTU)
+	if (n != CAN_MTU && n != CANFD_MTU) {
+		s->rx_malformed++;
 		return -EPROTO;
-	if (cf.can_id & CAN_ERR_FLAG) {
+	}
+	if (cf->can_id & CAN_ERR_FLAG) {
 		s->rx_error_frames++;
-		s->last_error_class = cf.can_id & CAN_ERR_MASK;
+		s->last_error_class = cf->can_id & CAN_ERR_MASK;
 		return 2;
 	}
-	f->id = cf.can_id & CAN_EFF_MASK;
-	if (cf.can_id & (CAN_EFF_FLAG | CAN_RTR_FLAG))
+	f->id = cf->can_id & CAN_EFF_MASK;
+	if (cf->can_id & (CAN_EFF_FLAG | CAN_RTR_FLAG))
 		f->id |= 0x80000000u; /* never a valid 11-bit id: the codec rejects it */
 	f->fd = (n == CANFD_MTU);
-	f->len = cf.len;
+	f->len = cf->len;
 	if (f->len > (f->fd ? CANFD_MAX_DLEN : CAN_MAX_DLEN))
 		f->len = f->fd ? (uint8_t)CANFD_MAX_DLEN : (uint8_t)CAN_MAX_DLEN;
-	memcpy(f->data, cf.data, f->len);
+	memcpy(f->data, cf->data, f->len);
 	memset(f->data + f->len, 0, sizeof f->data - f->len);
 	return 1;
+}
+
+int gyr_socketcan_recv(struct gyr_socketcan *s, struct gyr_can_frame *f, int64_t *ts_ns)
+{
+	struct canfd_frame cf;
+	char ctrl[CTRL_LEN];
+	struct iovec iov = { .iov_base = &cf, .iov_len = sizeof cf };
+	struct msghdr msg = {
+		.msg_iov = &iov,
+		.msg_iovlen = 1,
+		.msg_control = ctrl,
+		.msg_controllen = sizeof ctrl,
+	};
+	ssize_t n;
+
+	n = recvmsg(s->fd, &msg, MSG_DONTWAIT);
+	if (n < 0)
+		return (errno == EAGAIN || errno == EWOULDBLOCK) ? 0 : -errno;
+	return take(s, &cf, n, &msg, f, ts_ns);
+}
+
+int gyr_socketcan_recv_many(struct gyr_socketcan *s, struct gyr_can_frame *f, unsigned max)
+{
+	struct canfd_frame cf[BATCH];
+	char ctrl[BATCH][CTRL_LEN];
+	struct iovec iov[BATCH];
+	struct mmsghdr mm[BATCH];
+	unsigned want = max < BATCH ? max : BATCH, got = 0;
+	int n;
+
+	for (unsigned i = 0; i < want; i++) {
+		iov[i].iov_base = &cf[i];
+		iov[i].iov_len = sizeof cf[i];
+		memset(&mm[i], 0, sizeof mm[i]);
+		mm[i].msg_hdr.msg_iov = &iov[i];
+		mm[i].msg_hdr.msg_iovlen = 1;
+		mm[i].msg_hdr.msg_control = ctrl[i];
+		mm[i].msg_hdr.msg_controllen = sizeof ctrl[i];
+	}
+	n = recvmmsg(s->fd, mm, want, MSG_DONTWAIT, NULL);
+	if (n < 0)
+		return (errno == EAGAIN || errno == EWOULDBLOCK) ? 0 : -errno;
+	for (int i = 0; i < n; i++)
+		if (take(s, &cf[i], (ssize_t)mm[i].msg_len, &mm[i].msg_hdr, &f[got], NULL) == 1)
+			got++;
+	return (int)got;
+}
+
+static int to_kernel(const struct gyr_socketcan *s, const struct gyr_can_frame *f,
+		     struct canfd_frame *cf, size_t *mtu)
+{
+	if (f->len > (f->fd ? CANFD_MAX_DLEN : CAN_MAX_DLEN) || (f->fd && !s->fd_frames))
+		return -EINVAL;
+	memset(cf, 0, sizeof *cf);
+	cf->can_id = f->id & CAN_SFF_MASK;
+	cf->len = f->len;
+	if (f->fd)
+		cf->flags = CANFD_BRS;
+	memcpy(cf->data, f->data, f->len);
+	*mtu = f->fd ? CANFD_MTU : CAN_MTU;
+	return 0;
 }
 
 int gyr_socketcan_send(struct gyr_socketcan *s, const struct gyr_can_frame *f)
 {
 	struct canfd_frame cf;
-	size_t mtu = f->fd ? CANFD_MTU : CAN_MTU;
+	size_t mtu;
 	ssize_t n;
+	int rc = to_kernel(s, f, &cf, &mtu);
 
-	if (f->len > (f->fd ? CANFD_MAX_DLEN : CAN_MAX_DLEN) || (f->fd && !s->fd_frames))
-		return -EINVAL;
-	memset(&cf, 0, sizeof cf);
-	cf.can_id = f->id & CAN_SFF_MASK;
-	cf.len = f->len;
-	if (f->fd)
-		cf.flags = CANFD_BRS;
-	memcpy(cf.data, f->data, f->len);
+	if (rc)
+		return rc;
 	n = send(s->fd, &cf, mtu, MSG_DONTWAIT);
 	if (n < 0)
 		return -errno;
 	return n == (ssize_t)mtu ? 0 : -EIO;
+}
+
+unsigned gyr_socketcan_send_many(struct gyr_socketcan *s, const struct gyr_can_frame *f,
+				 unsigned n, int *err)
+{
+	struct canfd_frame cf[BATCH];
+	struct iovec iov[BATCH];
+	struct mmsghdr mm[BATCH];
+	unsigned sent = 0, done = 0;
+
+	while (done < n) {
+		unsigned k = 0, base = done;
+
+		/* Frames the kernel would refuse anyway are refused here. */
+		while (done < n && k < BATCH) {
+			size_t mtu;
+			int rc = to_kernel(s, &f[done], &cf[k], &mtu);
+			if (rc) {
+				if (err)
+					err[done] = rc;
+				done++;
+				if (k == 0)
+					base = done;
+				else
+					break;
+				continue;
+			}
+			iov[k].iov_base = &cf[k];
+			iov[k].iov_len = mtu;
+			memset(&mm[k], 0, sizeof mm[k]);
+			mm[k].msg_hdr.msg_iov = &iov[k];
+			mm[k].msg_hdr.msg_iovlen = 1;
+			k++;
+			done++;
+		}
+		for (unsigned i = 0; i < k;) {
+			int r = sendmmsg(s->fd, &mm[i], k - i, MSG_DONTWAIT);
+			if (r < 0) {
+				/* the frame at i failed: note it and go on with the next */
+				if (err)
+					err[base + i] = -errno;
+				i++;
+				continue;
+			}
+			for (int q = 0; q < r; q++)
+				if (err)
+					err[base + i + (unsigned)q] = 0;
+			sent += (unsigned)r;
+			i += (unsigned)r;
+		}
+	}
+	return sent;
 }
 
 int gyr_socketcan_wait(struct gyr_socketcan *s, int64_t timeout_ns)

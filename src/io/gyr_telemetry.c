@@ -72,3 +72,14 @@ void gyr_telemetry_fill_health(struct gyr_telemetry *t, const struct gyr_loop *l
 	h->tx_saturated_signals = (int64_t)n->tx_saturated_signals;
 	h->overruns = (int64_t)lp->overruns;
 }
+
+void gyr_telemetry_fill_aggregate(struct gyr_telemetry *t)
+{
+	t->cycle.utime = t->raw.utime;
+	t->cycle.tick = t->raw.tick;
+	t->cycle.raw = t->raw;
+	t->cycle.observer = t->obs;
+	t->cycle.command = t->cmd;
+	t->cycle.rate = t->rate;
+	t->cycle.timing = t->timing;
+}
