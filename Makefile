@@ -35,7 +35,7 @@ UNIT_SRC := $(sort $(wildcard tests/unit/test_*.c))
 UNIT_BIN := $(UNIT_SRC:tests/unit/%.c=$(BUILD)/tests/%)
 
 .PHONY: all test unit vcan-test demo clean
-all: $(CORE_LIB) $(IO_LIB) $(PROGS)
+all: $(CORE_LIB) $(IO_LIB) $(PROGS) lcm-jar
 
 $(BUILD)/obj/%.o: %.c
 	@mkdir -p $(dir $@)
@@ -66,8 +66,18 @@ unit: $(UNIT_BIN) $(PROGS)
 	@scripts/run-unit-tests.sh $(UNIT_BIN)
 	@python3 tests/unit/test_can_dbc.py
 
-vcan-test: all
-	@scripts/vcan-run.sh -- tests/vcan/run-all.sh $(BUILD)
+SPY_PROBE := $(BUILD)/tests/java/SpyProbe.class
+$(SPY_PROBE): tests/vcan/java/SpyProbe.java $(LCM_JAR)
+	@mkdir -p $(dir $@)
+	javac -nowarn -cp /usr/share/java/lcm.jar -d $(dir $@) $<
+
+# The harness's own test boots guests itself; the integration tests share
+# one guest; the candump is decoded against the DBC on the host (cantools).
+vcan-test: all $(SPY_PROBE)
+	@tests/vcan/test_harness.sh
+	@scripts/vcan-run.sh --timeout 1500 -- tests/vcan/run-all.sh $(BUILD)
+	@python3 tests/vcan/check_candump_dbc.py out/vcan-test/guest_timer_loop/candump.log \
+		out/vcan-test/guest_timer_loop/truth.csv
 
 test: unit vcan-test
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Install what gyrod needs to build, test and run its demo on Debian 12.
-# Run as root (or through sudo).  Idempotent; safe to run again.
+# Runs apt-get as root (through sudo when started as a user).  Idempotent.
 set -euo pipefail
 export DEBIAN_FRONTEND=noninteractive
 
@@ -9,7 +9,8 @@ pkgs=(
 	libcmocka-dev                         # unit tests
 	liblcm-dev liblcm-bin liblcm-java     # LCM: C library, lcm-gen/lcm-logger, lcm.jar
 	libglib2.0-dev                        # lcm.pc requires glib-2.0
-	libjchart2d-java default-jdk-headless # lcm-spy's charts; javac for the types jar
+	libjchart2d-java default-jdk          # lcm-spy's charts; javac and AWT for lcm-spy
+	xvfb                                  # lcm-spy under a virtual display in the tests
 	can-utils iproute2                    # candump/cansend, ip link add ... type vcan
 	qemu-system-x86 busybox-static kmod cpio   # the vcan guest (scripts/vcan-run.sh)
 	gnuplot-nox                           # plots
@@ -17,7 +18,10 @@ pkgs=(
 )
 
 if [ "$(id -u)" -ne 0 ]; then
-	echo "install-deps: run as root (sudo $0)" >&2
+	if command -v sudo >/dev/null 2>&1; then
+		exec sudo "$0" "$@"
+	fi
+	echo "install-deps: run as root (apt-get needs it)" >&2
 	exit 1
 fi
 missing=()

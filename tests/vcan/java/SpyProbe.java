@@ -1,0 +1,85 @@
+// SpyProbe: run Debian's lcm-spy (lcm.spy.Spy, the real GUI) in this JVM,
+// wait, then read what its channel table shows, row by row, and save a
+// screenshot of the screen.  Used by tests/vcan/guest_lcm_spy.sh to check
+// that lcm-spy stays up beside a live run and decodes every channel.
+//
+// usage: java -cp ... SpyProbe SECONDS SCREENSHOT.png [lcm-spy args...]
+import java.awt.Component;
+import java.awt.Container;
+import java.awt.Frame;
+import java.awt.Rectangle;
+import java.awt.Robot;
+import java.awt.Toolkit;
+import java.io.File;
+import javax.imageio.ImageIO;
+import javax.swing.JTable;
+import javax.swing.SwingUtilities;
+
+public class SpyProbe {
+    static JTable findTable(Component c) {
+        if (c instanceof JTable)
+            return (JTable) c;
+        if (c instanceof Container)
+            for (Component k : ((Container) c).getComponents()) {
+                JTable t = findTable(k);
+                if (t != null)
+                    return t;
+            }
+        return null;
+    }
+
+    public static void main(String[] args) throws Exception {
+        int seconds = Integer.parseInt(args[0]);
+        String shot = args[1];
+        String[] spyArgs = new String[args.length - 2];
+        System.arraycopy(args, 2, spyArgs, 0, spyArgs.length);
+        lcm.spy.Spy.main(spyArgs);
+        Thread.sleep(seconds * 1000L);
+        final StringBuilder out = new StringBuilder();
+        SwingUtilities.invokeAndWait(() -> {
+            for (Frame f : Frame.getFrames()) {
+                JTable t = findTable(f);
+                if (t == null)
+                    continue;
+                out.append("frame: ").append(f.getTitle()).append('\n');
+                for (int c = 0; c < t.getColumnCount(); c++)
+                    out.append(c == 0 ? "" : "\t").append(t.getColumnName(c));
+                out.append('\n');
+                for (int r = 0; r < t.getRowCount(); r++) {
+                    for (int c = 0; c < t.getColumnCount(); c++)
+                        out.append(c == 0 ? "row: " : "\t").append(t.getValueAt(r, c));
+                    out.append('\n');
+                }
+            }
+        });
+        System.out.print(out);
+        // open the GYROD_CYCLE viewer, as a person would (double click)
+        final java.awt.Point[] at = new java.awt.Point[1];
+        SwingUtilities.invokeAndWait(() -> {
+            for (Frame f : Frame.getFrames()) {
+                JTable t = findTable(f);
+                if (t == null)
+                    continue;
+                for (int r = 0; r < t.getRowCount(); r++)
+                    if ("GYROD_CYCLE".equals(String.valueOf(t.getValueAt(r, 0)))) {
+                        Rectangle cell = t.getCellRect(r, 0, true);
+                        java.awt.Point o = t.getLocationOnScreen();
+                        at[0] = new java.awt.Point(o.x + cell.x + 20, o.y + cell.y + cell.height / 2);
+                    }
+            }
+        });
+        Robot robot = new Robot();
+        if (at[0] != null) {
+            robot.mouseMove(at[0].x, at[0].y);
+            for (int i = 0; i < 2; i++) {
+                robot.mousePress(java.awt.event.InputEvent.BUTTON1_DOWN_MASK);
+                robot.mouseRelease(java.awt.event.InputEvent.BUTTON1_DOWN_MASK);
+            }
+            Thread.sleep(Integer.getInteger("probe.viewer.ms", 8000));
+        }
+        Rectangle screen = new Rectangle(Toolkit.getDefaultToolkit().getScreenSize());
+        ImageIO.write(robot.createScreenCapture(screen), "png", new File(shot));
+        System.out.flush();
+        System.exit(0);
+    }
+}
