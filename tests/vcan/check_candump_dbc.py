@@ -46,6 +46,7 @@ def main(log, truth):
     print("result: candump vs DBC (cantools): %s; undecodable %d; SENSOR_0 gamma of %d "
           "frames not among gyrosim's measurements: %d: %s" % (dict(counts), bad, n, unmatched,
                                                              "ok" if ok else "FAIL"))
+    print("dbc-candump: %d passed, %d failed" % (1 if ok else 0, 0 if ok else 1))
     return 0 if ok else 1
 
 
