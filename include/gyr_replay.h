@@ -18,7 +18,8 @@
 
 struct gyr_replay_report {
 	uint64_t raw_events;      /* GYROD_RAW messages replayed */
-	uint64_t gap_ticks;       /* ticks missing from the log, stepped without samples */
+	uint64_t gap_ticks;       /* ticks missing from the log */
+	uint64_t resyncs;         /* gaps bridged by restarting from the logged estimates */
 	uint64_t compared;        /* ticks whose live estimates were found and compared */
 	double max_diff_gamma;    /* max |replayed - logged| gamma estimate, rad */
 	double max_diff_gammadot; /* rad/s */

@@ -69,6 +69,7 @@ static struct {
 	bool lcm_on;
 	struct gyr_telemetry tm;
 	int64_t last_wake_ns, max_late_ns, max_exec_ns;
+	int64_t wake_real_us; /* CLOCK_REALTIME at this cycle's start: its utime */
 	uint64_t rx_netdown, rx_other_err, sync_timeouts;
 	double peak_gamma[GYR_LOOP_CHANNELS], peak_current[GYR_LOOP_CHANNELS];
 	int64_t t_start_ns, t_end_ns;
@@ -360,7 +361,7 @@ static int wait_for_sync(int64_t logical_ns)
 static void publish_cycle(int64_t now, int64_t t_exec)
 {
 	const struct gyr_lcm_pub *p = &G.pub;
-	int64_t utime = gyr_lcm_utime_now();
+	int64_t utime = G.wake_real_us;
 	int64_t late = G.opt.mode == MODE_TIMER ? now - (G.sched.next_ns - G.sched.period_ns) : 0;
 	gyrod_timing_t *t = &G.tm.timing;
 	uint64_t tick = G.out.tick;
@@ -438,6 +439,7 @@ static void run(void)
 			step_ns = logical;
 			G.sched.cycles++;
 		}
+		G.wake_real_us = gyr_clock_real_ns() / 1000;
 		gyr_loop_step(&G.loop, (uint64_t)step_ns, &G.out);
 		send_frames(G.out.frames, G.out.n_frames);
 		for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
@@ -524,11 +526,11 @@ static void write_summary(FILE *f)
 		fprintf(f,
 			"%s{\"peak_gamma\":%.9g,\"peak_current\":%.9g,\"stale_ticks\":%llu,"
 			"\"dead_ticks\":%llu,\"saturated_ticks\":%llu,\"observer_restarts\":%llu,"
-			"\"x3_est\":%.9g}",
+			"\"x3_est\":%.17g}",
 			j ? "," : "", G.peak_gamma[j], G.peak_current[j],
 			(unsigned long long)n->stale_ticks[j], (unsigned long long)n->dead_ticks[j],
 			(unsigned long long)n->saturated_ticks[j],
-			(unsigned long long)n->observer_restarts[j], G.loop.ch[j].obs.x[2]);
+			(unsigned long long)n->observer_restarts[j], G.out.obs[j].x[2]);
 	fprintf(f, "]}\n");
 }
 

@@ -63,6 +63,10 @@ static void replay_tick(struct gyr_loop *lp, const gyrod_raw_t *raw, int64_t tic
 			struct gyr_can_sensor s;
 			struct gyr_can_frame f;
 
+			/* A tick without a fresh sample: the live loop's staleness
+			 * decisions used the sample's age, which the log records. */
+			if (!raw->fresh[j] && raw->age_us[j] >= 0 && lp->ch[j].ever)
+				lp->ch[j].last_rx_ns = now - (uint64_t)raw->age_us[j] * 1000u;
 			if (!raw->fresh[j])
 				continue;
 			s.tr_current_A = raw->tr_current[j];
@@ -153,14 +157,33 @@ int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_l
 			}
 			if (next_tick < 0)
 				next_tick = raw.tick;
-			/* missing raw messages (dropped in the log): step without samples */
+			/* Ticks missing from the log.  With GYROD_CYCLE the live
+			 * estimates at this tick are known: start again from them
+			 * (a resync, counted).  With GYROD_RAW alone, step the
+			 * missing ticks without samples, as the model would. */
+			if (next_tick < raw.tick && have_live) {
+				rep->gap_ticks += (uint64_t)(raw.tick - next_tick);
+				rep->resyncs++;
+				for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+					lp.ch[j].obs.x[0] = live.gamma_est[j];
+					lp.ch[j].obs.x[1] = live.gammadot_est[j];
+					lp.ch[j].obs.x[2] = live.x3_est[j];
+				}
+				next_tick = raw.tick;
+				have_live = false; /* copied, not recomputed: not compared */
+			}
 			while (next_tick < raw.tick) {
-				replay_tick(&lp, NULL, next_tick, (uint64_t)(next_tick * period_ns),
+				replay_tick(&lp, NULL, next_tick,
+					    (uint64_t)raw.utime * 1000u -
+						    (uint64_t)((raw.tick - next_tick) * period_ns),
 					    &out);
 				rep->gap_ticks++;
 				next_tick++;
 			}
-			replay_tick(&lp, &raw, raw.tick, (uint64_t)(raw.tick * period_ns), &out);
+			/* The tick's own time (CLOCK_REALTIME, us): the live loop's
+			 * freshness and hold-time rules saw wall-clock ages, which an
+			 * overrun makes longer than a tick count says. */
+			replay_tick(&lp, &raw, raw.tick, (uint64_t)raw.utime * 1000u, &out);
 			next_tick = raw.tick + 1;
 			rep->raw_events++;
 			gyr_telemetry_fill_cycle(&tm, &out, raw.utime);
@@ -199,10 +222,11 @@ int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_l
 void gyr_replay_print(FILE *f, const struct gyr_replay_report *r)
 {
 	fprintf(f,
-		"{\"replay\":{\"raw_events\":%llu,\"gap_ticks\":%llu,\"compared\":%llu,"
+		"{\"replay\":{\"raw_events\":%llu,\"gap_ticks\":%llu,\"resyncs\":%llu,"
+		"\"compared\":%llu,"
 		"\"max_diff_gamma\":%.6g,\"max_diff_gammadot\":%.6g,\"max_diff_x3\":%.6g,"
 		"\"max_diff_current\":%.6g}}\n",
 		(unsigned long long)r->raw_events, (unsigned long long)r->gap_ticks,
-		(unsigned long long)r->compared, r->max_diff_gamma, r->max_diff_gammadot,
+		(unsigned long long)r->resyncs, (unsigned long long)r->compared, r->max_diff_gamma, r->max_diff_gammadot,
 		r->max_diff_x3, r->max_diff_current);
 }

@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# LCM end to end: gyrod and gyrosim on vcan publish, lcm-logger records,
+# gyroctl log2csv exports, gyrod --replay recomputes.  Asserted: nothing is
+# lost silently (every message pushed into gyrod's ring is published, the
+# ring drops none), the log holds the cycles (>= 95% in this emulated guest,
+# where the logger can stall; the figure is reported), log2csv's last row is
+# what gyrod reported at exit, and the replay reproduces every logged
+# estimate exactly.
+set -euo pipefail
+: "${BUILD:=build}" "${OUT:=out/vcan-test/guest_lcm_log}"
+PY=${GYR_PYTHON:-/usr/bin/python3}
+URL="udpm://239.255.76.67:7667?ttl=0&recv_buf_size=8388608"
+mkdir -p "$OUT"
+RUN=$(mktemp -d)
+sysctl -qw net.core.rmem_max=16777216 2>/dev/null || true
+rt() { if chrt -f "$1" true 2>/dev/null; then echo chrt -f "$1"; fi; }
+$(rt 60) lcm-logger -f --lcm-url="$URL" "$RUN/log.lcm" >/dev/null 2>&1 &
+lpid=$!
+sleep 0.5
+"$BUILD/gyrod" --iface vcan0 --rt-prio 80 --lcm-url "$URL" --summary "$RUN/gyrod.json" \
+	>/dev/null 2>&1 &
+gpid=$!
+sleep 0.2
+$(rt 70) "$BUILD/gyrosim" --iface vcan0 --mode realtime --duration 3 --scenario combined \
+	--lcm-url "$URL" --lcm-decimate 10 >/dev/null 2>&1
+kill -TERM "$gpid"
+wait "$gpid"
+sleep 0.5
+kill "$lpid"
+wait "$lpid" 2>/dev/null || true
+"$BUILD/gyroctl" log2csv "$RUN/log.lcm" GYROD_CYCLE --out "$RUN/cycle.csv"
+"$BUILD/gyrod" --replay "$RUN/log.lcm" >"$RUN/replay.json"
+mv "$RUN"/gyrod.json "$RUN"/replay.json "$OUT"/
+"$PY" - "$OUT/gyrod.json" "$RUN/cycle.csv" "$OUT/replay.json" <<'PYEOF'
+import csv, json, sys
+g = json.load(open(sys.argv[1]))
+rows = list(csv.DictReader(open(sys.argv[2])))
+rep = json.load(open(sys.argv[3]))["replay"]
+c = g["lcm"]["GYROD_CYCLE"]
+ticks = len({int(r["tick"]) for r in rows})
+frac = ticks / g["cycles"]
+last = rows[-1]
+d = max(abs(float(last["observer.x3_est%d" % j]) - g["channels"][j]["x3_est"]) for j in range(3))
+print("result: GYROD_CYCLE: %d cycles, %d pushed, %d published, %d dropped in the ring, "
+      "%d logged (%.4f); log2csv last row vs gyrod: %.1e; replay: %d ticks compared, "
+      "max |d| %.1e (x3 %.1e), %d resyncs over %d missing ticks" % (
+          g["cycles"], c["pushed"], c["published"], c["dropped"], ticks, frac, d,
+          rep["compared"], rep["max_diff_gamma"], rep["max_diff_x3"], rep["resyncs"],
+          rep["gap_ticks"]))
+ok = (c["pushed"] == g["cycles"] and c["published"] == c["pushed"] and c["dropped"] == 0
+      and frac >= 0.95 and d < 1e-8 and rep["compared"] >= 0.9 * g["cycles"]
+      and rep["max_diff_gamma"] == 0 and rep["max_diff_x3"] == 0)
+sys.exit(0 if ok else 1)
+PYEOF
+rm -rf "$RUN"
