@@ -83,6 +83,9 @@ test: unit vcan-test
 
 demo: all
 	@scripts/vcan-run.sh -- scripts/demo.sh $(BUILD) $(OUT)/demo
+	@python3 tests/vcan/check_candump_dbc.py $(OUT)/demo/candump.log $(OUT)/demo/truth.csv \
+		| sed 's/^result: /  bus         /'
+	@echo "  plots       $(OUT)/demo/demo_*.png"
 
 clean:
 	rm -rf $(BUILD) $(OUT)

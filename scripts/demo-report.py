@@ -90,9 +90,12 @@ def main(out):
                        if v.get("fraction_of_published") is not None else ""))
         print("  lcm %-15s %6d logged%s, %s dropped in the ring" %
               (ch, v["logged"], extra, v["dropped"] if v["dropped"] is not None else "-"))
-    print("  replay      %d ticks compared, max |d gamma_est| %.3g, |d x3_est| %.3g" %
-          (rep["compared"], rep["max_diff_gamma"], rep["max_diff_x3"]))
-    print("  outputs     %s/summary.json, demo.lcm, candump.log, *.png" % out)
+    print("  replay      %d ticks compared, max |d gamma_est| %.3g, |d x3_est| %.3g "
+          "(%d resyncs over %d ticks missing from the log)" %
+          (rep["compared"], rep["max_diff_gamma"], rep["max_diff_x3"], rep.get("resyncs", 0),
+           rep["gap_ticks"]))
+    print("  log2csv     last GYROD_CYCLE row vs gyrod's own final x3: %.3g" % log_vs_gyrod)
+    print("  outputs     %s/summary.json, demo.lcm, candump.log" % out)
 
 
 def colnum(path, name):
