@@ -31,6 +31,7 @@
 #include <stdint.h>
 
 #include "gyr_can.h"
+#include "gyr_comp.h"
 #include "gyr_design.h"
 #include "gyr_observer.h"
 
@@ -48,10 +49,15 @@ struct gyr_loop_config {
 	double k_d[GYR_LOOP_CHANNELS];    /* torque-sensor gain, cN*cm/A */
 	struct gyr_can_ids ids;
 	bool fd;               /* commands in one COMMAND_FD frame */
+	/* Rate compensation (gyr_comp.h): comp.mode is the comp_mode none /
+	 * algorithmic / circuit; comp.gyro[j].H_nom and .k_d are taken from
+	 * H_nom[j] and k_d[j] above. */
+	struct gyr_comp_config comp;
 };
 
 /* The paper's design on all channels, 1 kHz, 1 A limit, gamma_max 0.5 rad,
- * stale after 1.5 periods, hold 20 ms, the plant's nominal gyro, default ids. */
+ * stale after 1.5 periods, hold 20 ms, the plant's nominal gyro, default ids,
+ * compensation off (gyr_comp_config_default: mode NONE). */
 void gyr_loop_config_default(struct gyr_loop_config *cfg);
 
 struct gyr_loop_counters {
@@ -67,6 +73,7 @@ struct gyr_loop_counters {
 	uint64_t saturated_ticks[GYR_LOOP_CHANNELS];
 	uint64_t observer_restarts[GYR_LOOP_CHANNELS];
 	uint64_t tx_saturated_signals; /* encoder clamps on output frames */
+	uint64_t icorr_clamped;   /* correction currents clamped (circuit mode) */
 };
 
 struct gyr_loop_channel {
@@ -89,6 +96,8 @@ struct gyr_loop {
 	bool sync_seen;         /* a SYNC arrived since the last step */
 	uint32_t overruns;      /* set by the scheduler, reported in STATUS */
 	uint32_t rx_errors;     /* set by the adapter (error frames), in STATUS */
+	struct gyr_comp comp;   /* compensation state (friction window) */
+	double icorr_last[GYR_LOOP_CHANNELS]; /* correction current sent last cycle, A */
 };
 
 struct gyr_loop_output {
@@ -105,7 +114,10 @@ struct gyr_loop_output {
 	uint8_t cmd_flags[GYR_LOOP_CHANNELS];  /* GYR_CAN_CMD_* sent */
 	double rate[3];                        /* body rate, rad/s (xi, eta, zeta) */
 	double rate_uncorrected[3];            /* k_d i / H_nom, rad/s */
-	double accel[3];                       /* body angular acceleration, rad/s^2 */
+	double accel[3];                       /* body angular acceleration, rad/s^2
+	                                          (X3 less the friction estimate) */
+	struct gyr_comp_out comp;              /* compensation detail: predicted
+	                                          error terms, friction_ready */
 	uint8_t ch_flags[GYR_LOOP_CHANNELS];   /* GYR_CAN_CH_* */
 	uint8_t state;                         /* enum gyr_can_state */
 	uint64_t tick;

@@ -30,6 +30,7 @@
 
 #include "gyr_can.h"
 #include "gyr_clock.h"
+#include "gyr_eval.h"
 #include "gyr_lcm.h"
 #include "gyr_plant.h"
 #include "gyr_sched.h"
@@ -76,11 +77,19 @@ enum scenario {
 	SC_MANOEUVRE,
 	SC_VIBRATION,
 	SC_COMBINED,
+	SC_SCALE,       /* the rest are defined in the core: gyr_eval_scenario_setup */
+	SC_STEPS,
+	SC_SINE1,
+	SC_SINE2,
+	SC_SINE5,
+	SC_SINE10,
+	SC_SINE20,
 	SC_COUNT
 };
 
 static const char *const scenario_names[SC_COUNT] = {
-	"paper", "rest", "manoeuvre", "vibration", "combined"
+	"paper", "rest", "manoeuvre", "vibration", "combined", "scale", "steps",
+	"sine1", "sine2", "sine5", "sine10", "sine20"
 };
 
 struct options {
@@ -258,7 +267,8 @@ static void usage(FILE *f)
 	      "  --mode MODE             lockstep | realtime (lockstep)\n"
 	      "  --rate HZ               tick rate (1000)\n"
 	      "  --duration S            simulated time (10)\n"
-	      "  --scenario NAME         paper | rest | manoeuvre | vibration | combined (paper)\n"
+	      "  --scenario NAME         paper | rest | manoeuvre | vibration | combined | scale\n"
+	      "                          | steps | sine1 | sine2 | sine5 | sine10 | sine20 (paper)\n"
 	      "  --substeps N            RK4 substeps per tick (10)\n"
 	      "  --fd                    sensor data in one SENSOR_FD frame; expect COMMAND_FD\n"
 	      "  --noise                 measurement noise and quantisation (seeded)\n"
@@ -395,8 +405,9 @@ static void parse_options(int argc, char **argv, struct options *o)
 				if (strcmp(optarg, scenario_names[i]) == 0)
 					break;
 			if (i == SC_COUNT)
-				usage_error("--scenario: paper, rest, manoeuvre, vibration or "
-					    "combined, got '%s'", optarg);
+				usage_error("--scenario: paper, rest, manoeuvre, vibration, "
+					    "combined, scale, steps or sine1/2/5/10/20, got '%s'",
+					    optarg);
 			o->scenario = (enum scenario)i;
 			break;
 		}
@@ -513,6 +524,20 @@ static int scenario_setup(enum scenario sc, double rate_hz, struct gyr_plant_par
 			p->dist[j].step_time = on_grid(comb_step_t[j], rate_hz);
 		}
 		break;
+	case SC_SCALE:
+	case SC_STEPS:
+	case SC_SINE1:
+	case SC_SINE2:
+	case SC_SINE5:
+	case SC_SINE10:
+	case SC_SINE20:
+		/* The evaluation's scenarios (gyroctl evaluate), the same definition. */
+		if (gyr_eval_scenario_setup(scenario_names[sc], rate_hz, p, prof) != GYR_EVAL_OK) {
+			snprintf(why, why_len, "scenario %s rejected", scenario_names[sc]);
+			return GYR_PLANT_EINVAL;
+		}
+		*has_profile = true;
+		return GYR_PLANT_OK;
 	case SC_COUNT:
 		snprintf(why, why_len, "unknown scenario");
 		return GYR_PLANT_EINVAL;

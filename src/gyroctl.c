@@ -6,6 +6,9 @@
  *                    [design options] [--M TORQUE] [--duration S]
  *   gyroctl dbc      (the DBC text of the CAN protocol, from the codec's table)
  *   gyroctl log2csv LOG CHANNEL [--out FILE]   (one channel of an LCM log as CSV)
+ *   gyroctl evaluate [--scenario NAME|all] [--json] [--seed N] [--draws N]
+ *                    [--no-noise] [--duration S] [--track-tau S]
+ *                    (rate compensation, gyr_eval.h)
  *
  * Design options set the motor for all three channels (plant and observer
  * model alike, as in the paper's run): --J --n --m --chi --T --w0
@@ -23,6 +26,7 @@
 
 #include "gyr_can.h"
 #include "gyr_design.h"
+#include "gyr_eval.h"
 #include "gyr_lcmcsv.h"
 #include "gyr_sim.h"
 
@@ -36,6 +40,8 @@ static void usage(FILE *f)
 	      "                        [--M TORQUE] [--duration S] [design options as for gains]\n"
 	      "       gyroctl dbc\n"
 	      "       gyroctl log2csv LOG CHANNEL [--out FILE]\n"
+	      "       gyroctl evaluate [--scenario NAME|all] [--json] [--seed N] [--draws N]\n"
+	      "                        [--no-noise] [--duration S] [--track-tau S]\n"
 	      "Units are the paper's: cN*cm, s, rad, A.  Forms: paper binomial butterworth itae.\n",
 	      f);
 }
@@ -375,6 +381,251 @@ static int cmd_log2csv(int argc, char **argv)
 	return 0;
 }
 
+/* ---- evaluate ---- */
+
+static const char *const run_names[GYR_EVAL_NRUNS] = { "open", "control", "algorithmic",
+							 "circuit" };
+static const char *const term_names[GYR_EVAL_NTERMS] = { "e_sf", "e_cross", "e_out", "e_spin",
+							  "e_h" };
+static const char *const axis_names[3] = { "xi", "eta", "zeta" };
+
+static double ratio_of(double a, double b)
+{
+	return b > 0.0 ? a / b : (double)NAN;
+}
+
+static void json_num(double v)
+{
+	if (isfinite(v))
+		printf("%.6g", v);
+	else
+		printf("null");
+}
+
+static void json_stat(const char *key, const struct gyr_eval_stat *s)
+{
+	printf("\"%s\":{\"rms\":", key);
+	json_num(s->rms);
+	printf(",\"peak\":");
+	json_num(s->peak);
+	printf("}");
+}
+
+static void json_spread(const char *key, const struct gyr_eval_spread *s)
+{
+	printf("\"%s\":{\"mean\":", key);
+	json_num(s->mean);
+	printf(",\"min\":");
+	json_num(s->min);
+	printf(",\"max\":");
+	json_num(s->max);
+	printf("}");
+}
+
+static void print_json(const struct gyr_eval_result *r, const struct gyr_eval_config *c)
+{
+	printf("{\"scenario\":\"%s\",\"what\":\"%s\",\"rate_hz\":%g,\"noise\":%s,\"seed\":%llu,"
+	       "\"skip_s\":%g,\"track_tau_s\":%g,\"friction\":\"%s\",\"samples\":%u,\"axes\":[",
+	       r->sc->name, r->sc->what, c->rate_hz, c->noise ? "true" : "false",
+	       (unsigned long long)c->seed, c->skip_s, c->track_tau_s,
+	       r->sc->friction_startup ? "startup" : "config", r->samples);
+	for (unsigned a = 0; a < 3; a++) {
+		printf("%s{\"axis\":\"%s\",", a ? "," : "", axis_names[a]);
+		json_stat("rate_true", &r->rate_true[a]);
+		for (unsigned k = 0; k < GYR_EVAL_NRUNS; k++) {
+			char key[32];
+
+			snprintf(key, sizeof key, "rate_err_%s", run_names[k]);
+			printf(",");
+			json_stat(key, &r->rate_err[k][a]);
+		}
+		printf(",\"ratio_rms\":{\"open_control\":");
+		json_num(ratio_of(r->rate_err[0][a].rms, r->rate_err[1][a].rms));
+		printf(",\"open_algorithmic\":");
+		json_num(ratio_of(r->rate_err[0][a].rms, r->rate_err[2][a].rms));
+		printf(",\"control_algorithmic\":");
+		json_num(ratio_of(r->rate_err[1][a].rms, r->rate_err[2][a].rms));
+		printf(",\"open_circuit\":");
+		json_num(ratio_of(r->rate_err[0][a].rms, r->rate_err[3][a].rms));
+		printf("},\"ratio_peak\":{\"open_control\":");
+		json_num(ratio_of(r->rate_err[0][a].peak, r->rate_err[1][a].peak));
+		printf(",\"open_algorithmic\":");
+		json_num(ratio_of(r->rate_err[0][a].peak, r->rate_err[2][a].peak));
+		printf(",\"open_circuit\":");
+		json_num(ratio_of(r->rate_err[0][a].peak, r->rate_err[3][a].peak));
+		printf("},\"terms\":{");
+		for (unsigned q = 0; q < GYR_EVAL_NTERMS; q++) {
+			printf("%s\"%s\":{", q ? "," : "", term_names[q]);
+			for (unsigned k = 0; k < GYR_EVAL_NRUNS; k++) {
+				printf("%s", k ? "," : "");
+				json_stat(run_names[k], &r->term[k][q][a]);
+			}
+			printf("}");
+		}
+		printf("},");
+		json_stat("accel_true", &r->accel_true[a]);
+		printf(",");
+		json_stat("accel_err", &r->accel_err[a]);
+		printf(",\"gammadot_peak_motor\":{\"open\":");
+		json_num(r->gammadot_peak[0][a]);
+		printf(",\"control\":");
+		json_num(r->gammadot_peak[1][a]);
+		printf("},\"friction_x3_motor\":{\"estimate\":");
+		json_num(r->friction_est[a]);
+		printf(",\"true\":");
+		json_num(r->friction_true[a]);
+		printf("},\"robustness\":[");
+		for (unsigned l = 0; l < r->n_levels; l++) {
+			printf("%s{\"level\":%g,\"draws\":%u,\"failed\":%u,", l ? "," : "",
+			       r->level[l], r->draws, r->draws_failed[l]);
+			json_spread("open_algorithmic", &r->robust_open_algo[l][a]);
+			printf(",");
+			json_spread("control_algorithmic", &r->robust_ctl_algo[l][a]);
+			printf(",");
+			json_spread("accel_err_rms", &r->robust_accel_rms[l][a]);
+			printf("}");
+		}
+		printf("]}");
+	}
+	printf("],\"icorr_clamped\":%llu}", (unsigned long long)r->icorr_clamped);
+}
+
+static void print_table(const struct gyr_eval_result *r, const struct gyr_eval_config *c)
+{
+	printf("== %s: %s (%u samples from t = %g s, %s, friction %s%s)\n", r->sc->name,
+	       r->sc->what, r->samples, c->skip_s, c->noise ? "noise" : "no noise",
+	       r->sc->friction_startup ? "start-up window" : "config",
+	       c->track_tau_s > 0.0 ? " + tracking" : "");
+	printf("rate error, rad/s  rms / peak:\n");
+	printf("  axis  %-19s %-19s %-19s %-19s  open/ctl open/alg ctl/alg open/circ (rms)\n",
+	       "open", "control", "algorithmic", "circuit");
+	for (unsigned a = 0; a < 3; a++) {
+		printf("  %-5s", axis_names[a]);
+		for (unsigned k = 0; k < GYR_EVAL_NRUNS; k++)
+			printf(" %8.2e/%8.2e  ", r->rate_err[k][a].rms, r->rate_err[k][a].peak);
+		printf(" %7.2f  %7.2f  %7.2f  %7.2f\n",
+		       ratio_of(r->rate_err[0][a].rms, r->rate_err[1][a].rms),
+		       ratio_of(r->rate_err[0][a].rms, r->rate_err[2][a].rms),
+		       ratio_of(r->rate_err[1][a].rms, r->rate_err[2][a].rms),
+		       ratio_of(r->rate_err[0][a].rms, r->rate_err[3][a].rms));
+	}
+	printf("error terms per gyro, rms rad/s (open, control: the term; algorithmic, circuit: "
+	       "the residual):\n");
+	for (unsigned q = 0; q < GYR_EVAL_NTERMS; q++) {
+		if (q == GYR_EVAL_T_H)
+			continue; /* H = H_nom in every scenario: e_h = 0 */
+		printf("  %-8s", term_names[q]);
+		for (unsigned a = 0; a < 3; a++)
+			printf(" g%u %8.2e %8.2e %8.2e %8.2e |", a, r->term[0][q][a].rms,
+			       r->term[1][q][a].rms, r->term[2][q][a].rms, r->term[3][q][a].rms);
+		printf("\n");
+	}
+	printf("scale factor: peak |gamma'| open/control per motor:");
+	for (unsigned j = 0; j < 3; j++)
+		printf(" %.4f/%.4f (%.2fx)", r->gammadot_peak[0][j], r->gammadot_peak[1][j],
+		       ratio_of(r->gammadot_peak[0][j], r->gammadot_peak[1][j]));
+	printf("\n  peak e_sf open/control/algo-residual:");
+	for (unsigned j = 0; j < 3; j++)
+		printf(" g%u %.2e/%.2e/%.2e", j, r->term[0][0][j].peak, r->term[1][0][j].peak,
+		       r->term[2][0][j].peak);
+	printf("\naccel estimate (X3 - friction) vs true w', rad/s^2: true rms / err rms / err "
+	       "peak\n");
+	for (unsigned a = 0; a < 3; a++)
+		printf("  %-5s %8.3f %8.3f %8.3f   friction M_O/J motor %u: est %.4f true %.4f\n",
+		       axis_names[a], r->accel_true[a].rms, r->accel_err[a].rms,
+		       r->accel_err[a].peak, a, r->friction_est[a], r->friction_true[a]);
+	for (unsigned l = 0; l < r->n_levels; l++) {
+		printf("robustness: model off by %g%% (%u draws, %u failed): open/alg and ctl/alg "
+		       "rms ratio mean [min max], accel err rms mean\n",
+		       100.0 * r->level[l], r->draws, r->draws_failed[l]);
+		for (unsigned a = 0; a < 3; a++) {
+			const struct gyr_eval_spread *o = &r->robust_open_algo[l][a];
+			const struct gyr_eval_spread *b = &r->robust_ctl_algo[l][a];
+
+			printf("  %-5s %7.2f [%7.2f %7.2f]   %7.2f [%7.2f %7.2f]   %8.3f\n",
+			       axis_names[a], o->mean, o->min, o->max, b->mean, b->min, b->max,
+			       r->robust_accel_rms[l][a].mean);
+		}
+	}
+	if (r->icorr_clamped)
+		printf("circuit: %llu correction currents clamped\n",
+		       (unsigned long long)r->icorr_clamped);
+}
+
+static int cmd_evaluate(int argc, char **argv)
+{
+	static struct gyr_eval_result res;
+	struct gyr_eval_config cfg;
+	const char *scenario = "all";
+	bool json = false;
+	char why[256];
+	int first = 1;
+
+	gyr_eval_config_default(&cfg);
+	for (int i = 0; i < argc; i++) {
+		const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+		double x;
+
+		if (!strcmp(a, "--json")) {
+			json = true;
+		} else if (!strcmp(a, "--no-noise")) {
+			cfg.noise = false;
+		} else if (!strcmp(a, "--scenario") && v) {
+			scenario = v;
+			i++;
+		} else if ((!strcmp(a, "--seed") || !strcmp(a, "--draws") ||
+			    !strcmp(a, "--duration") || !strcmp(a, "--track-tau")) && v) {
+			if (parse_double(a, v, &x) || x < 0.0 || x > 1e15 ||
+			    (!strcmp(a, "--draws") && x > 10000.0)) {
+				fprintf(stderr, "gyroctl: evaluate: %s out of range\n", a);
+				return 2;
+			}
+			if (!strcmp(a, "--seed"))
+				cfg.seed = (uint64_t)x;
+			else if (!strcmp(a, "--draws"))
+				cfg.mc_draws = (unsigned)x;
+			else if (!strcmp(a, "--track-tau"))
+				cfg.track_tau_s = x;
+			else
+				cfg.duration_s = x;
+			i++;
+		} else {
+			fprintf(stderr, "gyroctl: evaluate: unknown or incomplete option '%s'\n", a);
+			return 2;
+		}
+	}
+	if (strcmp(scenario, "all") != 0 && !gyr_eval_scenario_find(scenario)) {
+		fprintf(stderr, "gyroctl: evaluate: unknown scenario '%s'; one of:", scenario);
+		for (unsigned i = 0; i < gyr_eval_scenario_count(); i++)
+			fprintf(stderr, " %s", gyr_eval_scenario_at(i)->name);
+		fprintf(stderr, " all\n");
+		return 2;
+	}
+	if (json)
+		printf("{\"scenarios\":[");
+	for (unsigned i = 0; i < gyr_eval_scenario_count(); i++) {
+		const char *name = gyr_eval_scenario_at(i)->name;
+
+		if (strcmp(scenario, "all") != 0 && strcmp(scenario, name) != 0)
+			continue;
+		if (gyr_eval_run(&cfg, name, &res, why, sizeof why) != GYR_EVAL_OK) {
+			fprintf(stderr, "gyroctl: evaluate %s: %s\n", name, why);
+			return 1;
+		}
+		if (json) {
+			printf("%s", first ? "" : ",");
+			print_json(&res, &cfg);
+		} else {
+			print_table(&res, &cfg);
+		}
+		fflush(stdout);
+		first = 0;
+	}
+	if (json)
+		printf("]}\n");
+	return 0;
+}
+
 int main(int argc, char **argv)
 {
 	if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h")) {
@@ -389,6 +640,8 @@ int main(int argc, char **argv)
 		return cmd_dbc(argc - 2, argv + 2);
 	if (!strcmp(argv[1], "log2csv"))
 		return cmd_log2csv(argc - 2, argv + 2);
+	if (!strcmp(argv[1], "evaluate"))
+		return cmd_evaluate(argc - 2, argv + 2);
 	fprintf(stderr, "gyroctl: unknown command '%s'\n", argv[1]);
 	usage(stderr);
 	return 2;

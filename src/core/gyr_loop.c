@@ -20,6 +20,18 @@ void gyr_loop_config_default(struct gyr_loop_config *cfg)
 	cfg->hold_max_s = 20e-3;
 	gyr_can_ids_default(&cfg->ids);
 	cfg->fd = false;
+	gyr_comp_config_default(&cfg->comp);
+}
+
+/* The compensation's calibration with the loop's own H_nom and k_d. */
+static void comp_config(const struct gyr_loop_config *cfg, struct gyr_comp_config *cc)
+{
+	*cc = cfg->comp;
+	cc->dt_s = 1.0 / cfg->rate_hz;
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+		cc->gyro[j].H_nom = cfg->H_nom[j];
+		cc->gyro[j].k_d = cfg->k_d[j];
+	}
 }
 
 int gyr_loop_prepare(const struct gyr_loop_config *cfg, struct gyr_discrete d[GYR_LOOP_CHANNELS],
@@ -38,6 +50,16 @@ int gyr_loop_prepare(const struct gyr_loop_config *cfg, struct gyr_discrete d[GY
 		if (why)
 			snprintf(why, why_len, "CAN identifiers duplicate or above 0x7FF");
 		return GYR_EINVAL;
+	}
+	{
+		struct gyr_comp_config cc;
+
+		comp_config(cfg, &cc);
+		if (gyr_comp_config_validate(&cc) != GYR_COMP_OK) {
+			if (why)
+				snprintf(why, why_len, "compensation settings out of range");
+			return GYR_EINVAL;
+		}
 	}
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
 		struct gyr_gains g;
@@ -67,12 +89,15 @@ int gyr_loop_init(struct gyr_loop *lp, const struct gyr_loop_config *cfg, char *
 {
 	struct gyr_discrete d[GYR_LOOP_CHANNELS];
 	struct gyr_loop zero = { 0 };
+	struct gyr_comp_config cc;
 	int rc = gyr_loop_prepare(cfg, d, why, why_len);
 
 	if (rc != GYR_OK)
 		return rc;
 	*lp = zero;
 	lp->cfg = *cfg;
+	comp_config(cfg, &cc);
+	gyr_comp_init(&lp->comp, &cc);
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
 		gyr_observer_init(&lp->ch[j].obs, &d[j], cfg->i_limit_A);
 	return GYR_OK;
@@ -82,6 +107,8 @@ void gyr_loop_swap_design(struct gyr_loop *lp, const struct gyr_loop_config *cfg
 			  const struct gyr_discrete d[GYR_LOOP_CHANNELS])
 {
 	lp->cfg = *cfg;
+	/* New calibration and mode; the friction estimate is kept. */
+	comp_config(cfg, &lp->comp.cfg);
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
 		gyr_observer_set_design(&lp->ch[j].obs, &d[j]);
 		lp->ch[j].obs.i_limit = cfg->i_limit_A;
@@ -232,6 +259,8 @@ void gyr_loop_step(struct gyr_loop *lp, uint64_t now_ns, struct gyr_loop_output 
 	struct gyr_can_command cmd[GYR_LOOP_CHANNELS];
 	struct gyr_can_vec3 rate, accel;
 	struct gyr_can_status st;
+	struct gyr_comp_in cin;
+	uint64_t clamped;
 	uint8_t ctr = (uint8_t)(lp->n.ticks & 0xFFu);
 	bool degraded = false, init = false;
 
@@ -243,7 +272,21 @@ void gyr_loop_step(struct gyr_loop *lp, uint64_t now_ns, struct gyr_loop_output 
 			degraded = true;
 		if (!lp->ch[j].ever)
 			init = true;
-		out->correction[j] = 0.0;
+		cin.i_A[j] = out->tr_current[j];
+		cin.icorr_A[j] = lp->icorr_last[j];
+		cin.gammadot[j] = out->obs[j].x[1];
+		cin.x3[j] = out->obs[j].x[2];
+		cin.valid[j] = !(out->ch_flags[j] & GYR_CAN_CH_NO_DATA);
+	}
+	/* Gyro j senses input axis j; motor j spins about axis (j+2) mod 3, so
+	 * its X3 (less the bearing friction) is that axis' angular acceleration:
+	 * the compensation combines the three channels (gyr_comp.h). */
+	clamped = lp->comp.icorr_clamped;
+	gyr_comp_step(&lp->comp, &cin, &out->comp);
+	lp->n.icorr_clamped += lp->comp.icorr_clamped - clamped;
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+		out->correction[j] = cin.valid[j] ? out->comp.icorr_A[j] : 0.0;
+		lp->icorr_last[j] = out->correction[j];
 		cmd[j].stator_current_A = out->current[j];
 		cmd[j].correction_current_A = out->correction[j];
 		cmd[j].flags = (uint8_t)(((out->ch_flags[j] & GYR_CAN_CH_NO_DATA) ? 0
@@ -255,16 +298,11 @@ void gyr_loop_step(struct gyr_loop *lp, uint64_t now_ns, struct gyr_loop_output 
 		cmd[j].counter = ctr;
 		out->cmd_flags[j] = cmd[j].flags;
 	}
-	/* Gyro j senses input axis j; motor j spins about axis (j+2) mod 3, so
-	 * its X3 is that axis' angular acceleration (bearing friction not yet
-	 * removed: see the compensation module). */
-	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
-		rate.v[j] = lp->cfg.k_d[j] * out->tr_current[j] / lp->cfg.H_nom[j];
-		accel.v[(j + 2) % 3] = out->obs[j].x[2];
-	}
 	for (unsigned a = 0; a < 3; a++) {
+		rate.v[a] = out->comp.rate[a];
+		accel.v[a] = out->comp.accel[a];
 		out->rate[a] = rate.v[a];
-		out->rate_uncorrected[a] = rate.v[a];
+		out->rate_uncorrected[a] = out->comp.rate_raw[a];
 		out->accel[a] = accel.v[a];
 	}
 	rate.counter = accel.counter = (uint8_t)(ctr & 0x0Fu);

@@ -241,6 +241,188 @@ static void test_schedule_skips_never_bursts(void **state)
 	test_free(h);
 }
 
+/* ---- compensation in the cycle (gyr_comp through gyr_loop) ---- */
+
+/* The whole block in closed loop through the codec at 1 kHz, 5 substeps,
+ * no noise: plant -> SENSOR frames -> gyr_loop -> COMMAND frames -> plant.
+ * Per tick, the worst |published rate - true rate| per axis over t >= from,
+ * and the same for the uncorrected rate. */
+struct block_run {
+	double err[3], err_raw[3];
+	double icorr_frame_diff; /* |COMMAND.correction_current - out.correction| */
+	double max_icorr;
+};
+
+static void run_block(const struct gyr_plant_params *p, const struct gyr_profile *prof,
+		      const struct gyr_comp_config *comp, double duration, double from,
+		      struct block_run *r)
+{
+	struct gyr_loop_config cfg;
+	struct gyr_plant_state st;
+	struct gyr_plant_input in = { { 0 }, { 0 } };
+	char why[200];
+	unsigned n = (unsigned)lround(duration * 1000.0);
+
+	memset(r, 0, sizeof *r);
+	gyr_loop_config_default(&cfg);
+	cfg.comp = *comp;
+	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
+	assert_int_equal(gyr_plant_state_init(&st, 0.0), GYR_PLANT_OK);
+	for (unsigned k = 0; k <= n; k++) {
+		uint64_t now = (uint64_t)k * MS;
+		struct gyr_plant_meas m;
+		struct gyr_plant_truth tr;
+
+		st.t = (double)k * 1e-3;
+		assert_int_equal(gyr_plant_measure(p, &st, NULL, NULL, &m), GYR_PLANT_OK);
+		assert_int_equal(gyr_plant_truth(p, &st, prof, &tr), GYR_PLANT_OK);
+		for (unsigned j = 0; j < 3; j++) {
+			struct gyr_can_sensor s = { m.i[j], m.gamma[j], (uint8_t)k };
+			struct gyr_can_frame f;
+
+			assert_true(gyr_can_encode_sensor(NULL, j, &s, &f) >= 0);
+			assert_int_equal(gyr_loop_rx(&lp, &f, now), 0);
+		}
+		gyr_loop_step(&lp, now, &out);
+		for (unsigned i = 0; i < out.n_frames; i++) {
+			struct gyr_can_msg msg;
+
+			if (gyr_can_decode(NULL, &out.frames[i], &msg) == 0 &&
+			    msg.kind == GYR_CAN_COMMAND) {
+				unsigned j = msg.channel;
+				in.I_ctl[j] = msg.u.command.stator_current_A;
+				in.i_corr[j] = msg.u.command.correction_current_A;
+				r->icorr_frame_diff = fmax(r->icorr_frame_diff,
+							   fabs(in.i_corr[j] - out.correction[j]));
+				r->max_icorr = fmax(r->max_icorr, fabs(in.i_corr[j]));
+			}
+		}
+		if (st.t >= from)
+			for (unsigned a = 0; a < 3; a++) {
+				r->err[a] = fmax(r->err[a], fabs(out.rate[a] - tr.w[a]));
+				r->err_raw[a] = fmax(r->err_raw[a],
+						     fabs(out.rate_uncorrected[a] - tr.w[a]));
+			}
+		assert_int_equal(gyr_plant_step(p, &st, &in, prof, 1e-3, 5), GYR_PLANT_OK);
+	}
+}
+
+/* L1 norm of the impulse response of (s^2 + a2 s + a1)/(s^3 + a2 s^2 + a1 s + a0),
+ * computed here by RK4 of its controllable canonical form (x(0+) = [0 0 1],
+ * y = a1 x1 + a2 x2 + x3) over 2 s at 1e-5 s. */
+static double l1_norm_lag(double a2, double a1, double a0)
+{
+	double x[3] = { 0.0, 0.0, 1.0 }, dt = 1e-5, sum = 0.0;
+
+	for (unsigned k = 0; k < 200000; k++) {
+		double k1[3], k2[3], k3[3], k4[3], y[3];
+#define F(o, v) (o[0] = v[1], o[1] = v[2], o[2] = -a0 * v[0] - a1 * v[1] - a2 * v[2])
+		F(k1, x);
+		for (unsigned i = 0; i < 3; i++)
+			y[i] = x[i] + 0.5 * dt * k1[i];
+		F(k2, y);
+		for (unsigned i = 0; i < 3; i++)
+			y[i] = x[i] + 0.5 * dt * k2[i];
+		F(k3, y);
+		for (unsigned i = 0; i < 3; i++)
+			y[i] = x[i] + dt * k3[i];
+		F(k4, y);
+#undef F
+		sum += fabs(a1 * x[0] + a2 * x[1] + x[2]) * dt;
+		for (unsigned i = 0; i < 3; i++)
+			x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+	}
+	return sum;
+}
+
+/* A pure, slow angular acceleration about eta (raised-cosine rate change
+ * of 1 rad/s over 2 s), matched model, no friction.  Gyro 0 (input xi,
+ * output eta) sees e_out = J_O w'_eta / H_nom, up to J_O/H_nom * pi/4 =
+ * 3.1e-4 rad/s.  Motor 2 spins about eta; its X3 estimates w'_eta through
+ * the observer's a0/P(s), P = s^3 + a2 s^2 + a1 s + a0 (the paper's form:
+ * 4/T, 8/T^2, 8/T^3), so the estimate's error is (1 - a0/P) w' =
+ * [(s^2 + a2 s + a1)/P] w'': at most ||impulse response||_1 max|w''|, plus
+ * the sampled loop's delay (the estimate at t_k uses gamma up to t_k-1 and
+ * a held current: 2h max|w''|).  max|w''| = pi^2/8 (1 rad/s over 2 s). */
+static void test_comp_removes_output_axis_term(void **state)
+{
+	struct gyr_plant_params p;
+	struct gyr_profile prof;
+	struct gyr_comp_config comp;
+	struct block_run r;
+	double T = 0.05, h = 1e-3, ddw = 3.141592653589793 * 3.141592653589793 / 8.0;
+	double l1 = l1_norm_lag(4.0 / T, 8.0 / (T * T), 8.0 / (T * T * T));
+	double bound = GYR_PLANT_DEFAULT_J_O / GYR_PLANT_DEFAULT_H * (l1 + 2.0 * h) * ddw;
+
+	(void)state;
+	assert_int_equal(gyr_plant_params_default(&p), GYR_PLANT_OK);
+	assert_int_equal(gyr_profile_init(&prof, NULL), GYR_PLANT_OK);
+	assert_int_equal(gyr_profile_add_step(&prof, 1, 1.0, 0.5, 2.0), GYR_PLANT_OK);
+	gyr_comp_config_default(&comp);
+	comp.mode = GYR_COMP_ALGORITHMIC;
+	run_block(&p, &prof, &comp, 3.0, 0.3, &r);
+	print_message("      e_out: uncorrected %.3e, compensated %.3e, bound %.3e rad/s "
+		      "(L1 %.4f s)\n", r.err_raw[0], r.err[0], bound, l1);
+	assert_true(r.err_raw[0] > 0.9 * GYR_PLANT_DEFAULT_J_O / GYR_PLANT_DEFAULT_H *
+					  3.141592653589793 / 4.0);
+	assert_true(r.err[0] < bound);
+	/* the measured axis itself and the others stay exact to the codec */
+	assert_true(r.err[1] < 2e-5 && r.err[2] < 2e-5);
+	assert_int_equal((int)lp.n.icorr_clamped, 0);
+}
+
+static void test_comp_friction_window_converges(void **state)
+{
+	struct gyr_plant_params p;
+	struct gyr_comp_config comp;
+	struct block_run r;
+	const double fr[3] = { 0.010, 0.012, 0.008 };
+
+	(void)state;
+	assert_int_equal(gyr_plant_params_default(&p), GYR_PLANT_OK);
+	for (unsigned j = 0; j < 3; j++)
+		p.dist[j].friction = fr[j];
+	gyr_comp_config_default(&comp);
+	comp.mode = GYR_COMP_ALGORITHMIC;
+	comp.friction_mode = GYR_COMP_FRICTION_STARTUP;
+	run_block(&p, NULL, &comp, 0.6, 0.0, &r);
+	assert_true(out.comp.friction_ready);
+	for (unsigned j = 0; j < 3; j++) {
+		double want = fr[j] / p.motor[j].J;
+		assert_true(fabs(lp.comp.friction[j] - want) < 5e-3 * want);
+		assert_true(fabs(out.accel[j]) < 2e-3); /* at rest */
+	}
+}
+
+/* Circuit path: a constant rate (1, -0.6, 0.8) rad/s, no motor disturbance.
+ * Uncorrected, gyro j reads w_j - theta_O w_s: 8e-4 rad/s.  The winding
+ * takes that torque: the plain published rate is then right to the LSBs. */
+static void test_comp_circuit_corrects_in_the_plant(void **state)
+{
+	struct gyr_plant_params p;
+	struct gyr_profile prof;
+	struct gyr_comp_config comp;
+	struct block_run r, ra;
+	const double w[3] = { 1.0, -0.6, 0.8 };
+
+	(void)state;
+	assert_int_equal(gyr_plant_params_default(&p), GYR_PLANT_OK);
+	assert_int_equal(gyr_profile_init(&prof, w), GYR_PLANT_OK);
+	gyr_comp_config_default(&comp);
+	comp.mode = GYR_COMP_CIRCUIT;
+	run_block(&p, &prof, &comp, 0.3, 0.1, &r);
+	comp.mode = GYR_COMP_ALGORITHMIC;
+	run_block(&p, &prof, &comp, 0.3, 0.1, &ra);
+	for (unsigned a = 0; a < 3; a++) {
+		double cross = fabs(p.gyro[a].theta_O * w[(a + 2) % 3]);
+		assert_true(ra.err_raw[a] > 0.9 * cross);
+		assert_true(r.err[a] < 1e-6);  /* the winding has corrected */
+		assert_true(ra.err[a] < 1e-6); /* the algorithm has corrected */
+	}
+	assert_true(r.max_icorr > 5e-5);          /* ~ H_nom theta w / k_d */
+	assert_true(r.icorr_frame_diff <= 5e-10); /* the COMMAND frame carries it */
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -249,6 +431,9 @@ int main(void)
 		cmocka_unit_test(test_rejections_are_counted),
 		cmocka_unit_test(test_saturation_flagged),
 		cmocka_unit_test(test_schedule_skips_never_bursts),
+		cmocka_unit_test(test_comp_removes_output_axis_term),
+		cmocka_unit_test(test_comp_friction_window_converges),
+		cmocka_unit_test(test_comp_circuit_corrects_in_the_plant),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1,0 +1,156 @@
+/*
+ * gyr_comp.h - rate compensation across the block of three gyros (issue 5):
+ * the inversion of eq. (2)-(4) with the three observers' estimates.
+ *
+ * Pure: no I/O, no allocation, no clock.  One gyr_comp_step() per cycle,
+ * constant time.  Units are the paper's (cN*cm, cN*cm*s, cN*cm*s^2, s, rad, A).
+ *
+ * Axes (eq. 1): gyro j has input axis j, output axis o = (j+1)%3, spin axis
+ * s = (j+2)%3; motor j spins about s, so its observer's X3 = M_O,j/J + w'_s.
+ * The body acceleration about axis a therefore comes from motor (a+1)%3:
+ *   a_hat[a] = X3[(a+1)%3] - f[(a+1)%3],      f = M_O/J (bearing friction).
+ *
+ * Gyro j in steady state (the rebalance loop is fast: beta'' ~ beta' ~ 0 and
+ * beta ~ 0 by its integral action):
+ *   k_d (i_j + icorr_j) = S_j (w_j - theta_O,j w_s) + J_O a_o + J_S theta_R a_s
+ *   S_j = H_j + J_S gamma'_j            (the hunting rotor's true momentum)
+ * Solved for the rates (algorithmic path):
+ *   R_j = [k_d (i_j + icorr_j) - J_O a_o - J_S theta_R a_s] / S_j
+ *   w_j = R_j + theta_O,j w_(j+2)%3     (a cyclic 3x3 system, solved exactly)
+ *   w_j = (R_j + th_j R_s + th_j th_s R_(j+1)%3) / (1 - th_0 th_1 th_2)
+ * with s = (j+2)%3, th = theta_O.  See docs/compensation.md.
+ *
+ * Predicted error terms, in the definitions of gyr_plant_truth (rate, i.e.
+ * torque / H_nom) evaluated with the estimates (w_hat = corrected rates):
+ *   e_sf    =  J_S gamma' w_j / H_nom
+ *   e_cross = -S_j w_s theta_O / H_nom
+ *   e_out   =  J_O a_o / H_nom
+ *   e_spin  =  J_S theta_R a_s / H_nom
+ *   e_h     = (H - H_nom) w_j / H_nom
+ * so that k_d i / H_nom = w_j + e_sf + e_cross + e_out + e_spin + e_h exactly.
+ *
+ * Circuit path: the correction current into the torque sensor's extra
+ * winding cancels the predicted error torque,
+ *   icorr_j = H_nom (e_sf + e_cross + e_out + e_spin + e_h) / k_d
+ * computed from the published rate k_d i / H_nom (already corrected by the
+ * winding one period earlier), clamped to +-icorr_max_A; the published rate
+ * is then the plain k_d i / H_nom.
+ *
+ * Friction M_O/J per motor: from the config, or the mean of X3 over a
+ * start-up window (ticks [settle, settle + window)) while the body is not
+ * accelerating; before the window is complete the config value is used.
+ * Optionally (track_tau_s > 0) the estimate then keeps tracking slow changes
+ * of M_O (a motor torque step is otherwise taken for a lasting acceleration):
+ * with first-order low-passes LP (time constant tau) of motor m's X3 and of
+ * the raw rate w about its spin axis a = (m+2)%3,
+ *   f_m = LP(X3_m) - (w_a - LP(w_a)) / tau      (= LP(X3_m) - LP(w'_a))
+ * which makes the acceleration X3 - f a complementary filter: the gyros'
+ * own rate derivative below 1/(2 pi tau), the observer's X3 above.
+ */
+#ifndef GYR_COMP_H
+#define GYR_COMP_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#define GYR_COMP_OK      0
+#define GYR_COMP_EINVAL (-1)
+
+/* Codec limit of COMMAND.correction_current (A). */
+#define GYR_COMP_ICORR_MAX_A 0.008388607
+
+enum gyr_comp_mode {
+	GYR_COMP_NONE = 0,    /* publish k_d i / H_nom, no correction current */
+	GYR_COMP_ALGORITHMIC, /* publish the inverted rates */
+	GYR_COMP_CIRCUIT      /* command icorr, publish k_d i / H_nom */
+};
+
+enum gyr_comp_friction {
+	GYR_COMP_FRICTION_CONFIG = 0, /* f = friction_x3 from the config */
+	GYR_COMP_FRICTION_STARTUP     /* mean X3 over the start-up window */
+};
+
+/* Calibration of one gyro (values of the plant's struct gyr_plant_gyro). */
+struct gyr_comp_gyro {
+	double H;       /* calibrated angular momentum, cN*cm*s, > 0 */
+	double H_nom;   /* nominal momentum the raw rate is scaled with, > 0 */
+	double k_d;     /* torque-sensor gain (both windings), cN*cm/A, > 0 */
+	double J_S;     /* rotor polar inertia, cN*cm*s^2, >= 0 */
+	double J_O;     /* float inertia about the output axis, cN*cm*s^2, >= 0 */
+	double theta_O; /* mounting angle about the output axis, rad, |.| <= 0.1 */
+	double theta_R; /* spin-axis misalignment, rad, |.| <= 0.1 */
+};
+
+struct gyr_comp_config {
+	enum gyr_comp_mode mode;
+	struct gyr_comp_gyro gyro[3];
+	enum gyr_comp_friction friction_mode;
+	double friction_x3[3];  /* M_O/J of motor j, rad/s^2 (config, or the prior) */
+	uint32_t settle_ticks;  /* start-up: ticks ignored while the observer settles */
+	uint32_t window_ticks;  /* start-up: ticks averaged (>= 1 in STARTUP mode) */
+	double icorr_max_A;     /* |icorr| clamp, A, > 0 */
+	double dt_s;            /* cycle period, s (> 0 when tracking) */
+	double track_tau_s;     /* friction tracking time constant, s; 0 = off,
+	                           else >= 2 dt_s */
+	/* Terms applied (all true by default; the evaluation switches them). */
+	bool use_sf, use_cross, use_out, use_spin;
+};
+
+struct gyr_comp {
+	struct gyr_comp_config cfg;
+	uint32_t ticks;         /* steps since init */
+	double sum[3];          /* start-up window sums of X3 */
+	uint32_t n_sum;
+	bool friction_ready;    /* the window is complete (or CONFIG mode) */
+	bool tracking;          /* the tracker has been started */
+	double x3_lp[3], w_lp[3]; /* tracker low-pass states (motor, body axis) */
+	double friction[3];     /* f = M_O/J in use, rad/s^2 */
+	uint64_t icorr_clamped; /* ticks x channels clamped to icorr_max_A */
+};
+
+/* One cycle's inputs, per channel j (motor j / gyro j). */
+struct gyr_comp_in {
+	double i_A[3];        /* torque-rebalance current i_j (the SENSOR sample), A */
+	double icorr_A[3];    /* correction current applied over the last period, A
+	                         (circuit mode; 0 otherwise) */
+	double gammadot[3];   /* observer gamma' estimate of motor j, rad/s */
+	double x3[3];         /* observer X3 estimate of motor j, rad/s^2 */
+	bool valid[3];        /* motor j's observer is running (not NO_DATA) */
+};
+
+struct gyr_comp_out {
+	double rate[3];        /* published body rate (xi, eta, zeta), rad/s */
+	double rate_raw[3];    /* k_d i / H_nom, rad/s */
+	double accel[3];       /* body acceleration estimate, friction removed, rad/s^2 */
+	double icorr_A[3];     /* correction current to command, A (0 unless circuit) */
+	double e_sf[3], e_cross[3], e_out[3], e_spin[3], e_h[3]; /* predicted, rad/s */
+	bool friction_ready;
+};
+
+/* Mode NONE, the plant's default gyro calibration (gyr_plant_params_default),
+ * friction from the config = 0, start-up window 200 + 300 ticks, no tracking
+ * (dt 1 ms), all terms on, icorr clamp = the codec's limit. */
+void gyr_comp_config_default(struct gyr_comp_config *cfg);
+
+/* GYR_COMP_OK or GYR_COMP_EINVAL (a value out of the ranges above, a mode or
+ * friction mode not in the enums, or 1 - th_0 th_1 th_2 <= 0.5). */
+int gyr_comp_config_validate(const struct gyr_comp_config *cfg);
+
+/* Copy cfg (validated by the caller), zero the start-up state. */
+void gyr_comp_init(struct gyr_comp *c, const struct gyr_comp_config *cfg);
+
+/* The exact steady-state inversion of eq. (2)-(4), stateless: rates w from
+ * the currents, the hunting rates and the body accelerations a (body axes).
+ * Ignores cfg->mode and the use_* switches. */
+void gyr_comp_invert(const struct gyr_comp_config *cfg, const double i_total_A[3],
+		     const double gammadot[3], const double accel[3], double w[3]);
+
+/* Predicted error terms (rad/s, definitions above) at rates w. */
+void gyr_comp_terms(const struct gyr_comp_config *cfg, const double w[3],
+		    const double gammadot[3], const double accel[3], struct gyr_comp_out *out);
+
+/* One cycle: friction window, acceleration vector, rates and (circuit) the
+ * correction currents, by cfg.mode.  Constant time, no allocation. */
+void gyr_comp_step(struct gyr_comp *c, const struct gyr_comp_in *in, struct gyr_comp_out *out);
+
+#endif

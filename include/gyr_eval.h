@@ -1,0 +1,123 @@
+/*
+ * gyr_eval.h - offline evaluation of the whole block: gyr_plant and gyr_loop
+ * in closed loop through the CAN codec's frames (SENSOR_j in, COMMAND_j out),
+ * as gyrosim and gyrod run on the bus in lockstep, for one scenario.
+ *
+ * Pure: no I/O, no allocation (every run's state lives on the stack of
+ * gyr_eval_run, about 10 kB), no clock.  Deterministic for a fixed seed.
+ *
+ * Runs per scenario (same noise sequence in each):
+ *   OPEN     no motor control, no correction: rate = k_d i / H_nom
+ *   CONTROL  observers and modal control, rate = k_d i / H_nom
+ *   ALGO     the same closed loop, rates from the algorithmic compensation
+ *   CIRCUIT  closed loop with the correction winding (comp_mode circuit)
+ * and the robustness draws: ALGO with the observer's model (J*, n*, m*, chi*)
+ * of every motor off the true values by exactly +-level (random signs).
+ *
+ * Statistics are taken over t >= skip_s (default 0.5 s: the start-up window
+ * of the friction estimate); the hunting-rate peaks over the whole run.
+ */
+#ifndef GYR_EVAL_H
+#define GYR_EVAL_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "gyr_plant.h"
+
+#define GYR_EVAL_OK       0
+#define GYR_EVAL_EINVAL  (-1) /* bad config or unknown scenario */
+#define GYR_EVAL_EDESIGN (-2) /* the loop refused its config */
+#define GYR_EVAL_EPLANT  (-3) /* the plant refused or diverged */
+
+#define GYR_EVAL_MAX_LEVELS 4u
+
+enum gyr_eval_run { GYR_EVAL_OPEN, GYR_EVAL_CONTROL, GYR_EVAL_ALGO, GYR_EVAL_CIRCUIT,
+		    GYR_EVAL_NRUNS };
+enum gyr_eval_term { GYR_EVAL_T_SF, GYR_EVAL_T_CROSS, GYR_EVAL_T_OUT, GYR_EVAL_T_SPIN, GYR_EVAL_T_H,
+		     GYR_EVAL_NTERMS };
+
+/* ---- scenarios ---- */
+
+struct gyr_eval_scenario {
+	const char *name;
+	const char *what;       /* one line */
+	double duration_s;      /* default length of an evaluation run */
+	bool friction_startup;  /* no body acceleration and no motor transient in
+	                           [0, 0.5 s): friction from the start-up window;
+	                           otherwise from the config (the true friction) */
+};
+
+unsigned gyr_eval_scenario_count(void);
+/* NULL when i >= count / the name is unknown. */
+const struct gyr_eval_scenario *gyr_eval_scenario_at(unsigned i);
+const struct gyr_eval_scenario *gyr_eval_scenario_find(const char *name);
+
+/* Plant parameters and body profile of a scenario (from
+ * gyr_plant_params_default), disturbance step times on the tick grid of
+ * rate_hz.  paper/rest/manoeuvre/vibration/combined are the definitions of
+ * gyrosim (docs/gyrosim.md); the others are gyrosim's through this function.
+ * GYR_EVAL_OK or GYR_EVAL_EINVAL. */
+int gyr_eval_scenario_setup(const char *name, double rate_hz, struct gyr_plant_params *p,
+			    struct gyr_profile *prof);
+
+/* ---- evaluation ---- */
+
+struct gyr_eval_config {
+	double rate_hz;      /* loop rate, Hz (1000) */
+	unsigned substeps;   /* plant RK4 substeps per period (10) */
+	bool noise;          /* gyrosim --noise measurement noise (true) */
+	uint64_t seed;       /* noise and Monte-Carlo seed (1) */
+	double duration_s;   /* 0: the scenario's */
+	double skip_s;       /* statistics from this time (0.5 s) */
+	bool circuit;        /* also the CIRCUIT run (true) */
+	double track_tau_s;  /* friction tracking of the compensation, s (0:
+	                        start-up window / config only, the paper) */
+	unsigned mc_draws;   /* robustness draws per level (20; 0: none) */
+	unsigned n_levels;   /* <= GYR_EVAL_MAX_LEVELS (2) */
+	double level[GYR_EVAL_MAX_LEVELS]; /* model errors (0.1, 0.2) */
+};
+
+void gyr_eval_config_default(struct gyr_eval_config *cfg);
+
+struct gyr_eval_stat {
+	double rms, peak; /* over t >= skip_s */
+};
+
+struct gyr_eval_spread {
+	double mean, min, max;
+};
+
+struct gyr_eval_result {
+	const struct gyr_eval_scenario *sc;
+	unsigned samples;                 /* ticks in the statistics */
+	/* rate error (published - true body rate) per body axis */
+	struct gyr_eval_stat rate_err[GYR_EVAL_NRUNS][3];
+	struct gyr_eval_stat rate_true[3];
+	/* per gyro j: OPEN/CONTROL the true term (gyr_plant_truth), ALGO/CIRCUIT
+	 * the residual true - predicted (gyr_comp_out) */
+	struct gyr_eval_stat term[GYR_EVAL_NRUNS][GYR_EVAL_NTERMS][3];
+	/* acceleration estimate (X3 less friction) - true w', per body axis (ALGO) */
+	struct gyr_eval_stat accel_err[3];
+	struct gyr_eval_stat accel_true[3];
+	double friction_est[3], friction_true[3]; /* M_O/J per motor at the end, rad/s^2 */
+	/* hunting rate peaks per motor over the whole run, OPEN and CONTROL */
+	double gammadot_peak[2][3];
+	uint64_t icorr_clamped;           /* CIRCUIT */
+	/* robustness, per level and body axis: OPEN rms / ALGO rms and
+	 * CONTROL rms / ALGO rms over the draws, and the accel error rms */
+	unsigned n_levels, draws, draws_failed[GYR_EVAL_MAX_LEVELS];
+	double level[GYR_EVAL_MAX_LEVELS];
+	struct gyr_eval_spread robust_open_algo[GYR_EVAL_MAX_LEVELS][3];
+	struct gyr_eval_spread robust_ctl_algo[GYR_EVAL_MAX_LEVELS][3];
+	struct gyr_eval_spread robust_accel_rms[GYR_EVAL_MAX_LEVELS][3];
+};
+
+/* Evaluate one scenario.  GYR_EVAL_OK, or an error with the reason in why
+ * (may be NULL).  A robustness draw whose plant diverges is counted in
+ * draws_failed and left out of the spread. */
+int gyr_eval_run(const struct gyr_eval_config *cfg, const char *scenario,
+		 struct gyr_eval_result *res, char *why, size_t why_len);
+
+#endif

@@ -1,0 +1,287 @@
+/*
+ * test_comp.c - the rate compensation against derivations done here: the
+ * forward eq. (2)-(4) in steady state built in the test and inverted by the
+ * module, the cyclic cross-axis system solved by iteration, the friction
+ * window against a signal with a known mean, the circuit path's correction
+ * current against the error torque written out term by term.
+ */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "gyr_comp.h"
+#include "gyr_plant.h"
+
+/* A calibration with every term visible: H != H_nom, distinct angles. */
+static void config_test(struct gyr_comp_config *c, enum gyr_comp_mode mode)
+{
+	gyr_comp_config_default(c);
+	c->mode = mode;
+	c->gyro[0].H *= 1.002;
+	c->gyro[1].H *= 0.997;
+	c->gyro[2].theta_O = 3.0e-3;
+	c->gyro[1].theta_R = -2.0e-3;
+	assert_int_equal(gyr_comp_config_validate(c), GYR_COMP_OK);
+}
+
+/* k_d i_total of gyro j by eq. (2) with beta = beta' = beta'' = 0. */
+static double forward_torque(const struct gyr_comp_gyro *g, double w_in, double w_spin,
+			     double a_out, double a_spin, double gd)
+{
+	return (g->H + g->J_S * gd) * (w_in - w_spin * g->theta_O) + g->J_O * a_out +
+	       g->J_S * g->theta_R * a_spin;
+}
+
+static const double W[3] = { 1.3, -0.7, 0.45 };    /* body rate, rad/s */
+static const double GD[3] = { 0.16, -0.09, 0.05 }; /* hunting rates, rad/s */
+static const double A[3] = { 2.5, -12.0, 7.0 };    /* body accelerations, rad/s^2 */
+
+static void currents_for(const struct gyr_comp_config *c, double i[3])
+{
+	for (unsigned j = 0; j < 3; j++) {
+		unsigned o = (j + 1) % 3, s = (j + 2) % 3;
+
+		i[j] = forward_torque(&c->gyro[j], W[j], W[s], A[o], A[s], GD[j]) / c->gyro[j].k_d;
+	}
+}
+
+static void test_inversion_is_exact(void **state)
+{
+	struct gyr_comp_config c;
+	double i[3], w[3], r[3], it[3] = { W[0], W[1], W[2] };
+
+	(void)state;
+	config_test(&c, GYR_COMP_ALGORITHMIC);
+	currents_for(&c, i);
+	gyr_comp_invert(&c, i, GD, A, w);
+	for (unsigned j = 0; j < 3; j++)
+		assert_true(fabs(w[j] - W[j]) < 1e-13);
+	/* The same through an independent route: R_j by hand, then the cyclic
+	 * system w_j = R_j + th_j w_(j+2)%3 by fixed-point iteration. */
+	for (unsigned j = 0; j < 3; j++) {
+		const struct gyr_comp_gyro *g = &c.gyro[j];
+		r[j] = (g->k_d * i[j] - g->J_O * A[(j + 1) % 3] -
+			g->J_S * g->theta_R * A[(j + 2) % 3]) /
+		       (g->H + g->J_S * GD[j]);
+		it[j] = 0.0;
+	}
+	for (unsigned n = 0; n < 40; n++)
+		for (unsigned j = 0; j < 3; j++)
+			it[j] = r[j] + c.gyro[j].theta_O * it[(j + 2) % 3];
+	for (unsigned j = 0; j < 3; j++)
+		assert_true(fabs(w[j] - it[j]) < 1e-14);
+}
+
+/* The scale-factor term alone: a constant rate and a constant gamma' on
+ * gyro 0 with no angles or accelerations: w = k_d i / (H + J_S gamma'). */
+static void test_scale_factor_closed_form(void **state)
+{
+	struct gyr_comp_config c;
+	struct gyr_comp cp;
+	struct gyr_comp_in in;
+	struct gyr_comp_out out;
+	double w = 1.5, gd = 0.16;
+
+	(void)state;
+	gyr_comp_config_default(&c);
+	c.mode = GYR_COMP_ALGORITHMIC;
+	for (unsigned j = 0; j < 3; j++)
+		c.gyro[j].theta_O = c.gyro[j].theta_R = 0.0;
+	gyr_comp_init(&cp, &c);
+	memset(&in, 0, sizeof in);
+	for (unsigned j = 0; j < 3; j++)
+		in.valid[j] = true;
+	/* i = (H + J_S gd) w / k_d: the rotor's momentum is J_S (Omega + gd) */
+	in.i_A[0] = (GYR_PLANT_DEFAULT_J_S * (GYR_PLANT_DEFAULT_OMEGA + gd)) * w /
+		    GYR_PLANT_DEFAULT_K_D;
+	in.gammadot[0] = gd;
+	gyr_comp_step(&cp, &in, &out);
+	assert_true(fabs(out.rate[0] - w) < 1e-13);
+	/* uncorrected, the relative error is gd / Omega = 6.4e-5 */
+	assert_true(fabs((out.rate_raw[0] - w) / w - gd / GYR_PLANT_DEFAULT_OMEGA) < 1e-12);
+	assert_true(fabs(out.e_sf[0] - GYR_PLANT_DEFAULT_J_S * gd * w / GYR_PLANT_DEFAULT_H) <
+		    1e-15);
+}
+
+static void test_terms_sum_to_raw_rate(void **state)
+{
+	struct gyr_comp_config c;
+	struct gyr_comp_out out;
+	double i[3];
+
+	(void)state;
+	config_test(&c, GYR_COMP_ALGORITHMIC);
+	currents_for(&c, i);
+	gyr_comp_terms(&c, W, GD, A, &out);
+	for (unsigned j = 0; j < 3; j++) {
+		double raw = c.gyro[j].k_d * i[j] / c.gyro[j].H_nom;
+		double sum = W[j] + out.e_sf[j] + out.e_cross[j] + out.e_out[j] + out.e_spin[j] +
+			     out.e_h[j];
+		assert_true(fabs(raw - sum) < 1e-13);
+	}
+	/* e_out of gyro 0 is J_O w'_eta / H_nom */
+	assert_true(fabs(out.e_out[0] - c.gyro[0].J_O * A[1] / c.gyro[0].H_nom) < 1e-16);
+}
+
+/* Motor m's X3 is the acceleration about axis (m+2)%3, less the friction. */
+static void test_axis_mapping_and_friction_window(void **state)
+{
+	struct gyr_comp_config c;
+	struct gyr_comp cp;
+	struct gyr_comp_in in;
+	struct gyr_comp_out out;
+	const double f[3] = { 0.3333, 0.4, 0.2667 };
+
+	(void)state;
+	gyr_comp_config_default(&c);
+	c.mode = GYR_COMP_ALGORITHMIC;
+	c.friction_mode = GYR_COMP_FRICTION_STARTUP;
+	c.settle_ticks = 10;
+	c.window_ticks = 100;
+	assert_int_equal(gyr_comp_config_validate(&c), GYR_COMP_OK);
+	gyr_comp_init(&cp, &c);
+	memset(&in, 0, sizeof in);
+	for (unsigned j = 0; j < 3; j++)
+		in.valid[j] = true;
+	for (unsigned k = 0; k < 110; k++) {
+		/* a constant plus a sine with a whole number of periods over the
+		 * window, and a large transient inside the settling ticks */
+		for (unsigned m = 0; m < 3; m++)
+			in.x3[m] = f[m] + 0.05 * sin(2.0 * 3.141592653589793 * 4.0 *
+						     (double)(k - 10) / 100.0) +
+				   (k < 10 ? 50.0 : 0.0);
+		gyr_comp_step(&cp, &in, &out);
+		assert_int_equal(out.friction_ready, k == 109);
+	}
+	for (unsigned m = 0; m < 3; m++)
+		assert_true(fabs(cp.friction[m] - f[m]) < 1e-12);
+	in.x3[0] = f[0] + 1.0; /* motor 0 spins about zeta */
+	in.x3[1] = f[1] + 2.0; /* motor 1 about xi */
+	in.x3[2] = f[2] + 3.0; /* motor 2 about eta */
+	gyr_comp_step(&cp, &in, &out);
+	assert_true(fabs(out.accel[0] - 2.0) < 1e-12);
+	assert_true(fabs(out.accel[1] - 3.0) < 1e-12);
+	assert_true(fabs(out.accel[2] - 1.0) < 1e-12);
+	/* a dead motor contributes nothing */
+	in.valid[1] = false;
+	gyr_comp_step(&cp, &in, &out);
+	assert_true(fabs(out.accel[0]) < 1e-300);
+}
+
+/* Circuit: icorr = (predicted error torque) / k_d, the torque written out. */
+static void test_circuit_current_is_error_torque_over_kd(void **state)
+{
+	struct gyr_comp_config c;
+	struct gyr_comp cp;
+	struct gyr_comp_in in;
+	struct gyr_comp_out out;
+	double i[3], a_m[3];
+
+	(void)state;
+	config_test(&c, GYR_COMP_CIRCUIT);
+	gyr_comp_init(&cp, &c);
+	currents_for(&c, i);
+	/* X3 of motor m = acceleration about (m+2)%3 (friction 0 in the config) */
+	for (unsigned m = 0; m < 3; m++)
+		a_m[m] = A[(m + 2) % 3];
+	for (unsigned j = 0; j < 3; j++) {
+		in.icorr_A[j] = 1e-4 * (double)(j + 1); /* applied last period */
+		in.i_A[j] = i[j] - in.icorr_A[j];
+		in.gammadot[j] = GD[j];
+		in.x3[j] = a_m[j];
+		in.valid[j] = true;
+	}
+	gyr_comp_step(&cp, &in, &out);
+	for (unsigned j = 0; j < 3; j++) {
+		const struct gyr_comp_gyro *g = &c.gyro[j];
+		unsigned o = (j + 1) % 3, s = (j + 2) % 3;
+		double torque = g->J_S * GD[j] * W[j] - (g->H + g->J_S * GD[j]) * W[s] * g->theta_O +
+				g->J_O * A[o] + g->J_S * g->theta_R * A[s] + (g->H - g->H_nom) * W[j];
+
+		assert_true(fabs(out.icorr_A[j] - torque / g->k_d) < 1e-15);
+		/* the published rate is the plain one */
+		assert_true(fabs(out.rate[j] - g->k_d * in.i_A[j] / g->H_nom) < 1e-15);
+		/* with that correction, k_d (i_total - icorr) = H_nom w exactly */
+		assert_true(fabs(g->k_d * (i[j] - out.icorr_A[j]) - g->H_nom * W[j]) < 1e-11);
+	}
+	/* a huge acceleration is clamped to the codec's range and counted */
+	in.x3[2] = 1e5;
+	gyr_comp_step(&cp, &in, &out);
+	assert_true(fabs(fabs(out.icorr_A[0]) - GYR_COMP_ICORR_MAX_A) < 1e-15);
+	assert_true(cp.icorr_clamped >= 1);
+}
+
+static void test_mode_none_and_switches(void **state)
+{
+	struct gyr_comp_config c;
+	struct gyr_comp cp;
+	struct gyr_comp_in in;
+	struct gyr_comp_out out;
+	double i[3];
+
+	(void)state;
+	config_test(&c, GYR_COMP_NONE);
+	gyr_comp_init(&cp, &c);
+	currents_for(&c, i);
+	for (unsigned j = 0; j < 3; j++) {
+		in.i_A[j] = i[j];
+		in.icorr_A[j] = 0.0;
+		in.gammadot[j] = GD[j];
+		in.x3[j] = A[(j + 2) % 3];
+		in.valid[j] = true;
+	}
+	gyr_comp_step(&cp, &in, &out);
+	for (unsigned j = 0; j < 3; j++) {
+		assert_true(fabs(out.rate[j] - out.rate_raw[j]) < 1e-300);
+		assert_true(fabs(out.icorr_A[j]) < 1e-300);
+	}
+	/* only the cross-axis term on: the rest of the error stays, up to its
+	 * coupling through the angles (|theta| <= 3e-3) */
+	c.mode = GYR_COMP_ALGORITHMIC;
+	c.use_sf = c.use_out = c.use_spin = false;
+	gyr_comp_init(&cp, &c);
+	gyr_comp_step(&cp, &in, &out);
+	{
+		double left[3], lmax = 0.0;
+
+		for (unsigned j = 0; j < 3; j++) {
+			const struct gyr_comp_gyro *g = &c.gyro[j];
+			unsigned s = (j + 2) % 3;
+
+			left[j] = (g->J_S * GD[j] * (W[j] - W[s] * g->theta_O) +
+				   g->J_O * A[(j + 1) % 3] + g->J_S * g->theta_R * A[s]) /
+				  g->H;
+			lmax = fmax(lmax, fabs(left[j]));
+		}
+		for (unsigned j = 0; j < 3; j++)
+			assert_true(fabs(out.rate[j] - W[j] - left[j]) < 4e-3 * lmax);
+	}
+	/* validation */
+	c.gyro[1].H = 0.0;
+	assert_int_equal(gyr_comp_config_validate(&c), GYR_COMP_EINVAL);
+	config_test(&c, GYR_COMP_ALGORITHMIC);
+	c.friction_mode = GYR_COMP_FRICTION_STARTUP;
+	c.window_ticks = 0;
+	assert_int_equal(gyr_comp_config_validate(&c), GYR_COMP_EINVAL);
+	config_test(&c, GYR_COMP_ALGORITHMIC);
+	c.track_tau_s = 1e-3; /* < 2 dt */
+	assert_int_equal(gyr_comp_config_validate(&c), GYR_COMP_EINVAL);
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test(test_inversion_is_exact),
+		cmocka_unit_test(test_scale_factor_closed_form),
+		cmocka_unit_test(test_terms_sum_to_raw_rate),
+		cmocka_unit_test(test_axis_mapping_and_friction_window),
+		cmocka_unit_test(test_circuit_current_is_error_torque_over_kd),
+		cmocka_unit_test(test_mode_none_and_switches),
+	};
+	return cmocka_run_group_tests(tests, NULL, NULL);
+}
