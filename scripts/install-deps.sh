@@ -14,6 +14,7 @@ pkgs=(
 	can-utils iproute2                    # candump/cansend, ip link add ... type vcan
 	qemu-system-x86 busybox-static kmod cpio   # the vcan guest (scripts/vcan-run.sh)
 	gnuplot-nox                           # plots
+	valgrind rt-tests                     # make bench: callgrind, cyclictest
 	python3 python3-pip                   # the DBC cross-check (cantools, from PyPI)
 )
 

@@ -1,0 +1,541 @@
+/*
+ * bench/cycle.c - compute cost of one gyrod cycle, and of a straightforward
+ * baseline, for 1, 2 and 4 independent loops (3, 6, 12 channels).
+ *
+ * One cycle of one loop = what src/gyrod.c does between its wake-up and the
+ * send, minus the system calls: three SENSOR frames decoded and checked
+ * (gyr_loop_rx), gyr_loop_step (three observers, controls, rates, and the
+ * COMMAND x3, RATE, ACCEL, STATUS frames encoded).
+ *
+ * The baseline does the same decode and encode, but advances each channel's
+ * observer by integrating its continuous model (paper eq. 12) with classical
+ * RK4, BASE_SUBSTEPS sub-steps per period, instead of the precomputed
+ * zero-order-hold update x' = ad x + by y + bi I.  The two estimates are
+ * compared over the run (reported as baseline_agreement), so the baseline
+ * is known to compute the same thing.
+ *
+ *   cycle time [--runs R] [--run-ms MS] [--cpu N]   ns per cycle, JSON on stdout
+ *   cycle count [--cycles N]      under callgrind: one dump per measurement,
+ *                                 named by CALLGRIND_DUMP_STATS_AT(label)
+ *
+ * Numbers are reported, never checked.
+ */
+#include <errno.h>
+#include <math.h>
+#include <sched.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+/* Callgrind's client requests (valgrind's header); without it the count
+ * mode still runs, and says so (client_requests 0). */
+#if defined(__has_include)
+#if __has_include(<valgrind/callgrind.h>)
+#include <valgrind/callgrind.h>
+#define HAVE_CALLGRIND_H 1
+#endif
+#endif
+#ifndef HAVE_CALLGRIND_H
+#define HAVE_CALLGRIND_H 0
+#define CALLGRIND_ZERO_STATS
+#define CALLGRIND_DUMP_STATS_AT(label) ((void)(label))
+#define RUNNING_ON_VALGRIND 0
+#endif
+
+#include "gyr_can.h"
+#include "gyr_design.h"
+#include "gyr_loop.h"
+#include "gyr_observer.h"
+
+#define RING 256u          /* cycles of pre-encoded input; counters wrap with it */
+#define MAX_LOOPS 4u
+#define BASE_SUBSTEPS 10u  /* RK4 sub-steps per period in the baseline */
+#define MAX_RUNS 31
+
+static const unsigned loop_counts[] = { 1, 2, 4 };
+#define N_SCALES (sizeof loop_counts / sizeof loop_counts[0])
+
+/* Input frames of one loop: RING cycles x 3 SENSOR frames. */
+static struct gyr_can_frame ring[MAX_LOOPS][RING][GYR_LOOP_CHANNELS];
+
+/* The baseline's per-channel continuous observer. */
+struct base_channel {
+	double a[3][3]; /* model A */
+	double b[3];    /* model b (current input) */
+	double l[3];    /* k1, k2, k3 */
+	double p1, p2, i_limit;
+	double x[3];
+};
+
+struct inst {
+	struct gyr_loop lp;          /* gyrod's cycle */
+	struct gyr_loop_output out;
+	struct gyr_loop blp;         /* the baseline's decode state */
+	struct base_channel bc[GYR_LOOP_CHANNELS];
+	struct gyr_can_frame bframes[GYR_LOOP_MAX_FRAMES];
+	uint64_t btick;
+};
+
+static struct inst insts[MAX_LOOPS];
+static volatile uint8_t sink; /* keeps results observable */
+
+static void die(const char *what)
+{
+	fprintf(stderr, "bench-cycle: %s\n", what);
+	exit(1);
+}
+
+static int64_t mono_ns(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
+}
+
+/* A hunting-like input: two sines per channel, different per loop. */
+static void make_inputs(void)
+{
+	const double pi = 3.14159265358979323846;
+
+	for (unsigned l = 0; l < MAX_LOOPS; l++)
+		for (unsigned k = 0; k < RING; k++)
+			for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+				double t = (double)k * 1e-3;
+				double ph = (double)(l * 3u + j) * 0.7;
+				struct gyr_can_sensor s = {
+					.tr_current_A = 2e-4 * sin(2.0 * pi * 3.0 * t + ph),
+					.gamma_rad = 8e-3 * sin(2.0 * pi * 5.0 * t + ph) +
+						     1.5e-3 * sin(2.0 * pi * 37.0 * t),
+					.counter = (uint8_t)k,
+				};
+				if (gyr_can_encode_sensor(NULL, j, &s, &ring[l][k][j]) < 0)
+					die("encode_sensor failed");
+			}
+}
+
+static void base_init(struct base_channel *c, const struct gyr_design_spec *spec,
+		      double i_limit)
+{
+	struct gyr_gains g;
+	struct gyr_mat a, b, cm;
+	char why[200];
+
+	if (gyr_design_gains(spec, &g, why, sizeof why) != GYR_OK)
+		die(why);
+	gyr_design_model(&spec->model, &a, &b, &cm);
+	for (unsigned r = 0; r < 3; r++) {
+		for (unsigned q = 0; q < 3; q++)
+			c->a[r][q] = a.a[r][q];
+		c->b[r] = b.a[r][0];
+		c->x[r] = 0.0;
+	}
+	c->l[0] = g.k1;
+	c->l[1] = g.k2;
+	c->l[2] = g.k3;
+	c->p1 = g.p1;
+	c->p2 = g.p2;
+	c->i_limit = i_limit;
+}
+
+/* Loop l from zero (both variants). */
+static void inst_init(unsigned l)
+{
+	struct gyr_loop_config cfg;
+	struct inst *in = &insts[l];
+	char why[256];
+
+	gyr_loop_config_default(&cfg);
+	memset(in, 0, sizeof *in);
+	if (gyr_loop_init(&in->lp, &cfg, why, sizeof why) != GYR_OK ||
+	    gyr_loop_init(&in->blp, &cfg, why, sizeof why) != GYR_OK)
+		die(why);
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+		base_init(&in->bc[j], &cfg.spec[j], cfg.i_limit_A);
+}
+
+static void setup(void)
+{
+	make_inputs();
+	for (unsigned l = 0; l < MAX_LOOPS; l++)
+		inst_init(l);
+}
+
+/* ---- gyrod's cycle ---- */
+
+static void cycle_zoh(struct inst *in, unsigned l, uint64_t k)
+{
+	const struct gyr_can_frame *f = ring[l][k % RING];
+	uint64_t now = k * 1000000u;
+
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+		gyr_loop_rx(&in->lp, &f[j], now);
+	gyr_loop_step(&in->lp, now, &in->out);
+	sink = (uint8_t)(sink ^ in->out.frames[0].data[0]);
+}
+
+/* ---- the baseline: the same cycle with the observer integrated by RK4 ---- */
+
+static void base_deriv(const struct base_channel *c, const double x[3], double y, double i,
+		       double dx[3])
+{
+	double e = y - x[0];
+
+	for (unsigned r = 0; r < 3; r++)
+		dx[r] = c->a[r][0] * x[0] + c->a[r][1] * x[1] + c->a[r][2] * x[2] + c->b[r] * i +
+			c->l[r] * e;
+}
+
+/* Advance over h with the measurement y (or, has_y false, the model alone)
+ * and the current i held. */
+static void base_advance(struct base_channel *c, double y, bool has_y, double i, double h)
+{
+	double dt = h / (double)BASE_SUBSTEPS;
+	double k1[3], k2[3], k3[3], k4[3], t[3];
+	double l_save[3] = { c->l[0], c->l[1], c->l[2] };
+
+	if (!has_y)
+		c->l[0] = c->l[1] = c->l[2] = 0.0;
+	for (unsigned s = 0; s < BASE_SUBSTEPS; s++) {
+		base_deriv(c, c->x, y, i, k1);
+		for (unsigned r = 0; r < 3; r++)
+			t[r] = c->x[r] + 0.5 * dt * k1[r];
+		base_deriv(c, t, y, i, k2);
+		for (unsigned r = 0; r < 3; r++)
+			t[r] = c->x[r] + 0.5 * dt * k2[r];
+		base_deriv(c, t, y, i, k3);
+		for (unsigned r = 0; r < 3; r++)
+			t[r] = c->x[r] + dt * k3[r];
+		base_deriv(c, t, y, i, k4);
+		for (unsigned r = 0; r < 3; r++)
+			c->x[r] += dt / 6.0 * (k1[r] + 2.0 * k2[r] + 2.0 * k3[r] + k4[r]);
+	}
+	c->l[0] = l_save[0];
+	c->l[1] = l_save[1];
+	c->l[2] = l_save[2];
+}
+
+static double base_command(const struct base_channel *c, bool *saturated)
+{
+	double i = c->p1 * c->x[0] + c->p2 * c->x[1];
+
+	*saturated = !(fabs(i) <= c->i_limit);
+	if (*saturated)
+		i = isnan(i) ? 0.0 : copysign(c->i_limit, i);
+	return i;
+}
+
+static void cycle_rk4(struct inst *in, unsigned l, uint64_t k)
+{
+	const struct gyr_can_frame *f = ring[l][k % RING];
+	const struct gyr_loop_config *cfg = &in->blp.cfg;
+	uint64_t now = k * 1000000u;
+	double h = 1.0 / cfg->rate_hz;
+	struct gyr_can_command cmd[GYR_LOOP_CHANNELS];
+	struct gyr_can_vec3 rate, accel;
+	struct gyr_can_status st;
+	uint8_t ctr = (uint8_t)(in->btick & 0xFFu);
+	unsigned n = 0;
+
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+		gyr_loop_rx(&in->blp, &f[j], now);
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+		struct gyr_loop_channel *ch = &in->blp.ch[j];
+		struct base_channel *c = &in->bc[j];
+		bool fresh = ch->have_sample, sat;
+		double i = base_command(c, &sat);
+
+		accel.v[(j + 2) % 3] = c->x[2];
+		base_advance(c, ch->gamma_rad, fresh, i, h);
+		ch->have_sample = false;
+		cmd[j].stator_current_A = i;
+		cmd[j].correction_current_A = 0.0;
+		cmd[j].flags = (uint8_t)(GYR_CAN_CMD_VALID | (sat ? GYR_CAN_CMD_SATURATED : 0) |
+					 (fresh ? 0 : GYR_CAN_CMD_DEGRADED));
+		cmd[j].counter = ctr;
+		rate.v[j] = cfg->k_d[j] * ch->tr_current_A / cfg->H_nom[j];
+		st.ch_flags[j] = (uint8_t)(fresh ? 0u : GYR_CAN_CH_STALE);
+	}
+	rate.counter = accel.counter = (uint8_t)(ctr & 0x0Fu);
+	st.state = GYR_CAN_STATE_RUN;
+	st.overruns = 0;
+	st.rx_errors = 0;
+	st.counter = ctr;
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+		if (gyr_can_encode_command(&cfg->ids, j, &cmd[j], &in->bframes[n]) >= 0)
+			n++;
+	if (gyr_can_encode_rate(&cfg->ids, &rate, &in->bframes[n]) >= 0)
+		n++;
+	if (gyr_can_encode_accel(&cfg->ids, &accel, &in->bframes[n]) >= 0)
+		n++;
+	if (gyr_can_encode_status(&cfg->ids, &st, &in->bframes[n]) >= 0)
+		n++;
+	in->btick++;
+	sink = (uint8_t)(sink ^ in->bframes[0].data[0] ^ (uint8_t)n);
+}
+
+/* ---- the observer update alone (one channel) ---- */
+
+static struct gyr_observer obs_zoh;
+static struct base_channel obs_rk4;
+static double obs_y[RING];
+/* The decode part alone: three SENSOR frames into a loop of its own. */
+static struct gyr_loop dec_lp;
+
+static void obs_setup(void)
+{
+	struct gyr_loop *lp = &insts[0].lp;
+
+	gyr_observer_init(&obs_zoh, &lp->ch[0].obs.d, 1.0);
+	obs_rk4 = insts[0].bc[0];
+	dec_lp = *lp;
+	for (unsigned k = 0; k < RING; k++)
+		obs_y[k] = 8e-3 * sin(2.0 * 3.14159265358979323846 * 5.0 * (double)k * 1e-3);
+}
+
+static void obs_step_zoh(uint64_t k)
+{
+	struct gyr_observer_out o;
+
+	gyr_observer_step(&obs_zoh, obs_y[k % RING], &o);
+	sink = (uint8_t)(sink ^ (o.saturated ? 1 : 0));
+}
+
+static void obs_step_rk4(uint64_t k)
+{
+	bool sat;
+	double i = base_command(&obs_rk4, &sat);
+
+	base_advance(&obs_rk4, obs_y[k % RING], true, i, 1e-3);
+	sink = (uint8_t)(sink ^ (sat ? 1 : 0));
+}
+
+/* ---- measurements ---- */
+
+enum variant { V_ZOH, V_RK4, V_OBS_ZOH, V_OBS_RK4, V_DECODE };
+static const char *const variant_name[] = { "gyrod", "baseline_rk4", "observer_zoh",
+					    "observer_rk4", "decode3" };
+
+static void decode3(uint64_t k)
+{
+	const struct gyr_can_frame *f = ring[0][k % RING];
+
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+		gyr_loop_rx(&dec_lp, &f[j], k * 1000000u);
+	dec_lp.ch[0].have_sample = false;
+	sink = (uint8_t)(sink ^ dec_lp.ch[0].counter);
+}
+
+static uint64_t tick_of[MAX_LOOPS * 2]; /* running cycle index per (variant, loop) */
+
+/* n cycles of variant v with nl loops. */
+static void run(enum variant v, unsigned nl, uint64_t n)
+{
+	for (uint64_t c = 0; c < n; c++) {
+		switch (v) {
+		case V_ZOH:
+			for (unsigned l = 0; l < nl; l++)
+				cycle_zoh(&insts[l], l, tick_of[l]++);
+			break;
+		case V_RK4:
+			for (unsigned l = 0; l < nl; l++)
+				cycle_rk4(&insts[l], l, tick_of[MAX_LOOPS + l]++);
+			break;
+		case V_OBS_ZOH:
+			obs_step_zoh(c);
+			break;
+		case V_OBS_RK4:
+			obs_step_rk4(c);
+			break;
+		case V_DECODE:
+			decode3(c);
+			break;
+		}
+	}
+}
+
+/* Max |x_zoh - x_rk4| / max |x_zoh| per state over n cycles from zero,
+ * loop 0, the same frames. */
+static void agreement(uint64_t n, double rel[3])
+{
+	double dmax[3] = { 0 }, xmax[3] = { 0 };
+	struct inst *in = &insts[0];
+
+	inst_init(0);
+	tick_of[0] = tick_of[MAX_LOOPS] = 0;
+	for (uint64_t k = 0; k < n; k++) {
+		cycle_zoh(in, 0, tick_of[0]++);
+		cycle_rk4(in, 0, tick_of[MAX_LOOPS]++);
+		for (unsigned r = 0; r < 3; r++) {
+			double a = in->lp.ch[0].obs.x[r], b = in->bc[0].x[r];
+			dmax[r] = fmax(dmax[r], fabs(a - b));
+			xmax[r] = fmax(xmax[r], fabs(a));
+		}
+	}
+	for (unsigned r = 0; r < 3; r++)
+		rel[r] = xmax[r] > 0.0 ? dmax[r] / xmax[r] : 0.0;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+	double x = *(const double *)a, y = *(const double *)b;
+
+	return (x > y) - (x < y);
+}
+
+struct series {
+	enum variant v;
+	unsigned nl;
+	uint64_t n;         /* cycles per run */
+	double ns[MAX_RUNS];
+};
+
+static double time_once(enum variant v, unsigned nl, uint64_t n)
+{
+	int64_t t0 = mono_ns();
+
+	run(v, nl, n);
+	return (double)(mono_ns() - t0) / (double)n;
+}
+
+static void print_series(const struct series *s, int runs, const char *sep)
+{
+	double sorted[MAX_RUNS];
+	/* the observer series run one channel; the others whole loops */
+	unsigned ch = (s->v == V_OBS_ZOH || s->v == V_OBS_RK4) ? 1u : s->nl * GYR_LOOP_CHANNELS;
+
+	memcpy(sorted, s->ns, sizeof sorted);
+	qsort(sorted, (size_t)runs, sizeof sorted[0], cmp_double);
+	printf("%s    {\"variant\":\"%s\",\"loops\":%u,\"channels\":%u,\"cycles_per_run\":%llu,"
+	       "\"runs\":%d,\"ns_median\":%.2f,\"ns_min\":%.2f,\"ns_max\":%.2f}",
+	       sep, variant_name[s->v], s->nl, ch,
+	       (unsigned long long)s->n, runs, sorted[runs / 2], sorted[0], sorted[runs - 1]);
+}
+
+static void cmd_time(int runs, double run_ms, int cpu)
+{
+	struct series s[2 * N_SCALES + 3];
+	unsigned ns = 0;
+	double rel[3];
+
+	if (cpu >= 0) {
+		cpu_set_t set;
+		CPU_ZERO(&set);
+		CPU_SET((size_t)cpu, &set);
+		if (sched_setaffinity(0, sizeof set, &set) != 0)
+			fprintf(stderr, "bench-cycle: affinity %d: %s (unpinned)\n", cpu,
+				strerror(errno));
+	}
+	for (unsigned i = 0; i < N_SCALES; i++) {
+		s[ns++] = (struct series){ .v = V_ZOH, .nl = loop_counts[i] };
+		s[ns++] = (struct series){ .v = V_RK4, .nl = loop_counts[i] };
+	}
+	s[ns++] = (struct series){ .v = V_OBS_ZOH, .nl = 1 };
+	s[ns++] = (struct series){ .v = V_OBS_RK4, .nl = 1 };
+	s[ns++] = (struct series){ .v = V_DECODE, .nl = 1 };
+	/* Calibrate: cycles for about run_ms per run (after a warm-up). */
+	for (unsigned i = 0; i < ns; i++) {
+		double est;
+
+		run(s[i].v, s[i].nl, 2000);
+		est = time_once(s[i].v, s[i].nl, 5000);
+		s[i].n = (uint64_t)fmax(1000.0, run_ms * 1e6 / fmax(est, 1.0));
+	}
+	/* Interleaved: run r of every series, then run r + 1, so that machine
+	 * noise reaches all of them alike. */
+	for (int r = 0; r < runs; r++)
+		for (unsigned i = 0; i < ns; i++)
+			s[i].ns[r] = time_once(s[i].v, s[i].nl, s[i].n);
+	agreement(3000, rel);
+	printf("{\"program\":\"bench-cycle\",\"clock\":\"CLOCK_MONOTONIC\","
+	       "\"baseline_substeps\":%u,\"series\":[\n",
+	       BASE_SUBSTEPS);
+	for (unsigned i = 0; i < ns; i++)
+		print_series(&s[i], runs, i ? ",\n" : "");
+	printf("\n  ],\"baseline_agreement\":{\"cycles\":3000,\"rel_err_x1\":%.3g,"
+	       "\"rel_err_x2\":%.3g,\"rel_err_x3\":%.3g},\"sink\":%u}\n",
+	       rel[0], rel[1], rel[2], (unsigned)sink);
+}
+
+/* Under callgrind: zero the counters, run, dump with a label; the driver
+ * reads each dump's total Ir.  Outside valgrind the requests do nothing. */
+static void cmd_count(uint64_t n)
+{
+	char label[64];
+
+	for (unsigned i = 0; i < N_SCALES; i++) {
+		for (int v = V_ZOH; v <= V_RK4; v++) {
+			run((enum variant)v, loop_counts[i], 500); /* warm */
+			snprintf(label, sizeof label, "%s:%u:%llu", variant_name[v], loop_counts[i],
+				 (unsigned long long)n);
+			CALLGRIND_ZERO_STATS;
+			run((enum variant)v, loop_counts[i], n);
+			CALLGRIND_DUMP_STATS_AT(label);
+		}
+	}
+	for (int v = V_OBS_ZOH; v <= V_DECODE; v++) {
+		run((enum variant)v, 1, 500);
+		snprintf(label, sizeof label, "%s:1:%llu", variant_name[v], (unsigned long long)n);
+		CALLGRIND_ZERO_STATS;
+		run((enum variant)v, 1, n);
+		CALLGRIND_DUMP_STATS_AT(label);
+	}
+	printf("{\"program\":\"bench-cycle\",\"mode\":\"count\",\"cycles\":%llu,"
+	       "\"client_requests\":%d,\"on_valgrind\":%u,\"sink\":%u}\n",
+	       (unsigned long long)n, HAVE_CALLGRIND_H, (unsigned)RUNNING_ON_VALGRIND,
+	       (unsigned)sink);
+}
+
+static void usage(FILE *f)
+{
+	fprintf(f, "usage: cycle time [--runs R] [--run-ms MS] [--cpu N]\n"
+		   "       cycle count [--cycles N]   (run it under valgrind --tool=callgrind)\n");
+}
+
+int main(int argc, char **argv)
+{
+	int runs = 7, cpu = -1;
+	double run_ms = 60.0;
+	uint64_t cycles = 20000;
+
+	if (argc < 2) {
+		usage(stderr);
+		return 2;
+	}
+	for (int i = 2; i < argc; i++) {
+		const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+
+		if (!v) {
+			usage(stderr);
+			return 2;
+		}
+		if (!strcmp(a, "--runs"))
+			runs = atoi(v);
+		else if (!strcmp(a, "--run-ms"))
+			run_ms = atof(v);
+		else if (!strcmp(a, "--cpu"))
+			cpu = atoi(v);
+		else if (!strcmp(a, "--cycles"))
+			cycles = strtoull(v, NULL, 10);
+		else {
+			usage(stderr);
+			return 2;
+		}
+		i++;
+	}
+	if (runs < 1 || runs > MAX_RUNS || !(run_ms > 0.0) || cycles < 1)
+		die("bad --runs (1..31), --run-ms or --cycles");
+	setup();
+	obs_setup();
+	if (!strcmp(argv[1], "time"))
+		cmd_time(runs, run_ms, cpu);
+	else if (!strcmp(argv[1], "count"))
+		cmd_count(cycles);
+	else {
+		usage(stderr);
+		return 2;
+	}
+	return 0;
+}

@@ -1,0 +1,37 @@
+# mk/bench.mk - the benchmarks (issue 7, docs/bench.md).
+# Included by the main Makefile after its variables (BUILD, OUT, CC, CORE_LIB,
+# IO_LIB ...) are defined.  Sources in bench/ build with the project flags
+# through the main Makefile's $(BUILD)/obj/%.o rule.
+#
+#   make bench       all of it: table on stdout, out/bench/bench.json
+#   make bench-bin   only the bench programs under $(BUILD)/bench/
+#
+# Knobs (environment or command line): BENCH_GUEST_S (seconds per lateness
+# run in the guest, default 10), BENCH_NO_GUEST=1 (native parts only),
+# BENCH_CG_CYCLES (cycles per callgrind measurement, default 10000).
+
+BENCH_CORE_BIN := $(BUILD)/bench/cycle $(BUILD)/bench/busload
+BENCH_IO_BIN   := $(BUILD)/bench/canlat $(BUILD)/bench/canreply
+BENCH_BIN      := $(BENCH_CORE_BIN) $(BENCH_IO_BIN)
+
+.PHONY: bench bench-bin bench-tools
+
+$(BENCH_CORE_BIN): $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(CORE_LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS)
+
+$(BENCH_IO_BIN): $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(IO_LIB) $(CORE_LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS)
+
+# valgrind (callgrind and its client-request header) and rt-tests
+# (cyclictest) are checked (and installed if missing) before the bench
+# objects compile, so that bench/cycle.c sees <valgrind/callgrind.h>.
+$(BENCH_BIN:$(BUILD)/bench/%=$(BUILD)/obj/bench/%.o): | bench-tools
+bench-tools:
+	@bench/tools.sh
+
+bench-bin: $(BENCH_BIN) $(BUILD)/gyrod
+
+bench: bench-bin
+	@bench/run.sh $(BUILD) $(OUT)/bench
