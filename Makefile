@@ -93,6 +93,7 @@ clean:
 LCM_PROGS := $(BUILD)/gyrod $(BUILD)/gyrosim $(BUILD)/gyroctl
 include mk/lcm.mk
 include mk/bench.mk
+include mk/install.mk
 $(LCM_PROGS): LDLIBS += -pthread
 
 # CSV printers of the LCM types, generated from the same .lcm files.

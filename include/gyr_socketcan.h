@@ -25,6 +25,11 @@ struct gyr_socketcan {
 	uint64_t rx_error_frames;
 	uint64_t rx_malformed;     /* reads of neither CAN_MTU nor CANFD_MTU bytes */
 	uint32_t last_error_class; /* CAN_ERR_* class bits of the last error frame */
+	uint64_t rx_busoff;        /* error frames reporting bus-off (CAN_ERR_BUSOFF) */
+	uint64_t reopens;          /* successful gyr_socketcan_reopen() calls */
+	/* what gyr_socketcan_open() was given, for gyr_socketcan_reopen() */
+	uint32_t ids[32];
+	unsigned n_ids;
 };
 
 /* Open a CAN_RAW socket on iface, receiving only the ids given (exact
@@ -65,8 +70,21 @@ int gyr_socketcan_recv_many(struct gyr_socketcan *s, struct gyr_can_frame *f, un
  * 0 timed out, -errno (EINTR when a signal arrived). */
 int gyr_socketcan_wait(struct gyr_socketcan *s, int64_t timeout_ns);
 
-/* Is the interface administratively up and running (IFF_UP | IFF_RUNNING)? */
+/* Is the interface administratively up and running (IFF_UP | IFF_RUNNING)?
+ * false also when it does not exist (any more).  Works with the socket
+ * closed (a helper socket asks). */
 bool gyr_socketcan_link_up(struct gyr_socketcan *s);
+
+/* Does the interface still carry the index the socket is bound to?  false
+ * when it is gone or was deleted and created again (the socket must then be
+ * reopened); true while it merely is down. */
+bool gyr_socketcan_same_iface(const struct gyr_socketcan *s);
+
+/* Close and open again on the same interface with the same ids and FD
+ * setting (after the interface was re-created).  The counters survive.
+ * 0, or -errno with a reason in why (the socket is then closed: fd = -1,
+ * and every other call fails with -EBADF until a reopen succeeds). */
+int gyr_socketcan_reopen(struct gyr_socketcan *s, char *why, size_t why_len);
 
 void gyr_socketcan_close(struct gyr_socketcan *s);
 

@@ -8,18 +8,37 @@
  * blocks: it drains the non-blocking socket, steps the pure loop, sends
  * with MSG_DONTWAIT, and sleeps to an absolute deadline (timer mode) or
  * waits for the next SYNC frame (sync mode).
+ *
+ * Daemon side (docs/daemon.md): the configuration is an INI file
+ * (--config, parsed by the pure gyr_config from a buffer read here) under
+ * the command line's options; systemd is told READY/STATUS/WATCHDOG over
+ * the notify socket (a datagram sent with MSG_DONTWAIT on a socket opened
+ * at start-up); SIGHUP reloads the file in a helper thread, which designs
+ * the new gains and hands them to the cycle through an atomic flag; every
+ * 100 ms, after a cycle's timed part, a housekeeping step kicks the
+ * watchdog and checks the CAN link, reopening the socket when the
+ * interface came back as a new one.
  */
+#include <complex.h>
 #include <errno.h>
 #include <getopt.h>
 #include <math.h>
+#include <pthread.h>
 #include <sched.h>
 #include <signal.h>
+#include <stdatomic.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/mman.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <time.h>
+#include <unistd.h>
 
 #include "gyr_clock.h"
+#include "gyr_config.h"
 #include "gyr_lcm.h"
 #include "gyr_loop.h"
 #include "gyr_replay.h"
@@ -27,52 +46,70 @@
 #include "gyr_socketcan.h"
 #include "gyr_telemetry.h"
 
-#define GYROD_VERSION "0.1.0"
+#define GYROD_VERSION "0.2.0"
 #define RX_BATCH 16
+#define HOUSEKEEPING_NS 100000000LL /* watchdog kick and link check period */
+#define MAX_OVERRIDES 64
+#define CONFIG_MAX_BYTES (1u << 20)
 
-enum mode { MODE_TIMER, MODE_SYNC };
+/* One command-line option that overrides the file: applied after it. */
+struct override {
+	const char *option; /* for messages: "--rate" */
+	const char *section, *key;
+	char value[GYR_CONFIG_URL_MAX];
+};
 
+/* What only the command line sets. */
 struct options {
-	const char *iface;
-	double rate_hz;
-	enum mode mode;
-	double duration_s; /* 0: until a signal */
-	bool fd;
+	const char *config;      /* --config FILE (NULL: built-in defaults) */
+	const char *check;       /* --check-config FILE */
+	double duration_s;       /* 0: until a signal */
 	const char *summary;
-	int rt_prio;       /* 0: normal scheduling */
-	int cpu;           /* -1: no affinity */
-	bool mlock;
-	double sync_timeout_s;
-	const char *lcm_url;  /* NULL: no LCM */
-	unsigned decimate;    /* publish GYROD_CYCLE every N cycles */
-	unsigned split_decimate; /* the per-type channels every N cycles (0: never) */
-	unsigned lcm_slots;
 	const char *replay, *replay_out;
+	struct override ov[MAX_OVERRIDES];
+	unsigned n_ov;
 };
 
 struct tx_counters {
 	uint64_t frames, enobufs, netdown, other;
 };
 
+struct link_counters {
+	uint64_t down_events, recoveries, reopen_failures, checks_down;
+	int64_t down_since_ns, down_total_ns;
+	bool down;
+};
+
 /* All of the daemon's state: one static struct, zeroed at start-up. */
 static struct {
 	struct options opt;
+	struct gyr_config cfg;  /* the configuration the loop started with */
 	struct gyr_loop loop;
 	struct gyr_loop_output out;
 	struct gyr_socketcan can;
 	struct gyr_sched sched;
 	struct gyr_hist lateness, exec;
 	struct tx_counters tx;
+	struct link_counters link;
 	struct gyr_can_frame pend[RX_BATCH];
 	unsigned n_pend;
 	struct gyr_lcm_pub pub;
 	bool lcm_on;
 	struct gyr_telemetry tm;
-	int64_t last_wake_ns, max_late_ns, max_exec_ns;
-	int64_t wake_real_us; /* CLOCK_REALTIME at this cycle's start: its utime */
+	int64_t last_wake_ns, max_late_ns, max_exec_ns, hk_next_ns, status_next_ns;
 	uint64_t rx_netdown, rx_other_err, sync_timeouts;
 	double peak_gamma[GYR_LOOP_CHANNELS], peak_current[GYR_LOOP_CHANNELS];
 	int64_t t_start_ns, t_end_ns;
+	/* reload hand-over: the helper thread fills swap_*, then sets swap_ready
+	 * (release); the cycle applies them between cycles and clears it. */
+	struct gyr_loop_config swap_cfg;
+	struct gyr_discrete swap_d[GYR_LOOP_CHANNELS];
+	atomic_int swap_ready;
+	atomic_bool helper_stop;
+	uint64_t reloads_applied; /* by the cycle */
+	uint64_t reloads_refused; /* by the helper; read after it is joined */
+	pthread_t helper;
+	bool helper_on;
 } G;
 
 static volatile sig_atomic_t stop_requested;
@@ -83,19 +120,81 @@ static void on_signal(int sig)
 	stop_requested = 1;
 }
 
+/* ---- systemd notification (sd_notify(3)'s protocol) ------------------------ */
+
+/* One datagram per message to $NOTIFY_SOCKET, on a socket opened once at
+ * start-up and sent with MSG_DONTWAIT: the cycle never creates a socket nor
+ * waits for systemd.  Not under systemd (no NOTIFY_SOCKET): all no-ops. */
+static struct {
+	int fd;
+	struct sockaddr_un addr;
+	socklen_t len;
+	int64_t watchdog_ns; /* WatchdogSec, 0: none */
+	atomic_ullong sent, failed; /* both threads notify */
+} N = { .fd = -1 };
+
+static void notify_open(void)
+{
+	const char *path = getenv("NOTIFY_SOCKET");
+	const char *wd = getenv("WATCHDOG_USEC"), *wpid = getenv("WATCHDOG_PID");
+	size_t n;
+
+	if (!path || !*path)
+		return;
+	n = strlen(path);
+	if ((path[0] != '/' && path[0] != '@') || n >= sizeof N.addr.sun_path) {
+		fprintf(stderr, "gyrod: NOTIFY_SOCKET '%s' not supported; not notifying\n", path);
+		return;
+	}
+	memset(&N.addr, 0, sizeof N.addr);
+	N.addr.sun_family = AF_UNIX;
+	memcpy(N.addr.sun_path, path, n);
+	if (path[0] == '@')
+		N.addr.sun_path[0] = '\0'; /* abstract namespace */
+	N.len = (socklen_t)(offsetof(struct sockaddr_un, sun_path) + n);
+	N.fd = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
+	if (N.fd < 0) {
+		fprintf(stderr, "gyrod: notify socket: %s; not notifying\n", strerror(errno));
+		return;
+	}
+	if (wd && (!wpid || strtol(wpid, NULL, 10) == (long)getpid())) {
+		long long us = strtoll(wd, NULL, 10);
+		if (us > 0)
+			N.watchdog_ns = us * 1000LL;
+	}
+}
+
+static void notify(const char *msg)
+{
+	if (N.fd < 0)
+		return;
+	if (sendto(N.fd, msg, strlen(msg), MSG_DONTWAIT | MSG_NOSIGNAL,
+		   (const struct sockaddr *)&N.addr, N.len) < 0)
+		atomic_fetch_add_explicit(&N.failed, 1, memory_order_relaxed);
+	else
+		atomic_fetch_add_explicit(&N.sent, 1, memory_order_relaxed);
+}
+
+/* ---- options and configuration -------------------------------------------- */
+
 static void usage(FILE *f)
 {
 	fprintf(f,
 		"usage: gyrod [options]\n"
-		"  --iface NAME        CAN interface (vcan0)\n"
-		"  --rate HZ           loop rate (1000)\n"
+		"  --config FILE       read the configuration from FILE (INI, see etc/gyrod.ini);\n"
+		"                      without it the built-in defaults (the paper's run) apply;\n"
+		"                      the options below override the file\n"
+		"  --check-config FILE validate FILE, print the derived gains and poles as JSON\n"
+		"                      and exit (non-zero with FILE:LINE: reason on any error)\n"
+		"  --set SECTION.KEY=VALUE  one configuration key (e.g. channel.0.T=0.04,\n"
+		"                      channel.T=0.04 for all channels)\n"
+		"  --iface NAME        CAN interface (vcan0)                  [can] interface\n"
+		"  --rate HZ           loop rate (1000)                       [loop] rate_hz\n"
 		"  --mode timer|sync   timer: absolute-time sleeps on CLOCK_MONOTONIC (default);\n"
-		"                      sync: one cycle per SYNC frame from the simulator\n"
-		"  --duration S        stop after S seconds (0: run until SIGINT/SIGTERM)\n"
-		"  --fd                CAN FD: one COMMAND_FD frame, accept SENSOR_FD\n"
-		"  --summary FILE      write the run's summary as JSON to FILE\n"
+		"                      sync: one cycle per SYNC frame          [loop] mode\n"
+		"  --fd                CAN FD: one COMMAND_FD frame, accept SENSOR_FD  [can] fd\n"
 		"  --rt-prio N         SCHED_FIFO priority N (1..99), falls back if not permitted\n"
-		"  --cpu N             pin to CPU N\n"
+		"  --cpu N             pin to CPU N, falls back if not permitted\n"
 		"  --mlock             lock memory (mlockall), falls back if not permitted\n"
 		"  --sync-timeout S    sync mode: stop after S seconds without SYNC (10)\n"
 		"  --lcm-url URL       LCM provider (" GYR_LCM_URL_DEFAULT ");\n"
@@ -105,10 +204,13 @@ static void usage(FILE *f)
 		"                      N cycles, for viewing (10; 0: never)\n"
 		"  --lcm-slots N       LCM ring slots, a power of two (8192)\n"
 		"  --no-lcm            do not publish\n"
+		"  --duration S        stop after S seconds (0: run until SIGINT/SIGTERM)\n"
+		"  --summary FILE      write the run's summary as JSON to FILE\n"
 		"  --replay LOG        offline: run the observers on LOG's GYROD_RAW, compare\n"
 		"                      with its GYROD_OBSERVER, print the comparison as JSON\n"
 		"  --replay-out FILE   with --replay: write the recomputed channels to FILE\n"
-		"  --version, --help\n");
+		"  --version, --help\n"
+		"signals: SIGTERM/SIGINT stop (zero currents sent first), SIGHUP reloads --config\n");
 }
 
 static int parse_num(const char *opt, const char *s, double lo, double hi, double *v)
@@ -124,9 +226,48 @@ static int parse_num(const char *opt, const char *s, double lo, double hi, doubl
 	return 0;
 }
 
+static int add_override(struct options *o, const char *option, const char *section,
+			const char *key, const char *value)
+{
+	struct override *ov;
+
+	if (o->n_ov >= MAX_OVERRIDES || strlen(value) >= sizeof ov->value) {
+		fprintf(stderr, "gyrod: %s: too many options or value too long\n", option);
+		return -1;
+	}
+	ov = &o->ov[o->n_ov++];
+	ov->option = option;
+	ov->section = section;
+	ov->key = key;
+	snprintf(ov->value, sizeof ov->value, "%s", value);
+	return 0;
+}
+
+/* --set SECTION.KEY=VALUE: split at the last '.' before the '='. */
+static int add_set(struct options *o, char *arg)
+{
+	char *eq = strchr(arg, '='), *dot;
+
+	if (!eq) {
+		fprintf(stderr, "gyrod: --set: '%s' is not SECTION.KEY=VALUE\n", arg);
+		return -1;
+	}
+	*eq = '\0';
+	dot = strrchr(arg, '.');
+	if (!dot || dot == arg || !dot[1]) {
+		fprintf(stderr, "gyrod: --set: '%s' is not SECTION.KEY\n", arg);
+		return -1;
+	}
+	*dot = '\0';
+	return add_override(o, "--set", arg, dot + 1, eq + 1);
+}
+
 static int parse_args(int argc, char **argv, struct options *o)
 {
 	static const struct option longopts[] = {
+		{ "config", required_argument, 0, 'c' },
+		{ "check-config", required_argument, 0, 'k' },
+		{ "set", required_argument, 0, 'e' },
 		{ "iface", required_argument, 0, 'i' },
 		{ "rate", required_argument, 0, 'r' },
 		{ "mode", required_argument, 0, 'm' },
@@ -149,43 +290,33 @@ static int parse_args(int argc, char **argv, struct options *o)
 		{ 0, 0, 0, 0 },
 	};
 	double v;
-	int c;
+	int c, rc = 0;
 
-	o->iface = "vcan0";
-	o->rate_hz = 1000.0;
-	o->mode = MODE_TIMER;
-	o->duration_s = 0.0;
-	o->cpu = -1;
-	o->sync_timeout_s = 10.0;
-	o->lcm_url = GYR_LCM_URL_DEFAULT;
-	o->decimate = 1;
-	o->split_decimate = 10;
-	o->lcm_slots = 8192;
-	while ((c = getopt_long(argc, argv, "", longopts, NULL)) != -1) {
+	while (rc == 0 && (c = getopt_long(argc, argv, "", longopts, NULL)) != -1) {
 		switch (c) {
+		case 'c':
+			o->config = optarg;
+			break;
+		case 'k':
+			o->check = optarg;
+			break;
+		case 'e':
+			rc = add_set(o, optarg);
+			break;
 		case 'i':
-			o->iface = optarg;
+			rc = add_override(o, "--iface", "can", "interface", optarg);
 			break;
 		case 'r':
-			if (parse_num("rate", optarg, 1.0, 100000.0, &o->rate_hz))
-				return -1;
+			rc = add_override(o, "--rate", "loop", "rate_hz", optarg);
 			break;
 		case 'm':
-			if (!strcmp(optarg, "timer"))
-				o->mode = MODE_TIMER;
-			else if (!strcmp(optarg, "sync"))
-				o->mode = MODE_SYNC;
-			else {
-				fprintf(stderr, "gyrod: --mode: 'timer' or 'sync', not '%s'\n", optarg);
-				return -1;
-			}
+			rc = add_override(o, "--mode", "loop", "mode", optarg);
 			break;
 		case 'd':
-			if (parse_num("duration", optarg, 0.0, 1e9, &o->duration_s))
-				return -1;
+			rc = parse_num("duration", optarg, 0.0, 1e9, &o->duration_s);
 			break;
 		case 'F':
-			o->fd = true;
+			rc = add_override(o, "--fd", "can", "fd", "true");
 			break;
 		case 's':
 			o->summary = optarg;
@@ -193,40 +324,31 @@ static int parse_args(int argc, char **argv, struct options *o)
 		case 'P':
 			if (parse_num("rt-prio", optarg, 1.0, 99.0, &v))
 				return -1;
-			o->rt_prio = (int)v;
+			rc = add_override(o, "--rt-prio", "rt", "priority", optarg);
 			break;
 		case 'C':
-			if (parse_num("cpu", optarg, 0.0, 1023.0, &v))
-				return -1;
-			o->cpu = (int)v;
+			rc = add_override(o, "--cpu", "rt", "cpu", optarg);
 			break;
 		case 'L':
-			o->mlock = true;
+			rc = add_override(o, "--mlock", "rt", "mlock", "true");
 			break;
 		case 'T':
-			if (parse_num("sync-timeout", optarg, 0.001, 1e6, &o->sync_timeout_s))
-				return -1;
+			rc = add_override(o, "--sync-timeout", "loop", "sync_timeout_s", optarg);
 			break;
 		case 'U':
-			o->lcm_url = optarg;
+			rc = add_override(o, "--lcm-url", "lcm", "url", optarg);
 			break;
 		case 'D':
-			if (parse_num("lcm-decimate", optarg, 1.0, 1e6, &v))
-				return -1;
-			o->decimate = (unsigned)v;
+			rc = add_override(o, "--lcm-decimate", "lcm", "decimate", optarg);
 			break;
 		case 'X':
-			if (parse_num("lcm-split", optarg, 0.0, 1e6, &v))
-				return -1;
-			o->split_decimate = (unsigned)v;
+			rc = add_override(o, "--lcm-split", "lcm", "split", optarg);
 			break;
 		case 'S':
-			if (parse_num("lcm-slots", optarg, 2.0, 1048576.0, &v))
-				return -1;
-			o->lcm_slots = (unsigned)v;
+			rc = add_override(o, "--lcm-slots", "lcm", "slots", optarg);
 			break;
 		case 'N':
-			o->lcm_url = NULL;
+			rc = add_override(o, "--no-lcm", "lcm", "url", "none");
 			break;
 		case 'R':
 			o->replay = optarg;
@@ -245,6 +367,8 @@ static int parse_args(int argc, char **argv, struct options *o)
 			return -1;
 		}
 	}
+	if (rc)
+		return -1;
 	if (optind < argc) {
 		fprintf(stderr, "gyrod: unexpected argument '%s'\n", argv[optind]);
 		return -1;
@@ -252,29 +376,256 @@ static int parse_args(int argc, char **argv, struct options *o)
 	return 0;
 }
 
-/* Real-time options are best effort: a clear message, then go on without. */
-static void apply_rt_options(const struct options *o)
+/* The whole file into a malloc'd buffer (start-up and reload only). */
+static char *read_file(const char *path, size_t *len, char *why, size_t why_len)
 {
-	if (o->mlock && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
+	FILE *f = fopen(path, "rb");
+	char *buf;
+	size_t n;
+
+	if (!f) {
+		snprintf(why, why_len, "%s: %s", path, strerror(errno));
+		return NULL;
+	}
+	buf = malloc(CONFIG_MAX_BYTES + 1);
+	if (!buf) {
+		fclose(f);
+		snprintf(why, why_len, "%s: out of memory", path);
+		return NULL;
+	}
+	n = fread(buf, 1, CONFIG_MAX_BYTES + 1, f);
+	if (ferror(f) || n > CONFIG_MAX_BYTES) {
+		snprintf(why, why_len, "%s: %s", path,
+			 ferror(f) ? "read error" : "larger than 1 MiB");
+		fclose(f);
+		free(buf);
+		return NULL;
+	}
+	fclose(f);
+	*len = n;
+	return buf;
+}
+
+/* Defaults, then the file (if any), then the command line; then the
+ * cross-checks and the designs.  0, or -1 with "FILE:LINE: reason" in why. */
+static int load_config(const char *path, const struct options *o, struct gyr_config *c,
+		       struct gyr_discrete d[GYR_LOOP_CHANNELS], char *why, size_t why_len)
+{
+	struct gyr_config_error err;
+
+	gyr_config_default(c);
+	if (path) {
+		size_t len = 0;
+		char *text = read_file(path, &len, why, why_len);
+		int rc;
+
+		if (!text)
+			return -1;
+		rc = gyr_config_parse(c, text, len, &err);
+		free(text);
+		if (rc) {
+			snprintf(why, why_len, "%s:%u: %s", path, err.line, err.reason);
+			return -1;
+		}
+	}
+	for (unsigned i = 0; i < o->n_ov; i++) {
+		const struct override *ov = &o->ov[i];
+		if (gyr_config_set(c, ov->section, ov->key, ov->value, 0, &err)) {
+			snprintf(why, why_len, "%s %s.%s=%s: %s", ov->option, ov->section, ov->key,
+				 ov->value, err.reason);
+			return -1;
+		}
+	}
+	if (gyr_config_finish(c, d, &err)) {
+		if (path && err.line)
+			snprintf(why, why_len, "%s:%u: %s", path, err.line, err.reason);
+		else
+			snprintf(why, why_len, "%s: %s", path ? path : "configuration", err.reason);
+		return -1;
+	}
+	return 0;
+}
+
+static void print_poles(FILE *f, const char *name, const double _Complex *p, unsigned n)
+{
+	fprintf(f, "\"%s\":[", name);
+	for (unsigned i = 0; i < n; i++)
+		fprintf(f, "%s[%.10g,%.10g]", i ? "," : "", creal(p[i]), cimag(p[i]));
+	fprintf(f, "]");
+}
+
+/* --check-config: the effective settings, the gains and poles per channel
+ * (as `gyroctl gains --rate`), and the sampled loop's check at the rate. */
+static void print_check(FILE *f, const char *path, const struct gyr_config *c,
+			const struct gyr_discrete d[GYR_LOOP_CHANNELS])
+{
+	const struct gyr_loop_config *l = &c->loop;
+
+	fprintf(f, "{\"config\":\"%s\",\"valid\":true,", path);
+	fprintf(f,
+		"\"loop\":{\"rate_hz\":%.10g,\"mode\":\"%s\",\"i_limit_A\":%.10g,"
+		"\"gamma_max_rad\":%.10g,\"stale_after_s\":%.10g,\"hold_max_s\":%.10g,"
+		"\"sync_timeout_s\":%.10g},",
+		l->rate_hz, c->mode == GYR_CONFIG_MODE_SYNC ? "sync" : "timer", l->i_limit_A,
+		l->gamma_max_rad, l->stale_after_s, l->hold_max_s, c->sync_timeout_s);
+	fprintf(f,
+		"\"can\":{\"interface\":\"%s\",\"fd\":%s,\"ids\":{\"sync\":%u,\"sensor\":[%u,%u,%u],"
+		"\"sensor_fd\":%u,\"command\":[%u,%u,%u],\"command_fd\":%u,\"rate\":%u,"
+		"\"accel\":%u,\"status\":%u}},",
+		c->iface, l->fd ? "true" : "false", l->ids.sync, l->ids.sensor[0], l->ids.sensor[1],
+		l->ids.sensor[2], l->ids.sensor_fd, l->ids.command[0], l->ids.command[1],
+		l->ids.command[2], l->ids.command_fd, l->ids.rate, l->ids.accel, l->ids.status);
+	fprintf(f, "\"lcm\":{\"url\":\"%s\",\"decimate\":%u,\"split\":%u,\"slots\":%u},",
+		c->lcm_url[0] ? c->lcm_url : "none", c->lcm_decimate, c->lcm_split, c->lcm_slots);
+	fprintf(f, "\"rt\":{\"priority\":%d,\"cpu\":%d,\"mlock\":%s},\"channels\":[",
+		c->rt_priority, c->rt_cpu, c->rt_mlock ? "true" : "false");
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+		const struct gyr_design_spec *s = &l->spec[j];
+		struct gyr_gains g;
+
+		gyr_design_gains(s, &g, NULL, 0); /* validated by gyr_config_finish */
+		fprintf(f,
+			"%s{\"J\":%.10g,\"n\":%.10g,\"m\":%.10g,\"chi\":%.10g,"
+			"\"observer_form\":\"%s\",\"T\":%.10g,\"control_form\":\"%s\",\"w0\":%.10g,"
+			"\"H_nom\":%.10g,\"k_d\":%.10g,",
+			j ? "," : "", s->model.J, s->model.n, s->model.m, s->model.chi,
+			gyr_form_name(s->observer_form), s->T, gyr_form_name(s->control_form), s->w0,
+			l->H_nom[j], l->k_d[j]);
+		fprintf(f, "\"k1\":%.10g,\"k2\":%.10g,\"k3\":%.10g,\"p1\":%.10g,\"p2\":%.10g,",
+			g.k1, g.k2, g.k3, g.p1, g.p2);
+		print_poles(f, "observer_poles", g.observer_poles, 3);
+		fprintf(f, ",");
+		print_poles(f, "control_poles", g.control_poles, 2);
+		fprintf(f,
+			",\"rate_hz\":%.10g,\"discrete_rho\":%.10g,\"discrete_rho_limit\":%.10g,"
+			"\"wh\":%.10g,\"wh_limit\":%.10g,",
+			l->rate_hz, d[j].rho, d[j].rho_limit, d[j].wh, GYR_DESIGN_MAX_WH);
+		print_poles(f, "discrete_poles", d[j].cl_poles, 5);
+		fprintf(f, "}");
+	}
+	fprintf(f, "]}\n");
+}
+
+/* ---- real-time options ------------------------------------------------------ */
+
+/* Real-time options are best effort: a clear message, then go on without. */
+static void apply_rt_options(const struct gyr_config *c)
+{
+	if (c->rt_mlock && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
 		fprintf(stderr, "gyrod: mlockall: %s; continuing without locked memory\n",
 			strerror(errno));
-	if (o->cpu >= 0) {
+	if (c->rt_cpu >= 0) {
 		cpu_set_t set;
 		CPU_ZERO(&set);
-		CPU_SET((size_t)o->cpu, &set);
+		CPU_SET((size_t)c->rt_cpu, &set);
 		if (sched_setaffinity(0, sizeof set, &set) != 0)
-			fprintf(stderr, "gyrod: CPU affinity %d: %s; continuing unpinned\n", o->cpu,
-				strerror(errno));
+			fprintf(stderr, "gyrod: CPU affinity %d: %s; continuing unpinned\n",
+				c->rt_cpu, strerror(errno));
 	}
-	if (o->rt_prio > 0) {
-		struct sched_param sp = { .sched_priority = o->rt_prio };
+	if (c->rt_priority > 0) {
+		struct sched_param sp = { .sched_priority = c->rt_priority };
 		if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0)
 			fprintf(stderr,
 				"gyrod: SCHED_FIFO priority %d: %s; continuing with normal "
 				"scheduling\n",
-				o->rt_prio, strerror(errno));
+				c->rt_priority, strerror(errno));
 	}
 }
+
+/* ---- reload (helper thread) ------------------------------------------------- */
+
+static bool differ(double a, double b)
+{
+	return a < b || a > b;
+}
+
+/* What a reload may not change (the socket, the schedule, the publisher
+ * and the real-time setup are acquired once): NULL if nothing, else its name. */
+static const char *needs_restart(const struct gyr_config *a, const struct gyr_config *b)
+{
+	if (differ(a->loop.rate_hz, b->loop.rate_hz))
+		return "[loop] rate_hz";
+	if (a->mode != b->mode)
+		return "[loop] mode";
+	if (differ(a->sync_timeout_s, b->sync_timeout_s))
+		return "[loop] sync_timeout_s";
+	if (strcmp(a->iface, b->iface))
+		return "[can] interface";
+	if (a->loop.fd != b->loop.fd)
+		return "[can] fd";
+	if (memcmp(&a->loop.ids, &b->loop.ids, sizeof a->loop.ids))
+		return "[can] identifiers";
+	if (strcmp(a->lcm_url, b->lcm_url) || a->lcm_decimate != b->lcm_decimate ||
+	    a->lcm_split != b->lcm_split || a->lcm_slots != b->lcm_slots)
+		return "[lcm]";
+	if (a->rt_priority != b->rt_priority || a->rt_cpu != b->rt_cpu ||
+	    a->rt_mlock != b->rt_mlock)
+		return "[rt]";
+	return NULL;
+}
+
+static void sleep_ms(long ms)
+{
+	struct timespec ts = { .tv_sec = ms / 1000, .tv_nsec = (ms % 1000) * 1000000L };
+	nanosleep(&ts, NULL);
+}
+
+/* Parse, validate and design here; the cycle only copies the result in. */
+static void reload(struct gyr_config *running)
+{
+	struct gyr_config nc;
+	struct gyr_discrete d[GYR_LOOP_CHANNELS];
+	char why[512], msg[600];
+	const char *fixed;
+
+	snprintf(msg, sizeof msg, "RELOADING=1\nMONOTONIC_USEC=%lld",
+		 (long long)(gyr_clock_mono_ns() / 1000));
+	notify(msg);
+	if (!G.opt.config) {
+		fprintf(stderr, "gyrod: SIGHUP: no --config file; nothing to reload\n");
+		notify("READY=1\nSTATUS=running (no config file to reload)");
+		return;
+	}
+	why[0] = '\0';
+	if (load_config(G.opt.config, &G.opt, &nc, d, why, sizeof why) == 0 &&
+	    (fixed = needs_restart(running, &nc)) != NULL)
+		snprintf(why, sizeof why, "%s: %s changed: that needs a restart", G.opt.config,
+			 fixed);
+	if (why[0]) {
+		G.reloads_refused++;
+		fprintf(stderr, "gyrod: reload refused: %s; the running configuration stays\n",
+			why);
+		snprintf(msg, sizeof msg, "READY=1\nSTATUS=running; reload refused: %.500s", why);
+		notify(msg);
+		return;
+	}
+	while (atomic_load_explicit(&G.swap_ready, memory_order_acquire) &&
+	       !atomic_load(&G.helper_stop))
+		sleep_ms(1);
+	G.swap_cfg = nc.loop;
+	memcpy(G.swap_d, d, sizeof d);
+	atomic_store_explicit(&G.swap_ready, 1, memory_order_release);
+	*running = nc;
+	fprintf(stderr, "gyrod: reloaded %s: new design handed to the loop\n", G.opt.config);
+	notify("READY=1\nSTATUS=running; configuration reloaded");
+}
+
+static void *helper_main(void *arg)
+{
+	struct gyr_config *running = arg;
+	sigset_t hup;
+
+	sigemptyset(&hup);
+	sigaddset(&hup, SIGHUP);
+	while (!atomic_load(&G.helper_stop)) {
+		struct timespec ts = { .tv_sec = 0, .tv_nsec = 200000000L };
+		if (sigtimedwait(&hup, NULL, &ts) == SIGHUP)
+			reload(running);
+	}
+	return NULL;
+}
+
+/* ---- the cycle --------------------------------------------------------------- */
 
 /* Drain the socket, a batch per system call.  In sync mode the frames that
  * follow a SYNC in the same batch belong to the next cycle: they wait in
@@ -297,7 +648,7 @@ static void drain_rx(int64_t now_ns, bool stop_at_sync)
 		if (n <= 0) {
 			if (n == -ENETDOWN)
 				G.rx_netdown++;
-			else if (n < 0)
+			else if (n < 0 && !(n == -EBADF && G.link.down))
 				G.rx_other_err++;
 			return;
 		}
@@ -323,11 +674,97 @@ static void send_frames(const struct gyr_can_frame *frames, unsigned n)
 			continue;
 		if (err[i] == -ENOBUFS || err[i] == -EAGAIN)
 			G.tx.enobufs++;
-		else if (err[i] == -ENETDOWN)
+		else if (err[i] == -ENETDOWN || (err[i] == -EBADF && G.link.down))
 			G.tx.netdown++;
 		else
 			G.tx.other++;
 	}
+}
+
+/* The CAN link, checked every HOUSEKEEPING_NS.  Down (administratively,
+ * no carrier / bus-off, or gone): the loop keeps running on its clock,
+ * every channel goes stale, then to zero current; sends fail and are
+ * counted.  Back up: the same socket keeps working unless the interface
+ * was re-created (a new index), in which case it is reopened; samples are
+ * accepted again and the observers restart (gyr_loop's recovery). */
+static void link_check(int64_t now)
+{
+	bool up = gyr_socketcan_link_up(&G.can);
+	char why[160];
+
+	if (!up) {
+		G.link.checks_down++;
+		if (!G.link.down) {
+			G.link.down = true;
+			G.link.down_events++;
+			G.link.down_since_ns = now;
+			fprintf(stderr,
+				"gyrod: CAN %s is down; running on, retrying every %lld ms "
+				"(samples accepted so far: %llu)\n",
+				G.cfg.iface, HOUSEKEEPING_NS / 1000000,
+				(unsigned long long)G.loop.n.rx_samples);
+			notify("STATUS=CAN link down; retrying");
+		}
+		return;
+	}
+	if (!gyr_socketcan_same_iface(&G.can)) {
+		if (gyr_socketcan_reopen(&G.can, why, sizeof why) != 0) {
+			G.link.reopen_failures++;
+			if (!G.link.down) {
+				G.link.down = true;
+				G.link.down_events++;
+				G.link.down_since_ns = now;
+			}
+			return;
+		}
+		fprintf(stderr,
+			"gyrod: CAN %s was re-created; socket reopened (samples accepted so far: "
+			"%llu)\n",
+			G.cfg.iface, (unsigned long long)G.loop.n.rx_samples);
+	}
+	if (G.link.down) {
+		G.link.down = false;
+		G.link.recoveries++;
+		G.link.down_total_ns += now - G.link.down_since_ns;
+		fprintf(stderr, "gyrod: CAN %s is back after %.3f s (samples accepted so far: %llu)\n",
+			G.cfg.iface, (double)(now - G.link.down_since_ns) * 1e-9,
+			(unsigned long long)G.loop.n.rx_samples);
+		notify("STATUS=running; CAN link recovered");
+	}
+}
+
+/* Off the cycle's timed part, every HOUSEKEEPING_NS (the 100th cycle at
+ * 1 kHz): the watchdog, the link, and now and then a STATUS line. */
+static void housekeeping(int64_t now)
+{
+	if (now < G.hk_next_ns)
+		return;
+	G.hk_next_ns = now + HOUSEKEEPING_NS;
+	if (N.watchdog_ns)
+		notify("WATCHDOG=1");
+	link_check(now);
+	if (N.fd >= 0 && now >= G.status_next_ns && !G.link.down) {
+		char msg[160];
+		G.status_next_ns = now + 10000000000LL;
+		snprintf(msg, sizeof msg,
+			 "STATUS=running: %llu cycles, %llu overruns, %llu samples, %llu rejected",
+			 (unsigned long long)G.sched.cycles, (unsigned long long)G.sched.overruns,
+			 (unsigned long long)G.loop.n.rx_samples,
+			 (unsigned long long)(G.loop.n.rx_unknown_id + G.loop.n.rx_bad_len +
+					      G.loop.n.rx_bad_format + G.loop.n.rx_bad_value +
+					      G.loop.n.rx_seq_repeat));
+		notify(msg);
+	}
+}
+
+/* A prepared reload, applied between two cycles. */
+static void apply_reload(void)
+{
+	if (!atomic_load_explicit(&G.swap_ready, memory_order_acquire))
+		return;
+	gyr_loop_swap_design(&G.loop, &G.swap_cfg, G.swap_d);
+	G.reloads_applied++;
+	atomic_store_explicit(&G.swap_ready, 0, memory_order_release);
 }
 
 /* Sync mode: wait for the next SYNC, draining sensor frames as they come.
@@ -336,7 +773,7 @@ static void send_frames(const struct gyr_can_frame *frames, unsigned n)
  * the run is deterministic. */
 static int wait_for_sync(int64_t logical_ns)
 {
-	int64_t deadline = gyr_clock_mono_ns() + (int64_t)(G.opt.sync_timeout_s * 1e9);
+	int64_t deadline = gyr_clock_mono_ns() + (int64_t)(G.cfg.sync_timeout_s * 1e9);
 
 	while (!stop_requested) {
 		int64_t now = gyr_clock_mono_ns();
@@ -349,10 +786,13 @@ static int wait_for_sync(int64_t logical_ns)
 			G.sync_timeouts++;
 			return -ETIMEDOUT;
 		}
+		housekeeping(now);
 		rc = gyr_socketcan_wait(&G.can, deadline - now < 100000000 ? deadline - now
 									  : 100000000);
-		if (rc < 0 && rc != -EINTR)
+		if (rc < 0 && rc != -EINTR && !G.link.down)
 			return rc;
+		if (rc < 0 && rc != -EINTR)
+			sleep_ms(10); /* no socket while the link recovers */
 	}
 	return -EINTR;
 }
@@ -361,15 +801,16 @@ static int wait_for_sync(int64_t logical_ns)
 static void publish_cycle(int64_t now, int64_t t_exec)
 {
 	const struct gyr_lcm_pub *p = &G.pub;
-	int64_t utime = G.wake_real_us;
-	int64_t late = G.opt.mode == MODE_TIMER ? now - (G.sched.next_ns - G.sched.period_ns) : 0;
+	int64_t utime = gyr_lcm_utime_now();
+	int64_t late = G.cfg.mode == GYR_CONFIG_MODE_TIMER
+			       ? now - (G.sched.next_ns - G.sched.period_ns)
+			       : 0;
 	gyrod_timing_t *t = &G.tm.timing;
 	uint64_t tick = G.out.tick;
 
 	G.max_late_ns = late > G.max_late_ns ? late : G.max_late_ns;
 	G.max_exec_ns = t_exec > G.max_exec_ns ? t_exec : G.max_exec_ns;
-	if (tick % G.opt.decimate == 0 ||
-	    (G.opt.split_decimate && tick % G.opt.split_decimate == 0)) {
+	if (tick % G.cfg.lcm_decimate == 0 || (G.cfg.lcm_split && tick % G.cfg.lcm_split == 0)) {
 		gyr_telemetry_fill_cycle(&G.tm, &G.out, utime);
 		t->utime = utime;
 		t->tick = (int64_t)tick;
@@ -383,12 +824,12 @@ static void publish_cycle(int64_t now, int64_t t_exec)
 		t->nominal_period_ns = G.sched.period_ns;
 	}
 	/* The whole cycle in one message: what the logs are made of. */
-	if (tick % G.opt.decimate == 0) {
+	if (tick % G.cfg.lcm_decimate == 0) {
 		gyr_telemetry_fill_aggregate(&G.tm);
 		gyr_lcm_pub_cycle(&G.pub, &G.tm.cycle);
 	}
 	/* The same structs on a channel each, for watching (lcm-spy). */
-	if (G.opt.split_decimate && tick % G.opt.split_decimate == 0) {
+	if (G.cfg.lcm_split && tick % G.cfg.lcm_split == 0) {
 		gyr_lcm_pub_raw(&G.pub, &G.tm.raw);
 		gyr_lcm_pub_observer(&G.pub, &G.tm.obs);
 		gyr_lcm_pub_command(&G.pub, &G.tm.cmd);
@@ -396,7 +837,8 @@ static void publish_cycle(int64_t now, int64_t t_exec)
 		gyr_lcm_pub_timing(&G.pub, t);
 	}
 	/* health at 10 Hz whatever the rate, and on the first cycle */
-	if (tick % (uint64_t)(G.opt.rate_hz / 10.0 > 1.0 ? G.opt.rate_hz / 10.0 : 1.0) == 0) {
+	if (tick % (uint64_t)(G.cfg.loop.rate_hz / 10.0 > 1.0 ? G.cfg.loop.rate_hz / 10.0 : 1.0) ==
+	    0) {
 		gyrod_health_t *h = &G.tm.health;
 		gyr_telemetry_fill_health(&G.tm, &G.loop, &G.out, utime);
 		h->tx_frames = (int64_t)G.tx.frames;
@@ -412,9 +854,10 @@ static void publish_cycle(int64_t now, int64_t t_exec)
 
 static void run(void)
 {
-	int64_t end_ns = 0, period_ns = (int64_t)llround(1e9 / G.opt.rate_hz);
+	int64_t end_ns = 0, period_ns = (int64_t)llround(1e9 / G.cfg.loop.rate_hz);
 
 	G.t_start_ns = gyr_clock_mono_ns();
+	G.hk_next_ns = G.t_start_ns;
 	if (G.opt.duration_s > 0.0)
 		end_ns = G.t_start_ns + (int64_t)llround(G.opt.duration_s * 1e9);
 	gyr_sched_start(&G.sched, period_ns, G.t_start_ns);
@@ -422,7 +865,7 @@ static void run(void)
 	while (!stop_requested) {
 		int64_t now, t_exec, step_ns;
 
-		if (G.opt.mode == MODE_TIMER) {
+		if (G.cfg.mode == GYR_CONFIG_MODE_TIMER) {
 			G.loop.overruns = (uint32_t)G.sched.overruns;
 			gyr_sched_before_sleep(&G.sched, gyr_clock_mono_ns());
 			if (gyr_clock_sleep_until(G.sched.next_ns) == -EINTR)
@@ -439,7 +882,6 @@ static void run(void)
 			step_ns = logical;
 			G.sched.cycles++;
 		}
-		G.wake_real_us = gyr_clock_real_ns() / 1000;
 		gyr_loop_step(&G.loop, (uint64_t)step_ns, &G.out);
 		send_frames(G.out.frames, G.out.n_frames);
 		for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
@@ -451,10 +893,15 @@ static void run(void)
 		gyr_hist_add(&G.exec, t_exec);
 		if (G.lcm_on)
 			publish_cycle(now, t_exec);
+		/* between cycles, outside the timed part */
+		apply_reload();
+		housekeeping(now);
 		if (end_ns && now >= end_ns)
 			break;
 	}
 	G.t_end_ns = gyr_clock_mono_ns();
+	if (G.link.down)
+		G.link.down_total_ns += G.t_end_ns - G.link.down_since_ns;
 }
 
 static void stop_outputs(void)
@@ -470,10 +917,10 @@ static void write_summary(FILE *f)
 	const struct gyr_loop_counters *n = &G.loop.n;
 	double elapsed = (double)(G.t_end_ns - G.t_start_ns) * 1e-9;
 
-	fprintf(f, "{\"program\":\"gyrod\",\"version\":\"%s\",\"mode\":\"%s\",\"iface\":\"%s\",",
-		GYROD_VERSION, G.opt.mode == MODE_TIMER ? "timer" : "sync", G.opt.iface);
+	fprintf(f, "{\"program\":\"gyrod\",\"version\":\"%s\",\"config\":\"%s\",\"mode\":\"%s\",\"iface\":\"%s\",",
+		GYROD_VERSION, G.opt.config ? G.opt.config : "", G.cfg.mode == GYR_CONFIG_MODE_TIMER ? "timer" : "sync", G.cfg.iface);
 	fprintf(f, "\"rate_hz_set\":%.6g,\"rate_hz\":%.6f,\"cycles\":%llu,\"elapsed_s\":%.6f,",
-		G.opt.rate_hz, elapsed > 0 ? (double)G.sched.cycles / elapsed : 0.0,
+		G.cfg.loop.rate_hz, elapsed > 0 ? (double)G.sched.cycles / elapsed : 0.0,
 		(unsigned long long)G.sched.cycles, elapsed);
 	fprintf(f, "\"overruns\":%llu,\"skipped\":%llu,",
 		(unsigned long long)G.sched.overruns, (unsigned long long)G.sched.skipped);
@@ -493,22 +940,36 @@ static void write_summary(FILE *f)
 		"\"rx\":{\"frames\":%llu,\"samples\":%llu,\"sync\":%llu,\"unknown_id\":%llu,"
 		"\"bad_len\":%llu,\"bad_format\":%llu,\"bad_value\":%llu,\"seq_repeat\":%llu,"
 		"\"seq_jump\":%llu,\"ignored\":%llu,\"error_frames\":%llu,\"queue_dropped\":%u,"
-		"\"netdown\":%llu,\"other_errors\":%llu},",
+		"\"netdown\":%llu,\"other_errors\":%llu,\"busoff\":%llu,\"malformed\":%llu},",
 		(unsigned long long)n->rx_frames, (unsigned long long)n->rx_samples,
 		(unsigned long long)n->rx_sync, (unsigned long long)n->rx_unknown_id,
 		(unsigned long long)n->rx_bad_len, (unsigned long long)n->rx_bad_format,
 		(unsigned long long)n->rx_bad_value, (unsigned long long)n->rx_seq_repeat,
 		(unsigned long long)n->rx_seq_jump, (unsigned long long)n->rx_ignored,
 		(unsigned long long)G.can.rx_error_frames, G.can.rx_dropped,
-		(unsigned long long)G.rx_netdown, (unsigned long long)G.rx_other_err);
+		(unsigned long long)G.rx_netdown, (unsigned long long)G.rx_other_err,
+		(unsigned long long)G.can.rx_busoff, (unsigned long long)G.can.rx_malformed);
+	fprintf(f,
+		"\"link\":{\"down\":%s,\"down_events\":%llu,\"recoveries\":%llu,"
+		"\"reopens\":%llu,\"reopen_failures\":%llu,\"down_checks\":%llu,"
+		"\"down_s\":%.3f},",
+		G.link.down ? "true" : "false", (unsigned long long)G.link.down_events,
+		(unsigned long long)G.link.recoveries, (unsigned long long)G.can.reopens,
+		(unsigned long long)G.link.reopen_failures, (unsigned long long)G.link.checks_down,
+		(double)G.link.down_total_ns * 1e-9);
+	fprintf(f, "\"reload\":{\"applied\":%llu,\"refused\":%llu},",
+		(unsigned long long)G.reloads_applied, (unsigned long long)G.reloads_refused);
+	fprintf(f, "\"notify\":{\"sent\":%llu,\"failed\":%llu,\"watchdog_ms\":%lld},",
+		(unsigned long long)atomic_load(&N.sent), (unsigned long long)atomic_load(&N.failed),
+		(long long)(N.watchdog_ns / 1000000));
 	fprintf(f, "\"tx\":{\"frames\":%llu,\"enobufs\":%llu,\"netdown\":%llu,\"other\":%llu,"
 		   "\"saturated_signals\":%llu},",
 		(unsigned long long)G.tx.frames, (unsigned long long)G.tx.enobufs,
 		(unsigned long long)G.tx.netdown, (unsigned long long)G.tx.other,
 		(unsigned long long)n->tx_saturated_signals);
 	if (G.lcm_on) {
-		fprintf(f, "\"lcm\":{\"decimate\":%u,\"split\":%u", G.opt.decimate,
-			G.opt.split_decimate);
+		fprintf(f, "\"lcm\":{\"decimate\":%u,\"split\":%u", G.cfg.lcm_decimate,
+			G.cfg.lcm_split);
 		for (unsigned c = 0; gyr_lcm_channel_name(c); c++) {
 			struct gyr_lcm_stats st;
 			gyr_lcm_pub_stats(&G.pub, c, &st);
@@ -536,66 +997,104 @@ static void write_summary(FILE *f)
 
 int main(int argc, char **argv)
 {
-	struct gyr_loop_config cfg;
+	static struct gyr_config helper_cfg; /* the helper thread's copy */
+	struct gyr_discrete d[GYR_LOOP_CHANNELS];
 	struct sigaction sa;
+	sigset_t block, stops;
 	uint32_t ids[8];
 	unsigned n_ids = 0;
-	char why[256];
+	char why[600];
+	int rc;
 
 	if (parse_args(argc, argv, &G.opt))
 		return 2;
+	if (G.opt.check) {
+		if (load_config(G.opt.check, &G.opt, &G.cfg, d, why, sizeof why)) {
+			fprintf(stderr, "%s\n", why);
+			return 1;
+		}
+		print_check(stdout, G.opt.check, &G.cfg, d);
+		return 0;
+	}
+	if (load_config(G.opt.config, &G.opt, &G.cfg, d, why, sizeof why)) {
+		fprintf(stderr, "gyrod: %s\n", why);
+		return 1;
+	}
 	gyr_hist_reset(&G.lateness);
 	gyr_hist_reset(&G.exec);
-	gyr_loop_config_default(&cfg);
-	cfg.rate_hz = G.opt.rate_hz;
-	cfg.fd = G.opt.fd;
-	/* A sample is fresh for 1.5 periods; a stale channel predicts for 20 ms. */
-	cfg.stale_after_s = 1.5 / G.opt.rate_hz;
-	if (cfg.hold_max_s < cfg.stale_after_s)
-		cfg.hold_max_s = cfg.stale_after_s;
 	if (G.opt.replay) {
 		struct gyr_replay_report rep;
-		if (gyr_replay_run(G.opt.replay, G.opt.replay_out, &cfg, &rep, why, sizeof why)) {
+		if (gyr_replay_run(G.opt.replay, G.opt.replay_out, &G.cfg.loop, &rep, why,
+				   sizeof why)) {
 			fprintf(stderr, "gyrod: replay: %s\n", why);
 			return 1;
 		}
 		gyr_replay_print(stdout, &rep);
 		return 0;
 	}
-	if (gyr_loop_init(&G.loop, &cfg, why, sizeof why) != GYR_OK) {
+	if (gyr_loop_init(&G.loop, &G.cfg.loop, why, sizeof why) != GYR_OK) {
 		fprintf(stderr, "gyrod: design rejected: %s\n", why);
 		return 1;
 	}
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
-		ids[n_ids++] = cfg.ids.sensor[j];
-	ids[n_ids++] = cfg.ids.sensor_fd;
-	ids[n_ids++] = cfg.ids.sync;
-	if (gyr_socketcan_open(&G.can, G.opt.iface, ids, n_ids, G.opt.fd, why, sizeof why) != 0) {
+		ids[n_ids++] = G.cfg.loop.ids.sensor[j];
+	ids[n_ids++] = G.cfg.loop.ids.sensor_fd;
+	ids[n_ids++] = G.cfg.loop.ids.sync;
+	if (gyr_socketcan_open(&G.can, G.cfg.iface, ids, n_ids, G.cfg.loop.fd, why,
+			       sizeof why) != 0) {
 		fprintf(stderr, "gyrod: %s\n", why);
 		return 1;
 	}
+	notify_open();
+	/* Threads start with SIGHUP, SIGTERM and SIGINT blocked: SIGHUP is
+	 * taken by the helper (sigtimedwait), the stops by the cycle's thread,
+	 * whose sleep they interrupt. */
 	memset(&sa, 0, sizeof sa);
 	sa.sa_handler = on_signal;
 	sigemptyset(&sa.sa_mask);
 	sigaction(SIGINT, &sa, NULL);
 	sigaction(SIGTERM, &sa, NULL);
-	/* The publisher's thread starts before the real-time options, so that
-	 * it keeps normal priority and no CPU pinning. */
-	if (G.opt.lcm_url) {
-		int rc = gyr_lcm_pub_start(&G.pub, G.opt.lcm_url, G.opt.lcm_slots);
+	sigemptyset(&block);
+	sigaddset(&block, SIGHUP);
+	sigaddset(&block, SIGINT);
+	sigaddset(&block, SIGTERM);
+	pthread_sigmask(SIG_BLOCK, &block, NULL);
+	/* The publisher's and the helper's threads start before the real-time
+	 * options, so that they keep normal priority and no CPU pinning. */
+	if (G.cfg.lcm_url[0]) {
+		rc = gyr_lcm_pub_start(&G.pub, G.cfg.lcm_url, G.cfg.lcm_slots);
 		if (rc != 0) {
-			fprintf(stderr, "gyrod: LCM %s: %s\n", G.opt.lcm_url, strerror(-rc));
+			fprintf(stderr, "gyrod: LCM %s: %s\n", G.cfg.lcm_url, strerror(-rc));
 			return 1;
 		}
 		G.lcm_on = true;
 	}
-	apply_rt_options(&G.opt);
+	helper_cfg = G.cfg;
+	rc = pthread_create(&G.helper, NULL, helper_main, &helper_cfg);
+	if (rc != 0)
+		fprintf(stderr, "gyrod: reload thread: %s; SIGHUP will be ignored\n", strerror(rc));
+	G.helper_on = rc == 0;
+	sigemptyset(&stops);
+	sigaddset(&stops, SIGINT);
+	sigaddset(&stops, SIGTERM);
+	pthread_sigmask(SIG_UNBLOCK, &stops, NULL);
+	apply_rt_options(&G.cfg);
 
-	fprintf(stderr, "gyrod: %s mode at %g Hz on %s%s\n",
-		G.opt.mode == MODE_TIMER ? "timer" : "sync", G.opt.rate_hz, G.opt.iface,
-		G.opt.fd ? " (CAN FD)" : "");
+	fprintf(stderr, "gyrod %s: %s mode at %g Hz on %s%s, config %s\n", GYROD_VERSION,
+		G.cfg.mode == GYR_CONFIG_MODE_TIMER ? "timer" : "sync", G.cfg.loop.rate_hz,
+		G.cfg.iface, G.cfg.loop.fd ? " (CAN FD)" : "",
+		G.opt.config ? G.opt.config : "built-in defaults");
+	snprintf(why, sizeof why, "READY=1\nSTATUS=running: %s mode at %g Hz on %s\nMAINPID=%ld",
+		 G.cfg.mode == GYR_CONFIG_MODE_TIMER ? "timer" : "sync", G.cfg.loop.rate_hz,
+		 G.cfg.iface, (long)getpid());
+	notify(why);
 	run();
+	notify("STOPPING=1\nSTATUS=stopping: zero currents sent");
 	stop_outputs();
+	if (G.helper_on) {
+		atomic_store(&G.helper_stop, true);
+		pthread_join(G.helper, NULL);
+	}
 	if (G.lcm_on)
 		gyr_lcm_pub_stop(&G.pub);
 	if (G.opt.summary) {
@@ -609,5 +1108,7 @@ int main(int argc, char **argv)
 	}
 	write_summary(stdout);
 	gyr_socketcan_close(&G.can);
+	if (N.fd >= 0)
+		close(N.fd);
 	return 0;
 }

@@ -25,33 +25,28 @@ static int fail(int err, char *why, size_t why_len, const char *what, const char
 	return -err;
 }
 
-int gyr_socketcan_open(struct gyr_socketcan *s, const char *iface, const uint32_t *ids,
-		       unsigned n_ids, bool fd, char *why, size_t why_len)
+/* Socket, filters, options and bind for s->iface / s->ids / s->fd_frames. */
+static int open_socket(struct gyr_socketcan *s, char *why, size_t why_len)
 {
 	struct can_filter flt[MAX_FILTERS];
 	struct sockaddr_can addr;
 	can_err_mask_t err_mask = CAN_ERR_MASK;
 	int one = 1, zero = 0, err;
 
-	memset(s, 0, sizeof *s);
-	s->fd = -1;
-	if (!iface || strlen(iface) >= IFNAMSIZ || n_ids > MAX_FILTERS)
-		return fail(EINVAL, why, why_len, "bad interface name or filter count for", "CAN");
-	snprintf(s->iface, sizeof s->iface, "%s", iface);
 	s->fd = socket(PF_CAN, SOCK_RAW | SOCK_CLOEXEC, CAN_RAW);
 	if (s->fd < 0)
-		return fail(errno, why, why_len, "socket(PF_CAN) for", iface);
-	s->ifindex = (int)if_nametoindex(iface);
+		return fail(errno, why, why_len, "socket(PF_CAN) for", s->iface);
+	s->ifindex = (int)if_nametoindex(s->iface);
 	if (s->ifindex == 0) {
 		err = errno;
 		goto out_close;
 	}
-	for (unsigned i = 0; i < n_ids; i++) {
-		flt[i].can_id = ids[i];
+	for (unsigned i = 0; i < s->n_ids; i++) {
+		flt[i].can_id = s->ids[i];
 		flt[i].can_mask = CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG;
 	}
 	if (setsockopt(s->fd, SOL_CAN_RAW, CAN_RAW_FILTER, flt,
-		       (socklen_t)(n_ids * sizeof flt[0])) < 0 ||
+		       (socklen_t)(s->n_ids * sizeof flt[0])) < 0 ||
 	    setsockopt(s->fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &err_mask, sizeof err_mask) < 0 ||
 	    setsockopt(s->fd, SOL_CAN_RAW, CAN_RAW_RECV_OWN_MSGS, &zero, sizeof zero) < 0 ||
 	    setsockopt(s->fd, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one) < 0 ||
@@ -59,11 +54,11 @@ int gyr_socketcan_open(struct gyr_socketcan *s, const char *iface, const uint32_
 		err = errno;
 		goto out_close;
 	}
-	if (fd && setsockopt(s->fd, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, &one, sizeof one) < 0) {
+	if (s->fd_frames &&
+	    setsockopt(s->fd, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, &one, sizeof one) < 0) {
 		err = errno;
 		goto out_close;
 	}
-	s->fd_frames = fd;
 	memset(&addr, 0, sizeof addr);
 	addr.can_family = AF_CAN;
 	addr.can_ifindex = s->ifindex;
@@ -76,7 +71,40 @@ int gyr_socketcan_open(struct gyr_socketcan *s, const char *iface, const uint32_
 out_close:
 	close(s->fd);
 	s->fd = -1;
-	return fail(err, why, why_len, "CAN socket setup on", iface);
+	return fail(err, why, why_len, "CAN socket setup on", s->iface);
+}
+
+int gyr_socketcan_open(struct gyr_socketcan *s, const char *iface, const uint32_t *ids,
+		       unsigned n_ids, bool fd, char *why, size_t why_len)
+{
+	memset(s, 0, sizeof *s);
+	s->fd = -1;
+	if (!iface || strlen(iface) >= IFNAMSIZ || n_ids > MAX_FILTERS ||
+	    n_ids > sizeof s->ids / sizeof s->ids[0])
+		return fail(EINVAL, why, why_len, "bad interface name or filter count for", "CAN");
+	snprintf(s->iface, sizeof s->iface, "%s", iface);
+	memcpy(s->ids, ids, n_ids * sizeof ids[0]);
+	s->n_ids = n_ids;
+	s->fd_frames = fd;
+	return open_socket(s, why, why_len);
+}
+
+int gyr_socketcan_reopen(struct gyr_socketcan *s, char *why, size_t why_len)
+{
+	int rc;
+
+	if (s->fd >= 0)
+		close(s->fd);
+	s->fd = -1;
+	rc = open_socket(s, why, why_len);
+	if (rc == 0)
+		s->reopens++;
+	return rc;
+}
+
+bool gyr_socketcan_same_iface(const struct gyr_socketcan *s)
+{
+	return s->fd >= 0 && s->ifindex != 0 && (int)if_nametoindex(s->iface) == s->ifindex;
 }
 
 #define BATCH 16
@@ -107,6 +135,8 @@ static int take(struct gyr_socketcan *s, const struct canfd_frame *cf, ssize_t n
 	if (cf->can_id & CAN_ERR_FLAG) {
 		s->rx_error_frames++;
 		s->last_error_class = cf->can_id & CAN_ERR_MASK;
+		if (cf->can_id & CAN_ERR_BUSOFF)
+			s->rx_busoff++;
 		return 2;
 	}
 	f->id = cf->can_id & CAN_EFF_MASK;
@@ -264,10 +294,20 @@ int gyr_socketcan_wait(struct gyr_socketcan *s, int64_t timeout_ns)
 bool gyr_socketcan_link_up(struct gyr_socketcan *s)
 {
 	struct ifreq ifr;
+	int fd = s->fd, rc;
 
+	/* SIOCGIFFLAGS works on any socket; a closed one is replaced by a
+	 * short-lived helper (only while recovering, never in steady state). */
+	if (fd < 0)
+		fd = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+	if (fd < 0)
+		return false;
 	memset(&ifr, 0, sizeof ifr);
 	memcpy(ifr.ifr_name, s->iface, sizeof ifr.ifr_name - 1);
-	if (ioctl(s->fd, SIOCGIFFLAGS, &ifr) < 0)
+	rc = ioctl(fd, SIOCGIFFLAGS, &ifr);
+	if (fd != s->fd)
+		close(fd);
+	if (rc < 0)
 		return false;
 	return (ifr.ifr_flags & IFF_UP) && (ifr.ifr_flags & IFF_RUNNING);
 }

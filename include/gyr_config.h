@@ -1,0 +1,125 @@
+/*
+ * gyr_config.h - gyrod's configuration: an INI text held in memory parsed
+ * into a struct gyr_loop_config plus the daemon's own options, with the
+ * line of every error.  Pure: no file access, no allocation, no globals
+ * (the daemon reads the file and hands the bytes over; the fuzz harness
+ * hands over anything).
+ *
+ * Grammar (strict):
+ *   - lines end with LF (a CR before it is dropped); a NUL byte is an error;
+ *   - blank lines and lines whose first non-blank character is '#' or ';'
+ *     are comments; a '#' or ';' preceded by a blank starts a trailing
+ *     comment on a key line;
+ *   - "[section]" opens one of: loop, can, lcm, rt, channel.0, channel.1,
+ *     channel.2 (each at most once);
+ *   - "key = value" inside a section; the key must be one of that
+ *     section's (see etc/gyrod.ini), at most once per section; the value
+ *     is the trimmed rest of the line and may not be empty.
+ * Numbers are decimal (strtod syntax, finite); integers are decimal, CAN
+ * identifiers also 0x-hex; booleans true/false, yes/no, on/off, 1/0.
+ *
+ * Usage:
+ *   gyr_config_default(&c);                  built-in defaults (the paper's run)
+ *   gyr_config_parse(&c, text, len, &err);   the file, over the defaults
+ *   gyr_config_set(&c, "loop", "rate_hz", "500", 0, &err);  command-line overrides
+ *   gyr_config_finish(&c, d, &err);          cross-checks and the designs
+ * Every error carries the line it was found on (0: not from the file, i.e.
+ * the defaults or the command line) and a reason.
+ */
+#ifndef GYR_CONFIG_H
+#define GYR_CONFIG_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "gyr_design.h"
+#include "gyr_loop.h"
+
+#define GYR_CONFIG_IFACE_MAX 16u  /* IFNAMSIZ, with the NUL */
+#define GYR_CONFIG_URL_MAX   256u
+#define GYR_CONFIG_LINE_MAX  1024u
+#define GYR_CONFIG_REASON_MAX 256u
+
+enum gyr_config_mode { GYR_CONFIG_MODE_TIMER, GYR_CONFIG_MODE_SYNC };
+
+/* Every key, in file order within its section (the table in gyr_config.c
+ * follows this order). */
+enum gyr_config_key {
+	/* [loop] */
+	GYR_CK_RATE_HZ, GYR_CK_MODE, GYR_CK_I_LIMIT_A, GYR_CK_GAMMA_MAX_RAD,
+	GYR_CK_STALE_AFTER_S, GYR_CK_HOLD_MAX_S, GYR_CK_SYNC_TIMEOUT_S,
+	/* [channel.N] */
+	GYR_CK_J, GYR_CK_N, GYR_CK_M, GYR_CK_CHI, GYR_CK_OBSERVER_FORM, GYR_CK_T,
+	GYR_CK_CONTROL_FORM, GYR_CK_W0, GYR_CK_H_NOM, GYR_CK_K_D,
+	/* [can] */
+	GYR_CK_INTERFACE, GYR_CK_FD, GYR_CK_ID_SYNC, GYR_CK_ID_SENSOR0, GYR_CK_ID_SENSOR1,
+	GYR_CK_ID_SENSOR2, GYR_CK_ID_SENSOR_FD, GYR_CK_ID_COMMAND0, GYR_CK_ID_COMMAND1,
+	GYR_CK_ID_COMMAND2, GYR_CK_ID_COMMAND_FD, GYR_CK_ID_RATE, GYR_CK_ID_ACCEL,
+	GYR_CK_ID_STATUS,
+	/* [lcm] */
+	GYR_CK_LCM_URL, GYR_CK_LCM_DECIMATE, GYR_CK_LCM_SPLIT, GYR_CK_LCM_SLOTS,
+	/* [rt] */
+	GYR_CK_RT_PRIORITY, GYR_CK_RT_CPU, GYR_CK_RT_MLOCK,
+	GYR_CK_COUNT
+};
+
+enum gyr_config_section {
+	GYR_CS_LOOP, GYR_CS_CAN, GYR_CS_LCM, GYR_CS_RT, GYR_CS_CHANNEL0, GYR_CS_CHANNEL1,
+	GYR_CS_CHANNEL2, GYR_CS_COUNT
+};
+
+struct gyr_config {
+	struct gyr_loop_config loop;  /* design, limits, timeouts, ids, fd */
+	enum gyr_config_mode mode;
+	double sync_timeout_s;        /* sync mode: give up after this long without SYNC */
+	char iface[GYR_CONFIG_IFACE_MAX];
+	char lcm_url[GYR_CONFIG_URL_MAX]; /* "" = do not publish ("none" in the file) */
+	unsigned lcm_decimate;        /* GYROD_CYCLE every N cycles, >= 1 */
+	unsigned lcm_split;           /* per-type channels every N cycles, 0 = never */
+	unsigned lcm_slots;           /* ring slots, a power of two */
+	int rt_priority;              /* SCHED_FIFO priority, 0 = normal scheduling */
+	int rt_cpu;                   /* CPU to pin to, -1 = none */
+	bool rt_mlock;
+	/* Where each value came from: its line in the file, 0 = default or
+	 * command line.  Index [key][channel] (channel 0 for the other keys). */
+	unsigned line[GYR_CK_COUNT][GYR_LOOP_CHANNELS];
+	unsigned section_line[GYR_CS_COUNT];
+	bool explicit_value[GYR_CK_COUNT]; /* set by the file or the command line */
+};
+
+struct gyr_config_error {
+	unsigned line;                     /* 0: not a line of the file */
+	char reason[GYR_CONFIG_REASON_MAX];
+};
+
+/* Built-in defaults: the paper's run on all three channels, 1 kHz timer
+ * mode, 1 A, gamma_max 0.5 rad, stale after 1.5 periods, hold 20 ms,
+ * default CAN ids on vcan0 without FD, LCM on its default URL. */
+void gyr_config_default(struct gyr_config *c);
+
+/* Parse len bytes of INI text over *c (which holds defaults or an earlier
+ * layer).  0, or -1 with err filled (the first error stops the parse; *c
+ * may then be partly updated).  text need not be NUL-terminated. */
+int gyr_config_parse(struct gyr_config *c, const char *text, size_t len,
+		     struct gyr_config_error *err);
+
+/* Set one key as a file line would (line > 0) or as an override (line 0:
+ * never a duplicate).  section is "loop", "channel.1", ...; a channel key
+ * with section "channel" sets all three channels.  0 or -1 with err. */
+int gyr_config_set(struct gyr_config *c, const char *section, const char *key,
+		   const char *value, unsigned line, struct gyr_config_error *err);
+
+/* Derive what was left implicit (stale_after_s = 1.5 periods, hold_max_s
+ * at least that), check what spans keys (hold >= stale, distinct CAN ids)
+ * and design every channel at the rate (gyr_loop_prepare's rules: a
+ * design unstable, without margin, or too slow for the period is refused).
+ * The error's line is the offending key's, or the channel's section
+ * header.  d (may be NULL) receives the discrete designs.  0 or -1. */
+int gyr_config_finish(struct gyr_config *c, struct gyr_discrete d[GYR_LOOP_CHANNELS],
+		      struct gyr_config_error *err);
+
+/* Name of a key ("rate_hz") and of its section ("loop", "channel"). */
+const char *gyr_config_key_name(enum gyr_config_key k);
+const char *gyr_config_key_section(enum gyr_config_key k);
+
+#endif

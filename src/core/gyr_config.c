@@ -1,0 +1,642 @@
+/* gyr_config.c - gyrod's INI configuration (see gyr_config.h). */
+#include "gyr_config.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "gyr_can.h"
+#include "gyr_poly.h"
+
+enum sec { S_LOOP, S_CHANNEL, S_CAN, S_LCM, S_RT };
+
+enum type {
+	T_REAL,    /* finite double in [lo, hi] (lo excluded when lo_open) */
+	T_NONZERO, /* finite double, != 0, |v| <= hi */
+	T_UINT,    /* decimal integer in [lo, hi] */
+	T_INT,     /* decimal integer, sign allowed, in [lo, hi] */
+	T_POW2,    /* decimal integer in [lo, hi], a power of two */
+	T_ID,      /* CAN identifier, decimal or 0x-hex, 0..0x7FF */
+	T_BOOL,
+	T_FORM3,   /* an observer (3rd order) form */
+	T_FORM2,   /* a control (2nd order) form */
+	T_MODE,
+	T_IFACE,
+	T_URL
+};
+
+struct keydef {
+	const char *name;
+	enum sec sec;
+	enum type type;
+	double lo, hi;
+	bool lo_open;
+	const char *unit;
+};
+
+/* Indexed by enum gyr_config_key. */
+static const struct keydef keys[GYR_CK_COUNT] = {
+	[GYR_CK_RATE_HZ] = { "rate_hz", S_LOOP, T_REAL, 1.0, 100000.0, false, "Hz" },
+	[GYR_CK_MODE] = { "mode", S_LOOP, T_MODE, 0, 0, false, "" },
+	[GYR_CK_I_LIMIT_A] = { "i_limit_A", S_LOOP, T_REAL, 0.0, 8.388607, true, "A" },
+	[GYR_CK_GAMMA_MAX_RAD] = { "gamma_max_rad", S_LOOP, T_REAL, 0.0, 0.8388607, true, "rad" },
+	[GYR_CK_STALE_AFTER_S] = { "stale_after_s", S_LOOP, T_REAL, 0.0, 10.0, true, "s" },
+	[GYR_CK_HOLD_MAX_S] = { "hold_max_s", S_LOOP, T_REAL, 0.0, 60.0, true, "s" },
+	[GYR_CK_SYNC_TIMEOUT_S] = { "sync_timeout_s", S_LOOP, T_REAL, 0.001, 1e6, false, "s" },
+	[GYR_CK_J] = { "J", S_CHANNEL, T_REAL, 0.0, 1e6, true, "cN*cm*s^2" },
+	[GYR_CK_N] = { "n", S_CHANNEL, T_REAL, 0.0, 1e6, false, "cN*cm*s" },
+	[GYR_CK_M] = { "m", S_CHANNEL, T_REAL, 0.0, 1e6, true, "cN*cm/rad" },
+	[GYR_CK_CHI] = { "chi", S_CHANNEL, T_NONZERO, 0.0, 1e6, false, "cN*cm/A" },
+	[GYR_CK_OBSERVER_FORM] = { "observer_form", S_CHANNEL, T_FORM3, 0, 0, false, "" },
+	[GYR_CK_T] = { "T", S_CHANNEL, T_REAL, 0.0, 1000.0, true, "s" },
+	[GYR_CK_CONTROL_FORM] = { "control_form", S_CHANNEL, T_FORM2, 0, 0, false, "" },
+	[GYR_CK_W0] = { "w0", S_CHANNEL, T_REAL, 0.0, 1e6, true, "rad/s" },
+	[GYR_CK_H_NOM] = { "H_nom", S_CHANNEL, T_REAL, 0.0, 1e9, true, "cN*cm*s" },
+	[GYR_CK_K_D] = { "k_d", S_CHANNEL, T_REAL, 0.0, 1e9, true, "cN*cm/A" },
+	[GYR_CK_INTERFACE] = { "interface", S_CAN, T_IFACE, 0, 0, false, "" },
+	[GYR_CK_FD] = { "fd", S_CAN, T_BOOL, 0, 0, false, "" },
+	[GYR_CK_ID_SYNC] = { "id_sync", S_CAN, T_ID, 0, 0x7FF, false, "" },
+	[GYR_CK_ID_SENSOR0] = { "id_sensor0", S_CAN, T_ID, 0, 0x7FF, false, "" },
+	[GYR_CK_ID_SENSOR1] = { "id_sensor1", S_CAN, T_ID, 0, 0x7FF, false, "" },
+	[GYR_CK_ID_SENSOR2] = { "id_sensor2", S_CAN, T_ID, 0, 0x7FF, false, "" },
+	[GYR_CK_ID_SENSOR_FD] = { "id_sensor_fd", S_CAN, T_ID, 0, 0x7FF, false, "" },
+	[GYR_CK_ID_COMMAND0] = { "id_command0", S_CAN, T_ID, 0, 0x7FF, false, "" },
+	[GYR_CK_ID_COMMAND1] = { "id_command1", S_CAN, T_ID, 0, 0x7FF, false, "" },
+	[GYR_CK_ID_COMMAND2] = { "id_command2", S_CAN, T_ID, 0, 0x7FF, false, "" },
+	[GYR_CK_ID_COMMAND_FD] = { "id_command_fd", S_CAN, T_ID, 0, 0x7FF, false, "" },
+	[GYR_CK_ID_RATE] = { "id_rate", S_CAN, T_ID, 0, 0x7FF, false, "" },
+	[GYR_CK_ID_ACCEL] = { "id_accel", S_CAN, T_ID, 0, 0x7FF, false, "" },
+	[GYR_CK_ID_STATUS] = { "id_status", S_CAN, T_ID, 0, 0x7FF, false, "" },
+	[GYR_CK_LCM_URL] = { "url", S_LCM, T_URL, 0, 0, false, "" },
+	[GYR_CK_LCM_DECIMATE] = { "decimate", S_LCM, T_UINT, 1, 1e6, false, "" },
+	[GYR_CK_LCM_SPLIT] = { "split", S_LCM, T_UINT, 0, 1e6, false, "" },
+	[GYR_CK_LCM_SLOTS] = { "slots", S_LCM, T_POW2, 2, 1048576, false, "" },
+	[GYR_CK_RT_PRIORITY] = { "priority", S_RT, T_INT, 0, 99, false, "" },
+	[GYR_CK_RT_CPU] = { "cpu", S_RT, T_INT, -1, 1023, false, "" },
+	[GYR_CK_RT_MLOCK] = { "mlock", S_RT, T_BOOL, 0, 0, false, "" },
+};
+
+static const char *const sec_names[] = { "loop", "channel", "can", "lcm", "rt" };
+
+const char *gyr_config_key_name(enum gyr_config_key k)
+{
+	return (unsigned)k < GYR_CK_COUNT ? keys[k].name : "?";
+}
+
+const char *gyr_config_key_section(enum gyr_config_key k)
+{
+	return (unsigned)k < GYR_CK_COUNT ? sec_names[keys[k].sec] : "?";
+}
+
+#if defined(__GNUC__)
+__attribute__((format(printf, 3, 4)))
+#endif
+static int fail(struct gyr_config_error *err, unsigned line, const char *fmt, ...)
+{
+	va_list ap;
+
+	if (err) {
+		err->line = line;
+		va_start(ap, fmt);
+		vsnprintf(err->reason, sizeof err->reason, fmt, ap);
+		va_end(ap);
+	}
+	return -1;
+}
+
+void gyr_config_default(struct gyr_config *c)
+{
+	memset(c, 0, sizeof *c);
+	gyr_loop_config_default(&c->loop);
+	c->loop.stale_after_s = 1.5 / c->loop.rate_hz;
+	c->mode = GYR_CONFIG_MODE_TIMER;
+	c->sync_timeout_s = 10.0;
+	snprintf(c->iface, sizeof c->iface, "vcan0");
+	snprintf(c->lcm_url, sizeof c->lcm_url, "udpm://239.255.76.67:7667?ttl=0");
+	c->lcm_decimate = 1;
+	c->lcm_split = 10;
+	c->lcm_slots = 8192;
+	c->rt_priority = 0;
+	c->rt_cpu = -1;
+	c->rt_mlock = false;
+}
+
+/* ---- values --------------------------------------------------------------- */
+
+static bool parse_bool(const char *v, bool *b)
+{
+	static const char *const yes[] = { "true", "yes", "on", "1" };
+	static const char *const no[] = { "false", "no", "off", "0" };
+
+	for (unsigned i = 0; i < 4; i++) {
+		if (!strcmp(v, yes[i])) {
+			*b = true;
+			return true;
+		}
+		if (!strcmp(v, no[i])) {
+			*b = false;
+			return true;
+		}
+	}
+	return false;
+}
+
+/* A whole decimal (or, with hex, 0x-hex) integer into *out. */
+static bool parse_int(const char *v, bool hex, bool sign, long long *out)
+{
+	const char *p = v;
+	char *end;
+	int base = 10;
+
+	if (*p == '-' || *p == '+') {
+		if (!sign)
+			return false;
+		p++;
+	}
+	if (hex && p[0] == '0' && (p[1] == 'x' || p[1] == 'X')) {
+		base = 16;
+		p += 2;
+	}
+	if (!((*p >= '0' && *p <= '9') || (base == 16 && ((*p >= 'a' && *p <= 'f') ||
+							  (*p >= 'A' && *p <= 'F')))))
+		return false;
+	errno = 0;
+	*out = strtoll(p, &end, base);
+	if (errno || *end)
+		return false;
+	if (v[0] == '-')
+		*out = -*out;
+	return true;
+}
+
+static bool parse_real(const char *v, double *out)
+{
+	char *end;
+
+	/* strtod also takes "inf", "nan" and hex floats: only plain decimals here */
+	for (const char *p = v; *p; p++)
+		if (!strchr("0123456789+-.eE", *p))
+			return false;
+	errno = 0;
+	*out = strtod(v, &end);
+	return end != v && !*end && errno != ERANGE && isfinite(*out);
+}
+
+static double *real_field(struct gyr_config *c, enum gyr_config_key k, unsigned ch)
+{
+	struct gyr_design_spec *s = &c->loop.spec[ch];
+
+	switch (k) {
+	case GYR_CK_RATE_HZ: return &c->loop.rate_hz;
+	case GYR_CK_I_LIMIT_A: return &c->loop.i_limit_A;
+	case GYR_CK_GAMMA_MAX_RAD: return &c->loop.gamma_max_rad;
+	case GYR_CK_STALE_AFTER_S: return &c->loop.stale_after_s;
+	case GYR_CK_HOLD_MAX_S: return &c->loop.hold_max_s;
+	case GYR_CK_SYNC_TIMEOUT_S: return &c->sync_timeout_s;
+	case GYR_CK_J: return &s->model.J;
+	case GYR_CK_N: return &s->model.n;
+	case GYR_CK_M: return &s->model.m;
+	case GYR_CK_CHI: return &s->model.chi;
+	case GYR_CK_T: return &s->T;
+	case GYR_CK_W0: return &s->w0;
+	case GYR_CK_H_NOM: return &c->loop.H_nom[ch];
+	case GYR_CK_K_D: return &c->loop.k_d[ch];
+	case GYR_CK_MODE: case GYR_CK_OBSERVER_FORM: case GYR_CK_CONTROL_FORM:
+	case GYR_CK_INTERFACE: case GYR_CK_FD: case GYR_CK_ID_SYNC: case GYR_CK_ID_SENSOR0:
+	case GYR_CK_ID_SENSOR1: case GYR_CK_ID_SENSOR2: case GYR_CK_ID_SENSOR_FD:
+	case GYR_CK_ID_COMMAND0: case GYR_CK_ID_COMMAND1: case GYR_CK_ID_COMMAND2:
+	case GYR_CK_ID_COMMAND_FD: case GYR_CK_ID_RATE: case GYR_CK_ID_ACCEL:
+	case GYR_CK_ID_STATUS: case GYR_CK_LCM_URL: case GYR_CK_LCM_DECIMATE:
+	case GYR_CK_LCM_SPLIT: case GYR_CK_LCM_SLOTS: case GYR_CK_RT_PRIORITY:
+	case GYR_CK_RT_CPU: case GYR_CK_RT_MLOCK: case GYR_CK_COUNT:
+		break;
+	}
+	return NULL;
+}
+
+static uint32_t *id_field(struct gyr_can_ids *ids, enum gyr_config_key k)
+{
+	switch (k) {
+	case GYR_CK_ID_SYNC: return &ids->sync;
+	case GYR_CK_ID_SENSOR0: return &ids->sensor[0];
+	case GYR_CK_ID_SENSOR1: return &ids->sensor[1];
+	case GYR_CK_ID_SENSOR2: return &ids->sensor[2];
+	case GYR_CK_ID_SENSOR_FD: return &ids->sensor_fd;
+	case GYR_CK_ID_COMMAND0: return &ids->command[0];
+	case GYR_CK_ID_COMMAND1: return &ids->command[1];
+	case GYR_CK_ID_COMMAND2: return &ids->command[2];
+	case GYR_CK_ID_COMMAND_FD: return &ids->command_fd;
+	case GYR_CK_ID_RATE: return &ids->rate;
+	case GYR_CK_ID_ACCEL: return &ids->accel;
+	case GYR_CK_ID_STATUS: return &ids->status;
+	case GYR_CK_RATE_HZ: case GYR_CK_MODE: case GYR_CK_I_LIMIT_A:
+	case GYR_CK_GAMMA_MAX_RAD: case GYR_CK_STALE_AFTER_S: case GYR_CK_HOLD_MAX_S:
+	case GYR_CK_SYNC_TIMEOUT_S: case GYR_CK_J: case GYR_CK_N: case GYR_CK_M:
+	case GYR_CK_CHI: case GYR_CK_OBSERVER_FORM: case GYR_CK_T: case GYR_CK_CONTROL_FORM:
+	case GYR_CK_W0: case GYR_CK_H_NOM: case GYR_CK_K_D: case GYR_CK_INTERFACE:
+	case GYR_CK_FD: case GYR_CK_LCM_URL: case GYR_CK_LCM_DECIMATE: case GYR_CK_LCM_SPLIT:
+	case GYR_CK_LCM_SLOTS: case GYR_CK_RT_PRIORITY: case GYR_CK_RT_CPU:
+	case GYR_CK_RT_MLOCK: case GYR_CK_COUNT:
+		break;
+	}
+	return NULL;
+}
+
+static bool in_range(const struct keydef *kd, double v)
+{
+	return (kd->lo_open ? v > kd->lo : v >= kd->lo) && v <= kd->hi;
+}
+
+static const char *range_text(const struct keydef *kd, char *buf, size_t n)
+{
+	snprintf(buf, n, "%s%.10g, %.10g]%s%s", kd->lo_open ? "(" : "[", kd->lo, kd->hi,
+		 kd->unit[0] ? " " : "", kd->unit);
+	return buf;
+}
+
+/* Store value into key k of channel ch.  0 or -1 with err at line. */
+static int store(struct gyr_config *c, enum gyr_config_key k, unsigned ch, const char *v,
+		 unsigned line, struct gyr_config_error *err)
+{
+	const struct keydef *kd = &keys[k];
+	char rng[96];
+	long long iv;
+	double dv;
+	bool bv;
+
+	switch (kd->type) {
+	case T_REAL:
+		if (!parse_real(v, &dv))
+			return fail(err, line, "%s: '%s' is not a number", kd->name, v);
+		if (!in_range(kd, dv))
+			return fail(err, line, "%s: %s is out of range %s", kd->name, v,
+				    range_text(kd, rng, sizeof rng));
+		*real_field(c, k, ch) = dv;
+		break;
+	case T_NONZERO:
+		if (!parse_real(v, &dv))
+			return fail(err, line, "%s: '%s' is not a number", kd->name, v);
+		if (!(dv < 0.0 || dv > 0.0) || fabs(dv) > kd->hi)
+			return fail(err, line, "%s: %s is out of range (0 < |%s| <= %.10g %s)",
+				    kd->name, v, kd->name, kd->hi, kd->unit);
+		*real_field(c, k, ch) = dv;
+		break;
+	case T_UINT:
+	case T_INT:
+	case T_POW2:
+		if (!parse_int(v, false, kd->type == T_INT, &iv))
+			return fail(err, line, "%s: '%s' is not an integer", kd->name, v);
+		if ((double)iv < kd->lo || (double)iv > kd->hi)
+			return fail(err, line, "%s: %s is out of range [%.10g, %.10g]", kd->name, v,
+				    kd->lo, kd->hi);
+		if (kd->type == T_POW2 && (iv & (iv - 1)) != 0)
+			return fail(err, line, "%s: %s is not a power of two", kd->name, v);
+		if (k == GYR_CK_LCM_DECIMATE)
+			c->lcm_decimate = (unsigned)iv;
+		else if (k == GYR_CK_LCM_SPLIT)
+			c->lcm_split = (unsigned)iv;
+		else if (k == GYR_CK_LCM_SLOTS)
+			c->lcm_slots = (unsigned)iv;
+		else if (k == GYR_CK_RT_PRIORITY)
+			c->rt_priority = (int)iv;
+		else
+			c->rt_cpu = (int)iv;
+		break;
+	case T_ID:
+		if (!parse_int(v, true, false, &iv))
+			return fail(err, line, "%s: '%s' is not a CAN identifier (decimal or 0x-hex)",
+				    kd->name, v);
+		if (iv > 0x7FF)
+			return fail(err, line, "%s: %s is out of range [0, 0x7FF] (11-bit ids only)",
+				    kd->name, v);
+		*id_field(&c->loop.ids, k) = (uint32_t)iv;
+		break;
+	case T_BOOL:
+		if (!parse_bool(v, &bv))
+			return fail(err, line, "%s: '%s' is not a boolean (true/false, yes/no, on/off, 1/0)",
+				    kd->name, v);
+		if (k == GYR_CK_FD)
+			c->loop.fd = bv;
+		else
+			c->rt_mlock = bv;
+		break;
+	case T_FORM3:
+	case T_FORM2: {
+		enum gyr_form f;
+		if (gyr_form_parse(v, &f) != GYR_OK)
+			return fail(err, line,
+				    "%s: unknown form '%s' (paper, binomial, butterworth, itae)",
+				    kd->name, v);
+		if (kd->type == T_FORM2 && f == GYR_FORM_PAPER)
+			return fail(err, line, "%s: form 'paper' is of the 3rd order: observer only",
+				    kd->name);
+		if (kd->type == T_FORM3)
+			c->loop.spec[ch].observer_form = f;
+		else
+			c->loop.spec[ch].control_form = f;
+		break;
+	}
+	case T_MODE:
+		if (!strcmp(v, "timer"))
+			c->mode = GYR_CONFIG_MODE_TIMER;
+		else if (!strcmp(v, "sync"))
+			c->mode = GYR_CONFIG_MODE_SYNC;
+		else
+			return fail(err, line, "mode: 'timer' or 'sync', not '%s'", v);
+		break;
+	case T_IFACE:
+		if (strlen(v) >= GYR_CONFIG_IFACE_MAX)
+			return fail(err, line, "interface: '%s' is longer than %u characters", v,
+				    GYR_CONFIG_IFACE_MAX - 1);
+		if (strpbrk(v, " \t/:"))
+			return fail(err, line, "interface: '%s' is not an interface name", v);
+		snprintf(c->iface, sizeof c->iface, "%s", v);
+		break;
+	case T_URL:
+		if (strlen(v) >= GYR_CONFIG_URL_MAX)
+			return fail(err, line, "url: longer than %u characters", GYR_CONFIG_URL_MAX - 1);
+		if (!strcmp(v, "none"))
+			c->lcm_url[0] = '\0';
+		else if (!strstr(v, "://"))
+			return fail(err, line, "url: '%s' is not an LCM URL (provider://...) or none", v);
+		else
+			snprintf(c->lcm_url, sizeof c->lcm_url, "%s", v);
+		break;
+	}
+	return 0;
+}
+
+static bool find_key(enum sec s, const char *name, enum gyr_config_key *k)
+{
+	for (unsigned i = 0; i < GYR_CK_COUNT; i++)
+		if (keys[i].sec == s && !strcmp(keys[i].name, name)) {
+			*k = (enum gyr_config_key)i;
+			return true;
+		}
+	return false;
+}
+
+/* "loop" -> S_LOOP; "channel.1" -> S_CHANNEL, ch 1; "channel" -> all (ch 3). */
+static bool find_section(const char *name, enum sec *s, unsigned *ch)
+{
+	*ch = 0;
+	if (!strncmp(name, "channel", 7)) {
+		*s = S_CHANNEL;
+		if (name[7] == '\0') {
+			*ch = GYR_LOOP_CHANNELS;
+			return true;
+		}
+		if (name[7] == '.' && name[8] >= '0' && name[8] < '0' + (int)GYR_LOOP_CHANNELS &&
+		    name[9] == '\0') {
+			*ch = (unsigned)(name[8] - '0');
+			return true;
+		}
+		return false;
+	}
+	for (unsigned i = 0; i < sizeof sec_names / sizeof sec_names[0]; i++)
+		if (i != S_CHANNEL && !strcmp(name, sec_names[i])) {
+			*s = (enum sec)i;
+			return true;
+		}
+	return false;
+}
+
+static int set_in(struct gyr_config *c, enum sec s, unsigned ch, const char *section,
+		  const char *key, const char *value, unsigned line, struct gyr_config_error *err)
+{
+	enum gyr_config_key k;
+	unsigned from = ch, to = ch + 1;
+
+	if (!find_key(s, key, &k))
+		return fail(err, line, "unknown key '%s' in [%s]", key, section);
+	if (!value[0])
+		return fail(err, line, "%s: empty value", key);
+	if (ch == GYR_LOOP_CHANNELS) {
+		from = 0;
+		to = GYR_LOOP_CHANNELS;
+	}
+	for (unsigned j = from; j < to; j++) {
+		if (line && c->line[k][j])
+			return fail(err, line, "duplicate key '%s' in [%s] (first set on line %u)",
+				    key, section, c->line[k][j]);
+		if (store(c, k, j, value, line, err))
+			return -1;
+		c->line[k][j] = line;
+	}
+	c->explicit_value[k] = true;
+	return 0;
+}
+
+int gyr_config_set(struct gyr_config *c, const char *section, const char *key,
+		   const char *value, unsigned line, struct gyr_config_error *err)
+{
+	enum sec s;
+	unsigned ch;
+
+	if (!find_section(section, &s, &ch))
+		return fail(err, line, "unknown section [%s]", section);
+	return set_in(c, s, ch, section, key, value, line, err);
+}
+
+/* ---- the text --------------------------------------------------------------- */
+
+static bool blank(char ch)
+{
+	return ch == ' ' || ch == '\t';
+}
+
+/* Trim blanks on both ends of buf[0..n) in place; returns the new start. */
+static char *trim(char *buf, size_t *n)
+{
+	char *p = buf;
+
+	while (*n && blank(*p)) {
+		p++;
+		(*n)--;
+	}
+	while (*n && blank(p[*n - 1]))
+		(*n)--;
+	p[*n] = '\0';
+	return p;
+}
+
+static int parse_line(struct gyr_config *c, char *s, size_t n, unsigned line, enum sec *cur,
+		      unsigned *cur_ch, char *cur_name, struct gyr_config_error *err)
+{
+	char *eq, *key, *val;
+	size_t kn, vn;
+
+	s = trim(s, &n);
+	if (n == 0 || s[0] == '#' || s[0] == ';')
+		return 0;
+	if (s[0] == '[') {
+		enum sec sec;
+		unsigned ch, idx;
+		char *close = strchr(s, ']');
+		char after;
+
+		if (!close)
+			return fail(err, line, "section header without ']'");
+		after = close[1 + strspn(close + 1, " \t")];
+		if (after != '\0' && after != '#' && after != ';')
+			return fail(err, line, "text after the section header");
+		*close = '\0';
+		kn = strlen(s + 1);
+		key = trim(s + 1, &kn);
+		if (!find_section(key, &sec, &ch) || ch == GYR_LOOP_CHANNELS)
+			return fail(err, line,
+				    "unknown section [%s] (loop, can, lcm, rt, channel.0..channel.%u)",
+				    key, GYR_LOOP_CHANNELS - 1);
+		idx = sec == S_CHANNEL ? GYR_CS_CHANNEL0 + ch
+		      : sec == S_LOOP  ? GYR_CS_LOOP
+		      : sec == S_CAN   ? GYR_CS_CAN
+		      : sec == S_LCM   ? GYR_CS_LCM
+				       : GYR_CS_RT;
+		if (c->section_line[idx])
+			return fail(err, line, "duplicate section [%s] (first on line %u)", key,
+				    c->section_line[idx]);
+		c->section_line[idx] = line;
+		*cur = sec;
+		*cur_ch = ch;
+		snprintf(cur_name, 16, "%s", key);
+		return 0;
+	}
+	eq = strchr(s, '=');
+	if (!eq)
+		return fail(err, line, "expected 'key = value' or '[section]'");
+	if (!cur_name[0])
+		return fail(err, line, "key outside a section");
+	*eq = '\0';
+	kn = (size_t)(eq - s);
+	key = trim(s, &kn);
+	if (kn == 0)
+		return fail(err, line, "missing key before '='");
+	val = eq + 1;
+	/* a trailing comment starts at a blank followed by '#' or ';' */
+	for (char *p = val; *p; p++)
+		if ((*p == '#' || *p == ';') && (p == val || blank(p[-1]))) {
+			*p = '\0';
+			break;
+		}
+	vn = strlen(val);
+	val = trim(val, &vn);
+	return set_in(c, *cur, *cur_ch, cur_name, key, val, line, err);
+}
+
+int gyr_config_parse(struct gyr_config *c, const char *text, size_t len,
+		     struct gyr_config_error *err)
+{
+	char buf[GYR_CONFIG_LINE_MAX + 1];
+	char cur_name[16] = "";
+	enum sec cur = S_LOOP;
+	unsigned cur_ch = 0, line = 0;
+	size_t pos = 0;
+
+	while (pos < len) {
+		size_t end = pos, n;
+
+		line++;
+		while (end < len && text[end] != '\n')
+			end++;
+		n = end - pos;
+		if (n && text[pos + n - 1] == '\r')
+			n--;
+		if (n > GYR_CONFIG_LINE_MAX)
+			return fail(err, line, "line longer than %u characters", GYR_CONFIG_LINE_MAX);
+		memcpy(buf, text + pos, n);
+		buf[n] = '\0';
+		if (memchr(buf, '\0', n))
+			return fail(err, line, "NUL byte in the line");
+		for (size_t i = 0; i < n; i++)
+			if ((unsigned char)buf[i] < 0x20 && buf[i] != '\t')
+				return fail(err, line, "control character 0x%02x in the line",
+					    (unsigned)(unsigned char)buf[i]);
+		if (parse_line(c, buf, n, line, &cur, &cur_ch, cur_name, err))
+			return -1;
+		pos = end + 1;
+	}
+	return 0;
+}
+
+/* ---- cross-checks and designs --------------------------------------------- */
+
+static unsigned key_line(const struct gyr_config *c, enum gyr_config_key k)
+{
+	return c->line[k][0];
+}
+
+static unsigned first_line(unsigned a, unsigned b)
+{
+	return a ? a : b;
+}
+
+int gyr_config_finish(struct gyr_config *c, struct gyr_discrete d[GYR_LOOP_CHANNELS],
+		      struct gyr_config_error *err)
+{
+	struct gyr_discrete dd[GYR_LOOP_CHANNELS];
+	const uint32_t *id[12];
+	char why[200];
+	int rc;
+
+	if (!c->explicit_value[GYR_CK_STALE_AFTER_S])
+		c->loop.stale_after_s = 1.5 / c->loop.rate_hz;
+	if (!c->explicit_value[GYR_CK_HOLD_MAX_S] && c->loop.hold_max_s < c->loop.stale_after_s)
+		c->loop.hold_max_s = c->loop.stale_after_s;
+	if (c->loop.hold_max_s < c->loop.stale_after_s)
+		return fail(err,
+			    first_line(key_line(c, GYR_CK_HOLD_MAX_S),
+				       key_line(c, GYR_CK_STALE_AFTER_S)),
+			    "hold_max_s (%g s) must not be shorter than stale_after_s (%g s)",
+			    c->loop.hold_max_s, c->loop.stale_after_s);
+	/* Distinct ids: the later of two equal ones is the error. */
+	for (unsigned i = 0; i < 12; i++)
+		id[i] = id_field(&c->loop.ids, (enum gyr_config_key)(GYR_CK_ID_SYNC + i));
+	for (unsigned i = 0; i < 12; i++)
+		for (unsigned j = i + 1; j < 12; j++) {
+			enum gyr_config_key ki = (enum gyr_config_key)(GYR_CK_ID_SYNC + i);
+			enum gyr_config_key kj = (enum gyr_config_key)(GYR_CK_ID_SYNC + j);
+			unsigned li = key_line(c, ki), lj = key_line(c, kj);
+
+			if (*id[i] != *id[j])
+				continue;
+			if (li > lj) {
+				enum gyr_config_key t = ki;
+				ki = kj;
+				kj = t;
+				lj = li;
+			}
+			return fail(err, lj, "%s: 0x%03X is also %s's identifier", keys[kj].name,
+				    (unsigned)*id[i], keys[ki].name);
+		}
+	/* Each channel designed at the rate: the error goes to the channel's
+	 * section, or to the rate when the channel is the defaults. */
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+		struct gyr_gains g;
+		unsigned line = first_line(c->section_line[GYR_CS_CHANNEL0 + j],
+					   key_line(c, GYR_CK_RATE_HZ));
+
+		rc = gyr_design_gains(&c->loop.spec[j], &g, why, sizeof why);
+		if (rc != GYR_OK)
+			return fail(err, line, "channel.%u: design rejected: %s", j, why);
+		rc = gyr_design_discretize(&c->loop.spec[j], &g, 1.0 / c->loop.rate_hz, &dd[j], why,
+					   sizeof why);
+		if (rc != GYR_OK)
+			return fail(err, line, "channel.%u: design rejected at %g Hz%s: %s", j,
+				    c->loop.rate_hz,
+				    c->explicit_value[GYR_CK_RATE_HZ] && !key_line(c, GYR_CK_RATE_HZ)
+					    ? " (rate_hz from the command line)"
+					    : "",
+				    why);
+	}
+	/* The loop's own rules (the same ones a reload meets). */
+	rc = gyr_loop_prepare(&c->loop, dd, why, sizeof why);
+	if (rc != GYR_OK)
+		return fail(err, 0, "%s", why);
+	if (d)
+		memcpy(d, dd, sizeof dd);
+	return 0;
+}

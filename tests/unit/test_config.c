@@ -1,0 +1,407 @@
+/*
+ * test_config.c - the INI configuration: a full valid file with every key
+ * set to a non-default value, the built-in defaults (and that the shipped
+ * etc/gyrod.ini says exactly the defaults), overrides, and every error
+ * class with the line it must name.
+ */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "gyr_config.h"
+
+static void assert_close(double got, double want)
+{
+	if (!(fabs(got - want) <= 1e-12 * fmax(1.0, fabs(want))))
+		fail_msg("got %.15g, want %.15g", got, want);
+}
+
+/* Parse text over the defaults and finish; returns the first error's rc. */
+static int load(const char *text, struct gyr_config *c, struct gyr_config_error *e)
+{
+	gyr_config_default(c);
+	memset(e, 0, sizeof *e);
+	if (gyr_config_parse(c, text, strlen(text), e))
+		return -1;
+	return gyr_config_finish(c, NULL, e);
+}
+
+/* text must fail on line `line` with a reason containing `needle`. */
+static void expect_error(const char *text, unsigned line, const char *needle)
+{
+	struct gyr_config c;
+	struct gyr_config_error e;
+
+	if (load(text, &c, &e) == 0)
+		fail_msg("accepted:\n%s", text);
+	if (e.line != line || !strstr(e.reason, needle))
+		fail_msg("line %u '%s', want line %u with '%s'\n%s", e.line, e.reason, line, needle,
+			 text);
+}
+
+static const char full[] =
+	"# every key, none at its default\r\n"
+	"[loop]\n"
+	"rate_hz = 500        # trailing comment\n"
+	"mode = sync\n"
+	"i_limit_A = 0.75\n"
+	"gamma_max_rad = 0.25 ; other comment style\n"
+	"stale_after_s = 0.004\n"
+	"hold_max_s = 0.05\n"
+	"sync_timeout_s = 3\n"
+	"\n"
+	"  ; indented comment\n"
+	"[channel.0]\n"
+	"J = 0.04\n"
+	"n = 0\n"
+	"m = 10\n"
+	"chi = -2\n"
+	"observer_form = itae\n"
+	"T = 0.06\n"
+	"control_form = butterworth\n"
+	"w0 = 40\n"
+	"H_nom = 80\n"
+	"k_d = 900\n"
+	"[ channel.1 ]\n"
+	"T=0.07\n"
+	"observer_form=binomial\n"
+	"control_form=itae\n"
+	"[channel.2]\n"
+	"w0 = 30\n"
+	"[can]\n"
+	"interface = can1\n"
+	"fd = yes\n"
+	"id_sync = 0x10\n"
+	"id_sensor0 = 0x200\n"
+	"id_sensor1 = 0x201\n"
+	"id_sensor2 = 0x202\n"
+	"id_sensor_fd = 0x208\n"
+	"id_command0 = 0x210\n"
+	"id_command1 = 0x211\n"
+	"id_command2 = 0x212\n"
+	"id_command_fd = 0x218\n"
+	"id_rate = 0x220\n"
+	"id_accel = 0x221\n"
+	"id_status = 546\n"
+	"[lcm]\n"
+	"url = udpm://239.255.76.67:7667?ttl=1\n"
+	"decimate = 2\n"
+	"split = 0\n"
+	"slots = 1024\n"
+	"[rt]\n"
+	"priority = 80\n"
+	"cpu = 2\n"
+	"mlock = on\n";
+
+static void test_full_file(void **state)
+{
+	struct gyr_config c;
+	struct gyr_config_error e;
+	struct gyr_discrete d[GYR_LOOP_CHANNELS];
+	const struct gyr_loop_config *l = &c.loop;
+
+	(void)state;
+	gyr_config_default(&c);
+	assert_int_equal(gyr_config_parse(&c, full, strlen(full), &e), 0);
+	assert_int_equal(gyr_config_finish(&c, d, &e), 0);
+	assert_close(l->rate_hz, 500.0);
+	assert_int_equal(c.mode, GYR_CONFIG_MODE_SYNC);
+	assert_close(l->i_limit_A, 0.75);
+	assert_close(l->gamma_max_rad, 0.25);
+	assert_close(l->stale_after_s, 0.004);
+	assert_close(l->hold_max_s, 0.05);
+	assert_close(c.sync_timeout_s, 3.0);
+	assert_close(l->spec[0].model.J, 0.04);
+	assert_close(l->spec[0].model.n, 0.0);
+	assert_close(l->spec[0].model.m, 10.0);
+	assert_close(l->spec[0].model.chi, -2.0);
+	assert_int_equal(l->spec[0].observer_form, GYR_FORM_ITAE);
+	assert_close(l->spec[0].T, 0.06);
+	assert_int_equal(l->spec[0].control_form, GYR_FORM_BUTTERWORTH);
+	assert_close(l->spec[0].w0, 40.0);
+	assert_close(l->H_nom[0], 80.0);
+	assert_close(l->k_d[0], 900.0);
+	/* channel 1 and 2: only what they set differs from the defaults */
+	assert_close(l->spec[1].T, 0.07);
+	assert_int_equal(l->spec[1].observer_form, GYR_FORM_BINOMIAL);
+	assert_int_equal(l->spec[1].control_form, GYR_FORM_ITAE);
+	assert_close(l->spec[1].model.J, 0.03);
+	assert_close(l->spec[2].w0, 30.0);
+	assert_close(l->spec[2].T, 0.05);
+	assert_int_equal(l->spec[2].observer_form, GYR_FORM_PAPER);
+	assert_string_equal(c.iface, "can1");
+	assert_true(l->fd);
+	assert_int_equal(l->ids.sync, 0x10);
+	assert_int_equal(l->ids.sensor[0], 0x200);
+	assert_int_equal(l->ids.sensor[1], 0x201);
+	assert_int_equal(l->ids.sensor[2], 0x202);
+	assert_int_equal(l->ids.sensor_fd, 0x208);
+	assert_int_equal(l->ids.command[0], 0x210);
+	assert_int_equal(l->ids.command[1], 0x211);
+	assert_int_equal(l->ids.command[2], 0x212);
+	assert_int_equal(l->ids.command_fd, 0x218);
+	assert_int_equal(l->ids.rate, 0x220);
+	assert_int_equal(l->ids.accel, 0x221);
+	assert_int_equal(l->ids.status, 546);
+	assert_string_equal(c.lcm_url, "udpm://239.255.76.67:7667?ttl=1");
+	assert_int_equal(c.lcm_decimate, 2);
+	assert_int_equal(c.lcm_split, 0);
+	assert_int_equal(c.lcm_slots, 1024);
+	assert_int_equal(c.rt_priority, 80);
+	assert_int_equal(c.rt_cpu, 2);
+	assert_true(c.rt_mlock);
+	/* where each value came from */
+	assert_int_equal(c.line[GYR_CK_RATE_HZ][0], 3);
+	assert_int_equal(c.line[GYR_CK_T][1], 24);
+	assert_int_equal(c.line[GYR_CK_T][2], 0);
+	assert_int_equal(c.section_line[GYR_CS_CHANNEL1], 23);
+	/* the designs are those of the specs, at 500 Hz */
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+		assert_close(d[j].h, 1.0 / 500.0);
+		assert_true(d[j].rho <= d[j].rho_limit);
+	}
+}
+
+static void test_defaults(void **state)
+{
+	struct gyr_config c;
+	struct gyr_loop_config ref;
+	struct gyr_config_error e;
+
+	(void)state;
+	assert_int_equal(load("", &c, &e), 0);
+	gyr_loop_config_default(&ref);
+	/* the paper's run */
+	assert_close(c.loop.spec[0].model.J, 0.03);
+	assert_close(c.loop.spec[0].model.n, 0.2);
+	assert_close(c.loop.spec[0].model.m, 12.0);
+	assert_close(c.loop.spec[0].model.chi, 1.0);
+	assert_close(c.loop.spec[2].T, 0.05);
+	assert_close(c.loop.spec[2].w0, 50.0);
+	assert_close(c.loop.rate_hz, 1000.0);
+	assert_close(c.loop.stale_after_s, 1.5e-3);
+	assert_close(c.loop.hold_max_s, 20e-3);
+	assert_int_equal(c.mode, GYR_CONFIG_MODE_TIMER);
+	assert_string_equal(c.iface, "vcan0");
+	assert_memory_equal(&c.loop.ids, &ref.ids, sizeof ref.ids);
+	assert_int_equal(c.rt_cpu, -1);
+	assert_int_equal(c.rt_priority, 0);
+}
+
+/* stale_after_s follows the rate unless given; hold is at least stale. */
+static void test_derived(void **state)
+{
+	struct gyr_config c;
+	struct gyr_config_error e;
+
+	(void)state;
+	assert_int_equal(load("[loop]\nrate_hz = 500\n", &c, &e), 0);
+	assert_close(c.loop.stale_after_s, 3e-3);
+	assert_int_equal(load("[loop]\nrate_hz = 50\n[channel.0]\nT=0.2\nw0=10\n"
+			      "[channel.1]\nT=0.2\nw0=10\n[channel.2]\nT=0.2\nw0=10\n",
+			      &c, &e),
+			 0);
+	assert_close(c.loop.stale_after_s, 0.03);
+	assert_close(c.loop.hold_max_s, 0.03); /* raised from 20 ms */
+}
+
+/* The file shipped in etc/ says the defaults, key by key. */
+static void test_example_file(void **state)
+{
+	struct gyr_config c, def;
+	struct gyr_config_error e;
+	static char buf[65536];
+	FILE *f = fopen("etc/gyrod.ini", "rb");
+	size_t n;
+
+	(void)state;
+	assert_non_null(f);
+	n = fread(buf, 1, sizeof buf, f);
+	fclose(f);
+	gyr_config_default(&c);
+	if (gyr_config_parse(&c, buf, n, &e))
+		fail_msg("etc/gyrod.ini:%u: %s", e.line, e.reason);
+	assert_int_equal(gyr_config_finish(&c, NULL, &e), 0);
+	gyr_config_default(&def);
+	assert_int_equal(gyr_config_finish(&def, NULL, &e), 0);
+	assert_memory_equal(&c.loop, &def.loop, sizeof def.loop);
+	assert_int_equal(c.mode, def.mode);
+	assert_string_equal(c.iface, def.iface);
+	assert_string_equal(c.lcm_url, def.lcm_url);
+	assert_int_equal(c.lcm_decimate, def.lcm_decimate);
+	assert_int_equal(c.lcm_split, def.lcm_split);
+	assert_int_equal(c.lcm_slots, def.lcm_slots);
+	assert_int_equal(c.rt_priority, def.rt_priority);
+	assert_int_equal(c.rt_cpu, def.rt_cpu);
+	assert_int_equal(c.rt_mlock, def.rt_mlock);
+	/* every key appears in it */
+	for (unsigned k = 0; k < GYR_CK_COUNT; k++) {
+		bool seen = false;
+		for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+			seen = seen || c.line[k][j] != 0;
+		if (!seen)
+			fail_msg("etc/gyrod.ini lacks %s", gyr_config_key_name((enum gyr_config_key)k));
+	}
+}
+
+/* Command-line overrides: line 0, never duplicates, "channel" = all. */
+static void test_overrides(void **state)
+{
+	struct gyr_config c;
+	struct gyr_config_error e;
+	const char *text = "[loop]\nrate_hz = 500\n[channel.1]\nT = 0.04\n";
+
+	(void)state;
+	gyr_config_default(&c);
+	assert_int_equal(gyr_config_parse(&c, text, strlen(text), &e), 0);
+	assert_int_equal(gyr_config_set(&c, "loop", "rate_hz", "2000", 0, &e), 0);
+	assert_int_equal(gyr_config_set(&c, "channel", "w0", "60", 0, &e), 0);
+	assert_int_equal(gyr_config_finish(&c, NULL, &e), 0);
+	assert_close(c.loop.rate_hz, 2000.0);
+	assert_close(c.loop.stale_after_s, 0.75e-3);
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+		assert_close(c.loop.spec[j].w0, 60.0);
+	assert_close(c.loop.spec[1].T, 0.04);
+	assert_int_equal(gyr_config_set(&c, "loop", "rate", "1", 0, &e), -1);
+	assert_non_null(strstr(e.reason, "unknown key 'rate'"));
+	assert_int_equal(gyr_config_set(&c, "looop", "rate_hz", "1", 0, &e), -1);
+	assert_non_null(strstr(e.reason, "unknown section"));
+	/* an override can make the design fail: no line of the file then */
+	assert_int_equal(gyr_config_set(&c, "loop", "rate_hz", "20", 0, &e), 0);
+	assert_int_equal(gyr_config_finish(&c, NULL, &e), -1);
+	assert_int_equal(e.line, 0); /* channel.0 fails first: defaults, rate from the override */
+	assert_non_null(strstr(e.reason, "channel.0: design rejected at 20 Hz"));
+}
+
+static void test_syntax_errors(void **state)
+{
+	(void)state;
+	expect_error("[loop]\nrate_hz = 1000\n[bogus]\n", 3, "unknown section [bogus]");
+	expect_error("[channel.3]\n", 1, "unknown section [channel.3]");
+	expect_error("[channel]\n", 1, "unknown section [channel]");
+	expect_error("\n\n[loop\n", 3, "without ']'");
+	expect_error("[loop] x\n", 1, "text after the section header");
+	expect_error("[loop]\n[can]\n[loop]\n", 3, "duplicate section [loop] (first on line 1)");
+	expect_error("rate_hz = 1000\n", 1, "key outside a section");
+	expect_error("[loop]\nrate_hz 1000\n", 2, "expected 'key = value'");
+	expect_error("[loop]\n = 1000\n", 2, "missing key");
+	expect_error("[loop]\nrate_hz =\n", 2, "empty value");
+	expect_error("[loop]\nrate_hz = # nothing\n", 2, "empty value");
+	expect_error("[loop]\n\nrate_hz = 1000\nrate_hz = 500\n", 4,
+		     "duplicate key 'rate_hz' in [loop] (first set on line 3)");
+	expect_error("[channel.2]\nT = 0.05\nT = 0.05\n", 3, "duplicate key 'T'");
+	expect_error("[loop]\nmode = timer\n[can]\nrate_hz = 1000\n", 4,
+		     "unknown key 'rate_hz' in [can]");
+	expect_error("[channel.0]\nj = 0.03\n", 2, "unknown key 'j'"); /* case matters */
+	{
+		char text[2100] = "[loop]\n# ";
+		memset(text + 9, 'x', 2000);
+		text[2009] = '\0';
+		expect_error(text, 2, "line longer than");
+	}
+	{
+		static const char nul[] = "[loop]\nrate_hz = 1\0000\n";
+		struct gyr_config c;
+		struct gyr_config_error e;
+		gyr_config_default(&c);
+		assert_int_equal(gyr_config_parse(&c, nul, sizeof nul - 1, &e), -1);
+		assert_int_equal(e.line, 2);
+		assert_non_null(strstr(e.reason, "NUL"));
+	}
+	expect_error("[loop]\nmode = ti\x01mer\n", 2, "control character 0x01");
+}
+
+static void test_value_errors(void **state)
+{
+	(void)state;
+	/* not a number */
+	expect_error("[loop]\nrate_hz = fast\n", 2, "rate_hz: 'fast' is not a number");
+	expect_error("[loop]\nrate_hz = 1000Hz\n", 2, "is not a number");
+	expect_error("[loop]\nrate_hz = nan\n", 2, "is not a number");
+	expect_error("[loop]\nrate_hz = inf\n", 2, "is not a number");
+	expect_error("[loop]\nrate_hz = 1e999\n", 2, "is not a number");
+	expect_error("[loop]\nrate_hz = 0x10\n", 2, "is not a number");
+	expect_error("[lcm]\ndecimate = 2.5\n", 2, "decimate: '2.5' is not an integer");
+	expect_error("[rt]\ncpu = one\n", 2, "is not an integer");
+	expect_error("[can]\nid_sync = 0xG0\n", 2, "is not a CAN identifier");
+	expect_error("[can]\nid_sync = -1\n", 2, "is not a CAN identifier");
+	expect_error("[can]\nfd = maybe\n", 2, "fd: 'maybe' is not a boolean");
+	expect_error("[channel.1]\nobserver_form = fastest\n", 2, "unknown form 'fastest'");
+	expect_error("[channel.1]\ncontrol_form = paper\n", 2, "3rd order");
+	expect_error("[loop]\nmode = async\n", 2, "'timer' or 'sync'");
+	expect_error("[lcm]\nurl = localhost\n", 2, "not an LCM URL");
+	expect_error("[can]\ninterface = averyveryverylongname\n", 2, "longer than 15");
+	expect_error("[can]\ninterface = can 0\n", 2, "not an interface name");
+	/* out of range */
+	expect_error("[loop]\nrate_hz = 0\n", 2, "rate_hz: 0 is out of range [1, 100000] Hz");
+	expect_error("[loop]\nrate_hz = 200000\n", 2, "out of range");
+	expect_error("[loop]\ni_limit_A = 0\n", 2, "i_limit_A: 0 is out of range (0, 8.388607] A");
+	expect_error("[loop]\ni_limit_A = 9\n", 2, "out of range");
+	expect_error("[loop]\ngamma_max_rad = -0.1\n", 2, "out of range");
+	expect_error("[loop]\nstale_after_s = 0\n", 2, "out of range");
+	expect_error("[channel.0]\nJ = 0\n", 2, "J: 0 is out of range (0, 1000000]");
+	expect_error("[channel.0]\nn = -0.1\n", 2, "out of range");
+	expect_error("[channel.0]\nm = -12\n", 2, "out of range");
+	expect_error("[channel.0]\nchi = 0\n", 2, "chi: 0 is out of range");
+	expect_error("[channel.0]\nT = -0.05\n", 2, "out of range");
+	expect_error("[channel.0]\nw0 = 0\n", 2, "out of range");
+	expect_error("[channel.2]\nH_nom = 0\n", 2, "out of range");
+	expect_error("[channel.2]\nk_d = -1\n", 2, "out of range");
+	expect_error("[can]\nid_status = 0x800\n", 2, "id_status: 0x800 is out of range [0, 0x7FF]");
+	expect_error("[lcm]\ndecimate = 0\n", 2, "out of range [1, 1000000]");
+	expect_error("[lcm]\nslots = 1000\n", 2, "slots: 1000 is not a power of two");
+	expect_error("[rt]\npriority = 100\n", 2, "out of range [0, 99]");
+	expect_error("[rt]\ncpu = -2\n", 2, "out of range [-1, 1023]");
+}
+
+static void test_cross_errors(void **state)
+{
+	(void)state;
+	/* hold shorter than stale: the line of hold_max_s */
+	expect_error("[loop]\nstale_after_s = 0.01\nhold_max_s = 0.005\n", 3,
+		     "hold_max_s (0.005 s) must not be shorter than stale_after_s (0.01 s)");
+	/* two equal ids: the line of the later one, naming the earlier */
+	expect_error("[can]\nid_sync = 0x100\n", 2, "id_sync: 0x100 is also id_sensor0's identifier");
+	expect_error("[can]\nid_rate = 0x300\n\nid_sensor2 = 0x300\n", 4,
+		     "id_sensor2: 0x300 is also id_rate's identifier");
+	/* a design too slow for the rate: the channel's section header */
+	expect_error("[loop]\nrate_hz = 1000\n[channel.0]\nT = 0.05\n[channel.1]\nw0 = 600\n", 5,
+		     "channel.1: design rejected at 1000 Hz: period 0.001 s too long");
+	/* ... or the rate when the channels are the defaults */
+	expect_error("# slow\n[loop]\nrate_hz = 20\n", 3, "channel.0: design rejected at 20 Hz");
+	expect_error("[channel.2]\nT = 0.0005\n", 1, "channel.2: design rejected at 1000 Hz");
+	/* a design without stability margin at the rate (slow poles, long period) */
+	expect_error("[loop]\nrate_hz = 50\n[channel.0]\nT = 0.2\nw0 = 10\n[channel.1]\n"
+		     "T = 0.5\nw0 = 5\n",
+		     6, "channel.1: design rejected at 50 Hz: sampled loop at h = 0.02 s lacks margin");
+}
+
+/* A hold given explicitly that is shorter than the derived stale time. */
+static void test_hold_vs_derived_stale(void **state)
+{
+	(void)state;
+	expect_error("[loop]\nhold_max_s = 0.001\n", 2, "must not be shorter");
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test(test_full_file),
+		cmocka_unit_test(test_defaults),
+		cmocka_unit_test(test_derived),
+		cmocka_unit_test(test_example_file),
+		cmocka_unit_test(test_overrides),
+		cmocka_unit_test(test_syntax_errors),
+		cmocka_unit_test(test_value_errors),
+		cmocka_unit_test(test_cross_errors),
+		cmocka_unit_test(test_hold_vs_derived_stale),
+	};
+	return cmocka_run_group_tests(tests, NULL, NULL);
+}
