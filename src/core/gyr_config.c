@@ -12,7 +12,7 @@
 #include "gyr_can.h"
 #include "gyr_poly.h"
 
-enum sec { S_LOOP, S_CHANNEL, S_CAN, S_LCM, S_RT };
+enum sec { S_LOOP, S_CHANNEL, S_CAN, S_LCM, S_RT, S_COMP };
 
 enum type {
 	T_REAL,    /* finite double in [lo, hi] (lo excluded when lo_open) */
@@ -26,7 +26,9 @@ enum type {
 	T_FORM2,   /* a control (2nd order) form */
 	T_MODE,
 	T_IFACE,
-	T_URL
+	T_URL,
+	T_COMP_MODE, /* none | algorithmic | circuit */
+	T_FRICTION   /* startup | config */
 };
 
 struct keydef {
@@ -78,9 +80,12 @@ static const struct keydef keys[GYR_CK_COUNT] = {
 	[GYR_CK_RT_PRIORITY] = { "priority", S_RT, T_INT, 0, 99, false, "" },
 	[GYR_CK_RT_CPU] = { "cpu", S_RT, T_INT, -1, 1023, false, "" },
 	[GYR_CK_RT_MLOCK] = { "mlock", S_RT, T_BOOL, 0, 0, false, "" },
+	[GYR_CK_COMP_MODE] = { "mode", S_COMP, T_COMP_MODE, 0, 0, false, "" },
+	[GYR_CK_COMP_FRICTION] = { "friction", S_COMP, T_FRICTION, 0, 0, false, "" },
+	[GYR_CK_COMP_TRACK_TAU_S] = { "track_tau_s", S_COMP, T_REAL, 0.0, 1e6, false, "s" },
 };
 
-static const char *const sec_names[] = { "loop", "channel", "can", "lcm", "rt" };
+static const char *const sec_names[] = { "loop", "channel", "can", "lcm", "rt", "comp" };
 
 const char *gyr_config_key_name(enum gyr_config_key k)
 {
@@ -205,6 +210,8 @@ static double *real_field(struct gyr_config *c, enum gyr_config_key k, unsigned 
 	case GYR_CK_W0: return &s->w0;
 	case GYR_CK_H_NOM: return &c->loop.H_nom[ch];
 	case GYR_CK_K_D: return &c->loop.k_d[ch];
+	case GYR_CK_COMP_TRACK_TAU_S: return &c->loop.comp.track_tau_s;
+	case GYR_CK_COMP_MODE: case GYR_CK_COMP_FRICTION:
 	case GYR_CK_MODE: case GYR_CK_OBSERVER_FORM: case GYR_CK_CONTROL_FORM:
 	case GYR_CK_INTERFACE: case GYR_CK_FD: case GYR_CK_ID_SYNC: case GYR_CK_ID_SENSOR0:
 	case GYR_CK_ID_SENSOR1: case GYR_CK_ID_SENSOR2: case GYR_CK_ID_SENSOR_FD:
@@ -240,7 +247,8 @@ static uint32_t *id_field(struct gyr_can_ids *ids, enum gyr_config_key k)
 	case GYR_CK_W0: case GYR_CK_H_NOM: case GYR_CK_K_D: case GYR_CK_INTERFACE:
 	case GYR_CK_FD: case GYR_CK_LCM_URL: case GYR_CK_LCM_DECIMATE: case GYR_CK_LCM_SPLIT:
 	case GYR_CK_LCM_SLOTS: case GYR_CK_RT_PRIORITY: case GYR_CK_RT_CPU:
-	case GYR_CK_RT_MLOCK: case GYR_CK_COUNT:
+	case GYR_CK_RT_MLOCK: case GYR_CK_COMP_MODE: case GYR_CK_COMP_FRICTION:
+	case GYR_CK_COMP_TRACK_TAU_S: case GYR_CK_COUNT:
 		break;
 	}
 	return NULL;
@@ -340,6 +348,24 @@ static int store(struct gyr_config *c, enum gyr_config_key k, unsigned ch, const
 			c->loop.spec[ch].control_form = f;
 		break;
 	}
+	case T_COMP_MODE:
+		if (!strcmp(v, "none"))
+			c->loop.comp.mode = GYR_COMP_NONE;
+		else if (!strcmp(v, "algorithmic"))
+			c->loop.comp.mode = GYR_COMP_ALGORITHMIC;
+		else if (!strcmp(v, "circuit"))
+			c->loop.comp.mode = GYR_COMP_CIRCUIT;
+		else
+			return fail(err, line, "mode: 'none', 'algorithmic' or 'circuit', not '%s'", v);
+		break;
+	case T_FRICTION:
+		if (!strcmp(v, "startup"))
+			c->loop.comp.friction_mode = GYR_COMP_FRICTION_STARTUP;
+		else if (!strcmp(v, "config"))
+			c->loop.comp.friction_mode = GYR_COMP_FRICTION_CONFIG;
+		else
+			return fail(err, line, "friction: 'startup' or 'config', not '%s'", v);
+		break;
 	case T_MODE:
 		if (!strcmp(v, "timer"))
 			c->mode = GYR_CONFIG_MODE_TIMER;
@@ -489,12 +515,13 @@ static int parse_line(struct gyr_config *c, char *s, size_t n, unsigned line, en
 		key = trim(s + 1, &kn);
 		if (!find_section(key, &sec, &ch) || ch == GYR_LOOP_CHANNELS)
 			return fail(err, line,
-				    "unknown section [%s] (loop, can, lcm, rt, channel.0..channel.%u)",
+				    "unknown section [%s] (loop, can, lcm, rt, comp, channel.0..channel.%u)",
 				    key, GYR_LOOP_CHANNELS - 1);
 		idx = sec == S_CHANNEL ? GYR_CS_CHANNEL0 + ch
 		      : sec == S_LOOP  ? GYR_CS_LOOP
 		      : sec == S_CAN   ? GYR_CS_CAN
 		      : sec == S_LCM   ? GYR_CS_LCM
+		      : sec == S_COMP  ? GYR_CS_COMP
 				       : GYR_CS_RT;
 		if (c->section_line[idx])
 			return fail(err, line, "duplicate section [%s] (first on line %u)", key,

@@ -359,6 +359,26 @@ static void test_value_errors(void **state)
 	expect_error("[lcm]\nslots = 1000\n", 2, "slots: 1000 is not a power of two");
 	expect_error("[rt]\npriority = 100\n", 2, "out of range [0, 99]");
 	expect_error("[rt]\ncpu = -2\n", 2, "out of range [-1, 1023]");
+	expect_error("[comp]\nmode = magic\n", 2, "'none', 'algorithmic' or 'circuit'");
+	expect_error("[comp]\nfriction = guess\n", 2, "'startup' or 'config'");
+	expect_error("[comp]\ntrack_tau_s = -1\n", 2, "out of range");
+	expect_error("[comp]\nspeed = 1\n", 2, "unknown key");
+}
+
+static void test_comp_section(void **state)
+{
+	struct gyr_config c;
+	struct gyr_config_error e;
+	const char *text = "[comp]\nmode = circuit\nfriction = startup\ntrack_tau_s = 0.5\n";
+
+	(void)state;
+	gyr_config_default(&c);
+	assert_int_equal(c.loop.comp.mode, GYR_COMP_NONE);
+	assert_int_equal(c.loop.comp.friction_mode, GYR_COMP_FRICTION_CONFIG);
+	assert_int_equal(gyr_config_parse(&c, text, strlen(text), &e), 0);
+	assert_int_equal(c.loop.comp.mode, GYR_COMP_CIRCUIT);
+	assert_int_equal(c.loop.comp.friction_mode, GYR_COMP_FRICTION_STARTUP);
+	assert_true(fabs(c.loop.comp.track_tau_s - 0.5) < 1e-15);
 }
 
 static void test_cross_errors(void **state)
@@ -402,6 +422,7 @@ int main(void)
 		cmocka_unit_test(test_value_errors),
 		cmocka_unit_test(test_cross_errors),
 		cmocka_unit_test(test_hold_vs_derived_stale),
+		cmocka_unit_test(test_comp_section),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }
