@@ -85,6 +85,8 @@ demo: all
 	@scripts/vcan-run.sh -- scripts/demo.sh $(BUILD) $(OUT)/demo
 	@python3 tests/vcan/check_candump_dbc.py $(OUT)/demo/candump.log $(OUT)/demo/truth.csv \
 		| sed 's/^result: /  bus         /'
+	@$(BUILD)/gyroctl evaluate --scenario all --json >$(OUT)/demo/evaluate.json
+	@python3 scripts/demo-report.py --evaluate $(OUT)/demo/evaluate.json
 	@echo "  plots       $(OUT)/demo/demo_*.png"
 
 clean:

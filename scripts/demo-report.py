@@ -171,5 +171,24 @@ plot '@OUT@/GYROD_CYCLE.csv' using (bin(column(@CL@) / 1000.0)):(1) every ::1 sm
         print("demo: plots failed: %s %s" % (e, getattr(e, "stderr", "")), file=sys.stderr)
 
 
+def evaluate_section(path):
+    """The compensation section: gyroctl evaluate (offline, the same loop)
+    per scenario, worst-axis figures; the table per axis is in the JSON."""
+    d = json.load(open(path))
+    print("  compensation (gyroctl evaluate, offline; per axis in %s):" % path)
+    print("    %-10s %-28s %-28s %s" % ("scenario", "rate err rms: control -> comp",
+                                        "ratio per axis (xi eta zeta)", "accel err rms"))
+    for sc in d["scenarios"]:
+        ax = sc["axes"]
+        ctl = max(a["rate_err_control"]["rms"] for a in ax)
+        alg = max(a["rate_err_algorithmic"]["rms"] for a in ax)
+        ratios = " ".join("%5.2f" % a["ratio_rms"]["control_algorithmic"] for a in ax)
+        acc = " ".join("%.3g" % a.get("accel_err", {}).get("rms", float("nan")) for a in ax)
+        print("    %-10s %.2e -> %.2e         %-28s %s" % (sc["scenario"], ctl, alg, ratios, acc))
+
+
 if __name__ == "__main__":
-    main(sys.argv[1])
+    if sys.argv[1] == "--evaluate":
+        evaluate_section(sys.argv[2])
+    else:
+        main(sys.argv[1])
