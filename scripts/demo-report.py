@@ -49,9 +49,9 @@ def main(out):
             lcm[ch]["fraction_of_published"] = len(rows) / st["published"]
 
     cyc = load_csv(os.path.join(out, "GYROD_CYCLE.csv"))
-    last = cyc[-1]
-    log_vs_gyrod = max(abs(float(last["observer.x3_est%d" % j]) - g["channels"][j]["x3_est"])
-                       for j in range(3))
+    last = [r for r in cyc if int(r["tick"]) == g["last_tick"]]
+    log_vs_gyrod = (max(abs(float(last[0]["observer.x3_est%d" % j]) - g["channels"][j]["x3_est"])
+                        for j in range(3)) if last else None)
 
     summary = {
         "environment": os.environ.get("GYROD_VCAN_ACTIVE", "host"),
@@ -94,7 +94,8 @@ def main(out):
           "(%d resyncs over %d ticks missing from the log)" %
           (rep["compared"], rep["max_diff_gamma"], rep["max_diff_x3"], rep.get("resyncs", 0),
            rep["gap_ticks"]))
-    print("  log2csv     last GYROD_CYCLE row vs gyrod's own final x3: %.3g" % log_vs_gyrod)
+    print("  log2csv     gyrod's last cycle in the log vs gyrod's own report: %s" %
+          ("%.3g" % log_vs_gyrod if log_vs_gyrod is not None else "not in the log"))
     print("  outputs     %s/summary.json, demo.lcm, candump.log" % out)
 
 

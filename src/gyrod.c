@@ -982,7 +982,8 @@ static void write_summary(FILE *f)
 		}
 		fprintf(f, "},");
 	}
-	fprintf(f, "\"sync_timeouts\":%llu,\"channels\":[", (unsigned long long)G.sync_timeouts);
+	fprintf(f, "\"sync_timeouts\":%llu,\"last_tick\":%llu,\"channels\":[",
+		(unsigned long long)G.sync_timeouts, (unsigned long long)G.out.tick);
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
 		fprintf(f,
 			"%s{\"peak_gamma\":%.9g,\"peak_current\":%.9g,\"stale_ticks\":%llu,"

@@ -39,12 +39,15 @@ rep = json.load(open(sys.argv[3]))["replay"]
 c = g["lcm"]["GYROD_CYCLE"]
 ticks = len({int(r["tick"]) for r in rows})
 frac = ticks / g["cycles"]
-last = rows[-1]
-d = max(abs(float(last["observer.x3_est%d" % j]) - g["channels"][j]["x3_est"]) for j in range(3))
+# gyrod's last cycle, as logged (if lcm-logger kept it) against gyrod's own report
+last = [r for r in rows if int(r["tick"]) == g["last_tick"]]
+d = (max(abs(float(last[0]["observer.x3_est%d" % j]) - g["channels"][j]["x3_est"])
+         for j in range(3)) if last else 0.0)
 print("result: GYROD_CYCLE: %d cycles, %d pushed, %d published, %d dropped in the ring, "
-      "%d logged (%.4f); log2csv last row vs gyrod: %.1e; replay: %d ticks compared, "
+      "%d logged (%.4f); log2csv of the last cycle vs gyrod: %s; replay: %d ticks compared, "
       "max |d| %.1e (x3 %.1e), %d resyncs over %d missing ticks" % (
-          g["cycles"], c["pushed"], c["published"], c["dropped"], ticks, frac, d,
+          g["cycles"], c["pushed"], c["published"], c["dropped"], ticks, frac,
+          "%.1e" % d if last else "not in the log",
           rep["compared"], rep["max_diff_gamma"], rep["max_diff_x3"], rep["resyncs"],
           rep["gap_ticks"]))
 ok = (c["pushed"] == g["cycles"] and c["published"] == c["pushed"] and c["dropped"] == 0
