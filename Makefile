@@ -34,7 +34,7 @@ PROG_SRC := src/gyroctl.c src/gyrod.c sim/gyrosim.c
 UNIT_SRC := $(sort $(wildcard tests/unit/test_*.c))
 UNIT_BIN := $(UNIT_SRC:tests/unit/%.c=$(BUILD)/tests/%)
 
-.PHONY: all test unit vcan-test demo clean
+.PHONY: all test unit san-test fuzz-test vcan-test demo clean
 all: $(CORE_LIB) $(IO_LIB) $(PROGS) lcm-jar
 
 $(BUILD)/obj/%.o: %.c
@@ -79,7 +79,15 @@ vcan-test: all $(SPY_PROBE)
 	@python3 tests/vcan/check_candump_dbc.py out/vcan-test/guest_timer_loop/candump.log \
 		out/vcan-test/guest_timer_loop/truth.csv
 
-test: unit vcan-test
+# The unit tests again under AddressSanitizer and UBSan (a build of its own),
+# and the fuzzers for a bounded time: part of make test.
+san-test:
+	@$(MAKE) -s BUILD=$(BUILD)-san SANITIZE=1 unit | sed 's/^unit:/unit (asan+ubsan):/'
+
+fuzz-test:
+	@FUZZ_BUILD=$(BUILD)/fuzz fuzz/run.sh $${FUZZ_SECONDS:-30}
+
+test: unit san-test fuzz-test vcan-test
 
 demo: all
 	@scripts/vcan-run.sh -- scripts/demo.sh $(BUILD) $(OUT)/demo
@@ -90,7 +98,7 @@ demo: all
 	@echo "  plots       $(OUT)/demo/demo_*.png"
 
 clean:
-	rm -rf $(BUILD) $(OUT)
+	rm -rf $(BUILD) $(BUILD)-san $(OUT)
 
 LCM_PROGS := $(BUILD)/gyrod $(BUILD)/gyrosim $(BUILD)/gyroctl
 include mk/lcm.mk

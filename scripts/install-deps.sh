@@ -15,6 +15,7 @@ pkgs=(
 	qemu-system-x86 busybox-static kmod cpio   # the vcan guest (scripts/vcan-run.sh)
 	gnuplot-nox                           # plots
 	valgrind rt-tests                     # make bench: callgrind, cyclictest
+	clang                                 # libFuzzer harnesses (make test runs them briefly)
 	python3 python3-pip                   # the DBC cross-check (cantools, from PyPI)
 )
 
