@@ -34,7 +34,7 @@ PROG_SRC := src/gyroctl.c src/gyrod.c sim/gyrosim.c
 UNIT_SRC := $(sort $(wildcard tests/unit/test_*.c))
 UNIT_BIN := $(UNIT_SRC:tests/unit/%.c=$(BUILD)/tests/%)
 
-.PHONY: all test unit san-test fuzz-test vcan-test demo clean
+.PHONY: all test unit san-test fuzz-test vcan-test demo soak clean
 all: $(CORE_LIB) $(IO_LIB) $(PROGS) lcm-jar
 
 $(BUILD)/obj/%.o: %.c
@@ -96,6 +96,10 @@ demo: all
 	@$(BUILD)/gyroctl evaluate --scenario all --json >$(OUT)/demo/evaluate.json
 	@python3 scripts/demo-report.py --evaluate $(OUT)/demo/evaluate.json
 	@echo "  plots       $(OUT)/demo/demo_*.png"
+
+# Not part of make test: 10 minutes in the guest (SOAK_S=... to change).
+soak: all
+	@scripts/vcan-run.sh --timeout $$(( $${SOAK_S:-600} + 300 )) -- scripts/soak.sh $(BUILD) $(OUT)/soak $${SOAK_S:-600}
 
 clean:
 	rm -rf $(BUILD) $(BUILD)-san $(OUT)
