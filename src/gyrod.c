@@ -262,6 +262,36 @@ static int add_set(struct options *o, char *arg)
 	return add_override(o, "--set", arg, dot + 1, eq + 1);
 }
 
+/* The options that set a config key: option, section, key, and the value a
+ * flag stands for (NULL: the option's argument). */
+struct key_opt {
+	int c;
+	const char *opt, *sec, *key, *value;
+};
+
+static const struct key_opt key_opts[] = {
+	{ 'i', "--iface", "can", "interface", NULL },
+	{ 'r', "--rate", "loop", "rate_hz", NULL },
+	{ 'm', "--mode", "loop", "mode", NULL },
+	{ 'F', "--fd", "can", "fd", "true" },
+	{ 'C', "--cpu", "rt", "cpu", NULL },
+	{ 'L', "--mlock", "rt", "mlock", "true" },
+	{ 'T', "--sync-timeout", "loop", "sync_timeout_s", NULL },
+	{ 'U', "--lcm-url", "lcm", "url", NULL },
+	{ 'D', "--lcm-decimate", "lcm", "decimate", NULL },
+	{ 'X', "--lcm-split", "lcm", "split", NULL },
+	{ 'S', "--lcm-slots", "lcm", "slots", NULL },
+	{ 'N', "--no-lcm", "lcm", "url", "none" },
+};
+
+static const struct key_opt *find_key_opt(int c)
+{
+	for (size_t i = 0; i < sizeof key_opts / sizeof key_opts[0]; i++)
+		if (key_opts[i].c == c)
+			return &key_opts[i];
+	return NULL;
+}
+
 static int parse_args(int argc, char **argv, struct options *o)
 {
 	static const struct option longopts[] = {
@@ -293,6 +323,12 @@ static int parse_args(int argc, char **argv, struct options *o)
 	int c, rc = 0;
 
 	while (rc == 0 && (c = getopt_long(argc, argv, "", longopts, NULL)) != -1) {
+		const struct key_opt *ko = find_key_opt(c);
+
+		if (ko) {
+			rc = add_override(o, ko->opt, ko->sec, ko->key, ko->value ? ko->value : optarg);
+			continue;
+		}
 		switch (c) {
 		case 'c':
 			o->config = optarg;
@@ -303,20 +339,8 @@ static int parse_args(int argc, char **argv, struct options *o)
 		case 'e':
 			rc = add_set(o, optarg);
 			break;
-		case 'i':
-			rc = add_override(o, "--iface", "can", "interface", optarg);
-			break;
-		case 'r':
-			rc = add_override(o, "--rate", "loop", "rate_hz", optarg);
-			break;
-		case 'm':
-			rc = add_override(o, "--mode", "loop", "mode", optarg);
-			break;
 		case 'd':
 			rc = parse_num("duration", optarg, 0.0, 1e9, &o->duration_s);
-			break;
-		case 'F':
-			rc = add_override(o, "--fd", "can", "fd", "true");
 			break;
 		case 's':
 			o->summary = optarg;
@@ -325,30 +349,6 @@ static int parse_args(int argc, char **argv, struct options *o)
 			if (parse_num("rt-prio", optarg, 1.0, 99.0, &v))
 				return -1;
 			rc = add_override(o, "--rt-prio", "rt", "priority", optarg);
-			break;
-		case 'C':
-			rc = add_override(o, "--cpu", "rt", "cpu", optarg);
-			break;
-		case 'L':
-			rc = add_override(o, "--mlock", "rt", "mlock", "true");
-			break;
-		case 'T':
-			rc = add_override(o, "--sync-timeout", "loop", "sync_timeout_s", optarg);
-			break;
-		case 'U':
-			rc = add_override(o, "--lcm-url", "lcm", "url", optarg);
-			break;
-		case 'D':
-			rc = add_override(o, "--lcm-decimate", "lcm", "decimate", optarg);
-			break;
-		case 'X':
-			rc = add_override(o, "--lcm-split", "lcm", "split", optarg);
-			break;
-		case 'S':
-			rc = add_override(o, "--lcm-slots", "lcm", "slots", optarg);
-			break;
-		case 'N':
-			rc = add_override(o, "--no-lcm", "lcm", "url", "none");
 			break;
 		case 'R':
 			o->replay = optarg;
