@@ -16,8 +16,8 @@ JAVAC       ?= javac
 JAR         ?= jar
 LCM_JAVA_CP ?= /usr/share/java/lcm.jar
 
-LCM_CFLAGS  := $(shell pkg-config --cflags lcm)
-LCM_LIBS    := $(shell pkg-config --libs lcm)
+LCM_CFLAGS  ?= $(shell pkg-config --cflags lcm)
+LCM_LIBS    ?= $(shell pkg-config --libs lcm)
 
 LCM_SRC     := $(sort $(wildcard lcmtypes/*.lcm))
 LCM_GEN_DIR := $(BUILD)/gen/lcmtypes
