@@ -168,6 +168,10 @@ int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_l
 					lp.ch[j].obs.x[0] = live.gamma_est[j];
 					lp.ch[j].obs.x[1] = live.gammadot_est[j];
 					lp.ch[j].obs.x[2] = live.x3_est[j];
+					/* dead before this tick: still without data now,
+					 * or restarted by this tick's sample */
+					lp.ch[j].dead = (raw.ch_flags[j] & (GYR_CAN_CH_NO_DATA |
+									 GYR_CAN_CH_OBS_RESET)) != 0;
 				}
 				next_tick = raw.tick;
 				have_live = false; /* copied, not recomputed: not compared */
