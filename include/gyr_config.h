@@ -36,6 +36,8 @@
 #include "gyr_loop.h"
 
 #define GYR_CONFIG_IFACE_MAX 16u  /* IFNAMSIZ, with the NUL */
+/* = GYR_LCM_BATCH_MAX (gyr_lcm.h asserts it) */
+#define GYR_CONFIG_LCM_BATCH_MAX 32
 #define GYR_CONFIG_URL_MAX   256u
 #define GYR_CONFIG_LINE_MAX  1024u
 #define GYR_CONFIG_REASON_MAX 256u
@@ -57,7 +59,7 @@ enum gyr_config_key {
 	GYR_CK_ID_COMMAND2, GYR_CK_ID_COMMAND_FD, GYR_CK_ID_RATE, GYR_CK_ID_ACCEL,
 	GYR_CK_ID_STATUS,
 	/* [lcm] */
-	GYR_CK_LCM_URL, GYR_CK_LCM_DECIMATE, GYR_CK_LCM_SPLIT, GYR_CK_LCM_SLOTS,
+	GYR_CK_LCM_URL, GYR_CK_LCM_DECIMATE, GYR_CK_LCM_SPLIT, GYR_CK_LCM_SLOTS, GYR_CK_LCM_BATCH,
 	/* [rt] */
 	GYR_CK_RT_PRIORITY, GYR_CK_RT_CPU, GYR_CK_RT_MLOCK,
 	/* [comp] */
@@ -79,6 +81,7 @@ struct gyr_config {
 	unsigned lcm_decimate;        /* GYROD_CYCLE every N cycles, >= 1 */
 	unsigned lcm_split;           /* per-type channels every N cycles, 0 = never */
 	unsigned lcm_slots;           /* ring slots, a power of two */
+	unsigned lcm_batch;           /* GYROD_CYCLE cycles per message, 1..GYR_CONFIG_LCM_BATCH_MAX */
 	int rt_priority;              /* SCHED_FIFO priority, 0 = normal scheduling */
 	int rt_cpu;                   /* CPU to pin to, -1 = none */
 	bool rt_mlock;

@@ -10,6 +10,11 @@
  * allocates and never makes a system call; a full ring drops the message and
  * counts it per channel.
  *
+ * GYROD_CYCLE: the real-time side pushes one gyrod_cycle_t per published
+ * cycle; the drainer gathers `batch` consecutive ones into one
+ * gyrod_cycle_batch_t (published when full, when the oldest has waited
+ * GYR_LCM_BATCH_AGE_NS, and at stop).  Its counters count cycles.
+ *
  * Threads: gyr_lcm_pub_start/stop from a control thread; the gyr_lcm_pub_*
  * push functions from ONE producer thread (the real-time loop) between
  * start and stop; gyr_lcm_pub_stats/fill_health/summary from any thread.
@@ -27,6 +32,7 @@
 
 #include "gyr_ring.h"
 #include "lcmtypes/gyrod_command_t.h"
+#include "lcmtypes/gyrod_cycle_batch_t.h"
 #include "lcmtypes/gyrod_cycle_t.h"
 #include "lcmtypes/gyrod_health_t.h"
 #include "lcmtypes/gyrod_observer_t.h"
@@ -58,7 +64,7 @@ enum gyr_lcm_chan {
 	GYR_LCM_TIMING,      /* gyrod_timing_t */
 	GYR_LCM_HEALTH,      /* gyrod_health_t */
 	GYR_LCM_TRUTH,       /* gyrod_truth_t (gyrosim) */
-	GYR_LCM_CYCLE,       /* gyrod_cycle_t: all of a cycle in one message */
+	GYR_LCM_CYCLE,       /* gyrod_cycle_t pushed, gyrod_cycle_batch_t published */
 	GYR_LCM_NCHAN
 };
 
@@ -68,6 +74,12 @@ enum gyr_lcm_chan {
  * that long, and the drainer wakes 500 times a second instead of once per
  * message (context switches are what cost, on a small CPU or in an emulator). */
 #define GYR_LCM_DRAIN_SLEEP_NS 2000000L
+/* GYROD_CYCLE batches: cycles per batch by default and at most (the most
+ * is ~18 kB, one datagram), and the longest a cycle waits in a partial
+ * batch before it is published anyway. */
+#define GYR_LCM_BATCH_DEFAULT  10u
+#define GYR_LCM_BATCH_MAX      32u
+#define GYR_LCM_BATCH_AGE_NS   50000000L
 
 /* Encoder and encoded-size functions of one message type, with the
  * signatures of the generated ones but taking the message as const void *
@@ -82,6 +94,7 @@ struct gyr_lcm_stats {
 	uint64_t dropped;        /* ring full: dropped by the real-time side */
 	uint64_t rejected;       /* not queued: encode failed / larger than a slot */
 	uint64_t publish_errors; /* lcm_publish failed (the message is lost) */
+	uint64_t batches;        /* GYROD_CYCLE: batches published (else 0) */
 };
 
 /* Treat as opaque. */
@@ -96,18 +109,29 @@ struct gyr_lcm_pub {
 	atomic_uint_least64_t rejected[GYR_LCM_NCHAN];       /* producer */
 	atomic_uint_least64_t published[GYR_LCM_NCHAN];      /* drainer */
 	atomic_uint_least64_t publish_errors[GYR_LCM_NCHAN]; /* drainer */
+	atomic_uint_least64_t batches;                       /* drainer */
+	/* GYROD_CYCLE batch being gathered (drainer only) */
+	unsigned batch;             /* cycles per batch */
+	unsigned batch_n;           /* cycles gathered */
+	int64_t batch_t0_ns;        /* CLOCK_MONOTONIC when the first was gathered */
+	gyrod_cycle_t *batch_cycles; /* [batch] */
+	unsigned char *batch_buf;   /* encoded batch */
+	int batch_buf_len;
 };
 
 /* Create the lcm_t for url (NULL: GYR_LCM_URL_DEFAULT), allocate and
  * pre-fault the ring storage for `slots` slots (0: GYR_LCM_SLOTS_DEFAULT;
- * else a power of two >= 2) of GYR_LCM_SLOT_BYTES, check every message type
+ * else a power of two >= 2) of GYR_LCM_SLOT_BYTES and the GYROD_CYCLE batch
+ * of `batch` cycles (0: GYR_LCM_BATCH_DEFAULT; 1..GYR_LCM_BATCH_MAX; 1
+ * publishes every cycle as it comes), check every message type
  * fits a slot, and start the drainer thread (SCHED_OTHER, explicitly, even
  * if the caller runs SCHED_FIFO; all signals blocked; it inherits the
  * caller's CPU affinity, so start it before pinning the real-time thread).
  * Nothing is allocated after this.  0, or -EINVAL (bad argument), -ENOMEM,
  * -EMSGSIZE (a type is larger than a slot), -EIO (lcm_create failed), or
  * -errno of pthread_create; on error nothing is left allocated. */
-int gyr_lcm_pub_start(struct gyr_lcm_pub *pub, const char *url, unsigned slots);
+int gyr_lcm_pub_start(struct gyr_lcm_pub *pub, const char *url, unsigned slots,
+		      unsigned batch);
 
 /* Stop: the drainer publishes what is still in the ring, exits and is
  * joined; the lcm_t is destroyed and the storage freed.  The producer must

@@ -14,7 +14,8 @@ struct gyr_lcmcsv_type {
 	const char *name;                          /* e.g. "observer_t" */
 	int64_t (*fingerprint)(void);              /* lcm-gen's __*_get_hash */
 	void (*header)(FILE *f);                   /* the CSV header line */
-	int (*row)(FILE *f, const void *data, int len); /* one row; -1 if it does not decode */
+	int (*row)(FILE *f, const void *data, int len); /* rows printed (a batch
+							    prints one per element); -1 if it does not decode */
 };
 
 /* Terminated by an entry with name == NULL. */

@@ -1,6 +1,6 @@
 /*
  * gyr_replay.h - run the observers and controls offline on a recorded LCM
- * log's raw inputs (GYROD_CYCLE, or GYROD_RAW in a log without it), with the
+ * log's raw inputs (GYROD_CYCLE batches, or GYROD_RAW in a log without), with the
  * same or other parameters, and write what they compute to a new log
  * (GYROD_RAW, GYROD_OBSERVER, GYROD_COMMAND, GYROD_RATE every tick); compare
  * tick by tick with the live estimates the log holds.

@@ -85,7 +85,9 @@ def main(out):
     print("  stale ticks %s (of %d)" % (summary["stale_ticks"], cycles))
     for ch, v in lcm.items():
         frac = v.get("fraction_of_cycles")
-        extra = (" (%.5f of cycles, %d missing)" % (frac, v["missing_ticks"]) if frac is not None
+        extra = (" (%.5f of cycles, %d missing; >= 0.999 %s)" %
+                 (frac, v["missing_ticks"], "met" if frac >= 0.999 else "NOT MET")
+                 if frac is not None
                  else (" (%.4f of published)" % v["fraction_of_published"]
                        if v.get("fraction_of_published") is not None else ""))
         print("  lcm %-15s %6d logged%s, %s dropped in the ring" %

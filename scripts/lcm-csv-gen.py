@@ -6,7 +6,10 @@ the types.  Used by `gyroctl log2csv` (build time only; output under build/).
 usage: lcm-csv-gen.py OUT.c TYPE.lcm...
 Understands the subset the project uses: one struct per file, scalar and
 fixed-size 1-D array fields of primitive types or of the package's other
-structs (flattened as struct.field columns), const declarations."""
+structs (flattened as struct.field columns), const declarations.  A struct
+with a variable-length array of another struct (`T x[n]`, a batch such as
+cycle_batch_t) prints one row per element, with the element type's columns;
+its other fields are not printed."""
 import re
 import sys
 
@@ -27,10 +30,12 @@ def parse(path):
         decl = decl.strip()
         if not decl or decl.startswith("const"):
             continue
-        fm = re.fullmatch(r"(\w+)\s+(\w+)\s*(?:\[\s*(\d+)\s*\])?", decl)
+        fm = re.fullmatch(r"(\w+)\s+(\w+)\s*(?:\[\s*(\w+)\s*\])?", decl)
         if not fm:
             sys.exit("%s: unsupported declaration '%s'" % (path, decl))
-        fields.append((fm.group(1), fm.group(2), int(fm.group(3)) if fm.group(3) else 0))
+        dim = fm.group(3)
+        fields.append((fm.group(1), fm.group(2),
+                       0 if dim is None else int(dim) if dim.isdigit() else dim))
     return pkg, name, fields
 
 
@@ -39,6 +44,8 @@ def columns(types, name, expr, prefix, path):
     `name`, nested structs of the same package flattened as prefix.field."""
     cols = []
     for t, f, n in types[name]:
+        if isinstance(n, str):
+            sys.exit("%s: variable-length field '%s' inside a row" % (path, f))
         for i in (range(n) if n else [None]):
             e = "%s.%s" % (expr, f) + ("[%d]" % i if i is not None else "")
             c = prefix + f + ("%d" % i if i is not None else "")
@@ -51,6 +58,32 @@ def columns(types, name, expr, prefix, path):
     return cols
 
 
+def print_cols(w, cols):
+    for i, (_, e, t) in enumerate(cols):
+        cast = {"int64_t": "(long long)", "byte": "(unsigned)", "int8_t": "(int)",
+                "int16_t": "(int)", "int32_t": "(int)", "boolean": "(int)"}.get(t, "")
+        w('\tfprintf(f, "%s%s", %s%s);\n' % ("" if i == 0 else ",", PRIM[t], cast, e))
+
+
+def emit_batch(w, types, pkg, name, var):
+    """Header and rows of a batch: one row per element of its array."""
+    c = "%s_%s" % (pkg, name)
+    if len(var) != 1 or var[0][0] not in types:
+        sys.exit("%s: a batch needs exactly one variable-length array of a struct" % name)
+    t, f, n = var[0]
+    cols = columns(types, t, "m.%s[i]" % f, "", name)
+    w("\nstatic void header_%s(FILE *f)\n{\n\tfputs(\"%s\\n\", f);\n}\n"
+      % (c, ",".join(col for col, _, _ in cols)))
+    w("\nstatic int row_%s(FILE *f, const void *data, int len)\n{\n" % c)
+    w("\t%s m;\n\tif (%s_decode(data, 0, len, &m) < 0)\n\t\treturn -1;\n" % (c, c))
+    w("\tfor (int i = 0; i < m.%s; i++) {\n" % n)
+    body = []
+    print_cols(body.append, cols)
+    w("".join("\t" + line for line in body))
+    w("\t\tfputc('\\n', f);\n\t}\n")
+    w("\tint rows = m.%s;\n\t%s_decode_cleanup(&m);\n\treturn rows;\n}\n" % (n, c))
+
+
 def emit(out, parsed):
     w = out.write
     types = {name: fields for _, name, fields in parsed}
@@ -60,6 +93,10 @@ def emit(out, parsed):
         w('#include "lcmtypes/%s_%s.h"\n' % (pkg, name))
     for pkg, name, fields in parsed:
         c = "%s_%s" % (pkg, name)
+        var = [(t, f, n) for t, f, n in fields if isinstance(n, str)]
+        if var:
+            emit_batch(w, types, pkg, name, var)
+            continue
         cols = columns(types, name, "m", "", name)
         w("\nstatic void header_%s(FILE *f)\n{\n\tfputs(\"%s\\n\", f);\n}\n"
           % (c, ",".join(col for col, _, _ in cols)))
@@ -69,7 +106,7 @@ def emit(out, parsed):
             cast = {"int64_t": "(long long)", "byte": "(unsigned)", "int8_t": "(int)",
                     "int16_t": "(int)", "int32_t": "(int)", "boolean": "(int)"}.get(t, "")
             w('\tfprintf(f, "%s%s", %s%s);\n' % ("" if i == 0 else ",", PRIM[t], cast, e))
-        w('\tfputc(\'\\n\', f);\n\t%s_decode_cleanup(&m);\n\treturn 0;\n}\n' % c)
+        w('\tfputc(\'\\n\', f);\n\t%s_decode_cleanup(&m);\n\treturn 1;\n}\n' % c)
     w("\nconst struct gyr_lcmcsv_type gyr_lcmcsv_types[] = {\n")
     for pkg, name, _ in parsed:
         c = "%s_%s" % (pkg, name)

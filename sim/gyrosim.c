@@ -1377,7 +1377,7 @@ static void setup(struct sim *s, int argc, char **argv)
 			die("cannot allocate %" PRIu64 " truth rows", s->cap_rows);
 	}
 	if (s->opt.lcm_url) {
-		rc = gyr_lcm_pub_start(&s->pub, s->opt.lcm_url, 8192);
+		rc = gyr_lcm_pub_start(&s->pub, s->opt.lcm_url, 8192, 0);
 		if (rc != 0)
 			die("LCM %s: %s", s->opt.lcm_url, strerror(-rc));
 		s->lcm_on = true;

@@ -358,8 +358,9 @@ static int cmd_log2csv(int argc, char **argv)
 				type = t;
 				type->header(out);
 			}
-			if (t == type && t && t->row(out, ev->data, ev->datalen) == 0)
-				rows++;
+			int r = (t && t == type) ? t->row(out, ev->data, ev->datalen) : -1;
+			if (r >= 0)
+				rows += (unsigned long)r;
 			else
 				bad++;
 		}

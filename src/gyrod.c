@@ -46,6 +46,9 @@
 #include "gyr_socketcan.h"
 #include "gyr_telemetry.h"
 
+_Static_assert(GYR_CONFIG_LCM_BATCH_MAX == GYR_LCM_BATCH_MAX,
+	       "[lcm] batch range must be what the publisher can carry");
+
 #define GYROD_VERSION "0.2.0"
 #define RX_BATCH 16
 #define HOUSEKEEPING_NS 100000000LL /* watchdog kick and link check period */
@@ -200,6 +203,7 @@ static void usage(FILE *f)
 		"  --lcm-url URL       LCM provider (" GYR_LCM_URL_DEFAULT ");\n"
 		"                      ttl=1 reaches a ground station on the network\n"
 		"  --lcm-decimate N    publish GYROD_CYCLE (the whole cycle) every N cycles (1)\n"
+		"  --lcm-batch N       GYROD_CYCLE: N cycles per message, 1..32 (10)\n"
 		"  --lcm-split N       publish GYROD_RAW/OBSERVER/COMMAND/RATE/TIMING every\n"
 		"                      N cycles, for viewing (10; 0: never)\n"
 		"  --lcm-slots N       LCM ring slots, a power of two (8192)\n"
@@ -281,6 +285,7 @@ static const struct key_opt key_opts[] = {
 	{ 'D', "--lcm-decimate", "lcm", "decimate", NULL },
 	{ 'X', "--lcm-split", "lcm", "split", NULL },
 	{ 'S', "--lcm-slots", "lcm", "slots", NULL },
+	{ 'B', "--lcm-batch", "lcm", "batch", NULL },
 	{ 'N', "--no-lcm", "lcm", "url", "none" },
 };
 
@@ -311,6 +316,7 @@ static int parse_args(int argc, char **argv, struct options *o)
 		{ "lcm-url", required_argument, 0, 'U' },
 		{ "lcm-decimate", required_argument, 0, 'D' },
 		{ "lcm-slots", required_argument, 0, 'S' },
+		{ "lcm-batch", required_argument, 0, 'B' },
 		{ "lcm-split", required_argument, 0, 'X' },
 		{ "no-lcm", no_argument, 0, 'N' },
 		{ "replay", required_argument, 0, 'R' },
@@ -475,8 +481,10 @@ static void print_check(FILE *f, const char *path, const struct gyr_config *c,
 		c->iface, l->fd ? "true" : "false", l->ids.sync, l->ids.sensor[0], l->ids.sensor[1],
 		l->ids.sensor[2], l->ids.sensor_fd, l->ids.command[0], l->ids.command[1],
 		l->ids.command[2], l->ids.command_fd, l->ids.rate, l->ids.accel, l->ids.status);
-	fprintf(f, "\"lcm\":{\"url\":\"%s\",\"decimate\":%u,\"split\":%u,\"slots\":%u},",
-		c->lcm_url[0] ? c->lcm_url : "none", c->lcm_decimate, c->lcm_split, c->lcm_slots);
+	fprintf(f, "\"lcm\":{\"url\":\"%s\",\"decimate\":%u,\"split\":%u,\"slots\":%u,"
+		   "\"batch\":%u},",
+		c->lcm_url[0] ? c->lcm_url : "none", c->lcm_decimate, c->lcm_split, c->lcm_slots,
+		c->lcm_batch);
 	fprintf(f, "\"rt\":{\"priority\":%d,\"cpu\":%d,\"mlock\":%s},\"channels\":[",
 		c->rt_priority, c->rt_cpu, c->rt_mlock ? "true" : "false");
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
@@ -556,7 +564,8 @@ static const char *needs_restart(const struct gyr_config *a, const struct gyr_co
 	if (memcmp(&a->loop.ids, &b->loop.ids, sizeof a->loop.ids))
 		return "[can] identifiers";
 	if (strcmp(a->lcm_url, b->lcm_url) || a->lcm_decimate != b->lcm_decimate ||
-	    a->lcm_split != b->lcm_split || a->lcm_slots != b->lcm_slots)
+	    a->lcm_split != b->lcm_split || a->lcm_slots != b->lcm_slots ||
+	    a->lcm_batch != b->lcm_batch)
 		return "[lcm]";
 	if (a->rt_priority != b->rt_priority || a->rt_cpu != b->rt_cpu ||
 	    a->rt_mlock != b->rt_mlock)
@@ -968,8 +977,11 @@ static void write_summary(FILE *f)
 		(unsigned long long)G.tx.netdown, (unsigned long long)G.tx.other,
 		(unsigned long long)n->tx_saturated_signals);
 	if (G.lcm_on) {
-		fprintf(f, "\"lcm\":{\"decimate\":%u,\"split\":%u", G.cfg.lcm_decimate,
-			G.cfg.lcm_split);
+		struct gyr_lcm_stats cs;
+		gyr_lcm_pub_stats(&G.pub, GYR_LCM_CYCLE, &cs);
+		fprintf(f, "\"lcm\":{\"decimate\":%u,\"split\":%u,\"batch\":%u,\"cycle_batches\":%llu",
+			G.cfg.lcm_decimate, G.cfg.lcm_split, G.cfg.lcm_batch,
+			(unsigned long long)cs.batches);
 		for (unsigned c = 0; gyr_lcm_channel_name(c); c++) {
 			struct gyr_lcm_stats st;
 			gyr_lcm_pub_stats(&G.pub, c, &st);
@@ -1063,7 +1075,7 @@ int main(int argc, char **argv)
 	/* The publisher's and the helper's threads start before the real-time
 	 * options, so that they keep normal priority and no CPU pinning. */
 	if (G.cfg.lcm_url[0]) {
-		rc = gyr_lcm_pub_start(&G.pub, G.cfg.lcm_url, G.cfg.lcm_slots);
+		rc = gyr_lcm_pub_start(&G.pub, G.cfg.lcm_url, G.cfg.lcm_slots, G.cfg.lcm_batch);
 		if (rc != 0) {
 			fprintf(stderr, "gyrod: LCM %s: %s\n", G.cfg.lcm_url, strerror(-rc));
 			return 1;

@@ -77,6 +77,7 @@ static const struct keydef keys[GYR_CK_COUNT] = {
 	[GYR_CK_LCM_DECIMATE] = { "decimate", S_LCM, T_UINT, 1, 1e6, false, "" },
 	[GYR_CK_LCM_SPLIT] = { "split", S_LCM, T_UINT, 0, 1e6, false, "" },
 	[GYR_CK_LCM_SLOTS] = { "slots", S_LCM, T_POW2, 2, 1048576, false, "" },
+	[GYR_CK_LCM_BATCH] = { "batch", S_LCM, T_UINT, 1, GYR_CONFIG_LCM_BATCH_MAX, false, "" },
 	[GYR_CK_RT_PRIORITY] = { "priority", S_RT, T_INT, 0, 99, false, "" },
 	[GYR_CK_RT_CPU] = { "cpu", S_RT, T_INT, -1, 1023, false, "" },
 	[GYR_CK_RT_MLOCK] = { "mlock", S_RT, T_BOOL, 0, 0, false, "" },
@@ -125,6 +126,7 @@ void gyr_config_default(struct gyr_config *c)
 	c->lcm_decimate = 1;
 	c->lcm_split = 10;
 	c->lcm_slots = 8192;
+	c->lcm_batch = 10;
 	c->rt_priority = 0;
 	c->rt_cpu = -1;
 	c->rt_mlock = false;
@@ -218,7 +220,7 @@ static double *real_field(struct gyr_config *c, enum gyr_config_key k, unsigned 
 	case GYR_CK_ID_COMMAND0: case GYR_CK_ID_COMMAND1: case GYR_CK_ID_COMMAND2:
 	case GYR_CK_ID_COMMAND_FD: case GYR_CK_ID_RATE: case GYR_CK_ID_ACCEL:
 	case GYR_CK_ID_STATUS: case GYR_CK_LCM_URL: case GYR_CK_LCM_DECIMATE:
-	case GYR_CK_LCM_SPLIT: case GYR_CK_LCM_SLOTS: case GYR_CK_RT_PRIORITY:
+	case GYR_CK_LCM_SPLIT: case GYR_CK_LCM_SLOTS: case GYR_CK_LCM_BATCH: case GYR_CK_RT_PRIORITY:
 	case GYR_CK_RT_CPU: case GYR_CK_RT_MLOCK: case GYR_CK_COUNT:
 		break;
 	}
@@ -246,7 +248,7 @@ static uint32_t *id_field(struct gyr_can_ids *ids, enum gyr_config_key k)
 	case GYR_CK_CHI: case GYR_CK_OBSERVER_FORM: case GYR_CK_T: case GYR_CK_CONTROL_FORM:
 	case GYR_CK_W0: case GYR_CK_H_NOM: case GYR_CK_K_D: case GYR_CK_INTERFACE:
 	case GYR_CK_FD: case GYR_CK_LCM_URL: case GYR_CK_LCM_DECIMATE: case GYR_CK_LCM_SPLIT:
-	case GYR_CK_LCM_SLOTS: case GYR_CK_RT_PRIORITY: case GYR_CK_RT_CPU:
+	case GYR_CK_LCM_SLOTS: case GYR_CK_LCM_BATCH: case GYR_CK_RT_PRIORITY: case GYR_CK_RT_CPU:
 	case GYR_CK_RT_MLOCK: case GYR_CK_COMP_MODE: case GYR_CK_COMP_FRICTION:
 	case GYR_CK_COMP_TRACK_TAU_S: case GYR_CK_COUNT:
 		break;
@@ -309,6 +311,8 @@ static int store(struct gyr_config *c, enum gyr_config_key k, unsigned ch, const
 			c->lcm_split = (unsigned)iv;
 		else if (k == GYR_CK_LCM_SLOTS)
 			c->lcm_slots = (unsigned)iv;
+		else if (k == GYR_CK_LCM_BATCH)
+			c->lcm_batch = (unsigned)iv;
 		else if (k == GYR_CK_RT_PRIORITY)
 			c->rt_priority = (int)iv;
 		else

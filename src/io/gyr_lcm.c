@@ -76,6 +76,12 @@ static void count_one(atomic_uint_least64_t *c)
 	atomic_store_explicit(c, v + 1u, memory_order_relaxed);
 }
 
+static void count_add(atomic_uint_least64_t *c, unsigned n)
+{
+	uint_least64_t v = atomic_load_explicit(c, memory_order_relaxed);
+	atomic_store_explicit(c, v + n, memory_order_relaxed);
+}
+
 static uint64_t counter(const atomic_uint_least64_t *c)
 {
 	return (uint64_t)atomic_load_explicit(c, memory_order_relaxed);
@@ -156,6 +162,13 @@ int gyr_lcm_pub_cycle(struct gyr_lcm_pub *pub, const gyrod_cycle_t *msg)
 
 /* ---- drainer thread ---- */
 
+static int64_t mono_ns(void)
+{
+	struct timespec ts;
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
+
 static void publish_one(struct gyr_lcm_pub *pub, unsigned chan, const void *buf, size_t len)
 {
 	if (chan >= GYR_LCM_NCHAN)
@@ -164,6 +177,45 @@ static void publish_one(struct gyr_lcm_pub *pub, unsigned chan, const void *buf,
 		count_one(&pub->published[chan]);
 	else
 		count_one(&pub->publish_errors[chan]);
+}
+
+/* Publish the gathered cycles as one gyrod_cycle_batch_t. */
+static void flush_batch(struct gyr_lcm_pub *pub)
+{
+	gyrod_cycle_batch_t b;
+	unsigned n = pub->batch_n;
+
+	if (n == 0)
+		return;
+	b.utime = gyr_lcm_utime_now();
+	b.n = (int32_t)n;
+	b.cycle = pub->batch_cycles;
+	pub->batch_n = 0;
+	int len = gyrod_cycle_batch_t_encode(pub->batch_buf, 0, pub->batch_buf_len, &b);
+	if (len >= 0 && lcm_publish(pub->lcm, GYR_LCM_CH_CYCLE, pub->batch_buf, (unsigned)len) == 0) {
+		count_add(&pub->published[GYR_LCM_CYCLE], n);
+		count_one(&pub->batches);
+	} else {
+		count_add(&pub->publish_errors[GYR_LCM_CYCLE], n);
+	}
+}
+
+/* One popped message: GYROD_CYCLE is gathered, the rest published. */
+static void dispatch(struct gyr_lcm_pub *pub, unsigned chan, const void *buf, size_t len)
+{
+	if (chan != GYR_LCM_CYCLE) {
+		publish_one(pub, chan, buf, len);
+		return;
+	}
+	/* cycle_t has no variable-length member: decoding allocates nothing */
+	if (gyrod_cycle_t_decode(buf, 0, (int)len, &pub->batch_cycles[pub->batch_n]) < 0) {
+		count_one(&pub->publish_errors[GYR_LCM_CYCLE]);
+		return;
+	}
+	if (pub->batch_n++ == 0)
+		pub->batch_t0_ns = mono_ns();
+	if (pub->batch_n == pub->batch)
+		flush_batch(pub);
 }
 
 static void *drain_main(void *arg)
@@ -182,9 +234,12 @@ static void *drain_main(void *arg)
 
 		/* cap = slot size, so pop never returns -EMSGSIZE */
 		while (gyr_ring_pop(&pub->ring, &chan, buf, sizeof(buf), &len) == 1) {
-			publish_one(pub, chan, buf, len);
+			dispatch(pub, chan, buf, len);
 			n++;
 		}
+		if (pub->batch_n &&
+		    (stopping || mono_ns() - pub->batch_t0_ns >= GYR_LCM_BATCH_AGE_NS))
+			flush_batch(pub);
 		if (n == 0) {
 			if (stopping)
 				break;
@@ -209,6 +264,7 @@ static int check_types(void)
 		gyrod_timing_t timing;
 		gyrod_health_t health;
 		gyrod_truth_t truth;
+		gyrod_cycle_t cycle;
 	} zero;
 	unsigned char buf[GYR_LCM_SLOT_BYTES];
 
@@ -257,7 +313,43 @@ static int start_thread(struct gyr_lcm_pub *pub)
 	return 0;
 }
 
-int gyr_lcm_pub_start(struct gyr_lcm_pub *pub, const char *url, unsigned slots)
+/* Storage of the GYROD_CYCLE batch: the cycles and the encoding of a full
+ * batch of zeroed ones (every field is fixed-size, so that is the size of
+ * any batch). */
+static int alloc_batch(struct gyr_lcm_pub *pub, unsigned batch)
+{
+	gyrod_cycle_batch_t b;
+
+	pub->batch_cycles = calloc(batch, sizeof(*pub->batch_cycles));
+	if (!pub->batch_cycles)
+		return -ENOMEM;
+	memset(&b, 0, sizeof(b));
+	b.n = (int32_t)batch;
+	b.cycle = pub->batch_cycles;
+	pub->batch_buf_len = gyrod_cycle_batch_t_encoded_size(&b);
+	pub->batch_buf = calloc(1, (size_t)pub->batch_buf_len);
+	if (!pub->batch_buf)
+		return -ENOMEM;
+	if (gyrod_cycle_batch_t_encode(pub->batch_buf, 0, pub->batch_buf_len, &b) !=
+	    pub->batch_buf_len)
+		return -EMSGSIZE;
+	pub->batch = batch;
+	return 0;
+}
+
+static void free_storage(struct gyr_lcm_pub *pub)
+{
+	free(pub->storage);
+	pub->storage = NULL;
+	pub->ring.storage = NULL;
+	free(pub->batch_cycles);
+	pub->batch_cycles = NULL;
+	free(pub->batch_buf);
+	pub->batch_buf = NULL;
+}
+
+int gyr_lcm_pub_start(struct gyr_lcm_pub *pub, const char *url, unsigned slots,
+		      unsigned batch)
 {
 	int rc;
 
@@ -270,9 +362,13 @@ int gyr_lcm_pub_start(struct gyr_lcm_pub *pub, const char *url, unsigned slots)
 		atomic_init(&pub->published[c], 0u);
 		atomic_init(&pub->publish_errors[c], 0u);
 	}
+	atomic_init(&pub->batches, 0u);
 	if (slots == 0u)
 		slots = GYR_LCM_SLOTS_DEFAULT;
-	if (slots < 2u || (slots & (slots - 1u)) != 0u || slots > (1u << 24))
+	if (batch == 0u)
+		batch = GYR_LCM_BATCH_DEFAULT;
+	if (slots < 2u || (slots & (slots - 1u)) != 0u || slots > (1u << 24) ||
+	    batch > GYR_LCM_BATCH_MAX)
 		return -EINVAL;
 	rc = check_types();
 	if (rc)
@@ -284,6 +380,8 @@ int gyr_lcm_pub_start(struct gyr_lcm_pub *pub, const char *url, unsigned slots)
 		return -ENOMEM;
 	memset(pub->storage, 0, bytes); /* fault every page in now */
 	rc = gyr_ring_init(&pub->ring, pub->storage, slots, GYR_LCM_SLOT_BYTES);
+	if (!rc)
+		rc = alloc_batch(pub, batch);
 	if (rc)
 		goto fail;
 	pub->slots = slots;
@@ -306,9 +404,7 @@ int gyr_lcm_pub_start(struct gyr_lcm_pub *pub, const char *url, unsigned slots)
 	return 0;
 
 fail:
-	free(pub->storage);
-	pub->storage = NULL;
-	pub->ring.storage = NULL;
+	free_storage(pub);
 	return rc;
 }
 
@@ -321,9 +417,7 @@ int gyr_lcm_pub_stop(struct gyr_lcm_pub *pub)
 	pub->started = false;
 	lcm_destroy(pub->lcm);
 	pub->lcm = NULL;
-	free(pub->storage);
-	pub->storage = NULL;
-	pub->ring.storage = NULL;
+	free_storage(pub);
 	return 0;
 }
 
@@ -346,6 +440,8 @@ void gyr_lcm_pub_stats(const struct gyr_lcm_pub *pub, unsigned chan, struct gyr_
 	out->dropped = gyr_ring_drops(&pub->ring, chan);
 	out->rejected = counter(&pub->rejected[chan]) + gyr_ring_oversize(&pub->ring, chan);
 	out->publish_errors = counter(&pub->publish_errors[chan]);
+	if (chan == GYR_LCM_CYCLE)
+		out->batches = counter(&pub->batches);
 }
 
 static int64_t as_i64(uint64_t v)
@@ -380,6 +476,8 @@ void gyr_lcm_pub_summary(const struct gyr_lcm_pub *pub, FILE *f)
 			chans[c].name, st.pushed, st.published, st.dropped, st.rejected,
 			st.publish_errors);
 	}
-	fprintf(f, "lcm: ring %u slots x %u B, high water %zu\n", pub->slots,
-		GYR_LCM_SLOT_BYTES, gyr_ring_high_water(&pub->ring));
+	fprintf(f, "lcm: ring %u slots x %u B, high water %zu; %s in %" PRIu64
+		   " batches of up to %u cycles\n",
+		pub->slots, GYR_LCM_SLOT_BYTES, gyr_ring_high_water(&pub->ring), GYR_LCM_CH_CYCLE,
+		counter(&pub->batches), pub->batch);
 }

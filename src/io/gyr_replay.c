@@ -98,24 +98,95 @@ static void compare(struct gyr_replay_report *rep, const gyrod_observer_t *live)
 	rep->compared++;
 }
 
+/* State of one replay run. */
+struct replay {
+	struct gyr_loop lp;
+	struct gyr_loop_output out;
+	struct gyr_telemetry tm;
+	struct gyr_replay_report *rep;
+	lcm_eventlog_t *outlog;
+	int64_t next_tick;
+	int64_t period_ns;
+};
+
+/* One logged tick: its raw inputs, and the live estimates when the log
+ * holds them with it (GYROD_CYCLE; NULL for GYROD_RAW).  0, or -1 when
+ * writing the output log failed. */
+static int replay_logged(struct replay *r, const gyrod_raw_t *raw, const gyrod_observer_t *live,
+			 int64_t timestamp)
+{
+	struct gyr_replay_report *rep = r->rep;
+
+	if (r->next_tick < 0)
+		r->next_tick = raw->tick;
+	/* Ticks missing from the log.  With GYROD_CYCLE the live estimates at
+	 * this tick are known: start again from them (a resync, counted).
+	 * With GYROD_RAW alone, step the missing ticks without samples, as the
+	 * model would. */
+	if (r->next_tick < raw->tick && live) {
+		rep->gap_ticks += (uint64_t)(raw->tick - r->next_tick);
+		rep->resyncs++;
+		for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+			r->lp.ch[j].obs.x[0] = live->gamma_est[j];
+			r->lp.ch[j].obs.x[1] = live->gammadot_est[j];
+			r->lp.ch[j].obs.x[2] = live->x3_est[j];
+			/* dead before this tick: still without data now, or
+			 * restarted by this tick's sample */
+			r->lp.ch[j].dead =
+				(raw->ch_flags[j] & (GYR_CAN_CH_NO_DATA | GYR_CAN_CH_OBS_RESET)) != 0;
+		}
+		r->next_tick = raw->tick;
+		live = NULL; /* copied, not recomputed: not compared */
+	}
+	while (r->next_tick < raw->tick) {
+		replay_tick(&r->lp, NULL, r->next_tick,
+			    (uint64_t)raw->utime * 1000u -
+				    (uint64_t)((raw->tick - r->next_tick) * r->period_ns),
+			    &r->out);
+		rep->gap_ticks++;
+		r->next_tick++;
+	}
+	/* The tick's own time (CLOCK_REALTIME, us): the live loop's freshness
+	 * and hold-time rules saw wall-clock ages, which an overrun makes
+	 * longer than a tick count says. */
+	replay_tick(&r->lp, raw, raw->tick, (uint64_t)raw->utime * 1000u, &r->out);
+	r->next_tick = raw->tick + 1;
+	rep->raw_events++;
+	gyr_telemetry_fill_cycle(&r->tm, &r->out, raw->utime);
+	window[(uint64_t)raw->tick % WINDOW].tick = raw->tick;
+	window[(uint64_t)raw->tick % WINDOW].obs = r->tm.obs;
+	if (live)
+		compare(rep, live);
+	if (r->outlog &&
+	    (write_event(r->outlog, GYR_LCM_CH_RAW, timestamp, &r->tm.raw, enc_raw,
+			 gyrod_raw_t_encoded_size(&r->tm.raw)) ||
+	     write_event(r->outlog, GYR_LCM_CH_OBSERVER, timestamp, &r->tm.obs, enc_obs,
+			 gyrod_observer_t_encoded_size(&r->tm.obs)) ||
+	     write_event(r->outlog, GYR_LCM_CH_COMMAND, timestamp, &r->tm.cmd, enc_cmd,
+			 gyrod_command_t_encoded_size(&r->tm.cmd)) ||
+	     write_event(r->outlog, GYR_LCM_CH_RATE, timestamp, &r->tm.rate, enc_rate,
+			 gyrod_rate_t_encoded_size(&r->tm.rate))))
+		return -1;
+	return 0;
+}
+
 int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_loop_config *cfg,
 		   struct gyr_replay_report *rep, char *why, size_t why_len)
 {
-	static struct gyr_loop lp;
-	static struct gyr_loop_output out;
-	static struct gyr_telemetry tm;
-	lcm_eventlog_t *in, *outlog = NULL;
+	static struct replay r;
+	lcm_eventlog_t *in;
 	lcm_eventlog_event_t *ev;
-	int64_t next_tick = -1, period_ns = (int64_t)llround(1e9 / cfg->rate_hz);
-	gyrod_observer_t live;
-	bool have_live = false;
 	int source = 0; /* 1: GYROD_CYCLE, 2: GYROD_RAW + GYROD_OBSERVER */
 	int rc = 0;
 
 	memset(rep, 0, sizeof *rep);
+	memset(&r, 0, sizeof r);
+	r.rep = rep;
+	r.next_tick = -1;
+	r.period_ns = (int64_t)llround(1e9 / cfg->rate_hz);
 	for (unsigned i = 0; i < WINDOW; i++)
 		window[i].tick = -1;
-	if (gyr_loop_init(&lp, cfg, why, why_len) != GYR_OK)
+	if (gyr_loop_init(&r.lp, cfg, why, why_len) != GYR_OK)
 		return -1;
 	in = lcm_eventlog_create(in_path, "r");
 	if (!in) {
@@ -123,103 +194,59 @@ int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_l
 		return -1;
 	}
 	if (out_path) {
-		outlog = lcm_eventlog_create(out_path, "w");
-		if (!outlog) {
+		r.outlog = lcm_eventlog_create(out_path, "w");
+		if (!r.outlog) {
 			snprintf(why, why_len, "cannot write %s", out_path);
 			lcm_eventlog_destroy(in);
 			return -1;
 		}
 	}
-	while ((ev = lcm_eventlog_read_next_event(in)) != NULL) {
+	/* GYROD_CYCLE holds every cycle; GYROD_RAW/OBSERVER may be a decimated
+	 * copy (published before the batch that holds the same tick).  Use
+	 * GYROD_CYCLE if the log has it anywhere, else GYROD_RAW. */
+	while (source == 0 && (ev = lcm_eventlog_read_next_event(in)) != NULL) {
+		if (!strcmp(ev->channel, GYR_LCM_CH_CYCLE))
+			source = 1;
+		lcm_eventlog_free_event(ev);
+	}
+	if (source == 0)
+		source = 2;
+	lcm_eventlog_destroy(in);
+	in = lcm_eventlog_create(in_path, "r"); /* from the start again */
+	if (!in) {
+		snprintf(why, why_len, "cannot read the log %s", in_path);
+		if (r.outlog)
+			lcm_eventlog_destroy(r.outlog);
+		return -1;
+	}
+	while (rc == 0 && (ev = lcm_eventlog_read_next_event(in)) != NULL) {
 		bool is_cycle = !strcmp(ev->channel, GYR_LCM_CH_CYCLE);
 		bool is_raw = !strcmp(ev->channel, GYR_LCM_CH_RAW);
 
-		/* GYROD_CYCLE holds every cycle; GYROD_RAW/OBSERVER may be a
-		 * decimated copy.  Use whichever comes first (gyrod publishes the
-		 * cycle first) and only that. */
-		if (source == 0 && (is_cycle || is_raw))
-			source = is_cycle ? 1 : 2;
-		if ((is_cycle && source == 1) || (is_raw && source == 2)) {
+		if (is_cycle && source == 1) {
+			gyrod_cycle_batch_t b;
+			if (gyrod_cycle_batch_t_decode(ev->data, 0, ev->datalen, &b) >= 0) {
+				for (int i = 0; rc == 0 && i < b.n; i++)
+					rc = replay_logged(&r, &b.cycle[i].raw, &b.cycle[i].observer,
+							   b.cycle[i].utime);
+				gyrod_cycle_batch_t_decode_cleanup(&b);
+			}
+		} else if (is_raw && source == 2) {
 			gyrod_raw_t raw;
-
-			if (is_cycle) {
-				gyrod_cycle_t cyc;
-				if (gyrod_cycle_t_decode(ev->data, 0, ev->datalen, &cyc) < 0) {
-					lcm_eventlog_free_event(ev);
-					continue;
-				}
-				raw = cyc.raw;
-				live = cyc.observer;
-				have_live = true;
-			} else if (gyrod_raw_t_decode(ev->data, 0, ev->datalen, &raw) < 0) {
-				lcm_eventlog_free_event(ev);
-				continue;
-			}
-			if (next_tick < 0)
-				next_tick = raw.tick;
-			/* Ticks missing from the log.  With GYROD_CYCLE the live
-			 * estimates at this tick are known: start again from them
-			 * (a resync, counted).  With GYROD_RAW alone, step the
-			 * missing ticks without samples, as the model would. */
-			if (next_tick < raw.tick && have_live) {
-				rep->gap_ticks += (uint64_t)(raw.tick - next_tick);
-				rep->resyncs++;
-				for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
-					lp.ch[j].obs.x[0] = live.gamma_est[j];
-					lp.ch[j].obs.x[1] = live.gammadot_est[j];
-					lp.ch[j].obs.x[2] = live.x3_est[j];
-					/* dead before this tick: still without data now,
-					 * or restarted by this tick's sample */
-					lp.ch[j].dead = (raw.ch_flags[j] & (GYR_CAN_CH_NO_DATA |
-									 GYR_CAN_CH_OBS_RESET)) != 0;
-				}
-				next_tick = raw.tick;
-				have_live = false; /* copied, not recomputed: not compared */
-			}
-			while (next_tick < raw.tick) {
-				replay_tick(&lp, NULL, next_tick,
-					    (uint64_t)raw.utime * 1000u -
-						    (uint64_t)((raw.tick - next_tick) * period_ns),
-					    &out);
-				rep->gap_ticks++;
-				next_tick++;
-			}
-			/* The tick's own time (CLOCK_REALTIME, us): the live loop's
-			 * freshness and hold-time rules saw wall-clock ages, which an
-			 * overrun makes longer than a tick count says. */
-			replay_tick(&lp, &raw, raw.tick, (uint64_t)raw.utime * 1000u, &out);
-			next_tick = raw.tick + 1;
-			rep->raw_events++;
-			gyr_telemetry_fill_cycle(&tm, &out, raw.utime);
-			window[(uint64_t)raw.tick % WINDOW].tick = raw.tick;
-			window[(uint64_t)raw.tick % WINDOW].obs = tm.obs;
-			if (have_live) {
-				compare(rep, &live);
-				have_live = false;
-			}
-			if (outlog &&
-			    (write_event(outlog, GYR_LCM_CH_RAW, ev->timestamp, &tm.raw, enc_raw,
-					 gyrod_raw_t_encoded_size(&tm.raw)) ||
-			     write_event(outlog, GYR_LCM_CH_OBSERVER, ev->timestamp, &tm.obs, enc_obs,
-					 gyrod_observer_t_encoded_size(&tm.obs)) ||
-			     write_event(outlog, GYR_LCM_CH_COMMAND, ev->timestamp, &tm.cmd, enc_cmd,
-					 gyrod_command_t_encoded_size(&tm.cmd)) ||
-			     write_event(outlog, GYR_LCM_CH_RATE, ev->timestamp, &tm.rate, enc_rate,
-					 gyrod_rate_t_encoded_size(&tm.rate)))) {
-				snprintf(why, why_len, "write to %s failed", out_path);
-				rc = -1;
-				lcm_eventlog_free_event(ev);
-				break;
-			}
+			if (gyrod_raw_t_decode(ev->data, 0, ev->datalen, &raw) >= 0)
+				rc = replay_logged(&r, &raw, NULL, ev->timestamp);
 		} else if (source == 2 && !strcmp(ev->channel, GYR_LCM_CH_OBSERVER)) {
+			gyrod_observer_t live;
 			if (gyrod_observer_t_decode(ev->data, 0, ev->datalen, &live) >= 0)
 				compare(rep, &live);
 		}
 		lcm_eventlog_free_event(ev);
 	}
+	if (rc)
+		snprintf(why, why_len, "write to %s failed", out_path);
 	lcm_eventlog_destroy(in);
-	if (outlog)
-		lcm_eventlog_destroy(outlog);
+	if (r.outlog)
+		lcm_eventlog_destroy(r.outlog);
 	return rc;
 }
 

@@ -95,6 +95,7 @@ static const char full[] =
 	"decimate = 2\n"
 	"split = 0\n"
 	"slots = 1024\n"
+	"batch = 4\n"
 	"[rt]\n"
 	"priority = 80\n"
 	"cpu = 2\n"
@@ -154,6 +155,7 @@ static void test_full_file(void **state)
 	assert_int_equal(c.lcm_decimate, 2);
 	assert_int_equal(c.lcm_split, 0);
 	assert_int_equal(c.lcm_slots, 1024);
+	assert_int_equal(c.lcm_batch, 4);
 	assert_int_equal(c.rt_priority, 80);
 	assert_int_equal(c.rt_cpu, 2);
 	assert_true(c.rt_mlock);
@@ -238,6 +240,7 @@ static void test_example_file(void **state)
 	assert_int_equal(c.lcm_decimate, def.lcm_decimate);
 	assert_int_equal(c.lcm_split, def.lcm_split);
 	assert_int_equal(c.lcm_slots, def.lcm_slots);
+	assert_int_equal(c.lcm_batch, def.lcm_batch);
 	assert_int_equal(c.rt_priority, def.rt_priority);
 	assert_int_equal(c.rt_cpu, def.rt_cpu);
 	assert_int_equal(c.rt_mlock, def.rt_mlock);
@@ -342,6 +345,8 @@ static void test_value_errors(void **state)
 	/* out of range */
 	expect_error("[loop]\nrate_hz = 0\n", 2, "rate_hz: 0 is out of range [1, 100000] Hz");
 	expect_error("[loop]\nrate_hz = 200000\n", 2, "out of range");
+	expect_error("[lcm]\nbatch = 0\n", 2, "batch: 0 is out of range [1, 32]");
+	expect_error("[lcm]\nbatch = 33\n", 2, "out of range");
 	expect_error("[loop]\ni_limit_A = 0\n", 2, "i_limit_A: 0 is out of range (0, 8.388607] A");
 	expect_error("[loop]\ni_limit_A = 9\n", 2, "out of range");
 	expect_error("[loop]\ngamma_max_rad = -0.1\n", 2, "out of range");

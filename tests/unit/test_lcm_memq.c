@@ -3,7 +3,8 @@
  * provider: messages pushed on the "real-time" side (this thread) go through
  * the ring and the drainer thread to lcm_publish, are received by generated
  * subscribers on the same lcm_t, decoded, and compared with what was sent
- * (byte-identical re-encoding).  Also: drop and reject accounting, bad
+ * (byte-identical re-encoding).  Also: GYROD_CYCLE batching (full batches,
+ * the age flush of a partial one, batch 1), drop and reject accounting, bad
  * arguments, stop flushing the ring.
  */
 #include <errno.h>
@@ -218,7 +219,7 @@ static void test_roundtrip(void **state)
 	(void)state;
 
 	memset(&r, 0, sizeof(r));
-	assert_int_equal(gyr_lcm_pub_start(&pub, "memq://", 1024), 0);
+	assert_int_equal(gyr_lcm_pub_start(&pub, "memq://", 1024, 0), 0);
 	lcm_t *lcm = gyr_lcm_pub_lcm(&pub);
 	assert_non_null(lcm);
 	/* memq drops messages of channels nobody subscribed to: subscribe first,
@@ -303,7 +304,7 @@ static void test_burst_drops_counted(void **state)
 	(void)state;
 
 	memset(&r, 0, sizeof(r));
-	assert_int_equal(gyr_lcm_pub_start(&pub, "memq://", 8), 0);
+	assert_int_equal(gyr_lcm_pub_start(&pub, "memq://", 8, 0), 0);
 	lcm_t *lcm = gyr_lcm_pub_lcm(&pub);
 	gyrod_raw_t_subscription_t *s = gyrod_raw_t_subscribe(lcm, GYR_LCM_CH_RAW, on_raw, &r);
 	assert_non_null(s);
@@ -355,6 +356,123 @@ static void test_burst_drops_counted(void **state)
 	assert_int_equal(gyr_lcm_pub_stop(&pub), 0);
 }
 
+/* ---- GYROD_CYCLE: cycles pushed one by one, published in batches ---- */
+
+struct batches {
+	int messages;      /* batches received */
+	int cycles;        /* cycles in them */
+	int max_n, min_n;  /* batch sizes seen */
+	int out_of_order;  /* a cycle whose tick is not the previous + 1 */
+	int bad;           /* a cycle that differs from what was pushed */
+	int64_t last_tick;
+	int want;
+};
+
+static void make_cycle(int64_t k, gyrod_cycle_t *c)
+{
+	memset(c, 0, sizeof(*c));
+	c->utime = 1700000000000000 + k * 1000;
+	c->tick = k;
+	make_raw(k, &c->raw);
+	make_observer(k, &c->observer);
+	c->timing.lateness_ns = k * 7;
+}
+
+static void on_batch(const lcm_recv_buf_t *rb, const char *ch, const gyrod_cycle_batch_t *b,
+		     void *u)
+{
+	struct batches *r = u;
+	(void)rb;
+	(void)ch;
+	r->messages++;
+	if (b->n > r->max_n)
+		r->max_n = b->n;
+	if (r->min_n == 0 || b->n < r->min_n)
+		r->min_n = b->n;
+	for (int i = 0; i < b->n; i++) {
+		gyrod_cycle_t want;
+		unsigned char e1[GYR_LCM_SLOT_BYTES], e2[GYR_LCM_SLOT_BYTES];
+		const gyrod_cycle_t *c = &b->cycle[i];
+		make_cycle(c->tick, &want);
+		int n1 = gyrod_cycle_t_encode(e1, 0, (int)sizeof e1, c);
+		int n2 = gyrod_cycle_t_encode(e2, 0, (int)sizeof e2, &want);
+		if (n1 < 0 || n1 != n2 || memcmp(e1, e2, (size_t)n1) != 0)
+			r->bad++;
+		if (c->tick != r->last_tick + 1)
+			r->out_of_order++;
+		r->last_tick = c->tick;
+		r->cycles++;
+	}
+}
+
+static int all_cycles(const struct batches *r)
+{
+	return r->cycles >= r->want;
+}
+
+/* Push `count` cycles with batches of `batch`; receive them WITHOUT stopping
+ * the publisher (so a partial batch must go out by its age). */
+static void run_batches(unsigned batch, int count, struct batches *r, struct gyr_lcm_stats *st)
+{
+	static struct gyr_lcm_pub pub;
+
+	memset(r, 0, sizeof(*r));
+	r->last_tick = -1;
+	r->want = count;
+	assert_int_equal(gyr_lcm_pub_start(&pub, "memq://", 1024, batch), 0);
+	lcm_t *lcm = gyr_lcm_pub_lcm(&pub);
+	gyrod_cycle_batch_t_subscription_t *sub =
+		gyrod_cycle_batch_t_subscribe(lcm, GYR_LCM_CH_CYCLE, on_batch, r);
+	assert_non_null(sub);
+	gyrod_cycle_batch_t_subscription_set_queue_capacity(sub, 10000);
+	for (int64_t k = 0; k < count; k++) {
+		gyrod_cycle_t c;
+		make_cycle(k, &c);
+		assert_int_equal(gyr_lcm_pub_cycle(&pub, &c), 0);
+	}
+	/* no stop before every cycle arrived: the last partial batch must be
+	 * published by its age */
+	double t_end = now_s() + 5.0;
+	while (!all_cycles(r) && now_s() < t_end)
+		lcm_handle_timeout(lcm, 20);
+	gyr_lcm_pub_stats(&pub, GYR_LCM_CYCLE, st);
+	gyrod_cycle_batch_t_unsubscribe(lcm, sub);
+	assert_int_equal(gyr_lcm_pub_stop(&pub), 0);
+}
+
+static void test_cycle_batches(void **state)
+{
+	struct batches r;
+	struct gyr_lcm_stats st;
+	(void)state;
+
+	/* 50 = 7 x 7 + 1: the last cycle waits alone until its age flushes it */
+	run_batches(7, 50, &r, &st);
+	assert_int_equal(r.cycles, 50);
+	assert_int_equal(r.bad, 0);
+	assert_int_equal(r.out_of_order, 0);
+	assert_true(r.max_n <= 7);
+	assert_true(r.messages >= 8); /* ceil(50 / 7); more only if the age split one */
+	assert_int_equal(st.pushed, 50);
+	assert_int_equal(st.published, 50);
+	assert_int_equal(st.batches, (uint64_t)r.messages);
+	assert_int_equal(st.dropped + st.rejected + st.publish_errors, 0);
+
+	/* batch 1: one message per cycle */
+	run_batches(1, 30, &r, &st);
+	assert_int_equal(r.cycles, 30);
+	assert_int_equal(r.messages, 30);
+	assert_int_equal(r.max_n, 1);
+	assert_int_equal(r.bad + r.out_of_order, 0);
+	assert_int_equal(st.batches, 30);
+
+	/* the largest batch fits (GYR_LCM_BATCH_MAX cycles in one message) */
+	run_batches(GYR_LCM_BATCH_MAX, 3 * (int)GYR_LCM_BATCH_MAX, &r, &st);
+	assert_int_equal(r.cycles, 3 * (int)GYR_LCM_BATCH_MAX);
+	assert_int_equal(r.bad + r.out_of_order, 0);
+	assert_int_equal(st.published, 3 * GYR_LCM_BATCH_MAX);
+}
+
 /* ---- stop publishes what is still queued ---- */
 
 static void test_stop_flushes(void **state)
@@ -362,7 +480,7 @@ static void test_stop_flushes(void **state)
 	static struct gyr_lcm_pub pub;
 	(void)state;
 
-	assert_int_equal(gyr_lcm_pub_start(&pub, "memq://", 4096), 0);
+	assert_int_equal(gyr_lcm_pub_start(&pub, "memq://", 4096, 0), 0);
 	/* nobody subscribed: memq discards after lcm_publish returns 0, which is
 	 * what is counted */
 	for (int64_t k = 0; k < 3000; k++) {
@@ -372,8 +490,17 @@ static void test_stop_flushes(void **state)
 		c.stator_current[0] = 0.5;
 		assert_int_equal(gyr_lcm_pub_command(&pub, &c), 0);
 	}
+	/* and a partial GYROD_CYCLE batch (13 = 10 + 3, default batch 10) */
+	for (int64_t k = 0; k < 13; k++) {
+		gyrod_cycle_t c;
+		make_cycle(k, &c);
+		assert_int_equal(gyr_lcm_pub_cycle(&pub, &c), 0);
+	}
 	assert_int_equal(gyr_lcm_pub_stop(&pub), 0);
 	struct gyr_lcm_stats st;
+	gyr_lcm_pub_stats(&pub, GYR_LCM_CYCLE, &st);
+	assert_int_equal(st.published, 13);
+	assert_true(st.batches >= 2);
 	gyr_lcm_pub_stats(&pub, GYR_LCM_COMMAND, &st);
 	assert_int_equal(st.pushed, 3000);
 	assert_int_equal(st.published, 3000);
@@ -414,15 +541,16 @@ static void test_rejects_and_bad_args(void **state)
 	(void)state;
 
 	memset(&rate, 0, sizeof(rate));
-	assert_int_equal(gyr_lcm_pub_start(NULL, "memq://", 8), -EINVAL);
-	assert_int_equal(gyr_lcm_pub_start(&pub, "memq://", 3), -EINVAL);
-	assert_int_equal(gyr_lcm_pub_start(&pub, "memq://", 1), -EINVAL);
-	assert_int_equal(gyr_lcm_pub_start(&pub, "nosuchprovider://", 8), -EIO);
+	assert_int_equal(gyr_lcm_pub_start(NULL, "memq://", 8, 0), -EINVAL);
+	assert_int_equal(gyr_lcm_pub_start(&pub, "memq://", 3, 0), -EINVAL);
+	assert_int_equal(gyr_lcm_pub_start(&pub, "memq://", 1, 0), -EINVAL);
+	assert_int_equal(gyr_lcm_pub_start(&pub, "nosuchprovider://", 8, 0), -EIO);
+	assert_int_equal(gyr_lcm_pub_start(&pub, "memq://", 8, GYR_LCM_BATCH_MAX + 1), -EINVAL);
 	assert_null(pub.storage);
 	assert_int_equal(gyr_lcm_pub_rate(&pub, &rate), -EINVAL);  /* not started */
 	assert_int_equal(gyr_lcm_pub_stop(&pub), -EINVAL);
 
-	assert_int_equal(gyr_lcm_pub_start(&pub, "memq://", 0), 0);
+	assert_int_equal(gyr_lcm_pub_start(&pub, "memq://", 0, 0), 0);
 	assert_int_equal(pub.slots, GYR_LCM_SLOTS_DEFAULT);
 	assert_int_equal(gyr_lcm_pub_rate(&pub, NULL), -EINVAL);
 	assert_int_equal(gyr_lcm_pub_push(&pub, GYR_LCM_RATE, &rate, enc_fail, NULL), -EMSGSIZE);
@@ -451,6 +579,7 @@ int main(void)
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_roundtrip),
 		cmocka_unit_test(test_burst_drops_counted),
+		cmocka_unit_test(test_cycle_batches),
 		cmocka_unit_test(test_stop_flushes),
 		cmocka_unit_test(test_rejects_and_bad_args),
 	};

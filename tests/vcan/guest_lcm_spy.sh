@@ -33,7 +33,7 @@ for line in open(sys.argv[1]):
     if line.startswith("row: "):
         f = line[5:].rstrip("\n").split("\t")
         rows[f[0]] = f
-want = {"GYROD_CYCLE": "cycle_t", "GYROD_RAW": "raw_t", "GYROD_OBSERVER": "observer_t",
+want = {"GYROD_CYCLE": "cycle_batch_t", "GYROD_RAW": "raw_t", "GYROD_OBSERVER": "observer_t",
         "GYROD_COMMAND": "command_t", "GYROD_RATE": "rate_t", "GYROD_TIMING": "timing_t",
         "GYROD_HEALTH": "health_t", "GYROSIM_TRUTH": "truth_t"}
 bad = []
