@@ -23,6 +23,7 @@
 #include <signal.h>
 #include <stdarg.h>
 #include <stdbool.h>
+#include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -94,10 +95,10 @@ static const char *const scenario_names[SC_COUNT] = {
 
 struct options {
 	const char *iface;
-	enum sim_mode mode;
+	unsigned mode;             /* enum sim_mode */
 	double rate_hz;
 	double duration_s;
-	enum scenario scenario;
+	unsigned scenario;         /* enum scenario */
 	unsigned substeps;
 	bool fd;
 	bool noise;
@@ -258,32 +259,94 @@ static double us_from_ns(int64_t ns)
 /* ------------------------------------------------------------------ */
 /* command line                                                        */
 
+/* The options, one row each: the parser and --help both come from this
+ * table.  Each row names the member of struct options it sets. */
+enum opt_kind {
+	OK_FLAG,     /* no argument: sets a bool */
+	OK_UNSET,    /* no argument: sets a string to NULL (--no-lcm) */
+	OK_STRING,   /* a string (a file name, a URL) */
+	OK_IFACE,    /* a string of 1..15 characters */
+	OK_DOUBLE,   /* a number in [lo, hi] */
+	OK_UNSIGNED, /* an unsigned integer in [min, max] */
+	OK_U64,      /* a uint64_t in [min, max] */
+	OK_CHOICE,   /* one of names[]: its index (an enum) */
+	OK_HELP,
+	OK_VERSION
+};
+
+struct opt_def {
+	const char *name, *arg, *help; /* arg NULL: no argument */
+	enum opt_kind kind;
+	size_t off;                    /* offsetof(struct options, member) */
+	double lo, hi;                 /* OK_DOUBLE */
+	uint64_t min, max;             /* OK_UNSIGNED, OK_U64 */
+	const char *const *names;      /* OK_CHOICE */
+	unsigned n_names;
+};
+
+static const char *const mode_names[] = { "lockstep", "realtime" };
+
+#define OFF(m) offsetof(struct options, m)
+static const struct opt_def opt_defs[] = {
+	{ "iface", "NAME", "CAN interface (vcan0)", .kind = OK_IFACE, .off = OFF(iface) },
+	{ "mode", "MODE", "lockstep | realtime (lockstep)", .kind = OK_CHOICE, .off = OFF(mode),
+	  .names = mode_names, .n_names = 2 },
+	{ "rate", "HZ", "tick rate (1000)", .kind = OK_DOUBLE, .off = OFF(rate_hz),
+	  .lo = 1.0, .hi = 1e5 },
+	{ "duration", "S", "simulated time (10)", .kind = OK_DOUBLE, .off = OFF(duration_s),
+	  .lo = 1e-6, .hi = 1e7 },
+	{ "scenario", "NAME",
+	  "paper | rest | manoeuvre | vibration | combined | scale\n"
+	  "| steps | sine1 | sine2 | sine5 | sine10 | sine20 (paper)",
+	  .kind = OK_CHOICE, .off = OFF(scenario), .names = scenario_names, .n_names = SC_COUNT },
+	{ "substeps", "N", "RK4 substeps per tick (10)", .kind = OK_UNSIGNED, .off = OFF(substeps),
+	  .min = 1, .max = GYR_PLANT_MAX_SUBSTEPS },
+	{ "fd", NULL, "sensor data in one SENSOR_FD frame; expect COMMAND_FD",
+	  .kind = OK_FLAG, .off = OFF(fd) },
+	{ "noise", NULL, "measurement noise and quantisation (seeded)",
+	  .kind = OK_FLAG, .off = OFF(noise) },
+	{ "seed", "N", "noise seed (1)", .kind = OK_U64, .off = OFF(seed), .max = UINT64_MAX },
+	{ "truth", "FILE", "CSV of the true state, one row per tick",
+	  .kind = OK_STRING, .off = OFF(truth_path) },
+	{ "summary", "FILE", "JSON summary at exit", .kind = OK_STRING, .off = OFF(summary_path) },
+	{ "sync-timeout-ms", "N", "lockstep: wait for a tick's commands (100)",
+	  .kind = OK_UNSIGNED, .off = OFF(sync_timeout_ms), .min = 1, .max = 60000 },
+	{ "start-timeout-s", "N", "lockstep: wait for gyrod at start-up (10)",
+	  .kind = OK_UNSIGNED, .off = OFF(start_timeout_s), .max = 86400 },
+	{ "lcm-url", "URL",
+	  "publish the truth on GYROSIM_TRUTH (off by default;\ne.g. " GYR_LCM_URL_DEFAULT ")",
+	  .kind = OK_STRING, .off = OFF(lcm_url) },
+	{ "no-lcm", NULL, "do not publish (the default)", .kind = OK_UNSET, .off = OFF(lcm_url) },
+	{ "lcm-decimate", "N", "publish the truth every N ticks (1)",
+	  .kind = OK_UNSIGNED, .off = OFF(lcm_decimate), .min = 1, .max = 1000000 },
+	{ "help", NULL, "this text", .kind = OK_HELP },
+	{ "version", NULL, "version", .kind = OK_VERSION },
+};
+#undef OFF
+#define N_OPTS (sizeof opt_defs / sizeof opt_defs[0])
+
 static void usage(FILE *f)
 {
 	fputs("usage: gyrosim [OPTIONS]\n"
 	      "Plant simulator for gyrod: three gyromotors + three rate gyros on SocketCAN.\n"
-	      "\n"
-	      "  --iface NAME            CAN interface (vcan0)\n"
-	      "  --mode MODE             lockstep | realtime (lockstep)\n"
-	      "  --rate HZ               tick rate (1000)\n"
-	      "  --duration S            simulated time (10)\n"
-	      "  --scenario NAME         paper | rest | manoeuvre | vibration | combined | scale\n"
-	      "                          | steps | sine1 | sine2 | sine5 | sine10 | sine20 (paper)\n"
-	      "  --substeps N            RK4 substeps per tick (10)\n"
-	      "  --fd                    sensor data in one SENSOR_FD frame; expect COMMAND_FD\n"
-	      "  --noise                 measurement noise and quantisation (seeded)\n"
-	      "  --seed N                noise seed (1)\n"
-	      "  --truth FILE            CSV of the true state, one row per tick\n"
-	      "  --summary FILE          JSON summary at exit\n"
-	      "  --sync-timeout-ms N     lockstep: wait for a tick's commands (100)\n"
-	      "  --start-timeout-s N     lockstep: wait for gyrod at start-up (10)\n"
-	      "  --lcm-url URL           publish the truth on GYROSIM_TRUTH (off by default;\n"
-	      "                          e.g. " GYR_LCM_URL_DEFAULT ")\n"
-	      "  --no-lcm                do not publish (the default)\n"
-	      "  --lcm-decimate N        publish the truth every N ticks (1)\n"
-	      "  -h, --help              this text\n"
-	      "  -V, --version           version\n"
-	      "\n"
+	      "\n",
+	      f);
+	for (size_t i = 0; i < N_OPTS; i++) {
+		const struct opt_def *d = &opt_defs[i];
+		char left[40];
+
+		snprintf(left, sizeof left, "%s--%s%s%s",
+			 d->kind == OK_HELP ? "-h, " : d->kind == OK_VERSION ? "-V, " : "", d->name,
+			 d->arg ? " " : "", d->arg ? d->arg : "");
+		fprintf(f, "  %-23s ", left);
+		for (const char *c = d->help; *c; c++) {
+			fputc(*c, f);
+			if (*c == '\n')
+				fprintf(f, "%26s", "");
+		}
+		fputc('\n', f);
+	}
+	fputs("\n"
 	      "lockstep: per tick SENSOR frames + SYNC, then wait for COMMAND frames;\n"
 	      "realtime: own fixed-rate loop, newest COMMAND per channel, no SYNC.\n"
 	      "Exit status: 0 ok (also after SIGINT/SIGTERM), 1 failure, 2 usage error.\n",
@@ -318,139 +381,95 @@ static uint64_t opt_u64(const char *name, const char *s, uint64_t lo, uint64_t h
 	return (uint64_t)v;
 }
 
-enum {
-	OPT_IFACE = 256,
-	OPT_MODE,
-	OPT_RATE,
-	OPT_DURATION,
-	OPT_SCENARIO,
-	OPT_SUBSTEPS,
-	OPT_FD,
-	OPT_NOISE,
-	OPT_SEED,
-	OPT_TRUTH,
-	OPT_SUMMARY,
-	OPT_SYNC_TIMEOUT,
-	OPT_START_TIMEOUT,
-	OPT_LCM_URL,
-	OPT_NO_LCM,
-	OPT_LCM_DECIMATE
-};
+static unsigned opt_choice(const struct opt_def *d, const char *s)
+{
+	char list[256] = "";
+
+	for (unsigned i = 0; i < d->n_names; i++)
+		if (strcmp(s, d->names[i]) == 0)
+			return i;
+	for (unsigned i = 0; i < d->n_names; i++) {
+		size_t n = strlen(list);
+
+		snprintf(list + n, sizeof list - n, "%s%s", i ? ", " : "", d->names[i]);
+	}
+	usage_error("--%s: one of %s; got '%s'", d->name, list, s);
+	return 0;
+}
+
+/* One option: its argument into the member the table names. */
+static void set_option(const struct opt_def *d, const char *arg, struct options *o)
+{
+	char *p = (char *)o + d->off;
+
+	switch (d->kind) {
+	case OK_FLAG:
+		*(bool *)(void *)p = true;
+		break;
+	case OK_UNSET:
+		*(const char **)(void *)p = NULL;
+		break;
+	case OK_IFACE:
+		if (arg[0] == '\0' || strlen(arg) >= 16)
+			usage_error("--%s: need an interface name of 1..15 characters", d->name);
+		*(const char **)(void *)p = arg;
+		break;
+	case OK_STRING:
+		*(const char **)(void *)p = arg;
+		break;
+	case OK_DOUBLE:
+		*(double *)(void *)p = opt_double(d->name, arg, d->lo, d->hi);
+		break;
+	case OK_UNSIGNED:
+		*(unsigned *)(void *)p = (unsigned)opt_u64(d->name, arg, d->min, d->max);
+		break;
+	case OK_U64:
+		*(uint64_t *)(void *)p = opt_u64(d->name, arg, d->min, d->max);
+		break;
+	case OK_CHOICE:
+		*(unsigned *)(void *)p = opt_choice(d, arg);
+		break;
+	case OK_HELP:
+		usage(stdout);
+		exit(EXIT_OK);
+	case OK_VERSION:
+		printf("gyrosim %s\n", GYROSIM_VERSION);
+		exit(EXIT_OK);
+	}
+}
 
 static void parse_options(int argc, char **argv, struct options *o)
 {
-	static const struct option longopts[] = {
-		{ "iface", required_argument, NULL, OPT_IFACE },
-		{ "mode", required_argument, NULL, OPT_MODE },
-		{ "rate", required_argument, NULL, OPT_RATE },
-		{ "duration", required_argument, NULL, OPT_DURATION },
-		{ "scenario", required_argument, NULL, OPT_SCENARIO },
-		{ "substeps", required_argument, NULL, OPT_SUBSTEPS },
-		{ "fd", no_argument, NULL, OPT_FD },
-		{ "noise", no_argument, NULL, OPT_NOISE },
-		{ "seed", required_argument, NULL, OPT_SEED },
-		{ "truth", required_argument, NULL, OPT_TRUTH },
-		{ "summary", required_argument, NULL, OPT_SUMMARY },
-		{ "sync-timeout-ms", required_argument, NULL, OPT_SYNC_TIMEOUT },
-		{ "start-timeout-s", required_argument, NULL, OPT_START_TIMEOUT },
-		{ "lcm-url", required_argument, NULL, OPT_LCM_URL },
-		{ "no-lcm", no_argument, NULL, OPT_NO_LCM },
-		{ "lcm-decimate", required_argument, NULL, OPT_LCM_DECIMATE },
-		{ "help", no_argument, NULL, 'h' },
-		{ "version", no_argument, NULL, 'V' },
-		{ NULL, 0, NULL, 0 }
+	static const struct options defaults = {
+		.iface = "vcan0",
+		.mode = MODE_LOCKSTEP,
+		.rate_hz = 1000.0,
+		.duration_s = 10.0,
+		.scenario = SC_PAPER,
+		.substeps = 10,
+		.seed = 1,
+		.sync_timeout_ms = 100,
+		.start_timeout_s = 10,
+		.lcm_decimate = 1,
 	};
+	static struct option longopts[N_OPTS + 1];
 	int c;
 
-	o->iface = "vcan0";
-	o->mode = MODE_LOCKSTEP;
-	o->rate_hz = 1000.0;
-	o->duration_s = 10.0;
-	o->scenario = SC_PAPER;
-	o->substeps = 10;
-	o->fd = false;
-	o->noise = false;
-	o->seed = 1;
-	o->truth_path = NULL;
-	o->summary_path = NULL;
-	o->sync_timeout_ms = 100;
-	o->start_timeout_s = 10;
-	o->lcm_decimate = 1;
-
+	for (size_t i = 0; i < N_OPTS; i++) {
+		longopts[i].name = opt_defs[i].name;
+		longopts[i].has_arg = opt_defs[i].arg ? required_argument : no_argument;
+		longopts[i].flag = NULL;
+		longopts[i].val = 256 + (int)i;
+	}
+	*o = defaults;
 	while ((c = getopt_long(argc, argv, "hV", longopts, NULL)) != -1) {
-		switch (c) {
-		case OPT_IFACE:
-			if (optarg[0] == '\0' || strlen(optarg) >= 16)
-				usage_error("--iface: need an interface name of 1..15 characters");
-			o->iface = optarg;
-			break;
-		case OPT_MODE:
-			if (strcmp(optarg, "lockstep") == 0)
-				o->mode = MODE_LOCKSTEP;
-			else if (strcmp(optarg, "realtime") == 0)
-				o->mode = MODE_REALTIME;
-			else
-				usage_error("--mode: lockstep or realtime, got '%s'", optarg);
-			break;
-		case OPT_RATE:
-			o->rate_hz = opt_double("rate", optarg, 1.0, 100000.0);
-			break;
-		case OPT_DURATION:
-			o->duration_s = opt_double("duration", optarg, 1e-6, 1e7);
-			break;
-		case OPT_SCENARIO: {
-			unsigned i;
-
-			for (i = 0; i < SC_COUNT; i++)
-				if (strcmp(optarg, scenario_names[i]) == 0)
-					break;
-			if (i == SC_COUNT)
-				usage_error("--scenario: paper, rest, manoeuvre, vibration, "
-					    "combined, scale, steps or sine1/2/5/10/20, got '%s'",
-					    optarg);
-			o->scenario = (enum scenario)i;
-			break;
-		}
-		case OPT_SUBSTEPS:
-			o->substeps = (unsigned)opt_u64("substeps", optarg, 1, GYR_PLANT_MAX_SUBSTEPS);
-			break;
-		case OPT_FD:
-			o->fd = true;
-			break;
-		case OPT_NOISE:
-			o->noise = true;
-			break;
-		case OPT_SEED:
-			o->seed = opt_u64("seed", optarg, 0, UINT64_MAX);
-			break;
-		case OPT_TRUTH:
-			o->truth_path = optarg;
-			break;
-		case OPT_SUMMARY:
-			o->summary_path = optarg;
-			break;
-		case OPT_SYNC_TIMEOUT:
-			o->sync_timeout_ms = (unsigned)opt_u64("sync-timeout-ms", optarg, 1, 60000);
-			break;
-		case OPT_START_TIMEOUT:
-			o->start_timeout_s = (unsigned)opt_u64("start-timeout-s", optarg, 0, 86400);
-			break;
-		case OPT_LCM_URL:
-			o->lcm_url = optarg;
-			break;
-		case OPT_NO_LCM:
-			o->lcm_url = NULL;
-			break;
-		case OPT_LCM_DECIMATE:
-			o->lcm_decimate = (unsigned)opt_u64("lcm-decimate", optarg, 1, 1000000);
-			break;
-		case 'h':
-			usage(stdout);
-			exit(EXIT_OK);
-		case 'V':
-			printf("gyrosim %s\n", GYROSIM_VERSION);
-			exit(EXIT_OK);
-		default: /* getopt_long has printed the reason */
+		if (c == 'h' || c == 'V') {
+			for (size_t i = 0; i < N_OPTS; i++)
+				if (opt_defs[i].kind == (c == 'h' ? OK_HELP : OK_VERSION))
+					set_option(&opt_defs[i], NULL, o);
+		} else if (c >= 256 && (size_t)(c - 256) < N_OPTS) {
+			set_option(&opt_defs[c - 256], optarg, o);
+		} else { /* getopt_long has printed the reason */
 			fputs("Try 'gyrosim --help'.\n", stderr);
 			exit(EXIT_USAGE);
 		}
