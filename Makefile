@@ -80,7 +80,7 @@ $(BUILD)/gyroctl: $(BUILD)/obj/src/gyroctl.o $(BUILD)/obj/gen/gyr_lcmcsv.o $(COR
 $(BUILD)/gyrod: $(BUILD)/obj/src/gyrod.o $(IO_LIB) $(CORE_LIB)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS)
 
-$(BUILD)/gyrosim: $(BUILD)/obj/sim/gyrosim.o $(IO_LIB) $(CORE_LIB)
+$(BUILD)/gyrosim: $(BUILD)/obj/sim/gyrosim.o $(BUILD)/obj/sim/sim_fault.o $(IO_LIB) $(CORE_LIB)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS)
 
 $(BUILD)/tests/%: $(BUILD)/obj/tests/unit/%.o $(CORE_LIB)

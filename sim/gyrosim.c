@@ -36,6 +36,7 @@
 #include "gyr_plant.h"
 #include "gyr_sched.h"
 #include "gyr_socketcan.h"
+#include "sim_fault.h"
 
 #define GYROSIM_VERSION "0.1.0"
 #define NCH 3u
@@ -109,6 +110,8 @@ struct options {
 	unsigned start_timeout_s;
 	const char *lcm_url;       /* NULL: do not publish the truth */
 	unsigned lcm_decimate;     /* publish every N ticks */
+	const char *fault_spec[SIM_FAULT_MAX]; /* --fault, parsed in setup() */
+	unsigned n_faults;
 };
 
 /* ------------------------------------------------------------------ */
@@ -167,9 +170,12 @@ struct sim {
 	uint64_t n_ticks;
 	uint64_t ticks;                 /* ticks completed (integrated) */
 
-	/* this tick's outgoing frames */
-	struct gyr_can_frame tx[NCH];
+	/* this tick's frames: as measured, and as sent (after the faults) */
+	struct gyr_can_frame enc[NCH];
+	unsigned n_enc;
+	struct gyr_can_frame tx[SIM_FAULT_TX_MAX];
 	unsigned n_tx;
+	struct sim_faults faults;
 	struct tick_truth row;
 
 	/* commands received since the last SYNC (lockstep) / tick (realtime) */
@@ -270,6 +276,7 @@ enum opt_kind {
 	OK_UNSIGNED, /* an unsigned integer in [min, max] */
 	OK_U64,      /* a uint64_t in [min, max] */
 	OK_CHOICE,   /* one of names[]: its index (an enum) */
+	OK_FAULT,    /* repeatable: the spec is kept for setup() */
 	OK_HELP,
 	OK_VERSION
 };
@@ -305,7 +312,7 @@ static const struct opt_def opt_defs[] = {
 	  .kind = OK_FLAG, .off = OFF(fd) },
 	{ "noise", NULL, "measurement noise and quantisation (seeded)",
 	  .kind = OK_FLAG, .off = OFF(noise) },
-	{ "seed", "N", "noise seed (1)", .kind = OK_U64, .off = OFF(seed), .max = UINT64_MAX },
+	{ "seed", "N", "noise and fault seed (1)", .kind = OK_U64, .off = OFF(seed), .max = UINT64_MAX },
 	{ "truth", "FILE", "CSV of the true state, one row per tick",
 	  .kind = OK_STRING, .off = OFF(truth_path) },
 	{ "summary", "FILE", "JSON summary at exit", .kind = OK_STRING, .off = OFF(summary_path) },
@@ -319,6 +326,12 @@ static const struct opt_def opt_defs[] = {
 	{ "no-lcm", NULL, "do not publish (the default)", .kind = OK_UNSET, .off = OFF(lcm_url) },
 	{ "lcm-decimate", "N", "publish the truth every N ticks (1)",
 	  .kind = OK_UNSIGNED, .off = OFF(lcm_decimate), .min = 1, .max = 1000000 },
+	{ "fault", "SPEC",
+	  "inject a fault into the sensor frames (repeatable):\n"
+	  "KIND:CHANNEL:START:DURATION[:PARAM], times in s;\n"
+	  "drop[:K/N|:P%] stall corrupt[:len|value|fd]\n"
+	  "stuck[:value|frame] burst[:N] (docs/gyrosim.md)",
+	  .kind = OK_FAULT },
 	{ "help", NULL, "this text", .kind = OK_HELP },
 	{ "version", NULL, "version", .kind = OK_VERSION },
 };
@@ -428,6 +441,11 @@ static void set_option(const struct opt_def *d, const char *arg, struct options 
 		break;
 	case OK_CHOICE:
 		*(unsigned *)(void *)p = opt_choice(d, arg);
+		break;
+	case OK_FAULT:
+		if (o->n_faults >= SIM_FAULT_MAX)
+			usage_error("--%s: at most %u faults", d->name, SIM_FAULT_MAX);
+		o->fault_spec[o->n_faults++] = arg;
 		break;
 	case OK_HELP:
 		usage(stdout);
@@ -841,28 +859,44 @@ static int prepare_tick(struct sim *s, uint64_t k)
 		sen[j].gamma_rad = meas.gamma[j];
 		sen[j].counter = ctr;
 	}
-	s->n_tx = 0;
+	s->n_enc = 0;
 	if (s->opt.fd) {
-		rc = gyr_can_encode_sensor_fd(&s->ids, sen, &s->tx[0]);
+		rc = gyr_can_encode_sensor_fd(&s->ids, sen, &s->enc[0]);
 		if (rc < 0)
 			return GYR_PLANT_EINVAL;
 		s->n.tx_saturated += (uint64_t)rc;
-		s->n_tx = 1;
+		s->n_enc = 1;
 	} else {
 		for (unsigned j = 0; j < NCH; j++) {
-			rc = gyr_can_encode_sensor(&s->ids, j, &sen[j], &s->tx[j]);
+			rc = gyr_can_encode_sensor(&s->ids, j, &sen[j], &s->enc[j]);
 			if (rc < 0)
 				return GYR_PLANT_EINVAL;
 			s->n.tx_saturated += (uint64_t)rc;
 		}
-		s->n_tx = NCH;
+		s->n_enc = NCH;
 	}
-	/* What gyrod will see: the frames decoded again. */
+	for (unsigned i = 0; i < s->n_enc; i++) {
+		struct gyr_can_msg m;
+
+		if (gyr_can_decode(&s->ids, &s->enc[i], &m) != 0)
+			return GYR_PLANT_EINVAL;
+	}
+	/* The faults (none: the frames as measured; no --fault with --fd). */
+	if (s->faults.n) {
+		s->n_tx = sim_faults_apply(&s->faults, k, s->enc, s->tx);
+	} else {
+		memcpy(s->tx, s->enc, s->n_enc * sizeof s->enc[0]);
+		s->n_tx = s->n_enc;
+	}
+	/* What gyrod will see: the frames sent, decoded again (the newest of a
+	 * channel; NaN when none of its frames decodes). */
+	for (unsigned j = 0; j < NCH; j++)
+		s->row.gamma_wire[j] = s->row.tr_wire[j] = NAN;
 	for (unsigned i = 0; i < s->n_tx; i++) {
 		struct gyr_can_msg m;
 
 		if (gyr_can_decode(&s->ids, &s->tx[i], &m) != 0)
-			return GYR_PLANT_EINVAL;
+			continue;
 		if (m.kind == GYR_CAN_SENSOR_FD) {
 			for (unsigned j = 0; j < NCH; j++) {
 				s->row.gamma_wire[j] = m.u.sensor_fd[j].gamma_rad;
@@ -1298,6 +1332,8 @@ static void write_summary(const struct sim *s, FILE *f)
 		json_u64(f, "catchup_ticks", n->catchup_ticks);
 		json_hist(f, "lateness_us", &s->late_hist);
 	}
+	sim_faults_json(&s->faults, f);
+	fputs(",\n", f);
 	/* last member without a trailing comma */
 	fprintf(f, "  \"n_ticks_planned\": %" PRIu64 "\n}\n", s->n_ticks);
 }
@@ -1350,6 +1386,12 @@ static void setup(struct sim *s, int argc, char **argv)
 
 	parse_options(argc, argv, &s->opt);
 	s->status = "ok";
+	if (s->opt.n_faults && s->opt.fd)
+		usage_error("--fault acts on the classic SENSOR_j frames, not with --fd");
+	for (unsigned i = 0; i < s->opt.n_faults; i++)
+		if (sim_fault_parse(&s->faults, s->opt.fault_spec[i], s->opt.rate_hz, s->opt.seed,
+				    why, sizeof why) != 0)
+			usage_error("--fault %s: %s", s->opt.fault_spec[i], why);
 	s->h = 1.0 / s->opt.rate_hz;
 	ticks = floor(s->opt.duration_s * s->opt.rate_hz + 0.5);
 	if (ticks < 1.0)
@@ -1358,6 +1400,8 @@ static void setup(struct sim *s, int argc, char **argv)
 	if (ticks > 1e12)
 		usage_error("--duration x --rate: too many ticks (%g)", ticks);
 	s->n_ticks = (uint64_t)ticks;
+	if (sim_faults_check(&s->faults, s->n_ticks, why, sizeof why) != 0)
+		usage_error("--fault %s", why);
 	if (s->h / (double)s->opt.substeps > SUBSTEP_MAX_S)
 		fprintf(stderr,
 			"gyrosim: warning: substep %.3g s > %.0e s: the rebalance loop is "
@@ -1411,7 +1455,8 @@ static void setup(struct sim *s, int argc, char **argv)
 	for (unsigned j = 0; j < NCH; j++)
 		filt[j] = s->ids.command[j];
 	filt[NCH] = s->ids.command_fd;
-	rc = gyr_socketcan_open(&s->can, s->opt.iface, filt, NCH + 1, s->opt.fd, why, sizeof why);
+	rc = gyr_socketcan_open(&s->can, s->opt.iface, filt, NCH + 1,
+				s->opt.fd || sim_faults_need_fd(&s->faults), why, sizeof why);
 	if (rc < 0)
 		die("cannot open CAN interface %s: %s", s->opt.iface, why);
 	s->can_open = true;
