@@ -46,7 +46,7 @@ candump -L vcan0 >"$RUN/candump.log" &
 pids+=($!)
 sleep 0.5
 "$BUILD/gyrod" --iface vcan0 --mode timer --rate "$RATE" --rt-prio 80 --mlock \
-	--lcm-url "$URL" --lcm-split 100 --summary "$RUN/gyrod.json" >/dev/null &
+	--lcm-url "$URL" --summary "$RUN/gyrod.json" >/dev/null &
 gyrod_pid=$!
 sleep 0.2
 $(rt 70) "$BUILD/gyrosim" --iface vcan0 --mode realtime --rate "$RATE" --duration "$DUR" \

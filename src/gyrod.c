@@ -205,7 +205,7 @@ static void usage(FILE *f)
 		"  --lcm-decimate N    publish GYROD_CYCLE (the whole cycle) every N cycles (1)\n"
 		"  --lcm-batch N       GYROD_CYCLE: N cycles per message, 1..32 (10)\n"
 		"  --lcm-split N       publish GYROD_RAW/OBSERVER/COMMAND/RATE/TIMING every\n"
-		"                      N cycles, for viewing (10; 0: never)\n"
+		"                      N cycles, for viewing (100; 0: never)\n"
 		"  --lcm-slots N       LCM ring slots, a power of two (8192)\n"
 		"  --no-lcm            do not publish\n"
 		"  --duration S        stop after S seconds (0: run until SIGINT/SIGTERM)\n"

@@ -124,7 +124,7 @@ void gyr_config_default(struct gyr_config *c)
 	snprintf(c->iface, sizeof c->iface, "vcan0");
 	snprintf(c->lcm_url, sizeof c->lcm_url, "udpm://239.255.76.67:7667?ttl=0");
 	c->lcm_decimate = 1;
-	c->lcm_split = 10;
+	c->lcm_split = 100;
 	c->lcm_slots = 8192;
 	c->lcm_batch = 10;
 	c->rt_priority = 0;
