@@ -851,10 +851,20 @@ static void publish_cycle(int64_t now, int64_t t_exec)
 		gyrod_health_t *h = &G.tm.health;
 		gyr_telemetry_fill_health(&G.tm, &G.loop, &G.out, utime);
 		h->tx_frames = (int64_t)G.tx.frames;
-		h->tx_errors = (int64_t)(G.tx.other + G.tx.netdown);
+		h->tx_errors = (int64_t)G.tx.other;
 		h->tx_enobufs = (int64_t)G.tx.enobufs;
+		h->tx_netdown = (int64_t)G.tx.netdown;
 		h->rx_overflow = (int64_t)G.can.rx_dropped;
 		h->rx_error_frames = (int64_t)G.can.rx_error_frames;
+		h->rx_busoff = (int64_t)G.can.rx_busoff;
+		h->rx_netdown = (int64_t)G.rx_netdown;
+		h->link_up = !G.link.down;
+		h->link_down_events = (int64_t)G.link.down_events;
+		h->link_recoveries = (int64_t)G.link.recoveries;
+		h->link_reopens = (int64_t)G.can.reopens;
+		h->link_reopen_failures = (int64_t)G.link.reopen_failures;
+		h->link_down_us = (G.link.down_total_ns +
+				   (G.link.down ? now - G.link.down_since_ns : 0)) / 1000;
 		gyr_lcm_pub_fill_health(p, h);
 		gyr_lcm_pub_health(&G.pub, h);
 	}

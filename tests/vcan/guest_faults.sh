@@ -10,16 +10,23 @@
 #   3. vcan0 is deleted and created again: gyrod reopens its socket on the
 #      new interface and accepts frames sent there.
 # Unknown ids never reach gyrod: the kernel filter passes only its ids.
+# gyrod publishes GYROD_HEALTH (lcm-logger records it): the last health
+# message logged must carry the same rejection and link counters as
+# gyrod's exit summary (none of them changes in the last 0.5 s).
 # The guest is emulated and slow: counts are asserted, timing is not.
 set -euo pipefail
 : "${BUILD:=build}" "${OUT:=out/vcan-test/guest_faults}"
 PY=${GYR_PYTHON:-/usr/bin/python3}
+URL="udpm://239.255.76.67:7667?ttl=0"
 mkdir -p "$OUT"
 IF=vcan0
 ip link set "$IF" up
 
-"$BUILD/gyrod" --iface "$IF" --mode timer --rate 500 --no-lcm \
-	--summary "$OUT/gyrod.json" >/dev/null 2>"$OUT/gyrod.err" &
+lcm-logger -f -c GYROD_HEALTH --lcm-url="$URL" "$OUT/health.lcm" >/dev/null 2>&1 &
+lpid=$!
+sleep 0.3
+"$BUILD/gyrod" --iface "$IF" --mode timer --rate 500 --lcm-url "$URL" --lcm-split 0 \
+	--lcm-decimate 1000 --summary "$OUT/gyrod.json" >/dev/null 2>"$OUT/gyrod.err" &
 gpid=$!
 sleep 1
 
@@ -57,12 +64,18 @@ cansend "$IF" 100#00000000102700A2
 sleep 0.5
 kill -TERM "$gpid"
 wait "$gpid"
+sleep 0.3
+kill "$lpid"
+wait "$lpid" 2>/dev/null || true
 cat "$OUT/gyrod.err"
+"$BUILD/gyroctl" log2csv "$OUT/health.lcm" GYROD_HEALTH --out "$OUT/health.csv"
 
-"$PY" - "$OUT/gyrod.json" "$OUT/gyrod.err" <<'PYEOF'
-import json, re, sys
+"$PY" - "$OUT/gyrod.json" "$OUT/gyrod.err" "$OUT/health.csv" <<'PYEOF'
+import csv, json, re, sys
 s = json.load(open(sys.argv[1]))
 err = open(sys.argv[2]).read()
+hrows = list(csv.DictReader(open(sys.argv[3])))
+h = {k: int(v) for k, v in hrows[-1].items()} if hrows else {}
 rx, link, ch = s["rx"], s["link"], s["channels"]
 down = re.findall(r"is down.*so far: (\d+)", err)
 back = re.findall(r"is back after ([0-9.]+) s \(samples accepted so far: (\d+)\)", err)
@@ -84,6 +97,21 @@ checks = [
     ("samples accepted again after up", after > 100),
     ("socket reopened on the re-created interface", link["reopens"] >= 1 and len(reopen) >= 1),
     ("the 3 frames sent after it accepted", after_reopen == 3),
+    ("GYROD_HEALTH logged", len(hrows) > 10),
+    ("health link counters = summary (down %s, recovered %s, reopens %s, up %s)" % (
+        h.get("link_down_events"), h.get("link_recoveries"), h.get("link_reopens"),
+        h.get("link_up")),
+     h.get("link_down_events") == link["down_events"] and
+     h.get("link_recoveries") == link["recoveries"] and
+     h.get("link_reopens") == link["reopens"] and h.get("link_up") == 1),
+    ("health tx_netdown / rx_netdown = summary (%s / %s)" % (h.get("tx_netdown"),
+                                                             h.get("rx_netdown")),
+     h.get("tx_netdown") == s["tx"]["netdown"] and h.get("rx_netdown") == rx["netdown"]),
+    ("health rejections = summary (bad_len %s, bad_value %s)" % (h.get("rx_bad_len"),
+                                                                 h.get("rx_bad_value")),
+     h.get("rx_bad_len") == rx["bad_len"] and h.get("rx_bad_value") == rx["bad_value"]),
+    ("health link_down_us within 0.1 s of the summary's down_s (%s us)" % h.get("link_down_us"),
+     abs(h.get("link_down_us", -1e9) * 1e-6 - link["down_s"]) < 0.1),
 ]
 for name, ok in checks:
     print(("ok:   " if ok else "FAIL: ") + name)
