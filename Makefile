@@ -2,6 +2,7 @@
 #   make            core library, adapters, gyrod, gyrosim, gyroctl
 #   make test       unit tests, then the vcan integration tests through scripts/vcan-run.sh
 #   make unit       unit tests only (no kernel CAN needed)
+#   make cross-test the ARM build's unit tests under qemu-user (part of make test)
 #   make demo       the closed-loop demo on vcan (10 s at 1 kHz), outputs under out/demo/
 #   SANITIZE=1      build with -fsanitize=address,undefined
 #   CROSS=aarch64-linux-gnu-  build for the flight computer's ARM CPU (Debian's
@@ -59,7 +60,7 @@ else
 UNIT_RUN := $(UNIT_BIN)
 endif
 
-.PHONY: all test unit san-test fuzz-test vcan-test demo soak clean
+.PHONY: all test unit san-test fuzz-test vcan-test cross-test demo soak clean
 all: $(CORE_LIB) $(IO_LIB) $(PROGS) lcm-jar
 
 $(BUILD)/obj/%.o: %.c
@@ -112,7 +113,14 @@ san-test:
 fuzz-test:
 	@FUZZ_BUILD=$(BUILD)/fuzz fuzz/run.sh $${FUZZ_SECONDS:-30}
 
-test: unit san-test fuzz-test vcan-test
+# The ARM build and its unit tests under qemu-user (scripts/cross-sysroot.sh,
+# which scripts/install-deps.sh runs, prepares the toolchain).
+cross-test:
+	@command -v aarch64-linux-gnu-gcc >/dev/null || \
+		{ echo "cross-test: no aarch64-linux-gnu-gcc: run scripts/cross-sysroot.sh" >&2; exit 1; }
+	@$(MAKE) -s CROSS=aarch64-linux-gnu- unit | sed 's/^unit:/unit (aarch64, qemu-user):/'
+
+test: unit san-test fuzz-test cross-test vcan-test
 
 demo: all
 	@scripts/vcan-run.sh -- scripts/demo.sh $(BUILD) $(OUT)/demo

@@ -13,12 +13,21 @@ fi
 export DEBIAN_FRONTEND=noninteractive
 TRIPLE=aarch64-linux-gnu
 ROOT=${GYROD_CROSS_CACHE:-/var/cache/gyrod-cross}
+need=(gcc-$TRIPLE libc6-dev-arm64-cross qemu-user libcmocka-dev:arm64 libglib2.0-dev:arm64)
+missing=()
+for p in "${need[@]}"; do
+	dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing+=("$p")
+done
+if [ "${#missing[@]}" -eq 0 ] && [ -e "$ROOT/sysroot-$TRIPLE/usr/lib/$TRIPLE/liblcm.so" ] &&
+	[ "${1:-}" != "--refresh" ]; then
+	echo "cross-sysroot: ok ($ROOT/sysroot-$TRIPLE, already there; --refresh to redo)"
+	exit 0
+fi
 if ! dpkg --print-foreign-architectures | grep -qx arm64; then
 	dpkg --add-architecture arm64
 fi
 apt-get update -q
-apt-get install -y -q --no-install-recommends gcc-$TRIPLE libc6-dev-arm64-cross qemu-user \
-	libcmocka-dev:arm64 libglib2.0-dev:arm64
+apt-get install -y -q --no-install-recommends "${need[@]}"
 mkdir -p "$ROOT/debs"
 cd "$ROOT/debs"
 rm -f liblcm*.deb

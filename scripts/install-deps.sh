@@ -38,4 +38,9 @@ if ! python3 -c 'import cantools' 2>/dev/null; then
 	python3 -m pip install -q cantools 2>/dev/null ||
 		python3 -m pip install -q --break-system-packages cantools
 fi
+# make test also builds for the flight computer's ARM CPU and runs the unit
+# tests under qemu-user (make cross-test).
+if [ "$(dpkg --print-architecture)" = amd64 ] && [ "${GYROD_NO_CROSS:-0}" != 1 ]; then
+	"$(dirname "$0")/cross-sysroot.sh"
+fi
 echo "install-deps: ok"

@@ -8,7 +8,12 @@ passed=0 failed=0 bad=0
 for t in "$@"; do
 	log=$(mktemp)
 	# shellcheck disable=SC2086
-	if ${GYR_TEST_RUNNER:-} "$t" >"$log" 2>&1; then rc=0; else rc=$?; fi
+	# a bound, so that a test stalled (e.g. under qemu-user) fails, not hangs
+	if timeout -k 5 "${GYR_TEST_TIMEOUT:-300}" ${GYR_TEST_RUNNER:-} "$t" >"$log" 2>&1; then
+		rc=0
+	else
+		rc=$?
+	fi
 	p=$(sed -n 's/^\[  PASSED  \] \([0-9]*\) test(s)\./\1/p' "$log" | tail -n 1)
 	f=$(sed -n 's/^\[  FAILED  \] \([0-9]*\) test(s), listed below:/\1/p' "$log" | tail -n 1)
 	passed=$((passed + ${p:-0}))
