@@ -106,4 +106,26 @@ struct gyr_discrete {
 int gyr_design_discretize(const struct gyr_design_spec *spec, const struct gyr_gains *gains,
 			  double h, struct gyr_discrete *d, char *why, size_t why_len);
 
+/* Delay tolerance of the sampled loop.  When the command reaches the motor
+ * `delay` periods after it was computed (a late frame, a stalled loop, a
+ * bus queue) while the observer is fed the command as computed, the loop of
+ * the model's motor with the observer and control is
+ *   1 - C(z) G(z) z^-delay = 0,
+ * G the motor's ZOH transfer current -> gamma, C = p (zI - ad - bi p)^-1 by
+ * the observer-controller gamma -> current, i.e. the polynomial
+ *   z^delay den_G(z) den_C(z) - num_G(z) num_C(z)      (degree 5 + delay),
+ * where a state-space (A, b, c) has den = det(zI - A) and
+ * num = det(zI - A + b c) - det(zI - A).  *rho = its largest |root|
+ * (delay 0 gives d->rho).  GYR_OK, GYR_EINVAL (delay > GYR_DESIGN_MAX_DELAY
+ * or bad arguments), GYR_ENOCONV. */
+#define GYR_DESIGN_MAX_DELAY 40
+int gyr_design_delay_rho(const struct gyr_design_spec *spec, const struct gyr_discrete *d,
+			 unsigned delay, double *rho);
+
+/* The largest delay (periods, <= GYR_DESIGN_MAX_DELAY) with rho < 1: the
+ * loop's delay margin.  *margin = -1 if even delay 0 is unstable,
+ * GYR_DESIGN_MAX_DELAY if every delay tried is stable. */
+int gyr_design_delay_margin(const struct gyr_design_spec *spec, const struct gyr_discrete *d,
+			    int *margin);
+
 #endif

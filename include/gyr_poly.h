@@ -11,7 +11,7 @@
 
 #include <stddef.h>
 
-#define GYR_POLY_MAX_DEG 8
+#define GYR_POLY_MAX_DEG 48
 
 /* Return codes shared by the design modules (0 is success). */
 #define GYR_OK        0

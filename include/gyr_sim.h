@@ -30,7 +30,11 @@ struct gyr_sim_config {
 	double out_dt;                 /* row spacing in continuous mode, s */
 	unsigned substeps;             /* motor RK4 sub-steps per period (sampled) */
 	double i_limit;                /* current limit, A; <= 0 for none */
+	unsigned delay_ticks;          /* sampled: the motor gets each command this many
+					  periods late (<= GYR_SIM_MAX_DELAY; 0 before) */
 };
+
+#define GYR_SIM_MAX_DELAY 64
 
 struct gyr_sim_row {
 	double t;

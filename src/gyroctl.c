@@ -2,7 +2,7 @@
  * gyroctl - design, offline simulation and protocol tool for gyrod.
  *
  *   gyroctl gains    [design options] [--rate HZ]
- *   gyroctl simulate --scenario paper [--csv FILE] [--plot DIR] [--rate HZ]
+ *   gyroctl simulate --scenario paper [--csv FILE] [--plot DIR] [--rate HZ] [--delay N]
  *                    [design options] [--M TORQUE] [--duration S]
  *   gyroctl dbc      (the DBC text of the CAN protocol, from the codec's table)
  *   gyroctl log2csv LOG CHANNEL [--out FILE]   (one channel of an LCM log as CSV)
@@ -37,7 +37,11 @@ static void usage(FILE *f)
 	fputs("usage: gyroctl gains    [--J X] [--n X] [--m X] [--chi X] [--T S] [--w0 RAD_S]\n"
 	      "                        [--observer-form F] [--control-form F] [--rate HZ]\n"
 	      "       gyroctl simulate --scenario paper [--csv FILE] [--plot DIR] [--rate HZ]\n"
-	      "                        [--M TORQUE] [--duration S] [design options as for gains]\n"
+	      "                        [--delay N] [--M TORQUE] [--duration S]\n"
+	      "                        [design options as for gains]\n"
+	      "  gains --rate: also the sampled loop's poles and its delay margin (periods of\n"
+	      "  command delay it tolerates); simulate --delay N: the motor gets each command\n"
+	      "  N periods late (needs --rate)\n"
 	      "       gyroctl dbc\n"
 	      "       gyroctl log2csv LOG CHANNEL [--out FILE]\n"
 	      "       gyroctl evaluate [--scenario NAME|all] [--json] [--seed N] [--draws N]\n"
@@ -66,6 +70,7 @@ static int parse_double(const char *opt, const char *s, double *v)
 struct opts {
 	struct gyr_sim_config sim;
 	const char *scenario, *csv, *plot;
+	double delay; /* simulate --delay, periods */
 };
 
 /* Parse the options common to gains and simulate.  Returns 0, or -1 after a
@@ -76,6 +81,7 @@ static int parse_opts(int argc, char **argv, struct opts *o, int simulate)
 
 	gyr_sim_config_default(&o->sim);
 	o->scenario = o->csv = o->plot = NULL;
+	o->delay = 0.0;
 	for (int i = 0; i < argc; i++) {
 		const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
 		double *dst = NULL;
@@ -98,6 +104,8 @@ static int parse_opts(int argc, char **argv, struct opts *o, int simulate)
 			dst = &o->sim.M;
 		else if (simulate && !strcmp(a, "--duration"))
 			dst = &o->sim.duration;
+		else if (simulate && !strcmp(a, "--delay"))
+			dst = &o->delay;
 		if (dst) {
 			if (parse_double(a, v, dst))
 				return -1;
@@ -135,6 +143,13 @@ static int parse_opts(int argc, char **argv, struct opts *o, int simulate)
 		fprintf(stderr, "gyroctl: --rate must be >= 0\n");
 		return -1;
 	}
+	if (fabs(o->delay - floor(o->delay)) > 0.0 || o->delay < 0.0 || o->delay > GYR_SIM_MAX_DELAY ||
+	    (o->delay > 0.0 && !(o->sim.rate_hz > 0.0))) {
+		fprintf(stderr, "gyroctl: --delay must be an integer 0..%d and needs --rate\n",
+			GYR_SIM_MAX_DELAY);
+		return -1;
+	}
+	o->sim.delay_ticks = (unsigned)o->delay;
 	o->sim.plant = *mp;
 	return 0;
 }
@@ -153,7 +168,7 @@ static int cmd_gains(int argc, char **argv)
 	struct gyr_gains g;
 	struct gyr_discrete d;
 	char why[256];
-	int rc;
+	int rc, margin = -1;
 
 	if (parse_opts(argc, argv, &o, 0))
 		return 2;
@@ -170,6 +185,10 @@ static int cmd_gains(int argc, char **argv)
 				why);
 			return 1;
 		}
+		if (gyr_design_delay_margin(&o.sim.spec, &d, &margin) != GYR_OK) {
+			fprintf(stderr, "gyroctl: delay margin: root finder failed\n");
+			return 1;
+		}
 	}
 	printf("{\"channels\":[");
 	for (unsigned ch = 0; ch < CHANNELS; ch++) {
@@ -182,6 +201,8 @@ static int cmd_gains(int argc, char **argv)
 			printf(",\"rate_hz\":%.10g,\"discrete_rho\":%.10g,\"discrete_rho_limit\":%.10g,",
 			       o.sim.rate_hz, d.rho, d.rho_limit);
 			print_poles("discrete_poles", d.cl_poles, 5);
+			printf(",\"delay_margin_periods\":%d,\"delay_margin_s\":%.10g", margin,
+			       margin >= 0 ? margin / o.sim.rate_hz : 0.0);
 		}
 		printf("}");
 	}
@@ -285,7 +306,8 @@ static int cmd_simulate(int argc, char **argv)
 	       s.peak_gamma, s.ratio_gamma, s.peak_gammadot_ol, s.peak_gammadot, s.ratio_gammadot,
 	       s.x3_final, s.settling_ol, s.settling);
 	if (o.sim.rate_hz > 0.0)
-		printf(",\"sampling_error\":%.10g", s.sampling_error);
+		printf(",\"sampling_error\":%.10g,\"delay_ticks\":%u", s.sampling_error,
+		       o.sim.delay_ticks);
 	printf(",\"rows\":%zu}\n", s.rows);
 	if (o.plot && plot(csv, o.plot) != 0)
 		return 1;

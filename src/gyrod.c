@@ -509,6 +509,15 @@ static void print_check(FILE *f, const char *path, const struct gyr_config *c,
 			"\"wh\":%.10g,\"wh_limit\":%.10g,",
 			l->rate_hz, d[j].rho, d[j].rho_limit, d[j].wh, GYR_DESIGN_MAX_WH);
 		print_poles(f, "discrete_poles", d[j].cl_poles, 5);
+		int margin = -1;
+		if (gyr_design_delay_margin(s, &d[j], &margin) == GYR_OK)
+			fprintf(f, ",\"delay_margin_periods\":%d,\"delay_margin_s\":%.10g", margin,
+				margin >= 0 ? margin / l->rate_hz : 0.0);
+		if (margin < 1)
+			fprintf(stderr,
+				"gyrod: warning: channel.%u at %g Hz: one period of command delay "
+				"makes the loop unstable (delay margin %d periods)\n",
+				j, l->rate_hz, margin);
 		fprintf(f, "}");
 	}
 	fprintf(f, "]}\n");

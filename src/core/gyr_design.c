@@ -306,3 +306,83 @@ int gyr_design_discretize(const struct gyr_design_spec *spec, const struct gyr_g
 			    h, d->rho, d->rho_limit, GYR_DESIGN_MIN_MARGIN, sigma);
 	return GYR_OK;
 }
+
+/* det(zI - a) and det(zI - a + b c) - det(zI - a) for an n-state SISO
+ * system: its transfer function c (zI - a)^-1 b = num / den (n <= 3). */
+static int siso_tf(const struct gyr_mat *a, const double *b, const double *c, unsigned n,
+		   double *num, double *den)
+{
+	struct gyr_mat abc = *a;
+	double p[GYR_MAT_MAX + 1];
+
+	if (gyr_mat_charpoly(a, den) != GYR_OK)
+		return GYR_EINVAL;
+	for (unsigned i = 0; i < n; i++)
+		for (unsigned j = 0; j < n; j++)
+			abc.a[i][j] -= b[i] * c[j];
+	if (gyr_mat_charpoly(&abc, p) != GYR_OK)
+		return GYR_EINVAL;
+	for (unsigned i = 0; i <= n; i++)
+		num[i] = p[i] - den[i];
+	return GYR_OK;
+}
+
+int gyr_design_delay_rho(const struct gyr_design_spec *spec, const struct gyr_discrete *d,
+			 unsigned delay, double *rho)
+{
+	struct gyr_mat a, b, c, ap, bp, f, gp, mc;
+	double ng[3], dg[3], nc[4], dc[4], pa[6], pb[6], cp[GYR_POLY_MAX_DEG + 1];
+	double gpv[2], cpv[2] = { 1.0, 0.0 }, byv[3], pv[3];
+
+	if (!spec || !d || !rho || delay > GYR_DESIGN_MAX_DELAY || !(d->h > 0.0))
+		return GYR_EINVAL;
+	/* G: the model's motor [gamma, gamma'] under a held current. */
+	gyr_design_model(&spec->model, &a, &b, &c);
+	gyr_mat_zero(&ap, 2, 2);
+	ap.a[0][1] = 1.0;
+	ap.a[1][0] = a.a[1][0];
+	ap.a[1][1] = a.a[1][1];
+	gyr_mat_zero(&bp, 2, 1);
+	bp.a[1][0] = b.a[1][0];
+	if (zoh(&ap, &bp, d->h, &f, &gp) != GYR_OK)
+		return GYR_EINVAL;
+	gpv[0] = gp.a[0][0];
+	gpv[1] = gp.a[1][0];
+	/* C: x' = (ad + bi p) x + by gamma, I = p x. */
+	gyr_mat_zero(&mc, 3, 3);
+	pv[0] = d->p1;
+	pv[1] = d->p2;
+	pv[2] = 0.0;
+	for (unsigned i = 0; i < 3; i++) {
+		byv[i] = d->by[i];
+		for (unsigned j = 0; j < 3; j++)
+			mc.a[i][j] = d->ad[i][j] + d->bi[i] * pv[j];
+	}
+	if (siso_tf(&f, gpv, cpv, 2, ng, dg) != GYR_OK ||
+	    siso_tf(&mc, byv, pv, 3, nc, dc) != GYR_OK)
+		return GYR_EINVAL;
+	/* z^delay dg dc - ng nc */
+	gyr_poly_mul(dg, 2, dc, 3, pa);
+	gyr_poly_mul(ng, 2, nc, 3, pb);
+	for (unsigned i = 0; i <= 5 + delay; i++)
+		cp[i] = (i >= delay ? pa[i - delay] : 0.0) - (i <= 5 ? pb[i] : 0.0);
+	return gyr_poly_spectral_radius(cp, 5 + delay, rho) == GYR_OK ? GYR_OK : GYR_ENOCONV;
+}
+
+int gyr_design_delay_margin(const struct gyr_design_spec *spec, const struct gyr_discrete *d,
+			    int *margin)
+{
+	if (!margin)
+		return GYR_EINVAL;
+	*margin = -1;
+	for (unsigned k = 0; k <= GYR_DESIGN_MAX_DELAY; k++) {
+		double rho;
+		int rc = gyr_design_delay_rho(spec, d, k, &rho);
+		if (rc != GYR_OK)
+			return rc;
+		if (!(rho < 1.0))
+			return GYR_OK;
+		*margin = (int)k;
+	}
+	return GYR_OK;
+}

@@ -18,6 +18,7 @@ void gyr_sim_config_default(struct gyr_sim_config *cfg)
 	cfg->out_dt = 1e-3;
 	cfg->substeps = 10;
 	cfg->i_limit = 0.0;
+	cfg->delay_ticks = 0;
 }
 
 /* Eq. (12): z = [X1, X2, X1o, X2o, X3o], true motor p, model q. */
@@ -106,7 +107,8 @@ int gyr_sim_paper(const struct gyr_sim_config *cfg, gyr_sim_row_fn row, void *ct
 		return rc;
 	if (!isfinite(cfg->M) || !(cfg->duration > 0.0) || !isfinite(cfg->duration) ||
 	    !(cfg->dt > 0.0) || cfg->substeps == 0 || !(cfg->out_dt >= cfg->dt) ||
-	    !(cfg->rate_hz >= 0.0) || !isfinite(cfg->rate_hz)) {
+	    !(cfg->rate_hz >= 0.0) || !isfinite(cfg->rate_hz) ||
+	    cfg->delay_ticks > GYR_SIM_MAX_DELAY) {
 		if (why)
 			snprintf(why, why_len, "bad simulation settings (M, duration, dt, rate)");
 		return GYR_EINVAL;
@@ -124,6 +126,7 @@ int gyr_sim_paper(const struct gyr_sim_config *cfg, gyr_sim_row_fn row, void *ct
 		struct gyr_observer obs;
 		struct gyr_observer_out o;
 		double h = 1.0 / cfg->rate_hz, x[2] = { 0 };
+		double late[GYR_SIM_MAX_DELAY + 1] = { 0 }; /* commands on their way */
 		unsigned long ticks = (unsigned long)floor(cfg->duration * cfg->rate_hz + 1e-9);
 		unsigned long nfine = (unsigned long)ceil(h / cfg->dt - 1e-9);
 
@@ -148,7 +151,10 @@ int gyr_sim_paper(const struct gyr_sim_config *cfg, gyr_sim_row_fn row, void *ct
 				row(ctx, &r);
 			if (k == ticks)
 				break;
-			gyr_plant_motor_step_rk4(&cfg->plant, x, cfg->M, r.current, h, cfg->substeps);
+			late[k % (cfg->delay_ticks + 1u)] = r.current;
+			gyr_plant_motor_step_rk4(&cfg->plant, x, cfg->M,
+						 late[(k + 1u) % (cfg->delay_ticks + 1u)], h,
+						 cfg->substeps);
 			gyr_plant_motor_step_rk4(&cfg->plant, ol, cfg->M, 0.0, h, cfg->substeps);
 			for (unsigned long f = 0; f < nfine; f++)
 				cl_rk4(&c, z, h / (double)nfine);

@@ -405,6 +405,75 @@ static void test_paper_run(void **state)
 	assert_true(s10.sampling_error > 0.05 * s1.sampling_error);
 }
 
+/* The delay analysis (a polynomial's roots) against the time domain: the
+ * sampled loop simulated with the motor's RK4 and the command held d ticks
+ * late.  Its error from the final value shrinks or grows per tick by the
+ * largest |root| of z^d den_G den_C - num_G num_C. */
+struct envelope {
+	double fin, m0, m1;
+};
+
+static void on_row_envelope(void *ctx, const struct gyr_sim_row *r)
+{
+	struct envelope *e = ctx;
+	double x = fabs(r->gamma - e->fin);
+	if (r->t >= 1.0 && r->t < 1.2)
+		e->m0 = fmax(e->m0, x);
+	if (r->t >= 2.5 && r->t < 2.7)
+		e->m1 = fmax(e->m1, x);
+}
+
+static double measured_rho(unsigned delay, const struct gyr_gains *g)
+{
+	struct gyr_sim_config cfg;
+	struct gyr_sim_summary s;
+	struct envelope e = { 0.0, 0.0, 0.0 };
+
+	gyr_sim_config_default(&cfg);
+	cfg.rate_hz = 1000.0;
+	cfg.duration = 2.8;
+	cfg.delay_ticks = delay;
+	e.fin = cfg.M / (cfg.plant.m + cfg.plant.chi * g->p1);
+	assert_int_equal(gyr_sim_paper(&cfg, on_row_envelope, &e, &s, NULL, 0), GYR_OK);
+	assert_true(e.m0 > 1e-6); /* well above rounding: the rate is measurable */
+	return pow(e.m1 / e.m0, 1.0 / 1500.0); /* 1.5 s = 1500 ticks apart */
+}
+
+static void test_delay_margin(void **state)
+{
+	struct gyr_design_spec spec;
+	struct gyr_gains g;
+	struct gyr_discrete d;
+	double rho0, rho15, rho16;
+	int margin;
+
+	(void)state;
+	gyr_design_spec_default(&spec);
+	assert_int_equal(gyr_design_gains(&spec, &g, NULL, 0), GYR_OK);
+	assert_int_equal(gyr_design_discretize(&spec, &g, 1e-3, &d, NULL, 0), GYR_OK);
+	/* no delay: the 5x5 closed-loop matrix's radius, computed another way */
+	assert_int_equal(gyr_design_delay_rho(&spec, &d, 0, &rho0), GYR_OK);
+	assert_close(rho0, d.rho, 1e-9);
+	/* 1 kHz: 15 periods are tolerated, 16 are not ... */
+	assert_int_equal(gyr_design_delay_margin(&spec, &d, &margin), GYR_OK);
+	assert_int_equal(margin, 15);
+	assert_int_equal(gyr_design_delay_rho(&spec, &d, 15, &rho15), GYR_OK);
+	assert_int_equal(gyr_design_delay_rho(&spec, &d, 16, &rho16), GYR_OK);
+	assert_true(rho15 < 1.0 && rho16 > 1.0);
+	/* ... and the simulated loop decays and grows at those rates */
+	double m15 = measured_rho(15, &g), m16 = measured_rho(16, &g);
+	assert_close(m15, rho15, 2e-5);
+	assert_close(m16, rho16, 2e-5);
+	assert_true(m15 < 1.0 && m16 > 1.0);
+
+	/* 100 Hz passes the margin rule but one period of delay is too many */
+	assert_int_equal(gyr_design_discretize(&spec, &g, 1e-2, &d, NULL, 0), GYR_OK);
+	assert_int_equal(gyr_design_delay_margin(&spec, &d, &margin), GYR_OK);
+	assert_int_equal(margin, 0);
+	assert_int_equal(gyr_design_delay_rho(&spec, &d, GYR_DESIGN_MAX_DELAY + 1, &rho0),
+			 GYR_EINVAL);
+}
+
 /* Saturation: the applied current is clamped and the observer advances with
  * the clamped value (checked against the matrices by hand). */
 static void test_saturation_feeds_applied_current(void **state)
@@ -485,6 +554,7 @@ int main(void)
 		cmocka_unit_test(test_discrete_step_matches_rk4),
 		cmocka_unit_test(test_discretize_refuses_long_period),
 		cmocka_unit_test(test_paper_run),
+		cmocka_unit_test(test_delay_margin),
 		cmocka_unit_test(test_saturation_feeds_applied_current),
 		cmocka_unit_test(test_poly_and_expm),
 	};
