@@ -19,7 +19,19 @@
  *     jump (lost frames) is counted and the sample used: it is the newest
  *     measurement there is;
  *   - wrong length / format / unknown id / out-of-range value: rejected and
- *     counted, the frame is not used.
+ *     counted, the frame is not used;
+ *   - a frozen sender (gamma and current bit-identical in every sample for
+ *     stuck_after_s, counter still counting): its samples are rejected
+ *     (rx_stuck, flag REJECTED), so the channel predicts, then goes to zero
+ *     current; a changed value is accepted again.  Off by default
+ *     (stuck_after_s = 0): only a sensor whose noise exceeds its LSB never
+ *     repeats itself while alive; a noise-free one (gyrosim without
+ *     --noise) repeats for as long as the rotor is quiet;
+ *   - a diverged observer (|innovation| > innovation_max_rad, or a state
+ *     that is not finite): restarted from the measurement, x = [gamma, 0, 0]
+ *     (observer_divergences, flag OBS_RESET);
+ *   - two samples of a channel in one cycle: the newest is used, the older
+ *     counted (rx_superseded).
  *
  * No allocation, no I/O, no clock reads: time comes in as now_ns.
  */
@@ -45,6 +57,8 @@ struct gyr_loop_config {
 	double gamma_max_rad;  /* |gamma| above this is an implausible sample */
 	double stale_after_s;  /* a sample is fresh for this long after arrival */
 	double hold_max_s;     /* predict at most this long, then zero current */
+	double innovation_max_rad; /* |gamma - x1| above this: the observer diverged */
+	double stuck_after_s;  /* identical samples this long: stuck (0: off) */
 	double H_nom[GYR_LOOP_CHANNELS];  /* nominal angular momentum, cN*cm*s */
 	double k_d[GYR_LOOP_CHANNELS];    /* torque-sensor gain, cN*cm/A */
 	struct gyr_can_ids ids;
@@ -68,6 +82,9 @@ struct gyr_loop_counters {
 	uint64_t rx_unknown_id, rx_bad_len, rx_bad_format, rx_bad_value;
 	uint64_t rx_seq_repeat, rx_seq_jump;
 	uint64_t rx_ignored;      /* valid frames that are not for gyrod (own TX kinds) */
+	uint64_t rx_superseded;   /* accepted samples replaced by a newer one before use */
+	uint64_t rx_stuck;        /* samples rejected as a frozen sensor's */
+	uint64_t observer_divergences[GYR_LOOP_CHANNELS];
 	uint64_t stale_ticks[GYR_LOOP_CHANNELS];
 	uint64_t dead_ticks[GYR_LOOP_CHANNELS];
 	uint64_t saturated_ticks[GYR_LOOP_CHANNELS];
@@ -85,6 +102,9 @@ struct gyr_loop_channel {
 	bool rejected;      /* a frame was rejected since the last step */
 	double gamma_rad, tr_current_A;
 	uint64_t last_rx_ns;
+	uint32_t same_n;    /* accepted samples equal to the one before, in a row */
+	bool same;          /* the waiting sample equals the one before */
+	bool stuck;         /* rejecting a frozen sensor until its value changes */
 	uint8_t counter;    /* SENSOR counter of the last accepted sample */
 };
 

@@ -471,9 +471,10 @@ static void print_check(FILE *f, const char *path, const struct gyr_config *c,
 	fprintf(f,
 		"\"loop\":{\"rate_hz\":%.10g,\"mode\":\"%s\",\"i_limit_A\":%.10g,"
 		"\"gamma_max_rad\":%.10g,\"stale_after_s\":%.10g,\"hold_max_s\":%.10g,"
-		"\"sync_timeout_s\":%.10g},",
+		"\"innovation_max_rad\":%.10g,\"stuck_after_s\":%.10g,\"sync_timeout_s\":%.10g},",
 		l->rate_hz, c->mode == GYR_CONFIG_MODE_SYNC ? "sync" : "timer", l->i_limit_A,
-		l->gamma_max_rad, l->stale_after_s, l->hold_max_s, c->sync_timeout_s);
+		l->gamma_max_rad, l->stale_after_s, l->hold_max_s, l->innovation_max_rad,
+		l->stuck_after_s, c->sync_timeout_s);
 	fprintf(f,
 		"\"can\":{\"interface\":\"%s\",\"fd\":%s,\"ids\":{\"sync\":%u,\"sensor\":[%u,%u,%u],"
 		"\"sensor_fd\":%u,\"command\":[%u,%u,%u],\"command_fd\":%u,\"rate\":%u,"
@@ -770,7 +771,7 @@ static void housekeeping(int64_t now)
 			 (unsigned long long)G.loop.n.rx_samples,
 			 (unsigned long long)(G.loop.n.rx_unknown_id + G.loop.n.rx_bad_len +
 					      G.loop.n.rx_bad_format + G.loop.n.rx_bad_value +
-					      G.loop.n.rx_seq_repeat));
+					      G.loop.n.rx_seq_repeat + G.loop.n.rx_stuck));
 		notify(msg);
 	}
 }
@@ -968,7 +969,8 @@ static void write_summary(FILE *f)
 		"\"rx\":{\"frames\":%llu,\"samples\":%llu,\"sync\":%llu,\"unknown_id\":%llu,"
 		"\"bad_len\":%llu,\"bad_format\":%llu,\"bad_value\":%llu,\"seq_repeat\":%llu,"
 		"\"seq_jump\":%llu,\"ignored\":%llu,\"error_frames\":%llu,\"queue_dropped\":%u,"
-		"\"netdown\":%llu,\"other_errors\":%llu,\"busoff\":%llu,\"malformed\":%llu},",
+		"\"netdown\":%llu,\"other_errors\":%llu,\"busoff\":%llu,\"malformed\":%llu,"
+		"\"superseded\":%llu,\"stuck\":%llu},",
 		(unsigned long long)n->rx_frames, (unsigned long long)n->rx_samples,
 		(unsigned long long)n->rx_sync, (unsigned long long)n->rx_unknown_id,
 		(unsigned long long)n->rx_bad_len, (unsigned long long)n->rx_bad_format,
@@ -976,7 +978,8 @@ static void write_summary(FILE *f)
 		(unsigned long long)n->rx_seq_jump, (unsigned long long)n->rx_ignored,
 		(unsigned long long)G.can.rx_error_frames, G.can.rx_dropped,
 		(unsigned long long)G.rx_netdown, (unsigned long long)G.rx_other_err,
-		(unsigned long long)G.can.rx_busoff, (unsigned long long)G.can.rx_malformed);
+		(unsigned long long)G.can.rx_busoff, (unsigned long long)G.can.rx_malformed,
+		(unsigned long long)n->rx_superseded, (unsigned long long)n->rx_stuck);
 	fprintf(f,
 		"\"link\":{\"down\":%s,\"down_events\":%llu,\"recoveries\":%llu,"
 		"\"reopens\":%llu,\"reopen_failures\":%llu,\"down_checks\":%llu,"
@@ -1019,11 +1022,12 @@ static void write_summary(FILE *f)
 		fprintf(f,
 			"%s{\"peak_gamma\":%.9g,\"peak_current\":%.9g,\"stale_ticks\":%llu,"
 			"\"dead_ticks\":%llu,\"saturated_ticks\":%llu,\"observer_restarts\":%llu,"
-			"\"x3_est\":%.17g}",
+			"\"observer_divergences\":%llu,\"x3_est\":%.17g}",
 			j ? "," : "", G.peak_gamma[j], G.peak_current[j],
 			(unsigned long long)n->stale_ticks[j], (unsigned long long)n->dead_ticks[j],
 			(unsigned long long)n->saturated_ticks[j],
-			(unsigned long long)n->observer_restarts[j], G.out.obs[j].x[2]);
+			(unsigned long long)n->observer_restarts[j],
+			(unsigned long long)n->observer_divergences[j], G.out.obs[j].x[2]);
 	fprintf(f, "]}\n");
 }
 

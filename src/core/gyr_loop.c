@@ -3,6 +3,7 @@
 
 #include <math.h>
 #include <stdio.h>
+#include <string.h>
 
 #include "gyr_plant.h"
 
@@ -18,6 +19,8 @@ void gyr_loop_config_default(struct gyr_loop_config *cfg)
 	cfg->gamma_max_rad = 0.5;
 	cfg->stale_after_s = 1.5e-3;
 	cfg->hold_max_s = 20e-3;
+	cfg->innovation_max_rad = 0.05;
+	cfg->stuck_after_s = 0.0;
 	gyr_can_ids_default(&cfg->ids);
 	cfg->fd = false;
 	gyr_comp_config_default(&cfg->comp);
@@ -41,7 +44,9 @@ int gyr_loop_prepare(const struct gyr_loop_config *cfg, struct gyr_discrete d[GY
 
 	if (!(cfg->rate_hz > 0.0) || !isfinite(cfg->rate_hz) || !(cfg->i_limit_A > 0.0) ||
 	    !(cfg->gamma_max_rad > 0.0) || !(cfg->stale_after_s > 0.0) ||
-	    !(cfg->hold_max_s >= cfg->stale_after_s) || !isfinite(cfg->hold_max_s)) {
+	    !(cfg->hold_max_s >= cfg->stale_after_s) || !isfinite(cfg->hold_max_s) ||
+	    !(cfg->innovation_max_rad > 0.0) || !isfinite(cfg->innovation_max_rad) ||
+	    !(cfg->stuck_after_s >= 0.0) || !isfinite(cfg->stuck_after_s)) {
 		if (why)
 			snprintf(why, why_len, "loop settings out of range (rate, limits, timeouts)");
 		return GYR_EINVAL;
@@ -137,11 +142,22 @@ static void accept_sample(struct gyr_loop *lp, unsigned j, const struct gyr_can_
 	case GYR_CAN_SEQ_OK:
 		break;
 	}
+	if (c->have_sample)
+		lp->n.rx_superseded++;
+	/* bit-identical to the last accepted sample (a frozen sensor repeats
+	 * its bytes; the decoded doubles are then equal too) */
+	c->same = c->ever && memcmp(&s->gamma_rad, &c->gamma_rad, sizeof(double)) == 0 &&
+		  memcmp(&s->tr_current_A, &c->tr_current_A, sizeof(double)) == 0;
+	if (!c->same) {
+		c->same_n = 0;
+		c->stuck = false;
+	}
 	c->gamma_rad = s->gamma_rad;
 	c->tr_current_A = s->tr_current_A;
 	c->have_sample = true;
 	c->ever = true;
-	c->last_rx_ns = now_ns;
+	if (!(c->stuck && c->same)) /* a frozen sender's repeats are not news */
+		c->last_rx_ns = now_ns;
 	c->counter = s->counter;
 	lp->n.rx_samples++;
 }
@@ -213,6 +229,18 @@ static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns,
 	out->fresh[j] = false;
 	out->counter[j] = c->ever ? (int)c->counter : -1;
 	out->age_ns[j] = c->ever ? (int64_t)(now_ns - c->last_rx_ns) : -1;
+	if (c->have_sample && c->same && lp->cfg.stuck_after_s > 0.0) {
+		/* The same value again: for how many periods. */
+		if (c->same_n < UINT32_MAX)
+			c->same_n++;
+		if ((double)c->same_n >= lp->cfg.stuck_after_s * lp->cfg.rate_hz - 1e-9)
+			c->stuck = true;
+		if (c->stuck) {
+			lp->n.rx_stuck++;
+			flags |= GYR_CAN_CH_REJECTED;
+			c->have_sample = false; /* not used: predict, then no data */
+		}
+	}
 	if (c->have_sample && age <= lp->cfg.stale_after_s) {
 		if (c->dead) {
 			/* Data is back after an outage: restart from zero. */
@@ -220,6 +248,14 @@ static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns,
 			lp->n.observer_restarts[j]++;
 			flags |= GYR_CAN_CH_OBS_RESET;
 			c->dead = false;
+		}
+		if (!(fabs(c->gamma_rad - c->obs.x[0]) <= lp->cfg.innovation_max_rad) ||
+		    !isfinite(c->obs.x[1]) || !isfinite(c->obs.x[2])) {
+			/* Diverged (or corrupted): start again from the measurement. */
+			gyr_observer_reset(&c->obs);
+			c->obs.x[0] = c->gamma_rad;
+			lp->n.observer_divergences[j]++;
+			flags |= GYR_CAN_CH_OBS_RESET;
 		}
 		out->gamma_meas[j] = c->gamma_rad;
 		out->fresh[j] = true;

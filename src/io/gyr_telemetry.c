@@ -63,11 +63,14 @@ void gyr_telemetry_fill_health(struct gyr_telemetry *t, const struct gyr_loop *l
 	h->rx_seq_repeat = (int64_t)n->rx_seq_repeat;
 	h->rx_seq_jump = (int64_t)n->rx_seq_jump;
 	h->rx_ignored = (int64_t)n->rx_ignored;
+	h->rx_superseded = (int64_t)n->rx_superseded;
+	h->rx_stuck = (int64_t)n->rx_stuck;
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
 		h->stale_ticks[j] = (int64_t)n->stale_ticks[j];
 		h->dead_ticks[j] = (int64_t)n->dead_ticks[j];
 		h->saturated_ticks[j] = (int64_t)n->saturated_ticks[j];
 		h->observer_restarts[j] = (int64_t)n->observer_restarts[j];
+		h->observer_divergences[j] = (int64_t)n->observer_divergences[j];
 	}
 	h->tx_saturated_signals = (int64_t)n->tx_saturated_signals;
 	h->overruns = (int64_t)lp->overruns;

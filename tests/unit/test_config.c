@@ -55,6 +55,8 @@ static const char full[] =
 	"gamma_max_rad = 0.25 ; other comment style\n"
 	"stale_after_s = 0.004\n"
 	"hold_max_s = 0.05\n"
+	"innovation_max_rad = 0.1\n"
+	"stuck_after_s = 0.03\n"
 	"sync_timeout_s = 3\n"
 	"\n"
 	"  ; indented comment\n"
@@ -118,6 +120,8 @@ static void test_full_file(void **state)
 	assert_close(l->gamma_max_rad, 0.25);
 	assert_close(l->stale_after_s, 0.004);
 	assert_close(l->hold_max_s, 0.05);
+	assert_close(l->innovation_max_rad, 0.1);
+	assert_close(l->stuck_after_s, 0.03);
 	assert_close(c.sync_timeout_s, 3.0);
 	assert_close(l->spec[0].model.J, 0.04);
 	assert_close(l->spec[0].model.n, 0.0);
@@ -161,9 +165,9 @@ static void test_full_file(void **state)
 	assert_true(c.rt_mlock);
 	/* where each value came from */
 	assert_int_equal(c.line[GYR_CK_RATE_HZ][0], 3);
-	assert_int_equal(c.line[GYR_CK_T][1], 24);
+	assert_int_equal(c.line[GYR_CK_T][1], 26);
 	assert_int_equal(c.line[GYR_CK_T][2], 0);
-	assert_int_equal(c.section_line[GYR_CS_CHANNEL1], 23);
+	assert_int_equal(c.section_line[GYR_CS_CHANNEL1], 25);
 	/* the designs are those of the specs, at 500 Hz */
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
 		assert_close(d[j].h, 1.0 / 500.0);
@@ -346,6 +350,8 @@ static void test_value_errors(void **state)
 	expect_error("[loop]\nrate_hz = 0\n", 2, "rate_hz: 0 is out of range [1, 100000] Hz");
 	expect_error("[loop]\nrate_hz = 200000\n", 2, "out of range");
 	expect_error("[lcm]\nbatch = 0\n", 2, "batch: 0 is out of range [1, 32]");
+	expect_error("[loop]\ninnovation_max_rad = 0\n", 2, "out of range");
+	expect_error("[loop]\nstuck_after_s = -1\n", 2, "out of range");
 	expect_error("[lcm]\nbatch = 33\n", 2, "out of range");
 	expect_error("[loop]\ni_limit_A = 0\n", 2, "i_limit_A: 0 is out of range (0, 8.388607] A");
 	expect_error("[loop]\ni_limit_A = 9\n", 2, "out of range");

@@ -163,6 +163,106 @@ static void test_stale_predict_then_zero_then_recover(void **state)
 	assert_int_equal(out.state, GYR_CAN_STATE_RUN);
 }
 
+/* A frozen sender (stuck_after_s = 20 ms at 1 kHz): the 20th repeat of a
+ * bit-identical sample and every one after it are rejected; the channel
+ * predicts for hold_max_s (20 ms), then goes to zero current; a changed
+ * value is taken again with an observer restart.  Off (the default), the
+ * same repeats are all used. */
+static void test_stuck_sender(void **state)
+{
+	uint64_t t = 0;
+	unsigned k;
+
+	(void)state;
+	init_loop();
+	lp.cfg.stuck_after_s = 0.020;
+	for (k = 0; k < 30; k++, t += MS) { /* a changing signal */
+		for (unsigned j = 0; j < 3; j++)
+			send_sensor(j, 0.001 + 1e-5 * k, (uint8_t)k, t);
+		gyr_loop_step(&lp, t, &out);
+	}
+	for (unsigned q = 0; q < 60; q++, k++, t += MS) { /* channel 0 freezes */
+		send_sensor(0, 0.001 + 1e-5 * 29, (uint8_t)k, t);
+		for (unsigned j = 1; j < 3; j++)
+			send_sensor(j, 0.001 + 1e-5 * k, (uint8_t)k, t);
+		gyr_loop_step(&lp, t, &out);
+		if (q == 18) { /* 19 repeats: still used */
+			assert_int_equal((int)lp.n.rx_stuck, 0);
+			assert_false(status_flags(0) & GYR_CAN_CH_REJECTED);
+		}
+		if (q == 19) { /* the 20th: rejected, the model predicts */
+			assert_int_equal((int)lp.n.rx_stuck, 1);
+			assert_true(status_flags(0) & GYR_CAN_CH_REJECTED);
+			assert_true(status_flags(0) & GYR_CAN_CH_STALE);
+			assert_false(status_flags(0) & GYR_CAN_CH_NO_DATA);
+		}
+	}
+	/* repeats 20..60 rejected (41); the hold runs from the 20th's arrival
+	 * (a frozen sender's repeats do not refresh it): predicted while it is
+	 * <= 20 ms old, freeze ticks 19..39 (21), zero current on 40..59 (20) */
+	assert_int_equal((int)lp.n.rx_stuck, 41);
+	assert_true(status_flags(0) & GYR_CAN_CH_NO_DATA);
+	assert_false(fabs(command_of(0)) > 0.0);
+	assert_int_equal((int)lp.n.stale_ticks[0], 21);
+	assert_int_equal((int)lp.n.dead_ticks[0], 20);
+	assert_int_equal((int)lp.n.stale_ticks[1], 0);
+	/* the value moves again: taken, observer restarted */
+	send_sensor(0, 0.002, (uint8_t)k, t);
+	gyr_loop_step(&lp, t, &out);
+	assert_true(status_flags(0) & GYR_CAN_CH_OBS_RESET);
+	assert_int_equal((int)lp.n.observer_restarts[0], 1);
+	assert_int_equal((int)lp.n.rx_stuck, 41);
+
+	/* off: the same freeze is used throughout */
+	init_loop();
+	t = 0;
+	for (k = 0; k < 90; k++, t += MS) {
+		send_sensor(0, k < 30 ? 0.001 + 1e-5 * k : 0.001 + 1e-5 * 29, (uint8_t)k, t);
+		gyr_loop_step(&lp, t, &out);
+	}
+	assert_int_equal((int)lp.n.rx_stuck, 0);
+	assert_int_equal((int)lp.n.stale_ticks[0], 0);
+}
+
+/* A diverged observer (here: its state corrupted) is restarted from the
+ * measurement, x = [gamma, 0, 0], counted and flagged; a non-finite state
+ * likewise.  Two samples in one cycle: the newest used, one superseded. */
+static void test_divergence_and_superseded(void **state)
+{
+	uint64_t t = 0;
+
+	(void)state;
+	init_loop();
+	for (unsigned k = 0; k < 20; k++, t += MS) {
+		for (unsigned j = 0; j < 3; j++)
+			send_sensor(j, 0.003, (uint8_t)k, t);
+		gyr_loop_step(&lp, t, &out);
+	}
+	assert_int_equal((int)lp.n.observer_divergences[0], 0);
+	lp.ch[0].obs.x[0] = 0.3; /* innovation 0.297 > 0.05 */
+	lp.ch[1].obs.x[2] = (double)NAN;
+	for (unsigned j = 0; j < 3; j++)
+		send_sensor(j, 0.003, 20, t);
+	gyr_loop_step(&lp, t, &out);
+	assert_int_equal((int)lp.n.observer_divergences[0], 1);
+	assert_int_equal((int)lp.n.observer_divergences[1], 1);
+	assert_int_equal((int)lp.n.observer_divergences[2], 0);
+	assert_true(status_flags(0) & GYR_CAN_CH_OBS_RESET);
+	assert_true(status_flags(1) & GYR_CAN_CH_OBS_RESET);
+	assert_false(status_flags(2) & GYR_CAN_CH_OBS_RESET);
+	/* restarted from [gamma, 0, 0]: the command is p1 gamma, the innovation 0 */
+	assert_true(fabs(out.obs[0].innovation) < 1e-12);
+	assert_true(fabs(command_of(0) - lp.ch[0].obs.d.p1 * 0.003) < 1e-6);
+	assert_true(isfinite(lp.ch[1].obs.x[2]));
+	t += MS;
+	/* two frames of channel 2 in one cycle */
+	send_sensor(2, 0.0031, 21, t);
+	send_sensor(2, 0.0032, 22, t);
+	gyr_loop_step(&lp, t, &out);
+	assert_int_equal((int)lp.n.rx_superseded, 1);
+	assert_true(fabs(out.gamma_meas[2] - 0.0032) < 1e-9);
+}
+
 static void test_rejections_are_counted(void **state)
 {
 	struct gyr_can_frame f;
@@ -428,6 +528,8 @@ int main(void)
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_closed_loop_through_codec_matches_offline),
 		cmocka_unit_test(test_stale_predict_then_zero_then_recover),
+		cmocka_unit_test(test_stuck_sender),
+		cmocka_unit_test(test_divergence_and_superseded),
 		cmocka_unit_test(test_rejections_are_counted),
 		cmocka_unit_test(test_saturation_flagged),
 		cmocka_unit_test(test_schedule_skips_never_bursts),

@@ -13,8 +13,11 @@
 #   stall    ch 2 silent for 50 ms: stale for hold_max_s, then dead (zero
 #            command, NO_DATA in STATUS), one observer restart when it returns;
 #   stuck    the frame repeated (ch 0): seq_repeat rejects; the value frozen
-#            with the counter still counting (ch 1): gyrod does NOT notice,
-#            the test reports what it costs;
+#            with the counter still counting (ch 1): with the default
+#            stuck_after_s = 0 gyrod does not notice (the test reports what it
+#            costs); with stuck_after_s = 20 ms (a second run) the 20th repeat
+#            and all after it are rejected, the channel predicts for 20 ms,
+#            then goes dead, and restarts when the value moves again;
 #   burst    ch 0's frames held and sent 5 at a time: all accepted, the newest
 #            used: the trajectory equals a run where the 4 older frames of
 #            each burst were dropped, byte for byte.
@@ -35,7 +38,8 @@ run() {
 	local name=$1 gpid i t0
 	shift
 	t0=$(date +%s%N)
-	"$BUILD/gyrod" --iface "$IF" --mode sync --rate 1000 --sync-timeout 5 --no-lcm \
+	# shellcheck disable=SC2086 # GARGS: extra gyrod options, word-split
+	"$BUILD/gyrod" --iface "$IF" --mode sync --rate 1000 --sync-timeout 5 --no-lcm ${GARGS:-} \
 		--summary "$OUT/$name.gyrod.json" >/dev/null 2>"$OUT/$name.gyrod.err" &
 	gpid=$!
 	for i in $(seq 100); do # its socket is open once it says so (bounded: 10 s)
@@ -70,6 +74,7 @@ done
 kill -INT "$cpid" 2>/dev/null || true
 wait "$cpid" || true
 run stuck --fault stuck:0:0.1:0.01:frame --fault stuck:1:0.05:0.1:value
+GARGS="--set loop.stuck_after_s=0.02" run stuck_on --fault stuck:1:0.05:0.1:value
 run burst --fault burst:0:0.05:0.1:5
 run burst_ref --fault drop:0:0.05:0.1:4/5
 
@@ -229,6 +234,27 @@ results.append("stuck: frame x%d -> gyrod seq_repeat %d, stale ch0 %d, seq_jump 
                   sv["frames"], frozen.pop(), ch[1]["stale_ticks"], dg, 100 * dg / peak, peak,
                   peak1, di))
 
+# the same frozen value with the detection on (stuck_after_s = 20 ms): each
+# frozen frame repeats the one before, so the 20th of the window is the 20th
+# repeat; it and the 80 after it are rejected; the hold (20 ms) runs from its
+# arrival: 21 ticks predicted, the other 60 dead; a restart when it moves
+g, s, x = load("stuck_on")
+sv = fault(s, 0)
+ch, rx = g["channels"], g["rx"]
+n = sv["frames"]
+check("stuck value, detection on: %d of %d frozen frames rejected (want %d)"
+      % (rx["stuck"], n, n - 19), rx["stuck"] == n - 19)
+check("stuck value, detection on: ch1 predicted 21 ticks (%d), dead %d (want %d), 1 restart (%d)"
+      % (ch[1]["stale_ticks"] - x, ch[1]["dead_ticks"], n - 19 - 21, ch[1]["observer_restarts"]),
+      ch[1]["stale_ticks"] == 21 + x and ch[1]["dead_ticks"] == n - 19 - 21 and
+      ch[1]["observer_restarts"] == 1)
+check("stuck value, detection on: the other channels untouched",
+      ch[0]["dead_ticks"] == 0 and ch[2]["dead_ticks"] == 0 and ch[0]["stale_ticks"] == x)
+results.append("stuck value with stuck_after_s = 20 ms: %d frozen frames -> %d rejected, ch1 "
+               "predicted %d ticks, zero current %d ticks, %d restart"
+               % (n, rx["stuck"], ch[1]["stale_ticks"] - x, ch[1]["dead_ticks"],
+                  ch[1]["observer_restarts"]))
+
 # --- burst --------------------------------------------------------------
 g, s, x = load("burst")
 gr, sr, xr = load("burst_ref")
@@ -239,6 +265,8 @@ check("burst: 100 frames in 20 bursts of 5, 80 held back",
 check("burst: every frame accepted, in order (no seq jump or repeat)",
       rx["samples"] == 3 * 400 and rx["seq_jump"] == 0 and rx["seq_repeat"] == 3 * x)
 check("burst: ch0 stale on the 80 ticks without a frame", ch[0]["stale_ticks"] == 80 + x)
+check("burst: the 4 older frames of each burst counted as superseded (%d)" % rx["superseded"],
+      rx["superseded"] == 80)
 check("burst: the reference run dropped the same 80 frames",
       dr["frames"] == 80 and gr["rx"]["seq_jump"] == 20)
 same = open(os.path.join(out, "burst.truth.csv")).read() == \
@@ -246,10 +274,10 @@ same = open(os.path.join(out, "burst.truth.csv")).read() == \
 check("burst: the newest frame of a burst is the one used (truth == the reference run's)",
       same and x == xr)
 results.append("burst: injected %d bursts of 5 on ch0 (%d frames late); gyrod samples %d (all), "
-               "seq_jump %d, stale ch0 %d, superseded samples not counted (%d); trajectory "
+               "seq_jump %d, stale ch0 %d, superseded %d (samples - used: %d); trajectory "
                "identical to dropping the 4 older frames of each: %s"
                % (bu["bursts"], bu["frames"], rx["samples"], rx["seq_jump"],
-                  ch[0]["stale_ticks"],
+                  ch[0]["stale_ticks"], rx["superseded"],
                   rx["samples"] - sum(g["cycles"] - c["stale_ticks"] - c["dead_ticks"]
                                       for c in ch),
                   "yes" if same else "NO"))
