@@ -59,6 +59,24 @@ int gyr_socketcan_send(struct gyr_socketcan *s, const struct gyr_can_frame *f);
 unsigned gyr_socketcan_send_many(struct gyr_socketcan *s, const struct gyr_can_frame *f,
 				 unsigned n, int *err);
 
+/* What became of the frames a program tried to send, counted one way for
+ * every program (gyrod, gyrosim). */
+struct gyr_socketcan_tx_stats {
+	uint64_t frames;  /* sent */
+	uint64_t enobufs; /* refused: transmit queue full (ENOBUFS, EAGAIN) */
+	uint64_t netdown; /* refused: interface down (ENETDOWN; EBADF while the
+			     caller knows the link is down and the socket closed) */
+	uint64_t other;   /* any other failure */
+};
+
+/* Count one send outcome: err 0 (sent) or the -errno of a refused frame. */
+void gyr_socketcan_tx_count(struct gyr_socketcan_tx_stats *st, int err, bool link_down);
+
+/* gyr_socketcan_send_many, every outcome counted into st; returns the
+ * number sent. */
+unsigned gyr_socketcan_send_counted(struct gyr_socketcan *s, const struct gyr_can_frame *f,
+				    unsigned n, struct gyr_socketcan_tx_stats *st, bool link_down);
+
 /* Receive up to max frames in one system call (recvmmsg), without blocking.
  * Error frames are consumed and counted (s->rx_error_frames) and not
  * returned; malformed ones are counted in s->rx_malformed.  Returns the

@@ -138,10 +138,8 @@ struct counters {
 	uint64_t rx_wrong_kind;    /* decodable, but not a command we expect */
 	uint64_t rx_errors;        /* recv/poll failures other than ENETDOWN */
 	uint64_t rx_enetdown;
-	uint64_t tx_frames;
-	uint64_t tx_errors;        /* failed sends except ENOBUFS/EAGAIN */
-	uint64_t tx_enobufs;       /* transmit queue full */
-	uint64_t tx_enetdown;      /* subset of tx_errors */
+	struct gyr_socketcan_tx_stats tx; /* sends: the same classes as gyrod's */
+	uint64_t tx_encode_errors; /* SYNC frames that could not be encoded */
 	uint64_t tx_saturated;     /* signals clamped by the encoder */
 	uint64_t sync_retries;
 	uint64_t cmd_sets;         /* lockstep: complete command sets */
@@ -621,37 +619,14 @@ static int send_frame(struct sim *s, const struct gyr_can_frame *f)
 {
 	int rc = gyr_socketcan_send(&s->can, f);
 
-	if (rc == 0) {
-		s->n.tx_frames++;
-		return 0;
-	}
-	if (rc == -ENOBUFS || rc == -EAGAIN) {
-		s->n.tx_enobufs++;
-	} else {
-		s->n.tx_errors++;
-		if (rc == -ENETDOWN)
-			s->n.tx_enetdown++;
-	}
+	gyr_socketcan_tx_count(&s->n.tx, rc, false);
 	return rc;
 }
 
 /* The tick's sensor frames in one system call (sendmmsg). */
 static void send_sensors(struct sim *s)
 {
-	int err[sizeof s->tx / sizeof s->tx[0]];
-
-	s->n.tx_frames += gyr_socketcan_send_many(&s->can, s->tx, s->n_tx, err);
-	for (unsigned i = 0; i < s->n_tx; i++) {
-		if (err[i] == 0)
-			continue;
-		if (err[i] == -ENOBUFS || err[i] == -EAGAIN) {
-			s->n.tx_enobufs++;
-		} else {
-			s->n.tx_errors++;
-			if (err[i] == -ENETDOWN)
-				s->n.tx_enetdown++;
-		}
-	}
+	gyr_socketcan_send_counted(&s->can, s->tx, s->n_tx, &s->n.tx, false);
 }
 
 /* SYNC with counter k mod 256; a full transmit queue is retried a few times
@@ -661,7 +636,7 @@ static void send_sync(struct sim *s, uint64_t k)
 	struct gyr_can_frame f;
 
 	if (gyr_can_encode_sync(&s->ids, (uint8_t)(k & 0xFFu), &f) < 0) {
-		s->n.tx_errors++;
+		s->n.tx_encode_errors++;
 		return;
 	}
 	for (int attempt = 0; attempt < SYNC_ATTEMPTS; attempt++) {
@@ -1313,10 +1288,11 @@ static void write_summary(const struct sim *s, FILE *f)
 	json_u64(f, "rx_enetdown", n->rx_enetdown);
 	json_u64(f, "rx_error_frames", s->can.rx_error_frames);
 	json_u64(f, "rx_kernel_dropped", s->can.rx_dropped);
-	json_u64(f, "tx_frames", n->tx_frames);
-	json_u64(f, "tx_errors", n->tx_errors);
-	json_u64(f, "tx_enobufs", n->tx_enobufs);
-	json_u64(f, "tx_enetdown", n->tx_enetdown);
+	json_u64(f, "tx_frames", n->tx.frames);
+	/* tx_errors: every failure but a full queue (tx_enetdown among them) */
+	json_u64(f, "tx_errors", n->tx.other + n->tx.netdown + n->tx_encode_errors);
+	json_u64(f, "tx_enobufs", n->tx.enobufs);
+	json_u64(f, "tx_enetdown", n->tx.netdown);
 	json_u64(f, "tx_saturated_signals", n->tx_saturated);
 	if (lock) {
 		json_u64(f, "command_sets", n->cmd_sets);
@@ -1355,7 +1331,8 @@ static void summary_line(const struct sim *s)
 	else
 		fprintf(stderr, "%" PRIu64 " ticks without new cmd", n->ticks_no_cmd);
 	fprintf(stderr, "; rx decode errors %" PRIu64 ", tx errors %" PRIu64 " (ENOBUFS %" PRIu64
-		")", rx_decode_errors(s), n->tx_errors, n->tx_enobufs);
+		")", rx_decode_errors(s), n->tx.other + n->tx.netdown + n->tx_encode_errors,
+		n->tx.enobufs);
 	if (!lock)
 		fprintf(stderr, "; late p50/p99/max %.0f/%.0f/%.0f us, %" PRIu64 " catch-up ticks",
 			us_from_ns(gyr_hist_quantile_ns(&s->late_hist, 0.5)),

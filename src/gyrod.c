@@ -73,10 +73,6 @@ struct options {
 	unsigned n_ov;
 };
 
-struct tx_counters {
-	uint64_t frames, enobufs, netdown, other;
-};
-
 struct link_counters {
 	uint64_t down_events, recoveries, reopen_failures, checks_down;
 	int64_t down_since_ns, down_total_ns;
@@ -92,7 +88,7 @@ static struct {
 	struct gyr_socketcan can;
 	struct gyr_sched sched;
 	struct gyr_hist lateness, exec;
-	struct tx_counters tx;
+	struct gyr_socketcan_tx_stats tx;
 	struct link_counters link;
 	struct gyr_can_frame pend[RX_BATCH];
 	unsigned n_pend;
@@ -685,19 +681,7 @@ feed:
 
 static void send_frames(const struct gyr_can_frame *frames, unsigned n)
 {
-	int err[GYR_LOOP_MAX_FRAMES];
-
-	G.tx.frames += gyr_socketcan_send_many(&G.can, frames, n, err);
-	for (unsigned i = 0; i < n; i++) {
-		if (err[i] == 0)
-			continue;
-		if (err[i] == -ENOBUFS || err[i] == -EAGAIN)
-			G.tx.enobufs++;
-		else if (err[i] == -ENETDOWN || (err[i] == -EBADF && G.link.down))
-			G.tx.netdown++;
-		else
-			G.tx.other++;
-	}
+	gyr_socketcan_send_counted(&G.can, frames, n, &G.tx, G.link.down);
 }
 
 /* The CAN link, checked every HOUSEKEEPING_NS.  Down (administratively,
@@ -1124,6 +1108,9 @@ int main(int argc, char **argv)
 		 G.cfg.mode == GYR_CONFIG_MODE_TIMER ? "timer" : "sync", G.cfg.loop.rate_hz,
 		 G.cfg.iface, (long)getpid());
 	notify(why);
+	/* the periodic STATUS from 10 s on: until then systemctl status shows
+	 * the mode and rate just announced */
+	G.status_next_ns = gyr_clock_mono_ns() + 10000000000LL;
 	run();
 	notify("STOPPING=1\nSTATUS=stopping: zero currents sent");
 	stop_outputs();

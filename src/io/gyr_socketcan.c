@@ -318,3 +318,31 @@ void gyr_socketcan_close(struct gyr_socketcan *s)
 		close(s->fd);
 	s->fd = -1;
 }
+
+void gyr_socketcan_tx_count(struct gyr_socketcan_tx_stats *st, int err, bool link_down)
+{
+	if (err == 0)
+		st->frames++;
+	else if (err == -ENOBUFS || err == -EAGAIN)
+		st->enobufs++;
+	else if (err == -ENETDOWN || (err == -EBADF && link_down))
+		st->netdown++;
+	else
+		st->other++;
+}
+
+unsigned gyr_socketcan_send_counted(struct gyr_socketcan *s, const struct gyr_can_frame *f,
+				    unsigned n, struct gyr_socketcan_tx_stats *st, bool link_down)
+{
+	int err[BATCH];
+	unsigned sent = 0;
+
+	/* in chunks of what err[] holds (callers send a handful per cycle) */
+	for (unsigned off = 0; off < n; off += BATCH) {
+		unsigned m = n - off < BATCH ? n - off : BATCH;
+		sent += gyr_socketcan_send_many(s, f + off, m, err);
+		for (unsigned i = 0; i < m; i++)
+			gyr_socketcan_tx_count(st, err[i], link_down);
+	}
+	return sent;
+}
