@@ -213,10 +213,26 @@ static int zoh(const struct gyr_mat *a, const struct gyr_mat *b, double h, struc
 	return GYR_OK;
 }
 
+/* The model's motor [gamma, gamma'] (the first two states of a, b) under a
+ * current held over h: x[k+1] = f x[k] + gp I[k]. */
+static int motor_zoh(const struct gyr_mat *a, const struct gyr_mat *b, double h,
+		     struct gyr_mat *f, struct gyr_mat *gp)
+{
+	struct gyr_mat ap, bp;
+
+	gyr_mat_zero(&ap, 2, 2);
+	ap.a[0][1] = 1.0;
+	ap.a[1][0] = a->a[1][0];
+	ap.a[1][1] = a->a[1][1];
+	gyr_mat_zero(&bp, 2, 1);
+	bp.a[1][0] = b->a[1][0];
+	return zoh(&ap, &bp, h, f, gp);
+}
+
 int gyr_design_discretize(const struct gyr_design_spec *spec, const struct gyr_gains *g,
 			  double h, struct gyr_discrete *d, char *why, size_t why_len)
 {
-	struct gyr_mat a, b, c, ao, bo, ad, bd, am, bm, ap, bp, f, gp, cl;
+	struct gyr_mat a, b, c, ao, bo, ad, bd, am, bm, f, gp, cl;
 	double cp[6], wmax = 0.0, sigma = INFINITY;
 	int rc;
 
@@ -256,13 +272,8 @@ int gyr_design_discretize(const struct gyr_design_spec *spec, const struct gyr_g
 
 	/* The sampled-data loop: the model's motor [gamma, gamma'] under a held
 	 * current, the discrete observer, I = p1 xo1 + p2 xo2. */
-	gyr_mat_zero(&ap, 2, 2);
-	ap.a[0][1] = 1.0;
-	ap.a[1][0] = a.a[1][0];
-	ap.a[1][1] = a.a[1][1];
-	gyr_mat_zero(&bp, 2, 1);
-	bp.a[1][0] = b.a[1][0];
-	zoh(&ap, &bp, h, &f, &gp);
+	if (motor_zoh(&a, &b, h, &f, &gp) != GYR_OK)
+		return fail(GYR_EINVAL, why, why_len, "matrix exponential failed at h = %g s", h);
 	gyr_mat_zero(&cl, 5, 5);
 	for (unsigned i = 0; i < 2; i++) {
 		for (unsigned j = 0; j < 2; j++)
@@ -330,7 +341,7 @@ static int siso_tf(const struct gyr_mat *a, const double *b, const double *c, un
 int gyr_design_delay_rho(const struct gyr_design_spec *spec, const struct gyr_discrete *d,
 			 unsigned delay, double *rho)
 {
-	struct gyr_mat a, b, c, ap, bp, f, gp, mc;
+	struct gyr_mat a, b, c, f, gp, mc;
 	double ng[3], dg[3], nc[4], dc[4], pa[6], pb[6], cp[GYR_POLY_MAX_DEG + 1];
 	double gpv[2], cpv[2] = { 1.0, 0.0 }, byv[3], pv[3];
 
@@ -338,13 +349,7 @@ int gyr_design_delay_rho(const struct gyr_design_spec *spec, const struct gyr_di
 		return GYR_EINVAL;
 	/* G: the model's motor [gamma, gamma'] under a held current. */
 	gyr_design_model(&spec->model, &a, &b, &c);
-	gyr_mat_zero(&ap, 2, 2);
-	ap.a[0][1] = 1.0;
-	ap.a[1][0] = a.a[1][0];
-	ap.a[1][1] = a.a[1][1];
-	gyr_mat_zero(&bp, 2, 1);
-	bp.a[1][0] = b.a[1][0];
-	if (zoh(&ap, &bp, d->h, &f, &gp) != GYR_OK)
+	if (motor_zoh(&a, &b, d->h, &f, &gp) != GYR_OK)
 		return GYR_EINVAL;
 	gpv[0] = gp.a[0][0];
 	gpv[1] = gp.a[1][0];

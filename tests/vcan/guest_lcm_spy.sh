@@ -23,7 +23,7 @@ pids+=($!)
 # the probe runs lcm-spy exactly as scripts/lcm-spy.sh does, plus itself
 # (compiled on the host by make: javac is slow in an emulated guest)
 cp=$(CLASSPATH_ONLY=1 scripts/lcm-spy.sh)
-DISPLAY=:42 timeout 280 java -Djava.net.preferIPv4Stack=true \
+DISPLAY=:42 timeout 280 java -Djava.net.preferIPv4Stack=true -Dprobe.view="${GYR_SPY_VIEW:-GYROD_OBSERVER}" \
 	--add-exports java.desktop/sun.swing=ALL-UNNAMED -cp "$cp:$BUILD/tests/java" SpyProbe \
 	"${GYR_SPY_SECONDS:-45}" "$OUT/lcm-spy.png" --lcm-url="$URL" >"$OUT/probe.txt" 2>"$OUT/probe.err"
 "$PY" - "$OUT/probe.txt" <<'PYEOF'

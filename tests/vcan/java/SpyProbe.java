@@ -53,7 +53,10 @@ public class SpyProbe {
             }
         });
         System.out.print(out);
-        // open the GYROD_CYCLE viewer, as a person would (double click)
+        // open a channel's viewer, as a person would (double click):
+        // GYROD_OBSERVER by default (-Dprobe.view=CHANNEL); GYROD_CYCLE's
+        // 10-cycle batches are ~600 rows that an emulated guest paints slowly
+        final String view = System.getProperty("probe.view", "GYROD_OBSERVER");
         final java.awt.Point[] at = new java.awt.Point[1];
         SwingUtilities.invokeAndWait(() -> {
             for (Frame f : Frame.getFrames()) {
@@ -61,7 +64,7 @@ public class SpyProbe {
                 if (t == null)
                     continue;
                 for (int r = 0; r < t.getRowCount(); r++)
-                    if ("GYROD_CYCLE".equals(String.valueOf(t.getValueAt(r, 0)))) {
+                    if (view.equals(String.valueOf(t.getValueAt(r, 0)))) {
                         Rectangle cell = t.getCellRect(r, 0, true);
                         java.awt.Point o = t.getLocationOnScreen();
                         at[0] = new java.awt.Point(o.x + cell.x + 20, o.y + cell.y + cell.height / 2);
