@@ -7,6 +7,7 @@
 #include "gyr_plant.h"
 
 #include <math.h>
+#include <stdbool.h>
 #include <stddef.h>
 #include <string.h>
 
@@ -175,10 +176,12 @@ int gyr_plant_params_default(struct gyr_plant_params *p)
 /* ------------------------------------------------------------------ */
 /* generic classical RK4 substep                                       */
 
-typedef void (*deriv_fn)(const void *ctx, double t, const double *x,
-                         double *dx);
+typedef void (*deriv_fn)(void *ctx, double t, const double *x, double *dx);
 
-static void rk4_substep(deriv_fn f, const void *ctx, double t, double *x,
+/* One RK4 step of length hs from t; t_end is t + hs as the caller's grid
+ * computes it (so that the next step's t is the same double, and a
+ * derivative that caches its time functions finds them again). */
+static void rk4_substep(deriv_fn f, void *ctx, double t, double t_end, double *x,
                         size_t n, double hs)
 {
 	double k1[X_N], k2[X_N], k3[X_N], k4[X_N], xt[X_N];
@@ -195,7 +198,7 @@ static void rk4_substep(deriv_fn f, const void *ctx, double t, double *x,
 	f(ctx, t + half, xt, k3);
 	for (i = 0; i < n; i++)
 		xt[i] = x[i] + hs * k3[i];
-	f(ctx, t + hs, xt, k4);
+	f(ctx, t_end, xt, k4);
 	for (i = 0; i < n; i++)
 		x[i] += sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
 }
@@ -238,7 +241,7 @@ struct motor_ctx {
 	double M, I;
 };
 
-static void motor_f(const void *vctx, double t, const double *x, double *dx)
+static void motor_f(void *vctx, double t, const double *x, double *dx)
 {
 	const struct motor_ctx *c = vctx;
 
@@ -270,7 +273,7 @@ int gyr_plant_motor_step_rk4(const struct gyr_motor_params *p, double state[2],
 	x[1] = state[1];
 	hs = h / (double)substeps;
 	for (k = 0; k < substeps; k++)
-		rk4_substep(motor_f, &c, 0.0, x, 2u, hs);
+		rk4_substep(motor_f, &c, 0.0, 0.0, x, 2u, hs); /* autonomous: t unused */
 	if (!fin(x[0]) || !fin(x[1]))
 		return GYR_PLANT_EDIVERGED;
 	state[0] = x[0];
@@ -491,20 +494,50 @@ static double rebalance_current(const struct gyr_plant_gyro *g, double beta,
 	return g->W.Kp * beta + g->W.Ki * integ + g->W.Kd * betadot;
 }
 
+/* The plant's inputs that depend on time alone (body rate and acceleration,
+ * disturbance torques), kept for the last two times asked for: RK4 asks for
+ * each substep's midpoint twice and for its end again as the next start, so
+ * the sines behind them are computed twice per substep instead of four
+ * times (what the emulated guest's real-time plant needs to keep up). */
+struct time_inputs {
+	double t;
+	bool valid;
+	double w[3], dw[3], M[3];
+};
+
 struct plant_ctx {
 	const struct gyr_plant_params *p;
 	const struct gyr_plant_input *in;
 	const struct gyr_profile *prof;
+	struct time_inputs tc[2];
+	unsigned tc_next;
 };
 
-static void plant_f(const void *vctx, double t, const double *x, double *dx)
+static const struct time_inputs *time_inputs(struct plant_ctx *c, double t)
 {
-	const struct plant_ctx *c = vctx;
+	struct time_inputs *e;
+
+	for (unsigned i = 0; i < 2u; i++)
+		if (c->tc[i].valid && memcmp(&c->tc[i].t, &t, sizeof t) == 0)
+			return &c->tc[i];
+	e = &c->tc[c->tc_next];
+	c->tc_next ^= 1u;
+	e->t = t;
+	e->valid = true;
+	body_eval(c->prof, t, e->w, e->dw);
+	for (unsigned j = 0; j < 3u; j++)
+		e->M[j] = dist_torque(&c->p->dist[j], t);
+	return e;
+}
+
+static void plant_f(void *vctx, double t, const double *x, double *dx)
+{
+	struct plant_ctx *c = vctx;
 	const struct gyr_plant_params *p = c->p;
-	double w[3], dw[3];
+	const struct time_inputs *ti = time_inputs(c, t);
+	const double *w = ti->w, *dw = ti->dw;
 	unsigned j;
 
-	body_eval(c->prof, t, w, dw);
 	for (j = 0; j < 3u; j++) {
 		const struct gyr_motor_params *mp = &p->motor[j];
 		const struct gyr_plant_gyro *g = &p->gyro[j];
@@ -516,7 +549,7 @@ static void plant_f(const void *vctx, double t, const double *x, double *dx)
 		double gd = x[X_GAMMADOT + j];
 		double beta = x[X_BETA + j];
 		double bd = x[X_BETADOT + j];
-		double M = dist_torque(&p->dist[j], t) + mp->J * dw[as];
+		double M = ti->M[j] + mp->J * dw[as];
 		double i = rebalance_current(g, beta, bd, x[X_INTEG + j]);
 		double rhs;
 
@@ -614,6 +647,7 @@ int gyr_plant_step(const struct gyr_plant_params *p, struct gyr_plant_state *s,
 		for (j = 0; j < 3u; j++)
 			if (!fin(in->I_ctl[j]) || !fin(in->i_corr[j]))
 				return GYR_PLANT_EINVAL;
+	memset(&c, 0, sizeof c);
 	c.p = p;
 	c.in = in;
 	c.prof = prof;
@@ -624,7 +658,8 @@ int gyr_plant_step(const struct gyr_plant_params *p, struct gyr_plant_state *s,
 		double xk[X_N];
 
 		memcpy(xk, x, sizeof xk);
-		rk4_substep(plant_f, &c, t0 + (double)k * hs, xk, X_N, hs);
+		rk4_substep(plant_f, &c, t0 + (double)k * hs, t0 + (double)(k + 1u) * hs, xk, X_N,
+			    hs);
 		if (!all_finite(xk, X_N)) {
 			unpack(x, s);
 			s->t = t0 + (double)k * hs;
