@@ -26,6 +26,7 @@
 #include <pthread.h>
 #include <sched.h>
 #include <signal.h>
+#include <stdarg.h>
 #include <stdatomic.h>
 #include <stddef.h>
 #include <stdio.h>
@@ -42,6 +43,7 @@
 #include "gyr_lcm.h"
 #include "gyr_loop.h"
 #include "gyr_replay.h"
+#include "gyr_ring.h"
 #include "gyr_sched.h"
 #include "gyr_socketcan.h"
 #include "gyr_telemetry.h"
@@ -585,6 +587,48 @@ static void sleep_ms(long ms)
 	nanosleep(&ts, NULL);
 }
 
+/* Messages from the real-time thread: formatted into a stack buffer and
+ * queued (no lock, no allocation, no system call); the helper thread writes
+ * them to stderr, which may block (a full pipe, a slow journal).  A full
+ * queue drops the message and counts it. */
+#define RT_LOG_SLOTS 16u
+#define RT_LOG_BYTES 256u
+static unsigned char rt_log_storage[GYR_RING_STORAGE_BYTES(RT_LOG_SLOTS, RT_LOG_BYTES)]
+	__attribute__((aligned(GYR_RING_CACHE_LINE)));
+static struct gyr_ring rt_log_ring;
+
+__attribute__((format(printf, 1, 2))) static void rt_log(const char *fmt, ...)
+{
+	char buf[RT_LOG_BYTES];
+	va_list ap;
+	int n;
+
+	va_start(ap, fmt);
+	n = vsnprintf(buf, sizeof buf, fmt, ap);
+	va_end(ap);
+	if (n < 0)
+		return;
+	if (!G.helper_on) { /* no thread to hand it to */
+		fputs(buf, stderr);
+		return;
+	}
+	(void)gyr_ring_push(&rt_log_ring, 0, buf,
+			    (size_t)n < sizeof buf ? (size_t)n : sizeof buf - 1u);
+}
+
+/* Helper thread (and main, after the loop): write what rt_log queued. */
+static void rt_log_flush(void)
+{
+	char buf[RT_LOG_BYTES + 1];
+	unsigned chan;
+	size_t len;
+
+	while (gyr_ring_pop(&rt_log_ring, &chan, buf, RT_LOG_BYTES, &len) == 1) {
+		buf[len] = '\0';
+		fputs(buf, stderr);
+	}
+}
+
 /* Parse, validate and design here; the cycle only copies the result in. */
 static void reload(struct gyr_config *running)
 {
@@ -636,6 +680,7 @@ static void *helper_main(void *arg)
 		struct timespec ts = { .tv_sec = 0, .tv_nsec = 200000000L };
 		if (sigtimedwait(&hup, NULL, &ts) == SIGHUP)
 			reload(running);
+		rt_log_flush();
 	}
 	return NULL;
 }
@@ -701,8 +746,7 @@ static void link_check(int64_t now)
 			G.link.down = true;
 			G.link.down_events++;
 			G.link.down_since_ns = now;
-			fprintf(stderr,
-				"gyrod: CAN %s is down; running on, retrying every %lld ms "
+			rt_log("gyrod: CAN %s is down; running on, retrying every %lld ms "
 				"(samples accepted so far: %llu)\n",
 				G.cfg.iface, HOUSEKEEPING_NS / 1000000,
 				(unsigned long long)G.loop.n.rx_samples);
@@ -720,8 +764,7 @@ static void link_check(int64_t now)
 			}
 			return;
 		}
-		fprintf(stderr,
-			"gyrod: CAN %s was re-created; socket reopened (samples accepted so far: "
+		rt_log("gyrod: CAN %s was re-created; socket reopened (samples accepted so far: "
 			"%llu)\n",
 			G.cfg.iface, (unsigned long long)G.loop.n.rx_samples);
 	}
@@ -729,7 +772,7 @@ static void link_check(int64_t now)
 		G.link.down = false;
 		G.link.recoveries++;
 		G.link.down_total_ns += now - G.link.down_since_ns;
-		fprintf(stderr, "gyrod: CAN %s is back after %.3f s (samples accepted so far: %llu)\n",
+		rt_log("gyrod: CAN %s is back after %.3f s (samples accepted so far: %llu)\n",
 			G.cfg.iface, (double)(now - G.link.down_since_ns) * 1e-9,
 			(unsigned long long)G.loop.n.rx_samples);
 		notify("STATUS=running; CAN link recovered");
@@ -1000,7 +1043,8 @@ static void write_summary(FILE *f)
 		}
 		fprintf(f, "},");
 	}
-	fprintf(f, "\"sync_timeouts\":%llu,\"last_tick\":%llu,\"channels\":[",
+	fprintf(f, "\"log_dropped\":%llu,\"sync_timeouts\":%llu,\"last_tick\":%llu,\"channels\":[",
+		(unsigned long long)gyr_ring_drops(&rt_log_ring, 0),
 		(unsigned long long)G.sync_timeouts, (unsigned long long)G.out.tick);
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
 		fprintf(f,
@@ -1090,6 +1134,7 @@ int main(int argc, char **argv)
 		G.lcm_on = true;
 	}
 	helper_cfg = G.cfg;
+	gyr_ring_init(&rt_log_ring, rt_log_storage, RT_LOG_SLOTS, RT_LOG_BYTES);
 	rc = pthread_create(&G.helper, NULL, helper_main, &helper_cfg);
 	if (rc != 0)
 		fprintf(stderr, "gyrod: reload thread: %s; SIGHUP will be ignored\n", strerror(rc));
@@ -1117,6 +1162,7 @@ int main(int argc, char **argv)
 	if (G.helper_on) {
 		atomic_store(&G.helper_stop, true);
 		pthread_join(G.helper, NULL);
+		rt_log_flush();
 	}
 	if (G.lcm_on)
 		gyr_lcm_pub_stop(&G.pub);
