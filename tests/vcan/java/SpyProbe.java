@@ -78,6 +78,30 @@ public class SpyProbe {
                 robot.mousePress(java.awt.event.InputEvent.BUTTON1_DOWN_MASK);
                 robot.mouseRelease(java.awt.event.InputEvent.BUTTON1_DOWN_MASK);
             }
+            // the viewer is a window of its own, opened over the table once
+            // the clicks are processed: wait for it, then lay the table out
+            // across the top of the screen and the viewer below it, so that
+            // the screenshot shows both
+            final java.awt.Dimension sz = Toolkit.getDefaultToolkit().getScreenSize();
+            for (int tries = 0; tries < 100; tries++) {
+                final boolean[] done = { false };
+                SwingUtilities.invokeAndWait(() -> {
+                    java.awt.Window spy = null, viewer = null;
+                    for (java.awt.Window w : java.awt.Window.getWindows()) {
+                        if (!w.isShowing())
+                            continue;
+                        if (findTable(w) != null) spy = w; else if (w.getWidth() > 100) viewer = w;
+                    }
+                    if (spy != null && viewer != null) {
+                        spy.setBounds(0, 0, sz.width, 240);
+                        viewer.setBounds(0, 240, sz.width, sz.height - 240);
+                        done[0] = true;
+                    }
+                });
+                if (done[0])
+                    break;
+                Thread.sleep(100);
+            }
             Thread.sleep(Integer.getInteger("probe.viewer.ms", 8000));
         }
         Rectangle screen = new Rectangle(Toolkit.getDefaultToolkit().getScreenSize());
