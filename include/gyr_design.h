@@ -122,10 +122,25 @@ int gyr_design_discretize(const struct gyr_design_spec *spec, const struct gyr_g
 int gyr_design_delay_rho(const struct gyr_design_spec *spec, const struct gyr_discrete *d,
 			 unsigned delay, double *rho);
 
-/* The largest delay (periods, <= GYR_DESIGN_MAX_DELAY) with rho < 1: the
- * loop's delay margin.  *margin = -1 if even delay 0 is unstable,
- * GYR_DESIGN_MAX_DELAY if every delay tried is stable. */
+/* The polynomial above loses precision as its roots crowd near z = 1 (by
+ * ~2 kHz for the paper's design); the margin itself comes from the loop's
+ * frequency response, which stays well conditioned at any rate.  With
+ * L(z) = C(z) G(z) on the unit circle z = e^{jwh}, a delay of tau periods
+ * puts a closed-loop pole on the circle when L e^{-jwh tau} = 1, i.e. at a
+ * crossover |L| = 1 with tau = (arg L mod 2 pi) / (w h).  The delay-free
+ * loop being stable, the smallest such tau bounds the delays it tolerates:
+ * every integer delay below it keeps the loop stable, the next one does
+ * not. */
+struct gyr_delay_margin {
+	double tau_periods;  /* the smallest critical delay, periods (INFINITY: none) */
+	double tau_s;        /* the same in seconds */
+	int periods;         /* largest tolerated integer delay: ceil(tau) - 1 */
+	double crossover_rad_s; /* w of the critical crossover */
+};
+
+/* GYR_OK; GYR_EINVAL (bad arguments, or the delay-free loop is not
+ * stable: d->rho >= 1). */
 int gyr_design_delay_margin(const struct gyr_design_spec *spec, const struct gyr_discrete *d,
-			    int *margin);
+			    struct gyr_delay_margin *m);
 
 #endif

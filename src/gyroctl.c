@@ -168,7 +168,8 @@ static int cmd_gains(int argc, char **argv)
 	struct gyr_gains g;
 	struct gyr_discrete d;
 	char why[256];
-	int rc, margin = -1;
+	int rc;
+	struct gyr_delay_margin dm = { 0 };
 
 	if (parse_opts(argc, argv, &o, 0))
 		return 2;
@@ -185,8 +186,8 @@ static int cmd_gains(int argc, char **argv)
 				why);
 			return 1;
 		}
-		if (gyr_design_delay_margin(&o.sim.spec, &d, &margin) != GYR_OK) {
-			fprintf(stderr, "gyroctl: delay margin: root finder failed\n");
+		if (gyr_design_delay_margin(&o.sim.spec, &d, &dm) != GYR_OK) {
+			fprintf(stderr, "gyroctl: delay margin: the delay-free loop is not stable\n");
 			return 1;
 		}
 	}
@@ -201,8 +202,10 @@ static int cmd_gains(int argc, char **argv)
 			printf(",\"rate_hz\":%.10g,\"discrete_rho\":%.10g,\"discrete_rho_limit\":%.10g,",
 			       o.sim.rate_hz, d.rho, d.rho_limit);
 			print_poles("discrete_poles", d.cl_poles, 5);
-			printf(",\"delay_margin_periods\":%d,\"delay_margin_s\":%.10g", margin,
-			       margin >= 0 ? margin / o.sim.rate_hz : 0.0);
+			if (isfinite(dm.tau_periods))
+				printf(",\"delay_margin_periods\":%d,\"delay_critical_periods\":%.10g,"
+				       "\"delay_critical_s\":%.10g,\"delay_crossover_rad_s\":%.10g",
+				       dm.periods, dm.tau_periods, dm.tau_s, dm.crossover_rad_s);
 		}
 		printf("}");
 	}

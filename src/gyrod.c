@@ -508,15 +508,20 @@ static void print_check(FILE *f, const char *path, const struct gyr_config *c,
 			"\"wh\":%.10g,\"wh_limit\":%.10g,",
 			l->rate_hz, d[j].rho, d[j].rho_limit, d[j].wh, GYR_DESIGN_MAX_WH);
 		print_poles(f, "discrete_poles", d[j].cl_poles, 5);
-		int margin = -1;
-		if (gyr_design_delay_margin(s, &d[j], &margin) == GYR_OK)
-			fprintf(f, ",\"delay_margin_periods\":%d,\"delay_margin_s\":%.10g", margin,
-				margin >= 0 ? margin / l->rate_hz : 0.0);
-		if (margin < 1)
-			fprintf(stderr,
-				"gyrod: warning: channel.%u at %g Hz: one period of command delay "
-				"makes the loop unstable (delay margin %d periods)\n",
-				j, l->rate_hz, margin);
+		struct gyr_delay_margin dm;
+		if (gyr_design_delay_margin(s, &d[j], &dm) == GYR_OK &&
+		    isfinite(dm.tau_periods)) {
+			fprintf(f,
+				",\"delay_margin_periods\":%d,\"delay_critical_periods\":%.10g,"
+				"\"delay_critical_s\":%.10g",
+				dm.periods, dm.tau_periods, dm.tau_s);
+			if (dm.periods < 1)
+				fprintf(stderr,
+					"gyrod: warning: channel.%u at %g Hz: one period of command "
+					"delay makes the loop unstable (it tolerates %.3g periods, "
+					"%.3g ms)\n",
+					j, l->rate_hz, dm.tau_periods, dm.tau_s * 1e3);
+		}
 		fprintf(f, "}");
 	}
 	fprintf(f, "]}\n");

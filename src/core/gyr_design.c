@@ -2,6 +2,7 @@
 #include "gyr_design.h"
 
 #include <complex.h>
+#include <limits.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -288,9 +289,20 @@ int gyr_design_discretize(const struct gyr_design_spec *spec, const struct gyr_g
 		cl.a[2 + i][2] += d->bi[i] * g->p1;
 		cl.a[2 + i][3] += d->bi[i] * g->p2;
 	}
+	/* Its poles z = 1 + h mu, mu the eigenvalues of (cl - I)/h: near the
+	 * continuous poles, spread out where the z are crowded near 1 (the
+	 * characteristic polynomial in z loses ~1/h^5 of its precision there,
+	 * enough to call a 50 kHz design unstable). */
+	for (unsigned i = 0; i < 5; i++) {
+		cl.a[i][i] -= 1.0;
+		for (unsigned j = 0; j < 5; j++)
+			cl.a[i][j] /= h;
+	}
 	gyr_mat_charpoly(&cl, cp);
 	if (gyr_poly_roots(cp, 5, d->cl_poles) != GYR_OK)
 		return fail(GYR_ENOCONV, why, why_len, "root finder did not converge");
+	for (unsigned i = 0; i < 5; i++)
+		d->cl_poles[i] = 1.0 + h * d->cl_poles[i];
 	d->rho = 0.0;
 	for (unsigned i = 0; i < 5; i++)
 		d->rho = fmax(d->rho, cabs(d->cl_poles[i]));
@@ -374,20 +386,123 @@ int gyr_design_delay_rho(const struct gyr_design_spec *spec, const struct gyr_di
 	return gyr_poly_spectral_radius(cp, 5 + delay, rho) == GYR_OK ? GYR_OK : GYR_ENOCONV;
 }
 
-int gyr_design_delay_margin(const struct gyr_design_spec *spec, const struct gyr_discrete *d,
-			    int *margin)
+/* x = (zI - a)^-1 b for an n x n real a (n <= 3) and complex z, by
+ * Gaussian elimination with partial pivoting. */
+static int csolve(const struct gyr_mat *a, unsigned n, double complex z, const double *b,
+		  double complex *x)
 {
-	if (!margin)
-		return GYR_EINVAL;
-	*margin = -1;
-	for (unsigned k = 0; k <= GYR_DESIGN_MAX_DELAY; k++) {
-		double rho;
-		int rc = gyr_design_delay_rho(spec, d, k, &rho);
-		if (rc != GYR_OK)
-			return rc;
-		if (!(rho < 1.0))
-			return GYR_OK;
-		*margin = (int)k;
+	double complex m[3][4];
+
+	for (unsigned i = 0; i < n; i++) {
+		for (unsigned j = 0; j < n; j++)
+			m[i][j] = (i == j ? z : 0.0) - a->a[i][j];
+		m[i][n] = b[i];
 	}
+	for (unsigned c = 0; c < n; c++) {
+		unsigned piv = c;
+		for (unsigned r = c + 1; r < n; r++)
+			if (cabs(m[r][c]) > cabs(m[piv][c]))
+				piv = r;
+		if (!(cabs(m[piv][c]) > 0.0))
+			return GYR_ESINGULAR;
+		for (unsigned j = 0; j <= n; j++) {
+			double complex t = m[c][j];
+			m[c][j] = m[piv][j];
+			m[piv][j] = t;
+		}
+		for (unsigned r = c + 1; r < n; r++) {
+			double complex f = m[r][c] / m[c][c];
+			for (unsigned j = c; j <= n; j++)
+				m[r][j] -= f * m[c][j];
+		}
+	}
+	for (unsigned i = n; i-- > 0;) {
+		double complex acc = m[i][n];
+		for (unsigned j = i + 1; j < n; j++)
+			acc -= m[i][j] * x[j];
+		x[i] = acc / m[i][i];
+	}
+	return GYR_OK;
+}
+
+struct loop_fr {
+	struct gyr_mat f, mc; /* motor ZOH, observer-controller closed on itself */
+	double gp[2], by[3], p[3];
+	double h;
+};
+
+/* L(e^{jwh}) = C G, or NAN on a singular point. */
+static double complex loop_gain(const struct loop_fr *lf, double w)
+{
+	double complex z = cexp(CMPLX(0.0, w * lf->h)), xg[2], xc[3], c;
+
+	if (csolve(&lf->f, 2, z, lf->gp, xg) != GYR_OK || csolve(&lf->mc, 3, z, lf->by, xc) != GYR_OK)
+		return NAN;
+	c = lf->p[0] * xc[0] + lf->p[1] * xc[1] + lf->p[2] * xc[2];
+	return c * xg[0]; /* G's output is gamma, the first motor state */
+}
+
+int gyr_design_delay_margin(const struct gyr_design_spec *spec, const struct gyr_discrete *d,
+			    struct gyr_delay_margin *m)
+{
+	enum { GRID = 20000 };
+	struct gyr_mat a, b, c, gp;
+	struct loop_fr lf;
+	double w_lo = 1e-3, w_hi, prev_w = 0.0, prev_f = 0.0;
+
+	if (!spec || !d || !m || !(d->h > 0.0) || !(d->rho < 1.0))
+		return GYR_EINVAL;
+	gyr_design_model(&spec->model, &a, &b, &c);
+	if (motor_zoh(&a, &b, d->h, &lf.f, &gp) != GYR_OK)
+		return GYR_EINVAL;
+	lf.gp[0] = gp.a[0][0];
+	lf.gp[1] = gp.a[1][0];
+	lf.p[0] = d->p1;
+	lf.p[1] = d->p2;
+	lf.p[2] = 0.0;
+	gyr_mat_zero(&lf.mc, 3, 3);
+	for (unsigned i = 0; i < 3; i++) {
+		lf.by[i] = d->by[i];
+		for (unsigned j = 0; j < 3; j++)
+			lf.mc.a[i][j] = d->ad[i][j] + d->bi[i] * lf.p[j];
+	}
+	lf.h = d->h;
+	m->tau_periods = INFINITY;
+	m->crossover_rad_s = NAN;
+	w_hi = 3.141592653589793 / d->h;
+	/* crossovers |L| = 1 on a log grid up to Nyquist, each refined by
+	 * bisection */
+	for (unsigned k = 0; k <= GRID; k++) {
+		double w = w_lo * pow(w_hi / w_lo, (double)k / GRID);
+		double fk = cabs(loop_gain(&lf, w)) - 1.0;
+
+		if (k > 0 && isfinite(fk) && isfinite(prev_f) && (fk > 0.0) != (prev_f > 0.0)) {
+			double lo = prev_w, hi = w, flo = prev_f;
+			for (int it = 0; it < 100; it++) {
+				double mid = 0.5 * (lo + hi);
+				double fm = cabs(loop_gain(&lf, mid)) - 1.0;
+				if ((fm > 0.0) == (flo > 0.0)) {
+					lo = mid;
+					flo = fm;
+				} else {
+					hi = mid;
+				}
+			}
+			double wc = 0.5 * (lo + hi);
+			double ph = carg(loop_gain(&lf, wc));
+			double tau = (ph >= 0.0 ? ph : ph + 2.0 * 3.141592653589793) / (wc * d->h);
+			if (tau < m->tau_periods) {
+				m->tau_periods = tau;
+				m->crossover_rad_s = wc;
+			}
+		}
+		prev_w = w;
+		prev_f = fk;
+	}
+	m->tau_s = m->tau_periods * d->h;
+	m->periods = isfinite(m->tau_periods)
+			     ? (m->tau_periods > (double)INT_MAX ? INT_MAX
+								  : (int)ceil(m->tau_periods) - 1)
+			     : INT_MAX;
 	return GYR_OK;
 }

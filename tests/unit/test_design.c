@@ -439,24 +439,82 @@ static double measured_rho(unsigned delay, const struct gyr_gains *g)
 	return pow(e.m1 / e.m0, 1.0 / 1500.0); /* 1.5 s = 1500 ticks apart */
 }
 
+/* The continuous loop's critical delay, derived on its own: the motor
+ * G(s) = [1 0] (sI - Ap)^-1 bp and the observer-controller
+ * C(s) = p (sI - A + l c - b p)^-1 l from the continuous matrices (Cramer's
+ * rule), L = C G, tau = (arg L mod 2 pi) / w at |L| = 1.  The sampled
+ * loop's critical delay must tend to it as h -> 0. */
+static double complex det3(double complex m[3][3])
+{
+	return m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) -
+	       m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+	       m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+}
+
+static double complex cont_loop(const struct gyr_design_spec *spec, const struct gyr_gains *g,
+				double w)
+{
+	struct gyr_mat a, b, c;
+	double complex s = CMPLX(0.0, w), m[3][3], mk[3][3], den, ga, cs = 0.0;
+	double l[3] = { g->k1, g->k2, g->k3 }, p[3] = { g->p1, g->p2, 0.0 };
+
+	gyr_design_model(&spec->model, &a, &b, &c);
+	/* G = [1 0] (sI - Ap)^-1 bp, 2 x 2 by hand: bp = [0; b1] */
+	den = (s - a.a[0][0]) * (s - a.a[1][1]) - a.a[0][1] * a.a[1][0];
+	ga = a.a[0][1] * b.a[1][0] / den;
+	/* C = p (sI - M)^-1 l, M = A - l c + b p, by Cramer's rule */
+	for (unsigned i = 0; i < 3; i++)
+		for (unsigned j = 0; j < 3; j++)
+			m[i][j] = (i == j ? s : 0.0) -
+				  (a.a[i][j] - l[i] * c.a[0][j] + b.a[i][0] * p[j]);
+	den = det3(m);
+	for (unsigned k = 0; k < 3; k++) {
+		memcpy(mk, m, sizeof mk);
+		for (unsigned i = 0; i < 3; i++)
+			mk[i][k] = l[i];
+		cs += p[k] * det3(mk) / den;
+	}
+	return cs * ga;
+}
+
+static double cont_critical_delay(const struct gyr_design_spec *spec, const struct gyr_gains *g)
+{
+	double lo = 1.0, hi = 1000.0, tau = INFINITY;
+
+	assert_true(cabs(cont_loop(spec, g, lo)) > 1.0 && cabs(cont_loop(spec, g, hi)) < 1.0);
+	for (int it = 0; it < 200; it++) {
+		double mid = 0.5 * (lo + hi);
+		if (cabs(cont_loop(spec, g, mid)) > 1.0)
+			lo = mid;
+		else
+			hi = mid;
+	}
+	double ph = carg(cont_loop(spec, g, lo));
+	tau = (ph >= 0.0 ? ph : ph + 2.0 * M_PI) / lo;
+	return tau;
+}
+
 static void test_delay_margin(void **state)
 {
 	struct gyr_design_spec spec;
 	struct gyr_gains g;
 	struct gyr_discrete d;
-	double rho0, rho15, rho16;
-	int margin;
+	struct gyr_delay_margin dm;
+	double rho0, rho15, rho16, rho;
 
 	(void)state;
 	gyr_design_spec_default(&spec);
 	assert_int_equal(gyr_design_gains(&spec, &g, NULL, 0), GYR_OK);
 	assert_int_equal(gyr_design_discretize(&spec, &g, 1e-3, &d, NULL, 0), GYR_OK);
-	/* no delay: the 5x5 closed-loop matrix's radius, computed another way */
+	/* no delay: the polynomial's radius is the 5x5 closed-loop matrix's */
 	assert_int_equal(gyr_design_delay_rho(&spec, &d, 0, &rho0), GYR_OK);
 	assert_close(rho0, d.rho, 1e-9);
-	/* 1 kHz: 15 periods are tolerated, 16 are not ... */
-	assert_int_equal(gyr_design_delay_margin(&spec, &d, &margin), GYR_OK);
-	assert_int_equal(margin, 15);
+	/* 1 kHz, from the frequency response: 15 periods tolerated, the 16th not
+	 * (critical delay between the two) ... */
+	assert_int_equal(gyr_design_delay_margin(&spec, &d, &dm), GYR_OK);
+	assert_int_equal(dm.periods, 15);
+	assert_true(dm.tau_periods > 15.0 && dm.tau_periods < 16.0);
+	/* ... as the delayed loop's roots say ... */
 	assert_int_equal(gyr_design_delay_rho(&spec, &d, 15, &rho15), GYR_OK);
 	assert_int_equal(gyr_design_delay_rho(&spec, &d, 16, &rho16), GYR_OK);
 	assert_true(rho15 < 1.0 && rho16 > 1.0);
@@ -466,10 +524,39 @@ static void test_delay_margin(void **state)
 	assert_close(m16, rho16, 2e-5);
 	assert_true(m15 < 1.0 && m16 > 1.0);
 
+	/* the two methods agree on the margin where the roots are well
+	 * conditioned: 100, 200, 500 Hz */
+	const double rates[] = { 100.0, 200.0, 500.0 };
+	const int want[] = { 0, 2, 7 };
+	for (unsigned r = 0; r < 3; r++) {
+		assert_int_equal(gyr_design_discretize(&spec, &g, 1.0 / rates[r], &d, NULL, 0), GYR_OK);
+		assert_int_equal(gyr_design_delay_margin(&spec, &d, &dm), GYR_OK);
+		assert_int_equal(dm.periods, want[r]);
+		assert_int_equal(gyr_design_delay_rho(&spec, &d, (unsigned)want[r], &rho), GYR_OK);
+		assert_true(rho < 1.0);
+		assert_int_equal(gyr_design_delay_rho(&spec, &d, (unsigned)want[r] + 1u, &rho), GYR_OK);
+		assert_true(rho > 1.0);
+	}
 	/* 100 Hz passes the margin rule but one period of delay is too many */
 	assert_int_equal(gyr_design_discretize(&spec, &g, 1e-2, &d, NULL, 0), GYR_OK);
-	assert_int_equal(gyr_design_delay_margin(&spec, &d, &margin), GYR_OK);
-	assert_int_equal(margin, 0);
+	assert_int_equal(gyr_design_delay_margin(&spec, &d, &dm), GYR_OK);
+	assert_true(dm.tau_periods > 0.0 && dm.tau_periods < 1.0);
+
+	/* as h -> 0 the sampled loop's critical delay tends to the continuous
+	 * loop's (16.10 ms), the difference shrinking with h (about h/2: the
+	 * hold's half-period delay) */
+	double tc = cont_critical_delay(&spec, &g);
+	assert_true(tc > 0.015 && tc < 0.017);
+	double err_prev = INFINITY;
+	const double fast[] = { 1e3, 1e4, 1e5 };
+	for (unsigned r = 0; r < 3; r++) {
+		assert_int_equal(gyr_design_discretize(&spec, &g, 1.0 / fast[r], &d, NULL, 0), GYR_OK);
+		assert_int_equal(gyr_design_delay_margin(&spec, &d, &dm), GYR_OK);
+		double err = fabs(dm.tau_s - tc);
+		assert_true(err < 1.0 / fast[r]); /* within one period of the limit */
+		assert_true(err < err_prev);
+		err_prev = err;
+	}
 	assert_int_equal(gyr_design_delay_rho(&spec, &d, GYR_DESIGN_MAX_DELAY + 1, &rho0),
 			 GYR_EINVAL);
 }
