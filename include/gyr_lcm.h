@@ -75,7 +75,7 @@ enum gyr_lcm_chan {
  * message (context switches are what cost, on a small CPU or in an emulator). */
 #define GYR_LCM_DRAIN_SLEEP_NS 2000000L
 /* GYROD_CYCLE batches: cycles per batch by default and at most (the most
- * is ~18 kB, one datagram), and the longest a cycle waits in a partial
+ * is 15796 bytes encoded, one datagram), and the longest a cycle waits in a partial
  * batch before it is published anyway. */
 #define GYR_LCM_BATCH_DEFAULT  10u
 #define GYR_LCM_BATCH_MAX      32u

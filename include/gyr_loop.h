@@ -28,7 +28,8 @@
  *     repeats itself while alive; a noise-free one (gyrosim without
  *     --noise) repeats for as long as the rotor is quiet;
  *   - a diverged observer (|innovation| > innovation_max_rad, or a state
- *     that is not finite): restarted from the measurement, x = [gamma, 0, 0]
+ *     that is not finite, once 5 T of samples have passed since its start
+ *     or restart): restarted from the measurement, x = [gamma, 0, 0]
  *     (observer_divergences, flag OBS_RESET);
  *   - two samples of a channel in one cycle: the newest is used, the older
  *     counted (rx_superseded).
@@ -83,7 +84,7 @@ struct gyr_loop_counters {
 	uint64_t rx_seq_repeat, rx_seq_jump;
 	uint64_t rx_ignored;      /* valid frames that are not for gyrod (own TX kinds) */
 	uint64_t rx_superseded;   /* accepted samples replaced by a newer one before use */
-	uint64_t rx_stuck;        /* samples rejected as a frozen sensor's */
+	uint64_t rx_stuck;        /* samples rejected as a frozen sensor's (<= 1 per cycle) */
 	uint64_t observer_divergences[GYR_LOOP_CHANNELS];
 	uint64_t stale_ticks[GYR_LOOP_CHANNELS];
 	uint64_t dead_ticks[GYR_LOOP_CHANNELS];
@@ -105,6 +106,7 @@ struct gyr_loop_channel {
 	uint32_t same_n;    /* accepted samples equal to the one before, in a row */
 	bool same;          /* the waiting sample equals the one before */
 	bool stuck;         /* rejecting a frozen sensor until its value changes */
+	uint32_t run_ticks; /* samples the observer used since its (re)start */
 	uint8_t counter;    /* SENSOR counter of the last accepted sample */
 };
 

@@ -21,6 +21,7 @@ struct gyr_replay_report {
 	uint64_t gap_ticks;       /* ticks missing from the log */
 	uint64_t resyncs;         /* gaps bridged by restarting from the logged estimates */
 	uint64_t compared;        /* ticks whose live estimates were found and compared */
+	uint64_t undecodable;     /* messages of the replayed channel that did not decode */
 	double max_diff_gamma;    /* max |replayed - logged| gamma estimate, rad */
 	double max_diff_gammadot; /* rad/s */
 	double max_diff_x3;       /* rad/s^2 */

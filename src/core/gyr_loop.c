@@ -117,6 +117,9 @@ void gyr_loop_swap_design(struct gyr_loop *lp, const struct gyr_loop_config *cfg
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
 		gyr_observer_set_design(&lp->ch[j].obs, &d[j]);
 		lp->ch[j].obs.i_limit = cfg->i_limit_A;
+		/* the frozen-sender rule may have changed: judge afresh */
+		lp->ch[j].same_n = 0;
+		lp->ch[j].stuck = false;
 	}
 }
 
@@ -156,7 +159,8 @@ static void accept_sample(struct gyr_loop *lp, unsigned j, const struct gyr_can_
 	c->tr_current_A = s->tr_current_A;
 	c->have_sample = true;
 	c->ever = true;
-	if (!(c->stuck && c->same)) /* a frozen sender's repeats are not news */
+	/* a frozen sender's repeats are not news */
+	if (!(c->stuck && c->same && lp->cfg.stuck_after_s > 0.0))
 		c->last_rx_ns = now_ns;
 	c->counter = s->counter;
 	lp->n.rx_samples++;
@@ -248,18 +252,26 @@ static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns,
 			lp->n.observer_restarts[j]++;
 			flags |= GYR_CAN_CH_OBS_RESET;
 			c->dead = false;
+			c->run_ticks = 0;
 		}
-		if (!(fabs(c->gamma_rad - c->obs.x[0]) <= lp->cfg.innovation_max_rad) ||
-		    !isfinite(c->obs.x[1]) || !isfinite(c->obs.x[2])) {
+		/* Divergence: judged once the observer has settled, 5 T after a
+		 * start or a restart from zero (before that a large innovation
+		 * is its own transient). */
+		if ((double)c->run_ticks >= 5.0 * lp->cfg.spec[j].T * lp->cfg.rate_hz &&
+		    (!(fabs(c->gamma_rad - c->obs.x[0]) <= lp->cfg.innovation_max_rad) ||
+		     !isfinite(c->obs.x[1]) || !isfinite(c->obs.x[2]))) {
 			/* Diverged (or corrupted): start again from the measurement. */
 			gyr_observer_reset(&c->obs);
 			c->obs.x[0] = c->gamma_rad;
 			lp->n.observer_divergences[j]++;
 			flags |= GYR_CAN_CH_OBS_RESET;
+			c->run_ticks = 0;
 		}
 		out->gamma_meas[j] = c->gamma_rad;
 		out->fresh[j] = true;
 		out->current[j] = gyr_observer_step(&c->obs, c->gamma_rad, &out->obs[j]);
+		if (c->run_ticks < UINT32_MAX)
+			c->run_ticks++;
 	} else if (!c->dead && c->ever && age <= lp->cfg.hold_max_s) {
 		flags |= GYR_CAN_CH_STALE;
 		lp->n.stale_ticks[j]++;

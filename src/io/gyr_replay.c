@@ -6,6 +6,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <sys/stat.h>
+
 #include <lcm/eventlog.h>
 
 #include "gyr_lcm.h"
@@ -174,6 +176,7 @@ int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_l
 		   struct gyr_replay_report *rep, char *why, size_t why_len)
 {
 	static struct replay r;
+	struct stat st;
 	lcm_eventlog_t *in;
 	lcm_eventlog_event_t *ev;
 	int source = 0; /* 1: GYROD_CYCLE, 2: GYROD_RAW + GYROD_OBSERVER */
@@ -181,6 +184,11 @@ int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_l
 
 	memset(rep, 0, sizeof *rep);
 	memset(&r, 0, sizeof r);
+	/* read twice (which channel to use, then the replay): a file, not a pipe */
+	if (stat(in_path, &st) != 0 || !S_ISREG(st.st_mode)) {
+		snprintf(why, why_len, "%s: not a regular file (a log is read twice)", in_path);
+		return -1;
+	}
 	r.rep = rep;
 	r.next_tick = -1;
 	r.period_ns = (int64_t)llround(1e9 / cfg->rate_hz);
@@ -225,16 +233,24 @@ int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_l
 
 		if (is_cycle && source == 1) {
 			gyrod_cycle_batch_t b;
+			gyrod_cycle_t one;
 			if (gyrod_cycle_batch_t_decode(ev->data, 0, ev->datalen, &b) >= 0) {
 				for (int i = 0; rc == 0 && i < b.n; i++)
 					rc = replay_logged(&r, &b.cycle[i].raw, &b.cycle[i].observer,
 							   b.cycle[i].utime);
 				gyrod_cycle_batch_t_decode_cleanup(&b);
+			} else if (gyrod_cycle_t_decode(ev->data, 0, ev->datalen, &one) >= 0) {
+				/* a log from before batching: one cycle_t per message */
+				rc = replay_logged(&r, &one.raw, &one.observer, one.utime);
+			} else {
+				rep->undecodable++;
 			}
 		} else if (is_raw && source == 2) {
 			gyrod_raw_t raw;
 			if (gyrod_raw_t_decode(ev->data, 0, ev->datalen, &raw) >= 0)
 				rc = replay_logged(&r, &raw, NULL, ev->timestamp);
+			else
+				rep->undecodable++;
 		} else if (source == 2 && !strcmp(ev->channel, GYR_LCM_CH_OBSERVER)) {
 			gyrod_observer_t live;
 			if (gyrod_observer_t_decode(ev->data, 0, ev->datalen, &live) >= 0)
@@ -244,6 +260,12 @@ int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_l
 	}
 	if (rc)
 		snprintf(why, why_len, "write to %s failed", out_path);
+	else if (rep->raw_events == 0) {
+		snprintf(why, why_len, "%s: nothing to replay (%llu %s messages, none decodable)",
+			 in_path, (unsigned long long)rep->undecodable,
+			 source == 1 ? GYR_LCM_CH_CYCLE : GYR_LCM_CH_RAW);
+		rc = -1;
+	}
 	lcm_eventlog_destroy(in);
 	if (r.outlog)
 		lcm_eventlog_destroy(r.outlog);
@@ -254,10 +276,11 @@ void gyr_replay_print(FILE *f, const struct gyr_replay_report *r)
 {
 	fprintf(f,
 		"{\"replay\":{\"raw_events\":%llu,\"gap_ticks\":%llu,\"resyncs\":%llu,"
-		"\"compared\":%llu,"
+		"\"compared\":%llu,\"undecodable\":%llu,"
 		"\"max_diff_gamma\":%.6g,\"max_diff_gammadot\":%.6g,\"max_diff_x3\":%.6g,"
 		"\"max_diff_current\":%.6g}}\n",
 		(unsigned long long)r->raw_events, (unsigned long long)r->gap_ticks,
-		(unsigned long long)r->resyncs, (unsigned long long)r->compared, r->max_diff_gamma, r->max_diff_gammadot,
+		(unsigned long long)r->resyncs, (unsigned long long)r->compared,
+		(unsigned long long)r->undecodable, r->max_diff_gamma, r->max_diff_gammadot,
 		r->max_diff_x3, r->max_diff_current);
 }

@@ -213,6 +213,34 @@ static void test_stuck_sender(void **state)
 	assert_int_equal((int)lp.n.observer_restarts[0], 1);
 	assert_int_equal((int)lp.n.rx_stuck, 41);
 
+	/* stuck, then the rule is switched off by a reload: the frozen value is
+	 * used again at once (not left dead until it moves) */
+	init_loop();
+	lp.cfg.stuck_after_s = 0.020;
+	t = 0;
+	for (k = 0; k < 60; k++, t += MS) { /* frozen from the start: stuck at 20 */
+		send_sensor(0, 0.001, (uint8_t)k, t);
+		gyr_loop_step(&lp, t, &out);
+	}
+	assert_true(lp.ch[0].stuck);
+	{
+		struct gyr_loop_config cfg = lp.cfg;
+		struct gyr_discrete d[GYR_LOOP_CHANNELS];
+		cfg.stuck_after_s = 0.0;
+		assert_int_equal(gyr_loop_prepare(&cfg, d, NULL, 0), GYR_OK);
+		gyr_loop_swap_design(&lp, &cfg, d);
+	}
+	uint64_t dead_before = lp.n.dead_ticks[0], stuck_before = lp.n.rx_stuck;
+	for (unsigned q = 0; q < 10; q++, k++, t += MS) {
+		send_sensor(0, 0.001, (uint8_t)k, t);
+		gyr_loop_step(&lp, t, &out);
+		assert_true(out.fresh[0]);
+	}
+	assert_int_equal((int)(lp.n.dead_ticks[0] - dead_before), 0);
+	assert_int_equal((int)lp.n.observer_restarts[0], 1); /* it was dead: restarted */
+	assert_int_equal((int)(lp.n.rx_stuck - stuck_before), 0);
+	assert_false(status_flags(0) & GYR_CAN_CH_NO_DATA);
+
 	/* off: the same freeze is used throughout */
 	init_loop();
 	t = 0;
@@ -233,7 +261,7 @@ static void test_divergence_and_superseded(void **state)
 
 	(void)state;
 	init_loop();
-	for (unsigned k = 0; k < 20; k++, t += MS) {
+	for (unsigned k = 0; k < 300; k++, t += MS) { /* settled: 5 T = 250 samples */
 		for (unsigned j = 0; j < 3; j++)
 			send_sensor(j, 0.003, (uint8_t)k, t);
 		gyr_loop_step(&lp, t, &out);
@@ -242,7 +270,7 @@ static void test_divergence_and_superseded(void **state)
 	lp.ch[0].obs.x[0] = 0.3; /* innovation 0.297 > 0.05 */
 	lp.ch[1].obs.x[2] = (double)NAN;
 	for (unsigned j = 0; j < 3; j++)
-		send_sensor(j, 0.003, 20, t);
+		send_sensor(j, 0.003, (uint8_t)300, t);
 	gyr_loop_step(&lp, t, &out);
 	assert_int_equal((int)lp.n.observer_divergences[0], 1);
 	assert_int_equal((int)lp.n.observer_divergences[1], 1);
@@ -255,9 +283,30 @@ static void test_divergence_and_superseded(void **state)
 	assert_true(fabs(command_of(0) - lp.ch[0].obs.d.p1 * 0.003) < 1e-6);
 	assert_true(isfinite(lp.ch[1].obs.x[2]));
 	t += MS;
+	/* a first sample far from the zero start is not a divergence, nor is
+	 * the first after a restart from zero */
+	{
+		struct gyr_loop keep = lp;
+		uint64_t t2 = 0;
+		init_loop();
+		for (unsigned k = 0; k < 300; k++, t2 += MS) {
+			send_sensor(0, 0.08, (uint8_t)k, t2);
+			gyr_loop_step(&lp, t2, &out);
+		}
+		assert_int_equal((int)lp.n.observer_divergences[0], 0);
+		for (unsigned q = 0; q < 40; q++, t2 += MS) /* silent: dead */
+			gyr_loop_step(&lp, t2, &out);
+		for (unsigned q = 0; q < 100; q++, t2 += MS) {
+			send_sensor(0, 0.08, (uint8_t)(q + 44), t2);
+			gyr_loop_step(&lp, t2, &out);
+		}
+		assert_int_equal((int)lp.n.observer_restarts[0], 1);
+		assert_int_equal((int)lp.n.observer_divergences[0], 0);
+		lp = keep;
+	}
 	/* two frames of channel 2 in one cycle */
-	send_sensor(2, 0.0031, 21, t);
-	send_sensor(2, 0.0032, 22, t);
+	send_sensor(2, 0.0031, (uint8_t)301, t);
+	send_sensor(2, 0.0032, (uint8_t)302, t);
 	gyr_loop_step(&lp, t, &out);
 	assert_int_equal((int)lp.n.rx_superseded, 1);
 	assert_true(fabs(out.gamma_meas[2] - 0.0032) < 1e-9);
