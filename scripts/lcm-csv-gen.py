@@ -58,30 +58,25 @@ def columns(types, name, expr, prefix, path):
     return cols
 
 
-def print_cols(w, cols):
-    for i, (_, e, t) in enumerate(cols):
-        cast = {"int64_t": "(long long)", "byte": "(unsigned)", "int8_t": "(int)",
-                "int16_t": "(int)", "int32_t": "(int)", "boolean": "(int)"}.get(t, "")
-        w('\tfprintf(f, "%s%s", %s%s);\n' % ("" if i == 0 else ",", PRIM[t], cast, e))
-
-
-def emit_batch(w, types, pkg, name, var):
-    """Header and rows of a batch: one row per element of its array."""
-    c = "%s_%s" % (pkg, name)
-    if len(var) != 1 or var[0][0] not in types:
-        sys.exit("%s: a batch needs exactly one variable-length array of a struct" % name)
-    t, f, n = var[0]
-    cols = columns(types, t, "m.%s[i]" % f, "", name)
+def emit_type(w, c, cols, count=None):
+    """Header and row printer of type c; with count (the name of an array
+    length field) one row per element of the batch."""
     w("\nstatic void header_%s(FILE *f)\n{\n\tfputs(\"%s\\n\", f);\n}\n"
       % (c, ",".join(col for col, _, _ in cols)))
     w("\nstatic int row_%s(FILE *f, const void *data, int len)\n{\n" % c)
     w("\t%s m;\n\tif (%s_decode(data, 0, len, &m) < 0)\n\t\treturn -1;\n" % (c, c))
-    w("\tfor (int i = 0; i < m.%s; i++) {\n" % n)
-    body = []
-    print_cols(body.append, cols)
-    w("".join("\t" + line for line in body))
-    w("\t\tfputc('\\n', f);\n\t}\n")
-    w("\tint rows = m.%s;\n\t%s_decode_cleanup(&m);\n\treturn rows;\n}\n" % (n, c))
+    ind = "\t\t" if count else "\t"
+    if count:
+        w("\tfor (int i = 0; i < m.%s; i++) {\n" % count)
+    for i, (_, e, t) in enumerate(cols):
+        cast = {"int64_t": "(long long)", "byte": "(unsigned)", "int8_t": "(int)",
+                "int16_t": "(int)", "int32_t": "(int)", "boolean": "(int)"}.get(t, "")
+        w('%sfprintf(f, "%s%s", %s%s);\n' % (ind, "" if i == 0 else ",", PRIM[t], cast, e))
+    w("%sfputc('\\n', f);\n" % ind)
+    if count:
+        w("\t}\n\tint rows = m.%s;\n\t%s_decode_cleanup(&m);\n\treturn rows;\n}\n" % (count, c))
+    else:
+        w("\t%s_decode_cleanup(&m);\n\treturn 1;\n}\n" % c)
 
 
 def emit(out, parsed):
@@ -94,19 +89,14 @@ def emit(out, parsed):
     for pkg, name, fields in parsed:
         c = "%s_%s" % (pkg, name)
         var = [(t, f, n) for t, f, n in fields if isinstance(n, str)]
-        if var:
-            emit_batch(w, types, pkg, name, var)
+        if not var:
+            emit_type(w, c, columns(types, name, "m", "", name))
             continue
-        cols = columns(types, name, "m", "", name)
-        w("\nstatic void header_%s(FILE *f)\n{\n\tfputs(\"%s\\n\", f);\n}\n"
-          % (c, ",".join(col for col, _, _ in cols)))
-        w("\nstatic int row_%s(FILE *f, const void *data, int len)\n{\n" % c)
-        w("\t%s m;\n\tif (%s_decode(data, 0, len, &m) < 0)\n\t\treturn -1;\n" % (c, c))
-        for i, (_, e, t) in enumerate(cols):
-            cast = {"int64_t": "(long long)", "byte": "(unsigned)", "int8_t": "(int)",
-                    "int16_t": "(int)", "int32_t": "(int)", "boolean": "(int)"}.get(t, "")
-            w('\tfprintf(f, "%s%s", %s%s);\n' % ("" if i == 0 else ",", PRIM[t], cast, e))
-        w('\tfputc(\'\\n\', f);\n\t%s_decode_cleanup(&m);\n\treturn 1;\n}\n' % c)
+        # a batch: one variable-length array of a struct, a row per element
+        if len(var) != 1 or var[0][0] not in types:
+            sys.exit("%s: a batch needs exactly one variable-length array of a struct" % name)
+        t, f, n = var[0]
+        emit_type(w, c, columns(types, t, "m.%s[i]" % f, "", name), count=n)
     w("\nconst struct gyr_lcmcsv_type gyr_lcmcsv_types[] = {\n")
     for pkg, name, _ in parsed:
         c = "%s_%s" % (pkg, name)
