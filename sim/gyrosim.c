@@ -226,28 +226,30 @@ static int install_signals(void)
 	return 0;
 }
 
+/* "gyrosim: MESSAGE", then tail, then exit with status. */
+__attribute__((noreturn)) static void vexit(int status, const char *tail, const char *fmt,
+					    va_list ap)
+{
+	fputs("gyrosim: ", stderr);
+	vfprintf(stderr, fmt, ap);
+	fputs(tail, stderr);
+	exit(status);
+}
+
 static void die(const char *fmt, ...)
 {
 	va_list ap;
 
-	fputs("gyrosim: ", stderr);
 	va_start(ap, fmt);
-	vfprintf(stderr, fmt, ap);
-	va_end(ap);
-	fputc('\n', stderr);
-	exit(EXIT_FAIL);
+	vexit(EXIT_FAIL, "\n", fmt, ap);
 }
 
 static void usage_error(const char *fmt, ...)
 {
 	va_list ap;
 
-	fputs("gyrosim: ", stderr);
 	va_start(ap, fmt);
-	vfprintf(stderr, fmt, ap);
-	va_end(ap);
-	fputs("\nTry 'gyrosim --help'.\n", stderr);
-	exit(EXIT_USAGE);
+	vexit(EXIT_USAGE, "\nTry 'gyrosim --help'.\n", fmt, ap);
 }
 
 static int64_t ns_from_s(double s)
