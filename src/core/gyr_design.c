@@ -469,7 +469,7 @@ int gyr_design_delay_margin(const struct gyr_design_spec *spec, const struct gyr
 	lf.h = d->h;
 	m->tau_periods = INFINITY;
 	m->crossover_rad_s = NAN;
-	w_hi = 3.141592653589793 / d->h;
+	w_hi = M_PI / d->h;
 	/* crossovers |L| = 1 on a log grid up to Nyquist, each refined by
 	 * bisection */
 	for (unsigned k = 0; k <= GRID; k++) {
@@ -490,7 +490,7 @@ int gyr_design_delay_margin(const struct gyr_design_spec *spec, const struct gyr
 			}
 			double wc = 0.5 * (lo + hi);
 			double ph = carg(loop_gain(&lf, wc));
-			double tau = (ph >= 0.0 ? ph : ph + 2.0 * 3.141592653589793) / (wc * d->h);
+			double tau = (ph >= 0.0 ? ph : ph + 2.0 * M_PI) / (wc * d->h);
 			if (tau < m->tau_periods) {
 				m->tau_periods = tau;
 				m->crossover_rad_s = wc;
