@@ -159,8 +159,9 @@ static void accept_sample(struct gyr_loop *lp, unsigned j, const struct gyr_can_
 	c->tr_current_A = s->tr_current_A;
 	c->have_sample = true;
 	c->ever = true;
-	/* a frozen sender's repeats are not news */
-	if (!(c->stuck && c->same && lp->cfg.stuck_after_s > 0.0))
+	/* a frozen sender's repeats are not news (stuck is only ever set while
+	 * the rule is on: a reload clears it) */
+	if (!(c->stuck && c->same))
 		c->last_rx_ns = now_ns;
 	c->counter = s->counter;
 	lp->n.rx_samples++;
