@@ -51,6 +51,8 @@ PROG_SRC := src/gyroctl.c src/gyrod.c sim/gyrosim.c
 
 UNIT_SRC := $(sort $(wildcard tests/unit/test_*.c))
 UNIT_BIN := $(UNIT_SRC:tests/unit/%.c=$(BUILD)/tests/%)
+# kept after linking (make would delete them as intermediates, and say so)
+.SECONDARY: $(UNIT_SRC:%.c=$(BUILD)/obj/%.o)
 ifneq ($(CROSS),)
 # Under qemu-user the two multi-threaded tests (a million messages between two
 # threads; glib's memq threads) take longer than the rest together or stall:
