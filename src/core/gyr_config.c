@@ -609,6 +609,14 @@ static unsigned first_line(unsigned a, unsigned b)
 	return a ? a : b;
 }
 
+/* Said after the rate in a design error when the file does not hold it. */
+static const char *rate_origin(const struct gyr_config *c)
+{
+	return c->explicit_value[GYR_CK_RATE_HZ] && !key_line(c, GYR_CK_RATE_HZ)
+		       ? " (rate_hz from the command line)"
+		       : "";
+}
+
 int gyr_config_finish(struct gyr_config *c, struct gyr_discrete d[GYR_LOOP_CHANNELS],
 		      struct gyr_config_error *err)
 {
@@ -661,11 +669,21 @@ int gyr_config_finish(struct gyr_config *c, struct gyr_discrete d[GYR_LOOP_CHANN
 					   sizeof why);
 		if (rc != GYR_OK)
 			return fail(err, line, "channel.%u: design rejected at %g Hz%s: %s", j,
-				    c->loop.rate_hz,
-				    c->explicit_value[GYR_CK_RATE_HZ] && !key_line(c, GYR_CK_RATE_HZ)
-					    ? " (rate_hz from the command line)"
-					    : "",
-				    why);
+				    c->loop.rate_hz, rate_origin(c), why);
+		/* In timer mode a command reaches the motor up to a period after
+		 * its sample (the loop's wake-up is not aligned with the
+		 * sensor's), so the design must tolerate a full period of delay;
+		 * in sync mode the plant waits for the command. */
+		struct gyr_delay_margin dm;
+		if (c->mode == GYR_CONFIG_MODE_TIMER &&
+		    gyr_design_delay_margin(&c->loop.spec[j], &dd[j], &dm) == GYR_OK &&
+		    dm.periods < 1)
+			return fail(err, first_line(line, key_line(c, GYR_CK_MODE)),
+				    "channel.%u: design rejected at %g Hz%s in timer mode: the loop "
+				    "tolerates %.3g periods (%.3g ms) of command delay and timer "
+				    "mode adds up to one: raise rate_hz or use sync mode",
+				    j, c->loop.rate_hz, rate_origin(c), dm.tau_periods,
+				    dm.tau_s * 1e3);
 	}
 	/* The loop's own rules (the same ones a reload meets). */
 	rc = gyr_loop_prepare(&c->loop, dd, why, sizeof why);

@@ -218,6 +218,29 @@ static void test_derived(void **state)
 	assert_close(c.loop.hold_max_s, 0.03); /* raised from 20 ms */
 }
 
+/* Timer mode adds up to a period of command delay: at 100 Hz the paper's
+ * design tolerates 0.982 periods (the root of the delayed loop crosses the
+ * unit circle below one period, test_design), so timer mode refuses it and
+ * sync mode, where the plant waits for the command, takes it. */
+static void test_timer_mode_delay(void **state)
+{
+	struct gyr_config c;
+	struct gyr_config_error e;
+
+	(void)state;
+	expect_error("[loop]\nrate_hz = 100\n", 2,
+		     "channel.0: design rejected at 100 Hz in timer mode: the loop tolerates "
+		     "0.982 periods (9.82 ms) of command delay");
+	/* the margin passes one period between 101 Hz (0.998) and 102 Hz (1.015) */
+	expect_error("[loop]\nmode = timer\n\nrate_hz = 101\n", 4, "tolerates 0.998 periods");
+	assert_int_equal(load("[loop]\nrate_hz = 102\n", &c, &e), 0);
+	assert_int_equal(load("[loop]\nrate_hz = 100\nmode = sync\n", &c, &e), 0);
+	/* a faster channel of its own at 200 Hz tolerates 0.806 periods
+	 * (gyroctl gains --rate 200 --T 0.03 --w0 100): its section is the line */
+	expect_error("[loop]\nrate_hz = 200\n[channel.1]\nT = 0.03\nw0 = 100\n", 3,
+		     "channel.1: design rejected at 200 Hz in timer mode");
+}
+
 /* The file shipped in etc/ says the defaults, key by key. */
 static void test_example_file(void **state)
 {
@@ -427,6 +450,7 @@ int main(void)
 		cmocka_unit_test(test_full_file),
 		cmocka_unit_test(test_defaults),
 		cmocka_unit_test(test_derived),
+		cmocka_unit_test(test_timer_mode_delay),
 		cmocka_unit_test(test_example_file),
 		cmocka_unit_test(test_overrides),
 		cmocka_unit_test(test_syntax_errors),
