@@ -77,7 +77,7 @@ $(IO_LIB): $(IO_OBJ)
 	@mkdir -p $(dir $@)
 	$(AR) rcs $@ $^
 
-$(BUILD)/gyroctl: $(BUILD)/obj/src/gyroctl.o $(BUILD)/obj/gen/gyr_lcmcsv.o $(CORE_LIB)
+$(BUILD)/gyroctl: $(BUILD)/obj/src/gyroctl.o $(BUILD)/obj/gen/gyr_lcmcsv.o $(IO_LIB) $(CORE_LIB)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS)
 
 $(BUILD)/gyrod: $(BUILD)/obj/src/gyrod.o $(IO_LIB) $(CORE_LIB)
@@ -93,6 +93,7 @@ $(BUILD)/tests/%: $(BUILD)/obj/tests/unit/%.o $(CORE_LIB)
 unit: $(UNIT_BIN) $(PROGS)
 	@scripts/run-unit-tests.sh $(UNIT_RUN)
 	@python3 tests/unit/test_can_dbc.py
+	@python3 tests/unit/test_design_output.py $(BUILD)
 
 SPY_PROBE := $(BUILD)/tests/java/SpyProbe.class
 $(SPY_PROBE): tests/vcan/java/SpyProbe.java $(LCM_JAR)

@@ -26,6 +26,7 @@
 
 #include "gyr_can.h"
 #include "gyr_design.h"
+#include "gyr_design_json.h"
 #include "gyr_eval.h"
 #include "gyr_lcmcsv.h"
 #include "gyr_sim.h"
@@ -154,14 +155,6 @@ static int parse_opts(int argc, char **argv, struct opts *o, int simulate)
 	return 0;
 }
 
-static void print_poles(const char *name, const double complex *p, unsigned n)
-{
-	printf("\"%s\":[", name);
-	for (unsigned i = 0; i < n; i++)
-		printf("%s[%.10g,%.10g]", i ? "," : "", creal(p[i]), cimag(p[i]));
-	printf("]");
-}
-
 static int cmd_gains(int argc, char **argv)
 {
 	struct opts o;
@@ -193,20 +186,9 @@ static int cmd_gains(int argc, char **argv)
 	}
 	printf("{\"channels\":[");
 	for (unsigned ch = 0; ch < CHANNELS; ch++) {
-		printf("%s{\"k1\":%.10g,\"k2\":%.10g,\"k3\":%.10g,\"p1\":%.10g,\"p2\":%.10g,",
-		       ch ? "," : "", g.k1, g.k2, g.k3, g.p1, g.p2);
-		print_poles("observer_poles", g.observer_poles, 3);
-		printf(",");
-		print_poles("control_poles", g.control_poles, 2);
-		if (o.sim.rate_hz > 0.0) {
-			printf(",\"rate_hz\":%.10g,\"discrete_rho\":%.10g,\"discrete_rho_limit\":%.10g,",
-			       o.sim.rate_hz, d.rho, d.rho_limit);
-			print_poles("discrete_poles", d.cl_poles, 5);
-			if (isfinite(dm.tau_periods))
-				printf(",\"delay_margin_periods\":%d,\"delay_critical_periods\":%.10g,"
-				       "\"delay_critical_s\":%.10g,\"delay_crossover_rad_s\":%.10g",
-				       dm.periods, dm.tau_periods, dm.tau_s, dm.crossover_rad_s);
-		}
+		printf("%s{", ch ? "," : "");
+		gyr_design_json(stdout, &g, o.sim.rate_hz, o.sim.rate_hz > 0.0 ? &d : NULL,
+				o.sim.rate_hz > 0.0 ? &dm : NULL);
 		printf("}");
 	}
 	printf("]}\n");

@@ -40,6 +40,7 @@
 
 #include "gyr_clock.h"
 #include "gyr_config.h"
+#include "gyr_design_json.h"
 #include "gyr_lcm.h"
 #include "gyr_loop.h"
 #include "gyr_replay.h"
@@ -450,14 +451,6 @@ static int load_config(const char *path, const struct options *o, struct gyr_con
 	return 0;
 }
 
-static void print_poles(FILE *f, const char *name, const double _Complex *p, unsigned n)
-{
-	fprintf(f, "\"%s\":[", name);
-	for (unsigned i = 0; i < n; i++)
-		fprintf(f, "%s[%.10g,%.10g]", i ? "," : "", creal(p[i]), cimag(p[i]));
-	fprintf(f, "]");
-}
-
 /* --check-config: the effective settings, the gains and poles per channel
  * (as `gyroctl gains --rate`), and the sampled loop's check at the rate. */
 static void print_check(FILE *f, const char *path, const struct gyr_config *c,
@@ -498,30 +491,15 @@ static void print_check(FILE *f, const char *path, const struct gyr_config *c,
 			j ? "," : "", s->model.J, s->model.n, s->model.m, s->model.chi,
 			gyr_form_name(s->observer_form), s->T, gyr_form_name(s->control_form), s->w0,
 			l->H_nom[j], l->k_d[j]);
-		fprintf(f, "\"k1\":%.10g,\"k2\":%.10g,\"k3\":%.10g,\"p1\":%.10g,\"p2\":%.10g,",
-			g.k1, g.k2, g.k3, g.p1, g.p2);
-		print_poles(f, "observer_poles", g.observer_poles, 3);
-		fprintf(f, ",");
-		print_poles(f, "control_poles", g.control_poles, 2);
-		fprintf(f,
-			",\"rate_hz\":%.10g,\"discrete_rho\":%.10g,\"discrete_rho_limit\":%.10g,"
-			"\"wh\":%.10g,\"wh_limit\":%.10g,",
-			l->rate_hz, d[j].rho, d[j].rho_limit, d[j].wh, GYR_DESIGN_MAX_WH);
-		print_poles(f, "discrete_poles", d[j].cl_poles, 5);
 		struct gyr_delay_margin dm;
-		if (gyr_design_delay_margin(s, &d[j], &dm) == GYR_OK &&
-		    isfinite(dm.tau_periods)) {
-			fprintf(f,
-				",\"delay_margin_periods\":%d,\"delay_critical_periods\":%.10g,"
-				"\"delay_critical_s\":%.10g",
-				dm.periods, dm.tau_periods, dm.tau_s);
-			if (dm.periods < 1)
-				fprintf(stderr,
-					"gyrod: warning: channel.%u at %g Hz: one period of command "
-					"delay makes the loop unstable (it tolerates %.3g periods, "
-					"%.3g ms)\n",
-					j, l->rate_hz, dm.tau_periods, dm.tau_s * 1e3);
-		}
+		bool have_dm = gyr_design_delay_margin(s, &d[j], &dm) == GYR_OK;
+		gyr_design_json(f, &g, l->rate_hz, &d[j], have_dm ? &dm : NULL);
+		if (have_dm && dm.periods < 1) /* sync mode only: timer mode refuses it */
+			fprintf(stderr,
+				"gyrod: warning: channel.%u at %g Hz: one period of command "
+				"delay makes the loop unstable (it tolerates %.3g periods, "
+				"%.3g ms)\n",
+				j, l->rate_hz, dm.tau_periods, dm.tau_s * 1e3);
 		fprintf(f, "}");
 	}
 	fprintf(f, "]}\n");

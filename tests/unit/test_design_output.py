@@ -1,0 +1,188 @@
+#!/usr/bin/env python3
+"""What the programs print of a design, checked against closed forms.
+
+`gyroctl gains [--rate]` and `gyrod --check-config` print each channel's
+gains and poles (one writer, src/io/gyr_design_json.c).  Here the printed
+numbers are checked against formulas written from the paper, not from the C:
+
+- the observer's error polynomial from the printed gains and the model,
+  s^3 + (n/J + k1) s^2 + ((m + n k1)/J + k2) s + k3 (eq. 18), is the
+  standard form asked for, and the printed observer poles are its roots;
+- the modal control's loop s^2 + (n + chi p2)/J s + (m + chi p1)/J
+  (eqs. 22-23) is the control form, with the printed control poles as roots;
+- the sampled loop's figures hang together: rho = max |discrete pole|,
+  rho_limit = exp(-0.5 h min|Re s|), wh = h max|s|, and the delay margin's
+  periods, seconds and integer part agree;
+- gyrod --check-config prints, per channel, what gyroctl gains prints for
+  that channel's design;
+- in timer mode a rate whose design tolerates less than one period of
+  command delay is refused with FILE:LINE (101 Hz), the next one taken
+  (102 Hz), and sync mode takes 100 Hz with a warning.
+
+usage: python3 tests/unit/test_design_output.py [BUILD_DIR]
+GYR_TEST_RUNNER (e.g. qemu-aarch64 -L SYSROOT) runs programs built for
+another CPU, as scripts/run-unit-tests.sh does.
+"""
+import json
+import math
+import os
+import shlex
+import subprocess
+import sys
+import tempfile
+import unittest
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+BUILD = os.path.join(ROOT, sys.argv[1] if len(sys.argv) > 1 else "build")
+RUNNER = shlex.split(os.environ.get("GYR_TEST_RUNNER", ""))
+
+PAPER = dict(J=0.03, n=0.2, m=12.0, chi=1.0, T=0.05, w0=50.0)
+
+
+def run(prog, *args):
+    p = subprocess.run(RUNNER + [os.path.join(BUILD, prog)] + list(args), cwd=ROOT,
+                       capture_output=True, text=True, timeout=120)
+    return p.returncode, p.stdout, p.stderr
+
+
+def observer_form(name, T):
+    """Monic 3rd-order standard forms, coefficients [1, a2, a1, a0]."""
+    if name == "paper":  # the paper's (4/T, 8/T^2, 8/T^3)
+        return [1.0, 4 / T, 8 / T ** 2, 8 / T ** 3]
+    if name == "binomial":  # (s + 1/T)^3
+        w = 1 / T
+        return [1.0, 3 * w, 3 * w ** 2, w ** 3]
+    raise ValueError(name)
+
+
+def control_form(name, w0):
+    if name == "binomial":  # (s + w0)^2
+        return [1.0, 2 * w0, w0 ** 2]
+    if name == "butterworth":
+        return [1.0, math.sqrt(2) * w0, w0 ** 2]
+    raise ValueError(name)
+
+
+def polyval(c, s):
+    v = 0j
+    for a in c:
+        v = v * s + a
+    return v
+
+
+def pole(p):
+    return complex(p[0], p[1])
+
+
+class Design(unittest.TestCase):
+    def check_channel(self, ch, spec, rate=None, obs="paper", ctl="binomial"):
+        J, n, m, chi, T, w0 = (spec[k] for k in ("J", "n", "m", "chi", "T", "w0"))
+        k1, k2, k3, p1, p2 = (ch[k] for k in ("k1", "k2", "k3", "p1", "p2"))
+        got = [1.0, n / J + k1, (m + n * k1) / J + k2, k3]
+        want = observer_form(obs, T)
+        for g, w in zip(got, want):
+            self.assertAlmostEqual(g / w, 1.0, places=9)
+        for p in ch["observer_poles"]:
+            s = pole(p)
+            # |p(s)| against the size of its terms at s
+            scale = sum(abs(a) * abs(s) ** (3 - i) for i, a in enumerate(want))
+            self.assertLess(abs(polyval(want, s)) / scale, 1e-9)
+        got = [1.0, (n + chi * p2) / J, (m + chi * p1) / J]
+        want = control_form(ctl, w0)
+        for g, w in zip(got, want):
+            self.assertAlmostEqual(g / w, 1.0, places=9)
+        for p in ch["control_poles"]:
+            s = pole(p)
+            scale = sum(abs(a) * abs(s) ** (2 - i) for i, a in enumerate(want))
+            self.assertLess(abs(polyval(want, s)) / scale, 1e-7)  # double root
+        if rate is None:
+            self.assertNotIn("rate_hz", ch)
+            return
+        h = 1.0 / rate
+        cont = [pole(p) for p in ch["observer_poles"] + ch["control_poles"]]
+        self.assertEqual(ch["rate_hz"], rate)
+        self.assertAlmostEqual(ch["wh"] / (h * max(abs(s) for s in cont)), 1.0, places=9)
+        self.assertEqual(ch["wh_limit"], 0.5)
+        self.assertAlmostEqual(ch["discrete_rho_limit"]
+                               / math.exp(-0.5 * h * min(abs(s.real) for s in cont)), 1.0, places=9)
+        zs = [pole(p) for p in ch["discrete_poles"]]
+        self.assertEqual(len(zs), 5)
+        self.assertAlmostEqual(ch["discrete_rho"], max(abs(z) for z in zs), places=9)
+        self.assertLess(ch["discrete_rho"], ch["discrete_rho_limit"])
+        # complex poles come in conjugate pairs
+        for z in zs:
+            self.assertTrue(any(abs(z.conjugate() - y) < 1e-9 for y in zs))
+        tau = ch["delay_critical_periods"]
+        self.assertAlmostEqual(ch["delay_critical_s"] / (tau * h), 1.0, places=9)
+        self.assertEqual(ch["delay_margin_periods"], math.ceil(tau) - 1)
+        # the critical delay is where |L| = 1 at the crossover: between the
+        # continuous loop's corner frequencies, well below Nyquist
+        self.assertLess(ch["delay_crossover_rad_s"], math.pi * rate)
+
+    def test_gains_default(self):
+        rc, out, err = run("gyroctl", "gains")
+        self.assertEqual(rc, 0, err)
+        chans = json.loads(out)["channels"]
+        self.assertEqual(len(chans), 3)
+        for ch in chans:
+            self.check_channel(ch, PAPER)
+
+    def test_gains_rates(self):
+        for rate in (200.0, 1000.0, 10000.0):
+            rc, out, err = run("gyroctl", "gains", "--rate", "%g" % rate)
+            self.assertEqual(rc, 0, err)
+            for ch in json.loads(out)["channels"]:
+                self.check_channel(ch, PAPER, rate)
+
+    def test_gains_other_design(self):
+        spec = dict(J=0.05, n=0.4, m=20.0, chi=2.0, T=0.08, w0=30.0)
+        rc, out, err = run("gyroctl", "gains", "--rate", "500", "--J", "0.05", "--n", "0.4",
+                           "--m", "20", "--chi", "2", "--T", "0.08", "--w0", "30",
+                           "--observer-form", "binomial", "--control-form", "butterworth")
+        self.assertEqual(rc, 0, err)
+        self.check_channel(json.loads(out)["channels"][1], spec, 500.0, "binomial",
+                           "butterworth")
+
+    def check_config(self, text):
+        with tempfile.NamedTemporaryFile("w", suffix=".ini", delete=False) as f:
+            f.write(text)
+        try:
+            return (f.name,) + run("gyrod", "--check-config", f.name)
+        finally:
+            os.unlink(f.name)
+
+    def test_check_config_matches_gains(self):
+        _, rc, out, err = self.check_config(
+            "[loop]\nrate_hz = 500\n[channel.1]\nJ = 0.05\nn = 0.4\nm = 20\nchi = 2\n"
+            "T = 0.08\nw0 = 30\nobserver_form = binomial\ncontrol_form = butterworth\n")
+        self.assertEqual(rc, 0, err)
+        chans = json.loads(out)["channels"]
+        rc, g0, err = run("gyroctl", "gains", "--rate", "500")
+        self.assertEqual(rc, 0, err)
+        rc, g1, err = run("gyroctl", "gains", "--rate", "500", "--J", "0.05", "--n", "0.4",
+                          "--m", "20", "--chi", "2", "--T", "0.08", "--w0", "30",
+                          "--observer-form", "binomial", "--control-form", "butterworth")
+        self.assertEqual(rc, 0, err)
+        for j, ref in ((0, g0), (1, g1), (2, g0)):
+            want = json.loads(ref)["channels"][j]
+            for k, v in want.items():
+                self.assertEqual(chans[j][k], v, "channel %d %s" % (j, k))
+        self.check_channel(chans[1], dict(J=0.05, n=0.4, m=20.0, chi=2.0, T=0.08, w0=30.0),
+                           500.0, "binomial", "butterworth")
+
+    def test_timer_mode_needs_one_period(self):
+        path, rc, out, err = self.check_config("[loop]\nrate_hz = 101\n")
+        self.assertEqual(rc, 1)
+        self.assertIn("%s:2: channel.0: design rejected at 101 Hz in timer mode" % path, err)
+        self.assertEqual(out, "")
+        _, rc, out, err = self.check_config("[loop]\nrate_hz = 102\n")
+        self.assertEqual(rc, 0, err)
+        self.assertEqual(json.loads(out)["channels"][0]["delay_margin_periods"], 1)
+        _, rc, out, err = self.check_config("[loop]\nrate_hz = 100\nmode = sync\n")
+        self.assertEqual(rc, 0, err)
+        self.assertEqual(err.count("one period of command delay makes the loop unstable"), 3)
+        self.assertEqual(json.loads(out)["channels"][2]["delay_margin_periods"], 0)
+
+
+if __name__ == "__main__":
+    unittest.main(argv=sys.argv[:1], verbosity=1)
