@@ -178,6 +178,11 @@ lcm_t *gyr_lcm_pub_lcm(struct gyr_lcm_pub *pub);
 /* Channel name of chan (GYR_LCM_CH_*), or NULL. */
 const char *gyr_lcm_channel_name(unsigned chan);
 
+/* Encode msg, of chan's type (GYR_LCM_RAW, ...), into buf: the encoded
+ * length, or -1 when chan is unknown or the message does not fit in maxlen.
+ * No allocation. */
+int gyr_lcm_encode(unsigned chan, const void *msg, void *buf, int maxlen);
+
 /* CLOCK_REALTIME in microseconds (the utime of every message; vDSO, no
  * system call on the usual clock sources). */
 int64_t gyr_lcm_utime_now(void);

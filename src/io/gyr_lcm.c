@@ -62,6 +62,18 @@ const char *gyr_lcm_channel_name(unsigned chan)
 	return chan < GYR_LCM_NCHAN ? chans[chan].name : NULL;
 }
 
+int gyr_lcm_encode(unsigned chan, const void *msg, void *buf, int maxlen)
+{
+	int size;
+
+	if (chan >= GYR_LCM_NCHAN)
+		return -1;
+	size = chans[chan].size(msg);
+	if (size < 0 || size > maxlen || chans[chan].enc(buf, 0, maxlen, msg) != size)
+		return -1;
+	return size;
+}
+
 int64_t gyr_lcm_utime_now(void)
 {
 	struct timespec ts;

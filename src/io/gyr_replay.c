@@ -22,38 +22,23 @@ struct slot {
 
 static struct slot window[WINDOW];
 
-static int write_event(lcm_eventlog_t *log, const char *chan, int64_t utime, const void *msg,
-		       int (*enc)(void *, int, int, const void *), int size)
+/* One message of chan's type into the log. */
+static int write_event(lcm_eventlog_t *log, unsigned chan, int64_t utime, const void *msg)
 {
 	static uint8_t buf[GYR_LCM_SLOT_BYTES];
 	lcm_eventlog_event_t ev;
+	const char *name = gyr_lcm_channel_name(chan);
+	int size = gyr_lcm_encode(chan, msg, buf, (int)sizeof buf);
 
-	if (size < 0 || size > (int)sizeof buf || enc(buf, 0, (int)sizeof buf, msg) < 0)
+	if (size < 0)
 		return -1;
 	memset(&ev, 0, sizeof ev);
 	ev.timestamp = utime;
-	ev.channellen = (int32_t)strlen(chan);
+	ev.channellen = (int32_t)strlen(name);
 	ev.datalen = size;
-	ev.channel = (char *)chan;
+	ev.channel = (char *)name;
 	ev.data = buf;
 	return lcm_eventlog_write_event(log, &ev);
-}
-
-static int enc_obs(void *b, int o, int m, const void *msg)
-{
-	return gyrod_observer_t_encode(b, o, m, msg);
-}
-static int enc_cmd(void *b, int o, int m, const void *msg)
-{
-	return gyrod_command_t_encode(b, o, m, msg);
-}
-static int enc_rate(void *b, int o, int m, const void *msg)
-{
-	return gyrod_rate_t_encode(b, o, m, msg);
-}
-static int enc_raw(void *b, int o, int m, const void *msg)
-{
-	return gyrod_raw_t_encode(b, o, m, msg);
 }
 
 /* One replayed tick: the raw message's fresh samples become SENSOR frames. */
@@ -160,14 +145,10 @@ static int replay_logged(struct replay *r, const gyrod_raw_t *raw, const gyrod_o
 	if (live)
 		compare(rep, live);
 	if (r->outlog &&
-	    (write_event(r->outlog, GYR_LCM_CH_RAW, timestamp, &r->tm.raw, enc_raw,
-			 gyrod_raw_t_encoded_size(&r->tm.raw)) ||
-	     write_event(r->outlog, GYR_LCM_CH_OBSERVER, timestamp, &r->tm.obs, enc_obs,
-			 gyrod_observer_t_encoded_size(&r->tm.obs)) ||
-	     write_event(r->outlog, GYR_LCM_CH_COMMAND, timestamp, &r->tm.cmd, enc_cmd,
-			 gyrod_command_t_encoded_size(&r->tm.cmd)) ||
-	     write_event(r->outlog, GYR_LCM_CH_RATE, timestamp, &r->tm.rate, enc_rate,
-			 gyrod_rate_t_encoded_size(&r->tm.rate))))
+	    (write_event(r->outlog, GYR_LCM_RAW, timestamp, &r->tm.raw) ||
+	     write_event(r->outlog, GYR_LCM_OBSERVER, timestamp, &r->tm.obs) ||
+	     write_event(r->outlog, GYR_LCM_COMMAND, timestamp, &r->tm.cmd) ||
+	     write_event(r->outlog, GYR_LCM_RATE, timestamp, &r->tm.rate)))
 		return -1;
 	return 0;
 }
