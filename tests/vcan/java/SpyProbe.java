@@ -28,12 +28,21 @@ public class SpyProbe {
         return null;
     }
 
+    // where the probe is, on stderr, so that a slow or stalled run says
+    // which step it was in (milliseconds since the JVM started)
+    static void step(String what) {
+        System.err.println("probe: " + java.lang.management.ManagementFactory.getRuntimeMXBean().getUptime()
+                           + " ms: " + what);
+    }
+
     public static void main(String[] args) throws Exception {
         int seconds = Integer.parseInt(args[0]);
         String shot = args[1];
         String[] spyArgs = new String[args.length - 2];
         System.arraycopy(args, 2, spyArgs, 0, spyArgs.length);
+        step("starting lcm-spy");
         lcm.spy.Spy.main(spyArgs);
+        step("lcm-spy up, watching for " + seconds + " s");
         Thread.sleep(seconds * 1000L);
         final StringBuilder out = new StringBuilder();
         SwingUtilities.invokeAndWait(() -> {
@@ -53,6 +62,7 @@ public class SpyProbe {
             }
         });
         System.out.print(out);
+        step("table read");
         // open a channel's viewer, as a person would (double click):
         // GYROD_OBSERVER by default (-Dprobe.view=CHANNEL); GYROD_CYCLE's
         // 10-cycle batches are ~600 rows that an emulated guest paints slowly
@@ -102,10 +112,13 @@ public class SpyProbe {
                     break;
                 Thread.sleep(100);
             }
+            step("viewer open");
             Thread.sleep(Integer.getInteger("probe.viewer.ms", 8000));
         }
         Rectangle screen = new Rectangle(Toolkit.getDefaultToolkit().getScreenSize());
+        step("taking the screenshot");
         ImageIO.write(robot.createScreenCapture(screen), "png", new File(shot));
+        step("done");
         System.out.flush();
         System.exit(0);
     }
