@@ -106,6 +106,16 @@ struct gyr_discrete {
 int gyr_design_discretize(const struct gyr_design_spec *spec, const struct gyr_gains *gains,
 			  double h, struct gyr_discrete *d, char *why, size_t why_len);
 
+/* The sampled loop's spectral radius with every command reaching the
+ * motor `late` periods after it was computed (0..GYR_DESIGN_MAX_LATE; 0
+ * gives d->rho), from the eigenvalues of the state-space loop with the
+ * commands in flight as states: exact at any rate, and cheap (one
+ * characteristic polynomial), so a configuration can ask it at every
+ * load.  GYR_OK, GYR_EINVAL, GYR_ENOCONV. */
+#define GYR_DESIGN_MAX_LATE 3
+int gyr_design_late_rho(const struct gyr_design_spec *spec, const struct gyr_discrete *d,
+			unsigned late, double *rho);
+
 /* Delay tolerance of the sampled loop.  When the command reaches the motor
  * `delay` periods after it was computed (a late frame, a stalled loop, a
  * bus queue) while the observer is fed the command as computed, the loop of

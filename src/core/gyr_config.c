@@ -673,17 +673,30 @@ int gyr_config_finish(struct gyr_config *c, struct gyr_discrete d[GYR_LOOP_CHANN
 		/* In timer mode a command reaches the motor up to a period after
 		 * its sample (the loop's wake-up is not aligned with the
 		 * sensor's), so the design must tolerate a full period of delay;
-		 * in sync mode the plant waits for the command. */
+		 * in sync mode the plant waits for the command.  The test is the
+		 * loop's radius with one period of delay (one 6x6 eigenproblem);
+		 * the margin's frequency sweep, which costs ~100 times more,
+		 * only words the error. */
+		double rho1 = NAN;
 		struct gyr_delay_margin dm;
-		if (c->mode == GYR_CONFIG_MODE_TIMER &&
-		    gyr_design_delay_margin(&c->loop.spec[j], &dd[j], &dm) == GYR_OK &&
-		    dm.periods < 1)
-			return fail(err, first_line(line, key_line(c, GYR_CK_MODE)),
+		unsigned at = first_line(line, key_line(c, GYR_CK_MODE));
+		if (c->mode != GYR_CONFIG_MODE_TIMER ||
+		    (gyr_design_late_rho(&c->loop.spec[j], &dd[j], 1, &rho1) == GYR_OK &&
+		     rho1 < 1.0))
+			continue;
+		if (gyr_design_delay_margin(&c->loop.spec[j], &dd[j], &dm) == GYR_OK &&
+		    isfinite(dm.tau_periods))
+			return fail(err, at,
 				    "channel.%u: design rejected at %g Hz%s in timer mode: the loop "
 				    "tolerates %.3g periods (%.3g ms) of command delay and timer "
 				    "mode adds up to one: raise rate_hz or use sync mode",
 				    j, c->loop.rate_hz, rate_origin(c), dm.tau_periods,
 				    dm.tau_s * 1e3);
+		return fail(err, at,
+			    "channel.%u: design rejected at %g Hz%s in timer mode: one period of "
+			    "command delay, which timer mode adds, leaves max|z| = %.6g: raise "
+			    "rate_hz or use sync mode",
+			    j, c->loop.rate_hz, rate_origin(c), rho1);
 	}
 	/* The loop's own rules (the same ones a reload meets). */
 	rc = gyr_loop_prepare(&c->loop, dd, why, sizeof why);

@@ -230,11 +230,89 @@ static int motor_zoh(const struct gyr_mat *a, const struct gyr_mat *b, double h,
 	return zoh(&ap, &bp, h, f, gp);
 }
 
+/* The poles of the sampled-data loop of d, with the command reaching the
+ * motor `late` periods after it was computed (0 <= late <= GYR_MAT_MAX - 5)
+ * while the observer is fed the command as computed.  States: the motor
+ * [gamma, gamma'] under a held current, the discrete observer, and the
+ * `late` commands in flight, u1(k+1) = p xo(k), u(i+1)(k+1) = ui(k), the
+ * motor driven by the last.  The poles are z = 1 + h mu, mu the
+ * eigenvalues of (M - I)/h: near the continuous poles, spread out where
+ * the z crowd near 1 (the characteristic polynomial in z loses ~1/h^5 of
+ * its precision there, enough to call a 50 kHz design unstable).  The
+ * commands in flight add poles near z = 0 (mu near -1/h). */
+static int sampled_loop_poles(const struct gyr_motor_params *model, const struct gyr_discrete *d,
+			      unsigned late, double complex *poles)
+{
+	struct gyr_mat a, b, c, f, gp, m;
+	double cp[GYR_MAT_MAX + 1];
+	const unsigned n = 5 + late;
+	const double h = d->h;
+
+	if (n > GYR_MAT_MAX)
+		return GYR_EINVAL;
+	gyr_design_model(model, &a, &b, &c);
+	if (motor_zoh(&a, &b, h, &f, &gp) != GYR_OK)
+		return GYR_EINVAL;
+	gyr_mat_zero(&m, n, n);
+	for (unsigned i = 0; i < 2; i++) {
+		for (unsigned j = 0; j < 2; j++)
+			m.a[i][j] = f.a[i][j];
+		if (late == 0) {
+			m.a[i][2] = gp.a[i][0] * d->p1;
+			m.a[i][3] = gp.a[i][0] * d->p2;
+		} else {
+			m.a[i][n - 1] = gp.a[i][0];
+		}
+	}
+	for (unsigned i = 0; i < 3; i++) {
+		m.a[2 + i][0] = d->by[i];
+		for (unsigned j = 0; j < 3; j++)
+			m.a[2 + i][2 + j] = d->ad[i][j];
+		m.a[2 + i][2] += d->bi[i] * d->p1;
+		m.a[2 + i][3] += d->bi[i] * d->p2;
+	}
+	if (late > 0) {
+		m.a[5][2] = d->p1;
+		m.a[5][3] = d->p2;
+		for (unsigned k = 6; k < n; k++)
+			m.a[k][k - 1] = 1.0;
+	}
+	for (unsigned i = 0; i < n; i++) {
+		m.a[i][i] -= 1.0;
+		for (unsigned j = 0; j < n; j++)
+			m.a[i][j] /= h;
+	}
+	if (gyr_mat_charpoly(&m, cp) != GYR_OK)
+		return GYR_EINVAL;
+	if (gyr_poly_roots(cp, n, poles) != GYR_OK)
+		return GYR_ENOCONV;
+	for (unsigned i = 0; i < n; i++)
+		poles[i] = 1.0 + h * poles[i];
+	return GYR_OK;
+}
+
+int gyr_design_late_rho(const struct gyr_design_spec *spec, const struct gyr_discrete *d,
+			unsigned late, double *rho)
+{
+	double complex poles[GYR_MAT_MAX];
+	int rc;
+
+	if (!spec || !d || !rho || late > GYR_DESIGN_MAX_LATE || !(d->h > 0.0))
+		return GYR_EINVAL;
+	rc = sampled_loop_poles(&spec->model, d, late, poles);
+	if (rc != GYR_OK)
+		return rc;
+	*rho = 0.0;
+	for (unsigned i = 0; i < 5 + late; i++)
+		*rho = fmax(*rho, cabs(poles[i]));
+	return GYR_OK;
+}
+
 int gyr_design_discretize(const struct gyr_design_spec *spec, const struct gyr_gains *g,
 			  double h, struct gyr_discrete *d, char *why, size_t why_len)
 {
-	struct gyr_mat a, b, c, ao, bo, ad, bd, am, bm, f, gp, cl;
-	double cp[6], wmax = 0.0, sigma = INFINITY;
+	struct gyr_mat a, b, c, ao, bo, ad, bd, am, bm;
+	double wmax = 0.0, sigma = INFINITY;
 	int rc;
 
 	if (!spec || !g || !d)
@@ -273,36 +351,11 @@ int gyr_design_discretize(const struct gyr_design_spec *spec, const struct gyr_g
 
 	/* The sampled-data loop: the model's motor [gamma, gamma'] under a held
 	 * current, the discrete observer, I = p1 xo1 + p2 xo2. */
-	if (motor_zoh(&a, &b, h, &f, &gp) != GYR_OK)
+	rc = sampled_loop_poles(&spec->model, d, 0, d->cl_poles);
+	if (rc == GYR_EINVAL)
 		return fail(GYR_EINVAL, why, why_len, "matrix exponential failed at h = %g s", h);
-	gyr_mat_zero(&cl, 5, 5);
-	for (unsigned i = 0; i < 2; i++) {
-		for (unsigned j = 0; j < 2; j++)
-			cl.a[i][j] = f.a[i][j];
-		cl.a[i][2] = gp.a[i][0] * g->p1;
-		cl.a[i][3] = gp.a[i][0] * g->p2;
-	}
-	for (unsigned i = 0; i < 3; i++) {
-		cl.a[2 + i][0] = d->by[i];
-		for (unsigned j = 0; j < 3; j++)
-			cl.a[2 + i][2 + j] = d->ad[i][j];
-		cl.a[2 + i][2] += d->bi[i] * g->p1;
-		cl.a[2 + i][3] += d->bi[i] * g->p2;
-	}
-	/* Its poles z = 1 + h mu, mu the eigenvalues of (cl - I)/h: near the
-	 * continuous poles, spread out where the z are crowded near 1 (the
-	 * characteristic polynomial in z loses ~1/h^5 of its precision there,
-	 * enough to call a 50 kHz design unstable). */
-	for (unsigned i = 0; i < 5; i++) {
-		cl.a[i][i] -= 1.0;
-		for (unsigned j = 0; j < 5; j++)
-			cl.a[i][j] /= h;
-	}
-	gyr_mat_charpoly(&cl, cp);
-	if (gyr_poly_roots(cp, 5, d->cl_poles) != GYR_OK)
+	if (rc != GYR_OK)
 		return fail(GYR_ENOCONV, why, why_len, "root finder did not converge");
-	for (unsigned i = 0; i < 5; i++)
-		d->cl_poles[i] = 1.0 + h * d->cl_poles[i];
 	d->rho = 0.0;
 	for (unsigned i = 0; i < 5; i++)
 		d->rho = fmax(d->rho, cabs(d->cl_poles[i]));

@@ -439,6 +439,68 @@ static double measured_rho(unsigned delay, const struct gyr_gains *g)
 	return pow(e.m1 / e.m0, 1.0 / 1500.0); /* 1.5 s = 1500 ticks apart */
 }
 
+/* The loop with its commands late, from the state-space loop (the commands
+ * in flight as states), against the transfer-function polynomial
+ * z^d den_G den_C - num_G num_C where that is well conditioned, and against
+ * the frequency-response margin: one period late is stable exactly when the
+ * critical delay exceeds one period. */
+static void test_late_rho(void **state)
+{
+	struct gyr_design_spec spec;
+	struct gyr_gains g;
+	struct gyr_discrete d;
+	struct gyr_delay_margin dm;
+	double ss, poly;
+
+	(void)state;
+	gyr_design_spec_default(&spec);
+	assert_int_equal(gyr_design_gains(&spec, &g, NULL, 0), GYR_OK);
+	const double rates[] = { 100.0, 101.0, 102.0, 120.0, 200.0, 500.0, 1000.0, 2000.0 };
+	for (unsigned r = 0; r < 8; r++) {
+		assert_int_equal(gyr_design_discretize(&spec, &g, 1.0 / rates[r], &d, NULL, 0),
+				 GYR_OK);
+		for (unsigned late = 0; late <= GYR_DESIGN_MAX_LATE; late++) {
+			assert_int_equal(gyr_design_late_rho(&spec, &d, late, &ss), GYR_OK);
+			assert_int_equal(gyr_design_delay_rho(&spec, &d, late, &poly), GYR_OK);
+			assert_close(ss, poly, 1e-8);
+		}
+		assert_int_equal(gyr_design_late_rho(&spec, &d, 0, &ss), GYR_OK);
+		assert_close(ss, d.rho, 1e-12);
+	}
+	/* the boundary: 101 Hz (critical 0.998 periods) unstable one period
+	 * late, 102 Hz (1.015) stable; and the same side of one period for
+	 * every rate from 100 to 130 Hz in quarter steps */
+	for (unsigned q = 0; q <= 120; q++) {
+		double rate = 100.0 + 0.25 * q;
+		assert_int_equal(gyr_design_discretize(&spec, &g, 1.0 / rate, &d, NULL, 0), GYR_OK);
+		assert_int_equal(gyr_design_late_rho(&spec, &d, 1, &ss), GYR_OK);
+		assert_int_equal(gyr_design_delay_margin(&spec, &d, &dm), GYR_OK);
+		if ((ss < 1.0) != (dm.periods >= 1))
+			fail_msg("%g Hz: one period late max|z| %.9f, margin %.6f periods", rate, ss,
+				 dm.tau_periods);
+		if (q == 4) /* 101 Hz */
+			assert_true(ss > 1.0);
+		if (q == 8) /* 102 Hz */
+			assert_true(ss < 1.0);
+	}
+	/* where the polynomial in z fails (it gives max|z| > 1 at 50 kHz), the
+	 * state-space loop stays near the delay-free exp(-20 h) */
+	const double fast[] = { 5e4, 1e5 };
+	for (unsigned r = 0; r < 2; r++) {
+		double h = 1.0 / fast[r];
+		assert_int_equal(gyr_design_discretize(&spec, &g, h, &d, NULL, 0), GYR_OK);
+		assert_close(d.rho, exp(-20.0 * h), 5e-7); /* to O(h^2) */
+		for (unsigned late = 1; late <= GYR_DESIGN_MAX_LATE; late++) {
+			assert_int_equal(gyr_design_late_rho(&spec, &d, late, &ss), GYR_OK);
+			assert_true(ss < 1.0);
+			assert_close(ss, d.rho, 2e-5);
+		}
+	}
+	/* arguments */
+	assert_int_equal(gyr_design_late_rho(&spec, &d, GYR_DESIGN_MAX_LATE + 1, &ss), GYR_EINVAL);
+	assert_int_equal(gyr_design_late_rho(NULL, &d, 1, &ss), GYR_EINVAL);
+}
+
 /* The continuous loop's critical delay, derived on its own: the motor
  * G(s) = [1 0] (sI - Ap)^-1 bp and the observer-controller
  * C(s) = p (sI - A + l c - b p)^-1 l from the continuous matrices (Cramer's
@@ -642,6 +704,7 @@ int main(void)
 		cmocka_unit_test(test_discretize_refuses_long_period),
 		cmocka_unit_test(test_paper_run),
 		cmocka_unit_test(test_delay_margin),
+		cmocka_unit_test(test_late_rho),
 		cmocka_unit_test(test_saturation_feeds_applied_current),
 		cmocka_unit_test(test_poly_and_expm),
 	};
