@@ -75,26 +75,24 @@ def pole(p):
 
 
 class Design(unittest.TestCase):
+    def check_form(self, got, want, poles, tol):
+        """The polynomial from the printed gains is the form wanted, and the
+        printed poles are its roots (|p(s)| against the size of its terms)."""
+        for g, w in zip(got, want):
+            self.assertAlmostEqual(g / w, 1.0, places=9)
+        deg = len(want) - 1
+        for p in poles:
+            s = pole(p)
+            scale = sum(abs(a) * abs(s) ** (deg - i) for i, a in enumerate(want))
+            self.assertLess(abs(polyval(want, s)) / scale, tol)
+
     def check_channel(self, ch, spec, rate=None, obs="paper", ctl="binomial"):
         J, n, m, chi, T, w0 = (spec[k] for k in ("J", "n", "m", "chi", "T", "w0"))
         k1, k2, k3, p1, p2 = (ch[k] for k in ("k1", "k2", "k3", "p1", "p2"))
-        got = [1.0, n / J + k1, (m + n * k1) / J + k2, k3]
-        want = observer_form(obs, T)
-        for g, w in zip(got, want):
-            self.assertAlmostEqual(g / w, 1.0, places=9)
-        for p in ch["observer_poles"]:
-            s = pole(p)
-            # |p(s)| against the size of its terms at s
-            scale = sum(abs(a) * abs(s) ** (3 - i) for i, a in enumerate(want))
-            self.assertLess(abs(polyval(want, s)) / scale, 1e-9)
-        got = [1.0, (n + chi * p2) / J, (m + chi * p1) / J]
-        want = control_form(ctl, w0)
-        for g, w in zip(got, want):
-            self.assertAlmostEqual(g / w, 1.0, places=9)
-        for p in ch["control_poles"]:
-            s = pole(p)
-            scale = sum(abs(a) * abs(s) ** (2 - i) for i, a in enumerate(want))
-            self.assertLess(abs(polyval(want, s)) / scale, 1e-7)  # double root
+        self.check_form([1.0, n / J + k1, (m + n * k1) / J + k2, k3], observer_form(obs, T),
+                        ch["observer_poles"], 1e-9)
+        self.check_form([1.0, (n + chi * p2) / J, (m + chi * p1) / J], control_form(ctl, w0),
+                        ch["control_poles"], 1e-7)  # a double root: less precise
         if rate is None:
             self.assertNotIn("rate_hz", ch)
             return
