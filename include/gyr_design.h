@@ -112,7 +112,7 @@ int gyr_design_discretize(const struct gyr_design_spec *spec, const struct gyr_g
  * commands in flight as states: exact at any rate, and cheap (one
  * characteristic polynomial), so a configuration can ask it at every
  * load.  GYR_OK, GYR_EINVAL, GYR_ENOCONV. */
-#define GYR_DESIGN_MAX_LATE 3
+#define GYR_DESIGN_MAX_LATE (GYR_MAT_MAX - 5) /* the 5 loop states + the late commands */
 int gyr_design_late_rho(const struct gyr_design_spec *spec, const struct gyr_discrete *d,
 			unsigned late, double *rho);
 
