@@ -57,7 +57,8 @@ struct gyr_loop_config {
 	double i_limit_A;      /* |stator current| limit, A (> 0) */
 	double gamma_max_rad;  /* |gamma| above this is an implausible sample */
 	double stale_after_s;  /* a sample is fresh for this long after arrival */
-	double hold_max_s;     /* predict at most this long, then zero current */
+	double hold_max_s;     /* predict at most this long, then zero current
+	                          (both judged in whole us, as ages are logged) */
 	double innovation_max_rad; /* |gamma - x1| above this: the observer diverged */
 	double stuck_after_s;  /* identical samples this long: stuck (0: off) */
 	double H_nom[GYR_LOOP_CHANNELS];  /* nominal angular momentum, cN*cm*s */
@@ -129,7 +130,9 @@ struct gyr_loop_output {
 	double gamma_meas[GYR_LOOP_CHANNELS];  /* sample used (NAN when none) */
 	bool fresh[GYR_LOOP_CHANNELS];         /* a new sample was used this tick */
 	int counter[GYR_LOOP_CHANNELS];        /* its SENSOR counter (-1: none yet) */
-	int64_t age_ns[GYR_LOOP_CHANNELS];     /* now - its arrival (-1: none yet) */
+	int64_t age_us[GYR_LOOP_CHANNELS];     /* now - its arrival in whole us, the
+	                                          resolution it is judged at and
+	                                          logged with (-1: none yet) */
 	double tr_current[GYR_LOOP_CHANNELS];  /* A, last accepted */
 	double current[GYR_LOOP_CHANNELS];     /* stator command sent, A */
 	double correction[GYR_LOOP_CHANNELS];  /* torque-sensor correction current, A */

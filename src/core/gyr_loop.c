@@ -226,14 +226,19 @@ static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns,
 			struct gyr_loop_output *out)
 {
 	struct gyr_loop_channel *c = &lp->ch[j];
-	double age = c->ever ? (double)(now_ns - c->last_rx_ns) * 1e-9 : (double)INFINITY;
+	/* Ages and their limits are whole microseconds, the resolution the log
+	 * keeps (GYROD_RAW age_us): a replay of the log reaches the same
+	 * decisions, however the live clock's nanoseconds fell. */
+	int64_t age_us = c->ever ? (int64_t)((now_ns - c->last_rx_ns) / 1000u) : -1;
+	bool within_stale = c->ever && age_us <= llround(lp->cfg.stale_after_s * 1e6);
+	bool within_hold = c->ever && age_us <= llround(lp->cfg.hold_max_s * 1e6);
 	uint8_t flags = c->rejected ? GYR_CAN_CH_REJECTED : 0;
 
 	out->gamma_meas[j] = NAN;
 	out->tr_current[j] = c->tr_current_A;
 	out->fresh[j] = false;
 	out->counter[j] = c->ever ? (int)c->counter : -1;
-	out->age_ns[j] = c->ever ? (int64_t)(now_ns - c->last_rx_ns) : -1;
+	out->age_us[j] = age_us;
 	if (c->have_sample && c->same && lp->cfg.stuck_after_s > 0.0) {
 		/* The same value again: for how many periods. */
 		if (c->same_n < UINT32_MAX)
@@ -246,7 +251,7 @@ static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns,
 			c->have_sample = false; /* not used: predict, then no data */
 		}
 	}
-	if (c->have_sample && age <= lp->cfg.stale_after_s) {
+	if (c->have_sample && within_stale) {
 		if (c->dead) {
 			/* Data is back after an outage: restart from zero. */
 			gyr_observer_reset(&c->obs);
@@ -273,7 +278,7 @@ static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns,
 		out->current[j] = gyr_observer_step(&c->obs, c->gamma_rad, &out->obs[j]);
 		if (c->run_ticks < UINT32_MAX)
 			c->run_ticks++;
-	} else if (!c->dead && c->ever && age <= lp->cfg.hold_max_s) {
+	} else if (!c->dead && within_hold) {
 		flags |= GYR_CAN_CH_STALE;
 		lp->n.stale_ticks[j]++;
 		out->current[j] = gyr_observer_predict(&c->obs, &out->obs[j]);

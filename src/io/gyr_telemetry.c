@@ -16,10 +16,9 @@ void gyr_telemetry_fill_cycle(struct gyr_telemetry *t, const struct gyr_loop_out
 		t->raw.tr_current[j] = out->tr_current[j];
 		t->raw.gamma[j] = out->gamma_meas[j];
 		t->raw.counter[j] = (int16_t)out->counter[j];
-		t->raw.age_us[j] = out->age_ns[j] < 0 ? -1
-				   : out->age_ns[j] > 2000000000LL
-					   ? 2000000000
-					   : (int32_t)(out->age_ns[j] / 1000);
+		/* int32 us: ages past 2000 s (longer than any hold_max_s) clamp */
+		t->raw.age_us[j] = out->age_us[j] > 2000000000LL ? 2000000000
+							       : (int32_t)out->age_us[j];
 		t->raw.fresh[j] = out->fresh[j];
 		t->raw.ch_flags[j] = out->ch_flags[j];
 

@@ -163,6 +163,33 @@ static void test_stale_predict_then_zero_then_recover(void **state)
 	assert_int_equal(out.state, GYR_CAN_STATE_RUN);
 }
 
+/* The hold limit is judged on the age in whole microseconds, the figure
+ * GYROD_RAW logs (age_us): 20 ms and 500 ns of silence is logged as 20000 us
+ * and is still within hold_max_s = 20 ms, so a replay, which knows only the
+ * logged microseconds, decides the same.  One microsecond more is past it. */
+static void test_hold_judged_on_the_logged_age(void **state)
+{
+	uint64_t t0 = 7 * MS + 123; /* a live clock's arbitrary nanoseconds */
+
+	(void)state;
+	init_loop();
+	assert_true(fabs(lp.cfg.hold_max_s - 0.020) < 1e-12);
+	for (unsigned j = 0; j < 3; j++)
+		send_sensor(j, 0.004, 1, t0);
+	gyr_loop_step(&lp, t0, &out);
+	assert_true(out.fresh[0]);
+	assert_int_equal((int)out.age_us[0], 0);
+	gyr_loop_step(&lp, t0 + 20 * MS + 500, &out);
+	assert_int_equal((int)out.age_us[0], 20000);
+	assert_true(status_flags(0) & GYR_CAN_CH_STALE);
+	assert_false(status_flags(0) & GYR_CAN_CH_NO_DATA);
+	assert_int_equal((int)lp.n.stale_ticks[0], 1);
+	gyr_loop_step(&lp, t0 + 20 * MS + 1000, &out);
+	assert_int_equal((int)out.age_us[0], 20001);
+	assert_true(status_flags(0) & GYR_CAN_CH_NO_DATA);
+	assert_int_equal((int)lp.n.dead_ticks[0], 1);
+}
+
 /* A frozen sender (stuck_after_s = 20 ms at 1 kHz): the 20th repeat of a
  * bit-identical sample and every one after it are rejected; the channel
  * predicts for hold_max_s (20 ms), then goes to zero current; a changed
@@ -577,6 +604,7 @@ int main(void)
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_closed_loop_through_codec_matches_offline),
 		cmocka_unit_test(test_stale_predict_then_zero_then_recover),
+		cmocka_unit_test(test_hold_judged_on_the_logged_age),
 		cmocka_unit_test(test_stuck_sender),
 		cmocka_unit_test(test_divergence_and_superseded),
 		cmocka_unit_test(test_rejections_are_counted),
