@@ -26,6 +26,8 @@ struct gyr_replay_report {
 	double max_diff_gammadot; /* rad/s */
 	double max_diff_x3;       /* rad/s^2 */
 	double max_diff_current;  /* A */
+	int64_t first_diff_tick;  /* first compared tick that differed (-1: none) */
+	uint8_t first_diff_flags[GYR_LOOP_CHANNELS]; /* its logged ch_flags */
 };
 
 /* Replay in_path into out_path (NULL: no output log).  Returns 0, or -1 with

@@ -33,7 +33,7 @@ LCM_GEN_CFLAGS ?= -O2 -g -std=gnu11 -w
 # Objects that may include generated headers wait for them (order-only; the
 # -MMD .d files then track the real dependencies).  Core objects never do.
 LCM_USER_OBJ := $(IO_OBJ) $(PROG_SRC:%.c=$(BUILD)/obj/%.o) \
-                $(BUILD)/obj/tests/unit/test_lcm_memq.o
+                $(BUILD)/obj/tests/unit/test_lcm_memq.o $(BUILD)/obj/tests/unit/test_replay.o
 # Programs that link the publisher.
 LCM_PROGS ?= $(BUILD)/gyrod $(BUILD)/gyrosim
 
@@ -71,7 +71,8 @@ $(LCM_JAR): $(LCM_SRC)
 $(LCM_USER_OBJ): | $(LCM_GEN_H)
 
 # The publisher needs liblcm's compile flags (harmless if they are empty).
-$(BUILD)/obj/src/io/gyr_lcm.o $(BUILD)/obj/tests/unit/test_lcm_memq.o: CPPFLAGS += $(LCM_CFLAGS)
+$(BUILD)/obj/src/io/gyr_lcm.o $(BUILD)/obj/tests/unit/test_lcm_memq.o \
+$(BUILD)/obj/tests/unit/test_replay.o: CPPFLAGS += $(LCM_CFLAGS)
 
 # Programs linking libgyrio.a link the generated types and liblcm after it
 # (prerequisites of the rule with the recipe come first in $^).
@@ -87,3 +88,11 @@ $(BUILD)/tests/test_lcm_memq: $(BUILD)/obj/tests/unit/test_lcm_memq.o \
 		$(BUILD)/obj/src/io/gyr_lcm.o $(LCM_LIB) $(CORE_LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) $(LCM_LIBS) -lcmocka
+
+# The replay test writes a log as gyrod does and replays it (gyr_replay.o,
+# gyr_telemetry.o, the generated types and liblcm's eventlog).
+$(BUILD)/tests/test_replay: $(BUILD)/obj/tests/unit/test_replay.o \
+		$(BUILD)/obj/src/io/gyr_replay.o $(BUILD)/obj/src/io/gyr_telemetry.o \
+		$(BUILD)/obj/src/io/gyr_lcm.o $(LCM_LIB) $(CORE_LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) $(LCM_LIBS) -pthread -lcmocka

@@ -59,6 +59,11 @@ static void replay_tick(struct gyr_loop *lp, const gyrod_raw_t *raw, int64_t tic
 			s.tr_current_A = raw->tr_current[j];
 			s.gamma_rad = raw->gamma[j];
 			s.counter = (uint8_t)raw->counter[j];
+			/* The log holds the samples used, not every frame received:
+			 * the counter checks were made live on all of them and are
+			 * not made again on this subsequence (two used samples in a
+			 * row may carry one counter, with a second sender between). */
+			gyr_can_seq_reset(&lp->ch[j].seq);
 			if (gyr_can_encode_sensor(&lp->cfg.ids, j, &s, &f) >= 0)
 				gyr_loop_rx(lp, &f, now);
 		}
@@ -67,20 +72,40 @@ static void replay_tick(struct gyr_loop *lp, const gyrod_raw_t *raw, int64_t tic
 	gyr_loop_step(lp, now, out);
 }
 
-static void compare(struct gyr_replay_report *rep, const gyrod_observer_t *live)
+/* |a - b|, with NaN against a number an infinite difference (fmax would
+ * pass over a NaN) and NaN against NaN none. */
+static double diff(double a, double b)
+{
+	if (isnan(a) || isnan(b))
+		return isnan(a) && isnan(b) ? 0.0 : (double)INFINITY;
+	return fabs(a - b);
+}
+
+static void compare(struct gyr_replay_report *rep, const gyrod_observer_t *live,
+		    const gyrod_raw_t *raw)
 {
 	const struct slot *s = &window[(uint64_t)live->tick % WINDOW];
 
 	if (s->tick != live->tick)
 		return;
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+		bool differs = diff(s->obs.gamma_est[j], live->gamma_est[j]) > 0.0 ||
+			       diff(s->obs.gammadot_est[j], live->gammadot_est[j]) > 0.0 ||
+			       diff(s->obs.x3_est[j], live->x3_est[j]) > 0.0 ||
+			       diff(s->obs.current[j], live->current[j]) > 0.0;
+
+		if (differs && rep->first_diff_tick < 0) {
+			rep->first_diff_tick = live->tick;
+			for (unsigned i = 0; raw && i < GYR_LOOP_CHANNELS; i++)
+				rep->first_diff_flags[i] = (uint8_t)raw->ch_flags[i];
+		}
 		rep->max_diff_gamma = fmax(rep->max_diff_gamma,
-					   fabs(s->obs.gamma_est[j] - live->gamma_est[j]));
+					   diff(s->obs.gamma_est[j], live->gamma_est[j]));
 		rep->max_diff_gammadot = fmax(rep->max_diff_gammadot,
-					      fabs(s->obs.gammadot_est[j] - live->gammadot_est[j]));
-		rep->max_diff_x3 = fmax(rep->max_diff_x3, fabs(s->obs.x3_est[j] - live->x3_est[j]));
+					      diff(s->obs.gammadot_est[j], live->gammadot_est[j]));
+		rep->max_diff_x3 = fmax(rep->max_diff_x3, diff(s->obs.x3_est[j], live->x3_est[j]));
 		rep->max_diff_current =
-			fmax(rep->max_diff_current, fabs(s->obs.current[j] - live->current[j]));
+			fmax(rep->max_diff_current, diff(s->obs.current[j], live->current[j]));
 	}
 	rep->compared++;
 }
@@ -143,7 +168,7 @@ static int replay_logged(struct replay *r, const gyrod_raw_t *raw, const gyrod_o
 	window[(uint64_t)raw->tick % WINDOW].tick = raw->tick;
 	window[(uint64_t)raw->tick % WINDOW].obs = r->tm.obs;
 	if (live)
-		compare(rep, live);
+		compare(rep, live, raw);
 	if (r->outlog &&
 	    (write_event(r->outlog, GYR_LCM_RAW, timestamp, &r->tm.raw) ||
 	     write_event(r->outlog, GYR_LCM_OBSERVER, timestamp, &r->tm.obs) ||
@@ -164,6 +189,7 @@ int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_l
 	int rc = 0;
 
 	memset(rep, 0, sizeof *rep);
+	rep->first_diff_tick = -1;
 	memset(&r, 0, sizeof r);
 	/* read twice (which channel to use, then the replay): a file, not a pipe */
 	if (stat(in_path, &st) != 0 || !S_ISREG(st.st_mode)) {
@@ -235,7 +261,7 @@ int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_l
 		} else if (source == 2 && !strcmp(ev->channel, GYR_LCM_CH_OBSERVER)) {
 			gyrod_observer_t live;
 			if (gyrod_observer_t_decode(ev->data, 0, ev->datalen, &live) >= 0)
-				compare(rep, &live);
+				compare(rep, &live, NULL);
 		}
 		lcm_eventlog_free_event(ev);
 	}
@@ -253,15 +279,31 @@ int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_l
 	return rc;
 }
 
+/* A difference as a JSON number; an infinite one (NaN against a number)
+ * as 1e999, which JSON's grammar allows and readers take as infinity. */
+static const char *json_diff(char *buf, size_t len, double d)
+{
+	if (isfinite(d))
+		snprintf(buf, len, "%.6g", d);
+	else
+		snprintf(buf, len, "1e999");
+	return buf;
+}
+
 void gyr_replay_print(FILE *f, const struct gyr_replay_report *r)
 {
+	char g[32], gd[32], x3[32], cur[32];
+
 	fprintf(f,
 		"{\"replay\":{\"raw_events\":%llu,\"gap_ticks\":%llu,\"resyncs\":%llu,"
 		"\"compared\":%llu,\"undecodable\":%llu,"
-		"\"max_diff_gamma\":%.6g,\"max_diff_gammadot\":%.6g,\"max_diff_x3\":%.6g,"
-		"\"max_diff_current\":%.6g}}\n",
+		"\"max_diff_gamma\":%s,\"max_diff_gammadot\":%s,\"max_diff_x3\":%s,"
+		"\"max_diff_current\":%s,\"first_diff_tick\":%lld,"
+		"\"first_diff_flags\":[%u,%u,%u]}}\n",
 		(unsigned long long)r->raw_events, (unsigned long long)r->gap_ticks,
 		(unsigned long long)r->resyncs, (unsigned long long)r->compared,
-		(unsigned long long)r->undecodable, r->max_diff_gamma, r->max_diff_gammadot,
-		r->max_diff_x3, r->max_diff_current);
+		(unsigned long long)r->undecodable, json_diff(g, sizeof g, r->max_diff_gamma),
+		json_diff(gd, sizeof gd, r->max_diff_gammadot), json_diff(x3, sizeof x3, r->max_diff_x3),
+		json_diff(cur, sizeof cur, r->max_diff_current), (long long)r->first_diff_tick,
+		r->first_diff_flags[0], r->first_diff_flags[1], r->first_diff_flags[2]);
 }

@@ -1,0 +1,227 @@
+/*
+ * test_replay.c - gyrod --replay against the live loop, without a bus: a
+ * loop is fed frames on a live clock's arbitrary nanoseconds (with silences,
+ * bursts, rejected frames, a second sender and a divergence), its cycles are written to an
+ * LCM log as gyrod writes them (gyr_telemetry, GYROD_CYCLE batches of 10),
+ * and gyr_replay_run on that log must reproduce every estimate and command
+ * bit for bit.  The log keeps ages in whole microseconds and the replay
+ * knows nothing else of the live clock: the silences are placed where a
+ * decision taken on nanoseconds, or an age logged wrongly, would differ.
+ */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include <cmocka.h>
+
+#include <lcm/eventlog.h>
+
+#include "gyr_lcm.h"
+#include "gyr_loop.h"
+#include "gyr_replay.h"
+#include "gyr_telemetry.h"
+#include "lcmtypes/gyrod_cycle_batch_t.h"
+
+#define MS 1000000ull
+#define BATCH 10
+#define T0_NS 5000000123ull           /* monotonic clock at tick 0 */
+#define UTIME0 1796000000000000ll     /* CLOCK_REALTIME at tick 0, us */
+
+/* A silence of one channel: no frames on ticks [from, to), and tick
+ * last_tick's time set to exactly age_ns after the last frame (the tick
+ * whose age sits on a limit). */
+struct silence {
+	unsigned ch, from, to, last_tick;
+	uint64_t age_ns;
+};
+
+struct scenario {
+	unsigned ticks;
+	double hold_max_s;
+	struct silence quiet;
+};
+
+static struct gyr_loop lp;
+static struct gyr_loop_output out;
+static struct gyr_telemetry tm;
+static gyrod_cycle_t cycles[BATCH];
+static uint8_t buf[1 << 16];
+
+static void rx_sensor(unsigned ch, double gamma, unsigned ctr, uint64_t now)
+{
+	struct gyr_can_sensor s = { .tr_current_A = 0.01 * ch, .gamma_rad = gamma,
+				    .counter = (uint8_t)ctr };
+	struct gyr_can_frame f;
+
+	assert_true(gyr_can_encode_sensor(NULL, ch, &s, &f) >= 0);
+	gyr_loop_rx(&lp, &f, now);
+}
+
+static void write_batch(lcm_eventlog_t *log, int n, int64_t utime)
+{
+	gyrod_cycle_batch_t b = { .utime = utime, .n = n, .cycle = cycles };
+	lcm_eventlog_event_t ev;
+	int size = gyrod_cycle_batch_t_encode(buf, 0, (int)sizeof buf, &b);
+
+	assert_true(size > 0);
+	memset(&ev, 0, sizeof ev);
+	ev.timestamp = utime;
+	ev.channel = (char *)GYR_LCM_CH_CYCLE;
+	ev.channellen = (int32_t)strlen(GYR_LCM_CH_CYCLE);
+	ev.data = buf;
+	ev.datalen = size;
+	assert_int_equal(lcm_eventlog_write_event(log, &ev), 0);
+}
+
+/* Tick k's monotonic time: nominal plus sub-microsecond jitter, and now and
+ * then a late wake-up; the silence's last tick exactly on its age. */
+static uint64_t tick_time(const struct silence *q, unsigned k, uint64_t last_rx)
+{
+	if (k == q->last_tick)
+		return last_rx + q->age_ns;
+	return T0_NS + (uint64_t)k * MS + (uint64_t)((k * 7919u) % 1000u) +
+	       (k % 97u == 0 ? 300000u : 0u);
+}
+
+/* Run the live loop over the scenario, log it, replay the log. */
+static void live_then_replay(const struct scenario *sc, struct gyr_replay_report *rep,
+			     struct gyr_loop_counters *live)
+{
+	struct gyr_loop_config cfg;
+	char path[] = "/tmp/test_replay_XXXXXX", why[256];
+	const struct silence *q = &sc->quiet;
+	uint64_t last_rx[3] = { 0 };
+	lcm_eventlog_t *log;
+	int fd = mkstemp(path), n = 0;
+
+	assert_true(fd >= 0);
+	close(fd);
+	gyr_loop_config_default(&cfg);
+	cfg.hold_max_s = sc->hold_max_s;
+	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
+	log = lcm_eventlog_create(path, "w");
+	assert_non_null(log);
+	for (unsigned k = 0; k < sc->ticks; k++) {
+		uint64_t now = tick_time(q, k, last_rx[q->ch]);
+		int64_t utime = UTIME0 + (int64_t)((now - T0_NS) / 1000u);
+
+		for (unsigned j = 0; j < 3; j++) {
+			double g = 0.004 * sin(2.0 * M_PI * 5.0 * k * 1e-3 + j);
+
+			if (j == q->ch && k >= q->from && k < q->to)
+				continue;
+			if (j == 2 && k % 50 == 6)
+				continue; /* late: it comes with the next one */
+			if (j == 1 && k >= 600)
+				g += 0.1; /* a jump past innovation_max_rad: divergence */
+			if (j == 2 && k % 50 == 7) /* a burst: the late frame first */
+				rx_sensor(j, g * 0.5, k - 1u, now);
+			if (j == 0 && k % 71 == 3) /* a repeated counter, rejected */
+				rx_sensor(j, g, k - 1u, now);
+			if (j == 0 && k % 89 == 11) {
+				/* a second sender on the id: a frame of its own, then
+				 * the last tick's counter again, taken (a jump from the
+				 * other's) and used: the log then holds two used
+				 * samples in a row with one counter */
+				rx_sensor(j, -g, k + 100u, now);
+				rx_sensor(j, g, k - 1u, now);
+				last_rx[j] = now;
+				continue;
+			}
+			if (j == 1 && k % 83 == 5) /* out of range, rejected */
+				rx_sensor(j, 1.0, k, now);
+			else
+				rx_sensor(j, g, k, now);
+			last_rx[j] = now;
+		}
+		gyr_loop_step(&lp, now, &out);
+		/* as gyrod's publish_cycle: the cycle's messages, then a batch */
+		gyr_telemetry_fill_cycle(&tm, &out, utime);
+		tm.timing.utime = utime;
+		tm.timing.tick = (int64_t)out.tick;
+		gyr_telemetry_fill_aggregate(&tm);
+		cycles[n++] = tm.cycle;
+		if (n == BATCH || k + 1 == sc->ticks) {
+			write_batch(log, n, utime);
+			n = 0;
+		}
+	}
+	lcm_eventlog_destroy(log);
+	*live = lp.n;
+	assert_int_equal(gyr_replay_run(path, NULL, &cfg, rep, why, sizeof why), 0);
+	unlink(path);
+}
+
+static void assert_exact(const struct scenario *sc, const struct gyr_replay_report *rep)
+{
+	assert_int_equal((int)rep->raw_events, (int)sc->ticks);
+	assert_int_equal((int)rep->compared, (int)sc->ticks);
+	assert_int_equal((int)rep->resyncs, 0);
+	assert_int_equal((int)rep->gap_ticks, 0);
+	assert_int_equal((int)rep->undecodable, 0);
+	/* bit for bit: the same decisions and the same arithmetic */
+	assert_true(rep->max_diff_gamma <= 0.0);
+	assert_true(rep->max_diff_gammadot <= 0.0);
+	assert_true(rep->max_diff_x3 <= 0.0);
+	assert_true(rep->max_diff_current <= 0.0);
+	assert_int_equal((int)rep->first_diff_tick, -1);
+}
+
+static void assert_faults_happened(const struct gyr_loop_counters *n)
+{
+	assert_true(n->rx_seq_repeat > 0);
+	assert_true(n->rx_bad_value > 0);
+	assert_true(n->rx_superseded > 0);
+	assert_true(n->observer_divergences[1] > 0);
+}
+
+/* Default hold (20 ms): channel 0's last frame at tick 199, silent until
+ * tick 230, and tick 219 at 20 ms + 500 ns after that frame: logged as
+ * 20000 us, within the hold.  So 20 ticks predicted (200..219), 10 at zero
+ * current (220..229), one restart at 230. */
+static void test_replay_exact_across_the_hold_limit(void **state)
+{
+	const struct scenario sc = { 1000, 0.020, { 0, 200, 230, 219, 20 * MS + 500 } };
+	struct gyr_replay_report rep;
+	struct gyr_loop_counters n;
+
+	(void)state;
+	live_then_replay(&sc, &rep, &n);
+	assert_int_equal((int)n.stale_ticks[0], 20);
+	assert_int_equal((int)n.dead_ticks[0], 10);
+	assert_int_equal((int)n.observer_restarts[0], 1);
+	assert_faults_happened(&n);
+	assert_exact(&sc, &rep);
+}
+
+/* A long hold (5 s): channel 2 silent for 3 s (ticks 1000..3999), predicted
+ * throughout; the logged age passes 2 s (2e9 ns, 2e6 us) on the way. */
+static void test_replay_exact_over_a_long_hold(void **state)
+{
+	const struct scenario sc = { 4500, 5.0, { 2, 1000, 4000, 3999, 3000 * MS + 700 } };
+	struct gyr_replay_report rep;
+	struct gyr_loop_counters n;
+
+	(void)state;
+	live_then_replay(&sc, &rep, &n);
+	/* 3000 silent ticks and the 30 late frames outside them */
+	assert_int_equal((int)n.stale_ticks[2], 3030);
+	assert_int_equal((int)n.dead_ticks[2], 0);
+	assert_faults_happened(&n);
+	assert_exact(&sc, &rep);
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test(test_replay_exact_across_the_hold_limit),
+		cmocka_unit_test(test_replay_exact_over_a_long_hold),
+	};
+	return cmocka_run_group_tests(tests, NULL, NULL);
+}
