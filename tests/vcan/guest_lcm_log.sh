@@ -5,7 +5,8 @@
 # ring drops none), the log holds most cycles (what lcm-logger keeps in an
 # emulated guest swings between ~93 % and ~99.9 % with the host's load: the
 # figure is reported, only > 50 % asserted), log2csv's last row is what gyrod
-# reported at exit, and the replay reproduces every logged estimate exactly.
+# reported at exit, and the replay reproduces every logged estimate and
+# command exactly (on failure the log is kept in $OUT).
 set -euo pipefail
 : "${BUILD:=build}" "${OUT:=out/vcan-test/guest_lcm_log}"
 PY=${GYR_PYTHON:-/usr/bin/python3}
@@ -31,7 +32,7 @@ wait "$lpid" 2>/dev/null || true
 "$BUILD/gyroctl" log2csv "$RUN/log.lcm" GYROD_CYCLE --out "$RUN/cycle.csv"
 "$BUILD/gyrod" --replay "$RUN/log.lcm" >"$RUN/replay.json"
 mv "$RUN"/gyrod.json "$RUN"/replay.json "$OUT"/
-"$PY" - "$OUT/gyrod.json" "$RUN/cycle.csv" "$OUT/replay.json" <<'PYEOF'
+if "$PY" - "$OUT/gyrod.json" "$RUN/cycle.csv" "$OUT/replay.json" <<'PYEOF'
 import csv, json, sys
 g = json.load(open(sys.argv[1]))
 rows = list(csv.DictReader(open(sys.argv[2])))
@@ -45,16 +46,29 @@ d = (max(abs(float(last[0]["observer.x3_est%d" % j]) - g["channels"][j]["x3_est"
          for j in range(3)) if last else 0.0)
 print("result: GYROD_CYCLE: %d cycles, %d pushed, %d published, %d dropped in the ring, "
       "%d logged (%.4f); log2csv of the last cycle vs gyrod: %s; replay: %d ticks compared, "
-      "max |d| %.1e (x3 %.1e), %d resyncs over %d missing ticks" % (
+      "max |d| %.1e (x3 %.1e), %d resyncs over %d missing ticks%s" % (
           g["cycles"], c["pushed"], c["published"], c["dropped"], ticks, frac,
           "%.1e" % d if last else "not in the log",
           rep["compared"], rep["max_diff_gamma"], rep["max_diff_x3"], rep["resyncs"],
-          rep["gap_ticks"]))
+          rep["gap_ticks"],
+          "" if rep["first_diff_tick"] < 0 else
+          "; first difference at tick %d (logged ch_flags %s)" % (
+              rep["first_diff_tick"], rep["first_diff_flags"])))
+exact = all(rep[k] == 0 for k in ("max_diff_gamma", "max_diff_gammadot", "max_diff_x3",
+                                  "max_diff_current"))
 ok = (c["pushed"] == g["cycles"] and c["published"] == c["pushed"] and c["dropped"] == 0
       and frac > 0.5 and d < 1e-8 and rep["compared"] >= 0.5 * g["cycles"]
       # exact replay is asserted on a gapless log; across gaps the replay
       # restarts from the logged state and the figure is reported
-      and (rep["resyncs"] > 0 or (rep["max_diff_gamma"] == 0 and rep["max_diff_x3"] == 0)))
+      and (rep["resyncs"] > 0 or exact))
 sys.exit(0 if ok else 1)
 PYEOF
-rm -rf "$RUN"
+then
+	rm -rf "$RUN"
+else
+	# the log and the export stay for a look (they are the evidence)
+	mv "$RUN"/log.lcm "$RUN"/cycle.csv "$OUT"/
+	rm -rf "$RUN"
+	echo "guest_lcm_log: failed; the log is in $OUT/log.lcm" >&2
+	exit 1
+fi

@@ -11,7 +11,20 @@ passed=0 failed=0
 for t in tests/vcan/guest_*.sh; do
 	name=$(basename "$t" .sh)
 	start=$(date +%s%N)
-	if OUT="$OUT_ROOT/$name" bash "$t" >"$OUT_ROOT/$name.log" 2>&1; then
+	OUT="$OUT_ROOT/$name" bash "$t" >"$OUT_ROOT/$name.log" 2>&1
+	rc=$?
+	# A test leaves nothing running: a stray sender or publisher would be
+	# in the next test's bus and logs.  What is left fails the test that
+	# left it, and is stopped.
+	left=$(pgrep -a -x 'gyrod|gyrosim|lcm-logger|candump|cangen|Xvfb|java' || true)
+	if [ -n "$left" ]; then
+		echo "$name: left running after it ended:" >>"$OUT_ROOT/$name.log"
+		echo "$left" | sed 's/^/  /' >>"$OUT_ROOT/$name.log"
+		pkill -KILL -x 'gyrod|gyrosim|lcm-logger|candump|cangen|Xvfb|java' || true
+		sleep 0.2
+		rc=1
+	fi
+	if [ "$rc" -eq 0 ]; then
 		passed=$((passed + 1))
 		printf 'ok:   %s (%d ms)\n' "$name" $((($(date +%s%N) - start) / 1000000))
 	else
