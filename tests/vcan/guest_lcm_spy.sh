@@ -11,7 +11,8 @@ PY=${GYR_PYTHON:-/usr/bin/python3}
 mkdir -p "$OUT"
 URL="udpm://239.255.76.67:7667?ttl=0"
 pids=()
-trap 'for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done' EXIT
+# stopped and waited for: nothing of this test outlives it
+trap 'for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; wait' EXIT
 
 # The JVM gets the last vCPU to itself (see below); the X server and the loop
 # share the others.

@@ -16,11 +16,17 @@ for t in tests/vcan/guest_*.sh; do
 	# A test leaves nothing running: a stray sender or publisher would be
 	# in the next test's bus and logs.  What is left fails the test that
 	# left it, and is stopped.
-	left=$(pgrep -a -x 'gyrod|gyrosim|lcm-logger|candump|cangen|Xvfb|java' || true)
+	left=""
+	for p in gyrod gyrosim lcm-logger candump cangen Xvfb java; do
+		l=$(pgrep -a -x "$p" || true)
+		if [ -n "$l" ]; then
+			left+="$l"$'\n'
+			pkill -KILL -x "$p" || true
+		fi
+	done
 	if [ -n "$left" ]; then
-		echo "$name: left running after it ended:" >>"$OUT_ROOT/$name.log"
-		echo "$left" | sed 's/^/  /' >>"$OUT_ROOT/$name.log"
-		pkill -KILL -x 'gyrod|gyrosim|lcm-logger|candump|cangen|Xvfb|java' || true
+		{ echo "$name: left running after it ended:"; printf '%s' "$left" | sed 's/^/  /'; } \
+			>>"$OUT_ROOT/$name.log"
 		sleep 0.2
 		rc=1
 	fi
