@@ -20,8 +20,10 @@
  *     measurement there is;
  *   - wrong length / format / unknown id / out-of-range value: rejected and
  *     counted, the frame is not used;
- *   - a frozen sender (gamma and current bit-identical in every sample for
- *     stuck_after_s, counter still counting): its samples are rejected
+ *   - a frozen sender (gamma and current bit-identical in each tick's
+ *     newest sample for stuck_after_s, counter still counting; judged per
+ *     tick on what the log keeps, so a replay judges alike): its samples
+ *     are rejected
  *     (rx_stuck, flag REJECTED), so the channel predicts, then goes to zero
  *     current; a changed value is accepted again.  Off by default
  *     (stuck_after_s = 0): only a sensor whose noise exceeds its LSB never
@@ -98,14 +100,16 @@ struct gyr_loop_counters {
 struct gyr_loop_channel {
 	struct gyr_observer obs;
 	struct gyr_can_seq_state seq;
-	bool have_sample;   /* an accepted sample not yet used */
-	bool ever;          /* any sample since start */
+	bool have_sample;   /* an accepted sample waits for the step (rx_*) */
+	bool ever;          /* a sample taken by a step since start */
 	bool dead;
 	bool rejected;      /* a frame was rejected since the last step */
-	double gamma_rad, tr_current_A;
-	uint64_t last_rx_ns;
-	uint32_t same_n;    /* accepted samples equal to the one before, in a row */
-	bool same;          /* the waiting sample equals the one before */
+	double rx_gamma_rad, rx_current_A; /* the waiting sample */
+	uint64_t rx_ns;     /* its arrival */
+	double gamma_rad, tr_current_A; /* the sample of the last tick that had one */
+	uint64_t last_rx_ns; /* arrival of the last sample that was news */
+	uint32_t same_n;    /* ticks in a row whose sample equalled the one before */
+	bool same;          /* this tick's sample equals the one before */
 	bool stuck;         /* rejecting a frozen sensor until its value changes */
 	uint32_t run_ticks; /* samples the observer used since its (re)start */
 	uint8_t counter;    /* SENSOR counter of the last accepted sample */

@@ -147,24 +147,35 @@ static void accept_sample(struct gyr_loop *lp, unsigned j, const struct gyr_can_
 	}
 	if (c->have_sample)
 		lp->n.rx_superseded++;
-	/* bit-identical to the last accepted sample (a frozen sensor repeats
-	 * its bytes; the decoded doubles are then equal too) */
-	c->same = c->ever && memcmp(&s->gamma_rad, &c->gamma_rad, sizeof(double)) == 0 &&
-		  memcmp(&s->tr_current_A, &c->tr_current_A, sizeof(double)) == 0;
+	/* waiting for the step; a newer one supersedes it */
+	c->rx_gamma_rad = s->gamma_rad;
+	c->rx_current_A = s->tr_current_A;
+	c->rx_ns = now_ns;
+	c->have_sample = true;
+	c->counter = s->counter;
+	lp->n.rx_samples++;
+}
+
+/* The tick's newest sample becomes the channel's sample.  Whether it is
+ * bit-identical to the sample of the last tick that had one (a frozen sensor
+ * repeats its bytes; the decoded doubles are then equal too) is judged here,
+ * per tick, on what the loop uses and the log keeps, not per frame: a
+ * superseded frame in between is not seen by a replay. */
+static void take_sample(struct gyr_loop_channel *c)
+{
+	c->same = c->ever && memcmp(&c->rx_gamma_rad, &c->gamma_rad, sizeof(double)) == 0 &&
+		  memcmp(&c->rx_current_A, &c->tr_current_A, sizeof(double)) == 0;
 	if (!c->same) {
 		c->same_n = 0;
 		c->stuck = false;
 	}
-	c->gamma_rad = s->gamma_rad;
-	c->tr_current_A = s->tr_current_A;
-	c->have_sample = true;
+	c->gamma_rad = c->rx_gamma_rad;
+	c->tr_current_A = c->rx_current_A;
 	c->ever = true;
 	/* a frozen sender's repeats are not news (stuck is only ever set while
 	 * the rule is on: a reload clears it) */
 	if (!(c->stuck && c->same))
-		c->last_rx_ns = now_ns;
-	c->counter = s->counter;
-	lp->n.rx_samples++;
+		c->last_rx_ns = c->rx_ns;
 }
 
 int gyr_loop_rx(struct gyr_loop *lp, const struct gyr_can_frame *f, uint64_t now_ns)
@@ -226,6 +237,9 @@ static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns,
 			struct gyr_loop_output *out)
 {
 	struct gyr_loop_channel *c = &lp->ch[j];
+
+	if (c->have_sample)
+		take_sample(c);
 	/* Ages and their limits are whole microseconds, the resolution the log
 	 * keeps (GYROD_RAW age_us): a replay of the log reaches the same
 	 * decisions, however the live clock's nanoseconds fell. */

@@ -357,7 +357,7 @@ static void test_rejections_are_counted(void **state)
 	gyr_can_encode_sensor(NULL, 0, &s, &f);
 	gyr_loop_rx(&lp, &f, 0);
 	assert_int_equal((int)lp.n.rx_seq_jump, 1);
-	assert_true(fabs(lp.ch[0].gamma_rad - 0.002) < 1e-9);
+	assert_true(fabs(lp.ch[0].rx_gamma_rad - 0.002) < 1e-9); /* waiting */
 	/* wrong length */
 	f.len = 7;
 	assert_int_equal(gyr_loop_rx(&lp, &f, 0), GYR_CAN_EBAD_LEN);
@@ -373,7 +373,7 @@ static void test_rejections_are_counted(void **state)
 	gyr_can_encode_sensor(NULL, 0, &s, &f);
 	gyr_loop_rx(&lp, &f, 0);
 	assert_int_equal((int)lp.n.rx_bad_value, 1);
-	assert_true(fabs(lp.ch[0].gamma_rad - 0.002) < 1e-9); /* not taken */
+	assert_true(fabs(lp.ch[0].rx_gamma_rad - 0.002) < 1e-9); /* not taken */
 	gyr_loop_step(&lp, 0, &out);
 	assert_true(status_flags(0) & GYR_CAN_CH_REJECTED);
 	assert_int_equal((int)lp.n.rx_frames, 6);

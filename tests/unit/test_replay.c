@@ -45,6 +45,8 @@ struct scenario {
 	unsigned ticks;
 	double hold_max_s;
 	struct silence quiet;
+	double stuck_after_s;          /* the frozen-sender rule (0: off) */
+	unsigned frozen_from, frozen_to; /* channel 2 frozen on these ticks */
 };
 
 static struct gyr_loop lp;
@@ -104,6 +106,7 @@ static void live_then_replay(const struct scenario *sc, struct gyr_replay_report
 	close(fd);
 	gyr_loop_config_default(&cfg);
 	cfg.hold_max_s = sc->hold_max_s;
+	cfg.stuck_after_s = sc->stuck_after_s;
 	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
 	log = lcm_eventlog_create(path, "w");
 	assert_non_null(log);
@@ -120,6 +123,9 @@ static void live_then_replay(const struct scenario *sc, struct gyr_replay_report
 				continue; /* late: it comes with the next one */
 			if (j == 1 && k >= 600)
 				g += 0.1; /* a jump past innovation_max_rad: divergence */
+			if (j == 2 && k >= sc->frozen_from && k < sc->frozen_to)
+				g = 0.003; /* frozen, counter still counting; its
+					    * bursts put another value first */
 			if (j == 2 && k % 50 == 7) /* a burst: the late frame first */
 				rx_sensor(j, g * 0.5, k - 1u, now);
 			if (j == 0 && k % 71 == 3) /* a repeated counter, rejected */
@@ -184,10 +190,13 @@ static void assert_faults_happened(const struct gyr_loop_counters *n)
 /* Default hold (20 ms): channel 0's last frame at tick 199, silent until
  * tick 230, and tick 219 at 20 ms + 500 ns after that frame: logged as
  * 20000 us, within the hold.  So 20 ticks predicted (200..219), 10 at zero
- * current (220..229), one restart at 230. */
+ * current (220..229), one restart at 230.  And the frozen-sender rule on
+ * (20 ms): channel 2 frozen on ticks 300..419, with bursts at 307, 357
+ * and 407 whose first frame the log does not hold. */
 static void test_replay_exact_across_the_hold_limit(void **state)
 {
-	const struct scenario sc = { 1000, 0.020, { 0, 200, 230, 219, 20 * MS + 500 } };
+	const struct scenario sc = { 1000, 0.020, { 0, 200, 230, 219, 20 * MS + 500 },
+				     0.020, 300, 420 };
 	struct gyr_replay_report rep;
 	struct gyr_loop_counters n;
 
@@ -196,6 +205,8 @@ static void test_replay_exact_across_the_hold_limit(void **state)
 	assert_int_equal((int)n.stale_ticks[0], 20);
 	assert_int_equal((int)n.dead_ticks[0], 10);
 	assert_int_equal((int)n.observer_restarts[0], 1);
+	assert_true(n.rx_stuck > 0);
+	assert_true(n.dead_ticks[2] > 0 && n.observer_restarts[2] == 1);
 	assert_faults_happened(&n);
 	assert_exact(&sc, &rep);
 }
@@ -204,7 +215,7 @@ static void test_replay_exact_across_the_hold_limit(void **state)
  * throughout; the logged age passes 2 s (2e9 ns, 2e6 us) on the way. */
 static void test_replay_exact_over_a_long_hold(void **state)
 {
-	const struct scenario sc = { 4500, 5.0, { 2, 1000, 4000, 3999, 3000 * MS + 700 } };
+	const struct scenario sc = { 4500, 5.0, { 2, 1000, 4000, 3999, 3000 * MS + 700 }, 0.0, 0, 0 };
 	struct gyr_replay_report rep;
 	struct gyr_loop_counters n;
 
