@@ -2,6 +2,8 @@
 #   make            core library, adapters, gyrod, gyrosim, gyroctl
 #   make test       unit tests, then the vcan integration tests through scripts/vcan-run.sh
 #   make unit       unit tests only (no kernel CAN needed)
+#   make valgrind-test  the unit tests and offline commands under memcheck
+#                (part of make test)
 #   make cross-test the ARM build's unit tests under qemu-user (part of make test)
 #   make demo       the closed-loop demo on vcan (10 s at 1 kHz), outputs under out/demo/
 #   SANITIZE=1      build with -fsanitize=address,undefined
@@ -62,7 +64,7 @@ else
 UNIT_RUN := $(UNIT_BIN)
 endif
 
-.PHONY: all test unit san-test fuzz-test vcan-test cross-test demo soak clean
+.PHONY: all test unit san-test valgrind-test fuzz-test vcan-test cross-test demo soak clean
 all: $(CORE_LIB) $(IO_LIB) $(PROGS) lcm-jar
 
 $(BUILD)/obj/%.o: %.c
@@ -113,6 +115,11 @@ vcan-test: all $(SPY_PROBE)
 san-test:
 	@$(MAKE) -s BUILD=$(BUILD)-san SANITIZE=1 unit | sed 's/^unit:/unit (asan+ubsan):/'
 
+# memcheck: no error, no definite or indirect leak (tests/valgrind.supp holds
+# liblcm's one, with its stack); gyrod and gyrosim live: guest_valgrind.
+valgrind-test: $(UNIT_BIN) $(PROGS)
+	@scripts/valgrind-unit.sh $(BUILD)
+
 fuzz-test:
 	@FUZZ_BUILD=$(BUILD)/fuzz fuzz/run.sh $${FUZZ_SECONDS:-30}
 
@@ -123,7 +130,7 @@ cross-test:
 		{ echo "cross-test: no aarch64-linux-gnu-gcc: run scripts/cross-sysroot.sh" >&2; exit 1; }
 	@$(MAKE) -s CROSS=aarch64-linux-gnu- unit | sed 's/^unit:/unit (aarch64, qemu-user):/'
 
-test: unit san-test fuzz-test cross-test vcan-test
+test: unit san-test valgrind-test fuzz-test cross-test vcan-test
 
 demo: all
 	@scripts/vcan-run.sh -- scripts/demo.sh $(BUILD) $(OUT)/demo

@@ -96,7 +96,9 @@ static void live_then_replay(const struct scenario *sc, struct gyr_replay_report
 			     struct gyr_loop_counters *live)
 {
 	struct gyr_loop_config cfg;
-	char path[] = "/tmp/test_replay_XXXXXX", why[256];
+	char path[] = "/tmp/test_replay_XXXXXX", out_path[64], why[256];
+	lcm_eventlog_event_t *ev;
+	int n_out = 0;
 	const struct silence *q = &sc->quiet;
 	uint64_t last_rx[3] = { 0 };
 	lcm_eventlog_t *log;
@@ -160,7 +162,19 @@ static void live_then_replay(const struct scenario *sc, struct gyr_replay_report
 	}
 	lcm_eventlog_destroy(log);
 	*live = lp.n;
-	assert_int_equal(gyr_replay_run(path, NULL, &cfg, rep, why, sizeof why), 0);
+	assert_true(strlen(path) + 5 < sizeof out_path);
+	snprintf(out_path, sizeof out_path, "%s.out", path);
+	assert_int_equal(gyr_replay_run(path, out_path, &cfg, rep, why, sizeof why), 0);
+	/* the replay's own log: GYROD_RAW, _OBSERVER, _COMMAND and _RATE a tick */
+	log = lcm_eventlog_create(out_path, "r");
+	assert_non_null(log);
+	while ((ev = lcm_eventlog_read_next_event(log)) != NULL) {
+		n_out++;
+		lcm_eventlog_free_event(ev);
+	}
+	lcm_eventlog_destroy(log);
+	assert_int_equal(n_out, 4 * (int)sc->ticks);
+	unlink(out_path);
 	unlink(path);
 }
 
