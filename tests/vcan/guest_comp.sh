@@ -22,7 +22,7 @@ for mode in none algorithmic; do
 		>/dev/null 2>&1 &
 	gpid=$!
 	"$BUILD/gyrosim" --iface vcan0 --mode lockstep --scenario manoeuvre --noise --seed 1 \
-		--duration 3.5 --truth "$RUN/truth_$mode.csv" >/dev/null 2>&1
+		--sync-timeout-ms 5000 --duration 3.5 --truth "$RUN/truth_$mode.csv" >/dev/null 2>&1
 	kill -TERM "$gpid" 2>/dev/null || true
 	wait "$gpid" || true
 	sleep 0.5

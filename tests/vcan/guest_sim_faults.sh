@@ -47,7 +47,8 @@ run() {
 		sleep 0.1
 	done
 	"$BUILD/gyrosim" --iface "$IF" --mode lockstep --rate 1000 --duration "$DUR" \
-		--scenario paper --start-timeout-s 10 --truth "$OUT/$name.truth.csv" \
+		--scenario paper --start-timeout-s 10 --sync-timeout-ms 5000 \
+		--truth "$OUT/$name.truth.csv" \
 		--summary "$OUT/$name.sim.json" "$@" 2>"$OUT/$name.sim.err" ||
 		{ cat "$OUT/$name.sim.err"; kill -TERM "$gpid"; wait "$gpid" || true; return 1; }
 	kill -TERM "$gpid" 2>/dev/null || true
