@@ -328,6 +328,9 @@ static void test_burst_drops_counted(void **state)
 	struct gyr_lcm_stats st;
 	double t_end = now_s() + 5.0;
 	do {
+		/* a nap, not a spin: under valgrind, which runs one thread at a
+		 * time, a spinning waiter can starve the drainer past t_end */
+		nanosleep(&(struct timespec){ .tv_nsec = 1000000 }, NULL);
 		gyr_lcm_pub_stats(&pub, GYR_LCM_RAW, &st);
 	} while (st.published + st.publish_errors < (uint64_t)accepted && now_s() < t_end);
 	while (r.raw < accepted && now_s() < t_end)
