@@ -26,6 +26,8 @@ struct gyr_replay_report {
 	double max_diff_gammadot; /* rad/s */
 	double max_diff_x3;       /* rad/s^2 */
 	double max_diff_current;  /* A */
+	double max_diff_rate;     /* compensated body rate, rad/s (GYROD_CYCLE logs only) */
+	double max_diff_accel;    /* body angular acceleration, rad/s^2 (same) */
 	int64_t first_diff_tick;  /* first compared tick that differed (-1: none) */
 	uint8_t first_diff_flags[GYR_LOOP_CHANNELS]; /* its logged ch_flags */
 };

@@ -92,10 +92,10 @@ def main(out):
                        if v.get("fraction_of_published") is not None else ""))
         print("  lcm %-15s %6d logged%s, %s dropped in the ring" %
               (ch, v["logged"], extra, v["dropped"] if v["dropped"] is not None else "-"))
-    print("  replay      %d ticks compared, max |d gamma_est| %.3g, |d x3_est| %.3g "
-          "(%d resyncs over %d ticks missing from the log)" %
-          (rep["compared"], rep["max_diff_gamma"], rep["max_diff_x3"], rep.get("resyncs", 0),
-           rep["gap_ticks"]))
+    print("  replay      %d ticks compared, max |d gamma_est| %.3g, |d x3_est| %.3g, "
+          "|d rate| %.3g (%d resyncs over %d ticks missing from the log)" %
+          (rep["compared"], rep["max_diff_gamma"], rep["max_diff_x3"],
+           rep.get("max_diff_rate", float("nan")), rep.get("resyncs", 0), rep["gap_ticks"]))
     print("  log2csv     gyrod's last cycle in the log vs gyrod's own report: %s" %
           ("%.3g" % log_vs_gyrod if log_vs_gyrod is not None else "not in the log"))
     print("  outputs     %s/summary.json, demo.lcm, candump.log" % out)

@@ -18,6 +18,7 @@
 struct slot {
 	int64_t tick; /* -1: empty */
 	gyrod_observer_t obs;
+	gyrod_rate_t rate;
 };
 
 static struct slot window[WINDOW];
@@ -81,18 +82,31 @@ static double diff(double a, double b)
 	return fabs(a - b);
 }
 
+/* The live estimates (and, from GYROD_CYCLE, the live rates, and the raw
+ * message whose flags are reported; NULL when the log has none) against the
+ * replayed ones of the same tick. */
 static void compare(struct gyr_replay_report *rep, const gyrod_observer_t *live,
-		    const gyrod_raw_t *raw)
+		    const gyrod_rate_t *live_rate, const gyrod_raw_t *raw)
 {
 	const struct slot *s = &window[(uint64_t)live->tick % WINDOW];
 
 	if (s->tick != live->tick)
 		return;
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+		double dr = live_rate ? fmax(diff(s->rate.rate[j], live_rate->rate[j]),
+					     diff(s->rate.accel[j], live_rate->accel[j]))
+				      : 0.0;
 		bool differs = diff(s->obs.gamma_est[j], live->gamma_est[j]) > 0.0 ||
 			       diff(s->obs.gammadot_est[j], live->gammadot_est[j]) > 0.0 ||
 			       diff(s->obs.x3_est[j], live->x3_est[j]) > 0.0 ||
-			       diff(s->obs.current[j], live->current[j]) > 0.0;
+			       diff(s->obs.current[j], live->current[j]) > 0.0 || dr > 0.0;
+
+		if (live_rate) {
+			rep->max_diff_rate = fmax(rep->max_diff_rate,
+						  diff(s->rate.rate[j], live_rate->rate[j]));
+			rep->max_diff_accel = fmax(rep->max_diff_accel,
+						   diff(s->rate.accel[j], live_rate->accel[j]));
+		}
 
 		if (differs && rep->first_diff_tick < 0) {
 			rep->first_diff_tick = live->tick;
@@ -125,7 +139,7 @@ struct replay {
  * holds them with it (GYROD_CYCLE; NULL for GYROD_RAW).  0, or -1 when
  * writing the output log failed. */
 static int replay_logged(struct replay *r, const gyrod_raw_t *raw, const gyrod_observer_t *live,
-			 int64_t timestamp)
+			 const gyrod_rate_t *live_rate, int64_t timestamp)
 {
 	struct gyr_replay_report *rep = r->rep;
 
@@ -167,8 +181,9 @@ static int replay_logged(struct replay *r, const gyrod_raw_t *raw, const gyrod_o
 	gyr_telemetry_fill_cycle(&r->tm, &r->out, raw->utime);
 	window[(uint64_t)raw->tick % WINDOW].tick = raw->tick;
 	window[(uint64_t)raw->tick % WINDOW].obs = r->tm.obs;
+	window[(uint64_t)raw->tick % WINDOW].rate = r->tm.rate;
 	if (live)
-		compare(rep, live, raw);
+		compare(rep, live, live_rate, raw);
 	if (r->outlog &&
 	    (write_event(r->outlog, GYR_LCM_RAW, timestamp, &r->tm.raw) ||
 	     write_event(r->outlog, GYR_LCM_OBSERVER, timestamp, &r->tm.obs) ||
@@ -244,24 +259,25 @@ int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_l
 			if (gyrod_cycle_batch_t_decode(ev->data, 0, ev->datalen, &b) >= 0) {
 				for (int i = 0; rc == 0 && i < b.n; i++)
 					rc = replay_logged(&r, &b.cycle[i].raw, &b.cycle[i].observer,
-							   b.cycle[i].utime);
+							   &b.cycle[i].rate, b.cycle[i].utime);
 				gyrod_cycle_batch_t_decode_cleanup(&b);
 			} else if (gyrod_cycle_t_decode(ev->data, 0, ev->datalen, &one) >= 0) {
 				/* a log from before batching: one cycle_t per message */
-				rc = replay_logged(&r, &one.raw, &one.observer, one.utime);
+				rc = replay_logged(&r, &one.raw, &one.observer, &one.rate,
+						   one.utime);
 			} else {
 				rep->undecodable++;
 			}
 		} else if (is_raw && source == 2) {
 			gyrod_raw_t raw;
 			if (gyrod_raw_t_decode(ev->data, 0, ev->datalen, &raw) >= 0)
-				rc = replay_logged(&r, &raw, NULL, ev->timestamp);
+				rc = replay_logged(&r, &raw, NULL, NULL, ev->timestamp);
 			else
 				rep->undecodable++;
 		} else if (source == 2 && !strcmp(ev->channel, GYR_LCM_CH_OBSERVER)) {
 			gyrod_observer_t live;
 			if (gyrod_observer_t_decode(ev->data, 0, ev->datalen, &live) >= 0)
-				compare(rep, &live, NULL);
+				compare(rep, &live, NULL, NULL);
 		}
 		lcm_eventlog_free_event(ev);
 	}
@@ -292,18 +308,20 @@ static const char *json_diff(char *buf, size_t len, double d)
 
 void gyr_replay_print(FILE *f, const struct gyr_replay_report *r)
 {
-	char g[32], gd[32], x3[32], cur[32];
+	char g[32], gd[32], x3[32], cur[32], rt[32], ac[32];
 
 	fprintf(f,
 		"{\"replay\":{\"raw_events\":%llu,\"gap_ticks\":%llu,\"resyncs\":%llu,"
 		"\"compared\":%llu,\"undecodable\":%llu,"
 		"\"max_diff_gamma\":%s,\"max_diff_gammadot\":%s,\"max_diff_x3\":%s,"
-		"\"max_diff_current\":%s,\"first_diff_tick\":%lld,"
+		"\"max_diff_current\":%s,\"max_diff_rate\":%s,\"max_diff_accel\":%s,"
+		"\"first_diff_tick\":%lld,"
 		"\"first_diff_flags\":[%u,%u,%u]}}\n",
 		(unsigned long long)r->raw_events, (unsigned long long)r->gap_ticks,
 		(unsigned long long)r->resyncs, (unsigned long long)r->compared,
 		(unsigned long long)r->undecodable, json_diff(g, sizeof g, r->max_diff_gamma),
 		json_diff(gd, sizeof gd, r->max_diff_gammadot), json_diff(x3, sizeof x3, r->max_diff_x3),
-		json_diff(cur, sizeof cur, r->max_diff_current), (long long)r->first_diff_tick,
+		json_diff(cur, sizeof cur, r->max_diff_current), json_diff(rt, sizeof rt, r->max_diff_rate),
+		json_diff(ac, sizeof ac, r->max_diff_accel), (long long)r->first_diff_tick,
 		r->first_diff_flags[0], r->first_diff_flags[1], r->first_diff_flags[2]);
 }

@@ -3,8 +3,9 @@
  * loop is fed frames on a live clock's arbitrary nanoseconds (with silences,
  * bursts, rejected frames, a second sender and a divergence), its cycles are written to an
  * LCM log as gyrod writes them (gyr_telemetry, GYROD_CYCLE batches of 10),
- * and gyr_replay_run on that log must reproduce every estimate and command
- * bit for bit.  The log keeps ages in whole microseconds and the replay
+ * and gyr_replay_run on that log must reproduce every estimate, command,
+ * compensated rate and acceleration (compensation on, with its friction
+ * window) bit for bit.  The log keeps ages in whole microseconds and the replay
  * knows nothing else of the live clock: the silences are placed where a
  * decision taken on nanoseconds, or an age logged wrongly, would differ.
  */
@@ -47,6 +48,7 @@ struct scenario {
 	struct silence quiet;
 	double stuck_after_s;          /* the frozen-sender rule (0: off) */
 	unsigned frozen_from, frozen_to; /* channel 2 frozen on these ticks */
+	enum gyr_comp_mode comp_mode;  /* rate compensation */
 };
 
 static struct gyr_loop lp;
@@ -109,6 +111,9 @@ static void live_then_replay(const struct scenario *sc, struct gyr_replay_report
 	gyr_loop_config_default(&cfg);
 	cfg.hold_max_s = sc->hold_max_s;
 	cfg.stuck_after_s = sc->stuck_after_s;
+	/* the rates too: compensation on, with its stateful friction window */
+	cfg.comp.mode = sc->comp_mode;
+	cfg.comp.friction_mode = GYR_COMP_FRICTION_STARTUP;
 	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
 	log = lcm_eventlog_create(path, "w");
 	assert_non_null(log);
@@ -190,6 +195,8 @@ static void assert_exact(const struct scenario *sc, const struct gyr_replay_repo
 	assert_true(rep->max_diff_gammadot <= 0.0);
 	assert_true(rep->max_diff_x3 <= 0.0);
 	assert_true(rep->max_diff_current <= 0.0);
+	assert_true(rep->max_diff_rate <= 0.0);
+	assert_true(rep->max_diff_accel <= 0.0);
 	assert_int_equal((int)rep->first_diff_tick, -1);
 }
 
@@ -210,7 +217,7 @@ static void assert_faults_happened(const struct gyr_loop_counters *n)
 static void test_replay_exact_across_the_hold_limit(void **state)
 {
 	const struct scenario sc = { 1000, 0.020, { 0, 200, 230, 219, 20 * MS + 500 },
-				     0.020, 300, 420 };
+				     0.020, 300, 420, GYR_COMP_ALGORITHMIC };
 	struct gyr_replay_report rep;
 	struct gyr_loop_counters n;
 
@@ -229,7 +236,8 @@ static void test_replay_exact_across_the_hold_limit(void **state)
  * throughout; the logged age passes 2 s (2e9 ns, 2e6 us) on the way. */
 static void test_replay_exact_over_a_long_hold(void **state)
 {
-	const struct scenario sc = { 4500, 5.0, { 2, 1000, 4000, 3999, 3000 * MS + 700 }, 0.0, 0, 0 };
+	const struct scenario sc = { 4500, 5.0, { 2, 1000, 4000, 3999, 3000 * MS + 700 }, 0.0, 0, 0,
+				     GYR_COMP_CIRCUIT };
 	struct gyr_replay_report rep;
 	struct gyr_loop_counters n;
 

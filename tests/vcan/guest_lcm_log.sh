@@ -5,8 +5,8 @@
 # ring drops none), the log holds most cycles (what lcm-logger keeps in an
 # emulated guest swings between ~93 % and ~99.9 % with the host's load: the
 # figure is reported, only > 50 % asserted), log2csv's last row is what gyrod
-# reported at exit, and the replay reproduces every logged estimate and
-# command exactly (on failure the log is kept in $OUT).
+# reported at exit, and the replay reproduces every logged estimate, command,
+# rate and acceleration exactly (on failure the log is kept in $OUT).
 set -euo pipefail
 : "${BUILD:=build}" "${OUT:=out/vcan-test/guest_lcm_log}"
 PY=${GYR_PYTHON:-/usr/bin/python3}
@@ -46,16 +46,17 @@ d = (max(abs(float(last[0]["observer.x3_est%d" % j]) - g["channels"][j]["x3_est"
          for j in range(3)) if last else 0.0)
 print("result: GYROD_CYCLE: %d cycles, %d pushed, %d published, %d dropped in the ring, "
       "%d logged (%.4f); log2csv of the last cycle vs gyrod: %s; replay: %d ticks compared, "
-      "max |d| %.1e (x3 %.1e), %d resyncs over %d missing ticks%s" % (
+      "max |d| %.1e (x3 %.1e, rate %.1e), %d resyncs over %d missing ticks%s" % (
           g["cycles"], c["pushed"], c["published"], c["dropped"], ticks, frac,
           "%.1e" % d if last else "not in the log",
-          rep["compared"], rep["max_diff_gamma"], rep["max_diff_x3"], rep["resyncs"],
+          rep["compared"], rep["max_diff_gamma"], rep["max_diff_x3"], rep["max_diff_rate"],
+          rep["resyncs"],
           rep["gap_ticks"],
           "" if rep["first_diff_tick"] < 0 else
           "; first difference at tick %d (logged ch_flags %s)" % (
               rep["first_diff_tick"], rep["first_diff_flags"])))
 exact = all(rep[k] == 0 for k in ("max_diff_gamma", "max_diff_gammadot", "max_diff_x3",
-                                  "max_diff_current"))
+                                  "max_diff_current", "max_diff_rate", "max_diff_accel"))
 ok = (c["pushed"] == g["cycles"] and c["published"] == c["pushed"] and c["dropped"] == 0
       and frac > 0.5 and d < 1e-8 and rep["compared"] >= 0.5 * g["cycles"]
       # exact replay is asserted on a gapless log; across gaps the replay
