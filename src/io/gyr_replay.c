@@ -93,33 +93,29 @@ static void compare(struct gyr_replay_report *rep, const gyrod_observer_t *live,
 	if (s->tick != live->tick)
 		return;
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
-		double dr = live_rate ? fmax(diff(s->rate.rate[j], live_rate->rate[j]),
-					     diff(s->rate.accel[j], live_rate->accel[j]))
-				      : 0.0;
-		bool differs = diff(s->obs.gamma_est[j], live->gamma_est[j]) > 0.0 ||
-			       diff(s->obs.gammadot_est[j], live->gammadot_est[j]) > 0.0 ||
-			       diff(s->obs.x3_est[j], live->x3_est[j]) > 0.0 ||
-			       diff(s->obs.current[j], live->current[j]) > 0.0 || dr > 0.0;
+		/* each quantity's difference, once, and the maximum it feeds */
+		const double d[] = {
+			diff(s->obs.gamma_est[j], live->gamma_est[j]),
+			diff(s->obs.gammadot_est[j], live->gammadot_est[j]),
+			diff(s->obs.x3_est[j], live->x3_est[j]),
+			diff(s->obs.current[j], live->current[j]),
+			live_rate ? diff(s->rate.rate[j], live_rate->rate[j]) : 0.0,
+			live_rate ? diff(s->rate.accel[j], live_rate->accel[j]) : 0.0,
+		};
+		double *const max[] = { &rep->max_diff_gamma, &rep->max_diff_gammadot,
+					&rep->max_diff_x3,    &rep->max_diff_current,
+					&rep->max_diff_rate,  &rep->max_diff_accel };
+		bool differs = false;
 
-		if (live_rate) {
-			rep->max_diff_rate = fmax(rep->max_diff_rate,
-						  diff(s->rate.rate[j], live_rate->rate[j]));
-			rep->max_diff_accel = fmax(rep->max_diff_accel,
-						   diff(s->rate.accel[j], live_rate->accel[j]));
+		for (unsigned k = 0; k < sizeof d / sizeof d[0]; k++) {
+			*max[k] = fmax(*max[k], d[k]);
+			differs = differs || d[k] > 0.0;
 		}
-
 		if (differs && rep->first_diff_tick < 0) {
 			rep->first_diff_tick = live->tick;
 			for (unsigned i = 0; raw && i < GYR_LOOP_CHANNELS; i++)
 				rep->first_diff_flags[i] = (uint8_t)raw->ch_flags[i];
 		}
-		rep->max_diff_gamma = fmax(rep->max_diff_gamma,
-					   diff(s->obs.gamma_est[j], live->gamma_est[j]));
-		rep->max_diff_gammadot = fmax(rep->max_diff_gammadot,
-					      diff(s->obs.gammadot_est[j], live->gammadot_est[j]));
-		rep->max_diff_x3 = fmax(rep->max_diff_x3, diff(s->obs.x3_est[j], live->x3_est[j]));
-		rep->max_diff_current =
-			fmax(rep->max_diff_current, diff(s->obs.current[j], live->current[j]));
 	}
 	rep->compared++;
 }
