@@ -9,6 +9,7 @@
 #   - SIGTERM stops it; READY=1, STATUS=, WATCHDOG=1, RELOADING=1 and
 #     STOPPING=1 must all have arrived on the notify socket.
 set -euo pipefail
+. "$(dirname "$0")/ini-edit.sh"
 : "${BUILD:=build}" "${OUT:=out/vcan-test/guest_daemon}"
 PY=${GYR_PYTHON:-/usr/bin/python3}
 mkdir -p "$OUT"
@@ -41,8 +42,7 @@ gpid=$!
 spid=$!
 sleep 1.5
 # valid: a slower observer on channel 0
-awk 'BEGIN{c=0} /^\[channel.0\]/{c=1} /^\[channel.1\]/{c=0} c && /^T = /{$0="T = 0.06"} {print}' \
-	"$CONF" >"$CONF.new" && mv "$CONF.new" "$CONF"
+ini_set_ch0_T "$CONF" 0.06
 kill -HUP "$gpid"
 sleep 1.5
 # invalid: a negative time constant (its line is reported)

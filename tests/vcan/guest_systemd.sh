@@ -28,6 +28,7 @@
 # Needs real root (not a user namespace) and cgroup2: the vcan-run.sh guest.
 # shellcheck disable=SC2317 # the functions called through check and wait_for
 set -euo pipefail
+. "$(dirname "$0")/ini-edit.sh"
 : "${BUILD:=build}" "${OUT:=out/vcan-test/guest_systemd}"
 SYSTEMD=/lib/systemd/systemd
 PREFIX=/usr/local
@@ -251,8 +252,7 @@ reload_seen() {
 }
 
 # ---- reload: a valid change (a slower observer on channel 0)
-awk 'BEGIN{c=0} /^\[channel.0\]/{c=1} /^\[channel.1\]/{c=0} c && /^T = /{$0="T = 0.06"} {print}' \
-    "$CONF" >"$CONF.new" && cat "$CONF.new" >"$CONF" && rm -f "$CONF.new"
+ini_set_ch0_T "$CONF" 0.06
 grep -q '^T = 0.06$' "$CONF" || fatal "could not edit $CONF"
 sctl reload gyrod.service || fatal "systemctl reload gyrod.service failed"
 applied="gyrod: reloaded $CONF: new design handed to the loop"

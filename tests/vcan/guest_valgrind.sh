@@ -7,6 +7,7 @@
 # its stack), and both exit 0.  Valgrind in an emulated guest is slow: the
 # loop runs at 200 Hz, overruns are expected and not asserted.
 set -euo pipefail
+. "$(dirname "$0")/ini-edit.sh"
 : "${BUILD:=build}" "${OUT:=out/vcan-test/guest_valgrind}"
 PY=${GYR_PYTHON:-/usr/bin/python3}
 mkdir -p "$OUT"
@@ -28,8 +29,7 @@ for i in $(seq 600); do grep -q " mode at " "$OUT/gyrod.err" 2>/dev/null && brea
 spid=$!
 sleep 3
 # applied: a slower observer on channel 0; then refused: a negative one
-awk 'BEGIN{c=0} /^\[channel.0\]/{c=1} /^\[channel.1\]/{c=0} c && /^T = /{$0="T = 0.06"} {print}' \
-	"$CONF" >"$CONF.new" && mv "$CONF.new" "$CONF"
+ini_set_ch0_T "$CONF" 0.06
 kill -HUP "$gpid"
 sleep 1.5
 sed -i 's/^T = 0.06$/T = -1/' "$CONF"
