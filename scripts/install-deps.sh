@@ -16,6 +16,8 @@ pkgs=(
 	gnuplot-nox                           # plots
 	valgrind rt-tests                     # make bench: callgrind, cyclictest
 	clang                                 # libFuzzer harnesses (make test runs them briefly)
+	libclang-rt-dev                       # ... and their runtime (libclang_rt.fuzzer, a
+	                                      # Recommends of clang, so not pulled in here)
 	python3 python3-pip                   # the DBC cross-check (cantools, from PyPI)
 )
 
