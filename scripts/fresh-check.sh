@@ -6,6 +6,9 @@
 # the README's first code block, command by command, chrooted, as root, with
 # nothing else installed.  A package that the project needs and does not
 # install itself makes this fail, however the developer's machine is set up.
+# What a new machine has that is not a package comes along: the machine's
+# own CA certificates (/usr/local/share/ca-certificates: a TLS-inspecting
+# proxy's, where the machine sits behind one), /etc/pip.conf, and DNS.
 #
 # Usage: scripts/fresh-check.sh [--rev REV] [--root DIR] [--keep] [--mirror URL]
 #   --rev REV     commit to check (default HEAD; uncommitted changes are not seen)
@@ -73,8 +76,20 @@ deb $MIRROR bookworm-updates main
 deb ${MIRROR%/debian}/debian-security bookworm-security main
 EOF
 cp /etc/resolv.conf "$ROOT/etc/resolv.conf" 2>/dev/null || true
+# The machine's network trust (not packages): ca-certificates, when
+# install-deps brings it, adds these local CAs to the bundle.
+ncert=0
+if [ -d /usr/local/share/ca-certificates ]; then
+	mkdir -p "$ROOT/usr/local/share/ca-certificates"
+	for c in /usr/local/share/ca-certificates/*.crt; do
+		[ -e "$c" ] || continue
+		cp "$c" "$ROOT/usr/local/share/ca-certificates/"
+		ncert=$((ncert + 1))
+	done
+fi
+[ ! -e /etc/pip.conf ] || cp /etc/pip.conf "$ROOT/etc/pip.conf"
 T_ROOT=$(($(now) - T0))
-msg "root built in ${T_ROOT}s ($(du -sm "$ROOT" | cut -f1) MB, $(chroot "$ROOT" dpkg-query -W | wc -l) packages)"
+msg "root built in ${T_ROOT}s ($(du -sm "$ROOT" | cut -f1) MB, $(chroot "$ROOT" dpkg-query -W | wc -l) packages; the machine's $ncert local CA certificates)"
 
 # The committed tree, as a new user's clone would be (no build outputs).
 mkdir -p "$ROOT/src"
