@@ -65,12 +65,14 @@ extern "C" {
 #define GYR_CAN_CMD_DEGRADED  0x04u /* channel runs in degraded mode */
 
 /* STATUS per-channel fault bits (struct gyr_can_status.ch_flags[j]).
- * Bits 5..7 reserved, 0. */
+ * Bit 7 reserved, 0. */
 #define GYR_CAN_CH_STALE      0x01u /* no fresh SENSOR frame this period */
 #define GYR_CAN_CH_REJECTED   0x02u /* a frame was rejected in the last period */
 #define GYR_CAN_CH_OBS_RESET  0x04u /* observer was reset */
 #define GYR_CAN_CH_SATURATED  0x08u /* command or estimate saturated */
-#define GYR_CAN_CH_NO_DATA    0x10u /* never received data */
+#define GYR_CAN_CH_NO_DATA    0x10u /* no data: never received, or none for hold_max_s */
+#define GYR_CAN_CH_UNTRUSTED  0x20u /* the sensor's data is not trusted: zero current */
+#define GYR_CAN_CH_SAFE       0x40u /* the loop's timing is not trusted: zero current */
 
 /* STATUS.state values; decode rejects larger values (GYR_CAN_EBAD_VALUE). */
 enum gyr_can_state {

@@ -88,10 +88,16 @@ void gyr_design_model(const struct gyr_motor_params *model, struct gyr_mat *a, s
  *   x[k+1] = am x[k] + bm I[k],  am = exp(A h).
  * The sampled-data loop of the model's motor (continuous, ZOH current) with
  * this observer and control has 5 poles z_i; rho = max|z_i|. */
+#define GYR_COAST_BITS 20 /* coasts of up to 2^20 - 1 periods (17 min at 1 kHz) */
 struct gyr_discrete {
 	double h;          /* s */
 	double ad[3][3], by[3], bi[3];
 	double am[3][3], bm[3];
+	/* The model over 2^i periods under a held current, for coasting over
+	 * periods the loop did not run (gyr_observer_coast):
+	 *   am_pow[i] = exp(A 2^i h),  bm_pow[i] = integral_0^{2^i h} exp(A t) dt b,
+	 * each from its own matrix exponential (not by squaring). */
+	double am_pow[GYR_COAST_BITS][3][3], bm_pow[GYR_COAST_BITS][3];
 	double p1, p2;
 	double _Complex cl_poles[5]; /* sampled closed loop, sorted by real part */
 	double rho;                 /* max |cl_poles| */
@@ -131,6 +137,21 @@ int gyr_design_late_rho(const struct gyr_design_spec *spec, const struct gyr_dis
 #define GYR_DESIGN_MAX_DELAY 40
 int gyr_design_delay_rho(const struct gyr_design_spec *spec, const struct gyr_discrete *d,
 			 unsigned delay, double *rho);
+
+/* The sampled loop when every step of the loop comes `stride` periods
+ * after the last (a loop that falls behind), with the observer time-true:
+ * at each step it takes the sample and the command as usual, then coasts
+ * the stride - 1 periods the loop does not run on the model under the held
+ * command.  One step's map of [motor gamma, gamma', observer] is
+ *   motor:    x <- F(stride h) x + G(stride h) p xo
+ *   observer: xo <- am^(stride-1) (ad xo + by gamma + bi p xo) + S(stride-1) p xo
+ * (F, G the motor's ZOH, S(n) = sum_{i<n} am^i bm).  *rho = its spectral
+ * radius, per step; the design's margin holds at that stride when
+ * rho <= d->rho_limit^stride.  1 <= stride <= GYR_DESIGN_MAX_STRIDE; stride
+ * 1 gives d->rho.  GYR_OK, GYR_EINVAL, GYR_ENOCONV. */
+#define GYR_DESIGN_MAX_STRIDE 64
+int gyr_design_stride_rho(const struct gyr_design_spec *spec, const struct gyr_discrete *d,
+			  unsigned stride, double *rho);
 
 /* The polynomial above loses precision as its roots crowd near z = 1 (by
  * ~2 kHz for the paper's design); the margin itself comes from the loop's

@@ -9,32 +9,69 @@
  * gyr_loop_step() runs the three observers and controls, and returns the
  * command, rate, acceleration and status frames to send.
  *
+ * Time-true steps: gyr_loop_step_n() is told how many whole periods passed
+ * since the last step (1 normally; k after the loop fell behind, from the
+ * scheduler's time base, gyr_sched_step_periods).  Each running observer
+ * first coasts the k - 1 periods the loop missed on its model under the
+ * command the motor held, then takes the tick's sample: the observer's
+ * time base stays the plant's however the host schedules the loop.
+ *
+ * Supervisor (cfg.supervise), the loop's safe output:
+ *   - timing: the mean periods per step over the last GYR_LOOP_SUPER_WINDOW
+ *     steps above stride_max, the largest stride at which every channel's
+ *     loop still damps the hunting faster than the motor alone
+ *     (gyr_loop_stride_max, computed when the design is prepared; 4 for
+ *     the paper's design at 1 kHz): every channel goes to zero current (flag SAFE,
+ *     state FAULT, counters supervisor_trips, safe_ticks); the observers
+ *     run on, fed the 0 A the motors get.  Back when the mean is at most
+ *     stride_max / 2 (at least 1), i.e. the loop keeps up again;
+ *   - data, per channel: a sample whose innovation |gamma - x1| exceeds
+ *     innovation_max_rad, once the observer has settled (5 T after its
+ *     start or restart), is gated: rejected, never used, never restarted
+ *     from (rx_gated, flag REJECTED).  Over the channel's last 64 sensor
+ *     frames, more than 8 rejected (gated, out of range, bad length or
+ *     format, repeated counter) or more than 32 counter jumps (a second
+ *     sender, a babbling node) make the channel untrusted: zero current,
+ *     flag UNTRUSTED, untrusted_ticks; while untrusted a sample whose
+ *     counter jumps is rejected too (rx_distrusted).  Trusted again when
+ *     at most 2 rejected and 8 jumps remain in the window (64 clean frames
+ *     after the fault stops);
+ *   - a real change the observer missed: 8 gated samples in a row whose
+ *     counters count by one and whose values agree within half the gate
+ *     are data, not noise: the observer restarts from the last of them,
+ *     x = [gamma, 0, 0] (observer_divergences, flag OBS_RESET); so does a
+ *     state that is not finite.  Random payloads never agree so.
+ *
  * Sensor faults, per channel:
  *   - no new sample this cycle: the observer predicts with its model
  *     (flag STALE, counter stale_ticks);
  *   - no sample for longer than hold_max_s: the command goes to zero, the
  *     channel is flagged NO_DATA/DEGRADED (counter dead_ticks); when samples
- *     return, the observer restarts from zero and the channel recovers;
+ *     return, the observer restarts from the measurement with X3 (the
+ *     motor's load torque, which changes slowly) kept from before the
+ *     outage and decayed by exp(-outage / restart_x3_tau_s), gamma' = 0
+ *     (restart_x3_tau_s = 0: from zero), and the channel recovers;
  *   - a repeated counter (a stuck or duplicating sender) is rejected; a
- *     jump (lost frames) is counted and the sample used: it is the newest
- *     measurement there is;
+ *     jump (lost frames) is counted and the sample used while the channel
+ *     is trusted: it is the newest measurement there is;
  *   - wrong length / format / unknown id / out-of-range value: rejected and
  *     counted, the frame is not used;
  *   - a frozen sender (gamma and current bit-identical in each tick's
  *     newest sample for stuck_after_s, counter still counting; judged per
  *     tick on what the log keeps, so a replay judges alike): its samples
- *     are rejected
- *     (rx_stuck, flag REJECTED), so the channel predicts, then goes to zero
- *     current; a changed value is accepted again.  Off by default
- *     (stuck_after_s = 0): only a sensor whose noise exceeds its LSB never
- *     repeats itself while alive; a noise-free one (gyrosim without
- *     --noise) repeats for as long as the rotor is quiet;
- *   - a diverged observer (|innovation| > innovation_max_rad, or a state
- *     that is not finite, once 5 T of samples have passed since its start
- *     or restart): restarted from the measurement, x = [gamma, 0, 0]
- *     (observer_divergences, flag OBS_RESET);
+ *     are rejected (rx_stuck, flag REJECTED), so the channel predicts, then
+ *     goes to zero current; a changed value is accepted again.  Off by
+ *     default (stuck_after_s = 0): only a sensor whose noise exceeds its
+ *     LSB never repeats itself while alive; a noise-free one (gyrosim
+ *     without --noise) repeats for as long as the rotor is quiet;
  *   - two samples of a channel in one cycle: the newest is used, the older
  *     counted (rx_superseded).
+ *
+ * Replay (gyr_replay.c) sees only the samples the live loop used.  The
+ * decisions made on frames it never sees are in the log's flags, and it
+ * hands them back: trust_from_log makes each step take the channels'
+ * UNTRUSTED state from untrusted_log[], and force_restart restarts a
+ * channel from its next sample as the live loop did.
  *
  * No allocation, no I/O, no clock reads: time comes in as now_ns.
  */
@@ -63,6 +100,9 @@ struct gyr_loop_config {
 	                          (both judged in whole us, as ages are logged) */
 	double innovation_max_rad; /* |gamma - x1| above this: the observer diverged */
 	double stuck_after_s;  /* identical samples this long: stuck (0: off) */
+	bool supervise;        /* the supervisor's safe output (on by default) */
+	double restart_x3_tau_s; /* X3 kept over an outage decays with this, s
+	                          (0: restart from zero) */
 	double H_nom[GYR_LOOP_CHANNELS];  /* nominal angular momentum, cN*cm*s */
 	double k_d[GYR_LOOP_CHANNELS];    /* torque-sensor gain, cN*cm/A */
 	struct gyr_can_ids ids;
@@ -95,7 +135,16 @@ struct gyr_loop_counters {
 	uint64_t observer_restarts[GYR_LOOP_CHANNELS];
 	uint64_t tx_saturated_signals; /* encoder clamps on output frames */
 	uint64_t icorr_clamped;   /* correction currents clamped (circuit mode) */
+	uint64_t periods_skipped; /* periods the loop did not run (sum of k - 1) */
+	uint64_t supervisor_trips; /* times the timing supervisor went to safe output */
+	uint64_t safe_ticks;      /* ticks at safe output (timing untrusted) */
+	uint64_t rx_gated;        /* samples rejected by the innovation gate */
+	uint64_t rx_distrusted;   /* jumping samples rejected while untrusted */
+	uint64_t untrusted_ticks[GYR_LOOP_CHANNELS]; /* ticks with the data untrusted */
 };
+
+#define GYR_LOOP_SUPER_WINDOW 64u  /* steps the timing supervisor averages */
+#define GYR_LOOP_GATE_RESTART 8u   /* consistent gated samples that restart */
 
 struct gyr_loop_channel {
 	struct gyr_observer obs;
@@ -113,6 +162,18 @@ struct gyr_loop_channel {
 	bool stuck;         /* rejecting a frozen sensor until its value changes */
 	uint32_t run_ticks; /* samples the observer used since its (re)start */
 	uint8_t counter;    /* SENSOR counter of the last accepted sample */
+	double i_applied;   /* the current applied at the last tick, A (held
+	                       by the motor until the next) */
+	uint64_t jump_bits, bad_bits; /* the last 64 sensor frames: a counter jump,
+	                                 a rejection (1 = the newest in bit 0) */
+	bool untrusted;     /* the data is not trusted: zero current */
+	bool untrusted_log; /* replay: the state the log says (trust_from_log) */
+	bool force_restart; /* replay: restart from the next sample */
+	bool restart_pending; /* the waiting sample restarts the observer */
+	uint32_t gate_run;  /* gated samples in a row that agree */
+	double gate_gamma;  /* the last gated sample */
+	uint8_t gate_counter;
+	uint64_t quiet_periods; /* periods since the last tick that used a sample */
 };
 
 struct gyr_loop {
@@ -125,6 +186,13 @@ struct gyr_loop {
 	uint32_t rx_errors;     /* set by the adapter (error frames), in STATUS */
 	struct gyr_comp comp;   /* compensation state (friction window) */
 	double icorr_last[GYR_LOOP_CHANNELS]; /* correction current sent last cycle, A */
+	unsigned stride_max;    /* largest stride every channel's design keeps its
+	                           margin at (1..GYR_DESIGN_MAX_STRIDE) */
+	uint8_t stride_win[GYR_LOOP_SUPER_WINDOW]; /* periods of the last steps */
+	uint32_t stride_sum;    /* their sum */
+	uint32_t stride_n;      /* steps in the window (<= GYR_LOOP_SUPER_WINDOW) */
+	bool safe;              /* the timing supervisor holds zero current */
+	bool trust_from_log;    /* replay: channels' trust from untrusted_log */
 };
 
 struct gyr_loop_output {
@@ -149,6 +217,7 @@ struct gyr_loop_output {
 	                                          error terms, friction_ready */
 	uint8_t ch_flags[GYR_LOOP_CHANNELS];   /* GYR_CAN_CH_* */
 	uint8_t state;                         /* enum gyr_can_state */
+	uint32_t periods;                      /* periods this step advanced */
 	uint64_t tick;
 };
 
@@ -161,14 +230,27 @@ int gyr_loop_init(struct gyr_loop *lp, const struct gyr_loop_config *cfg, char *
  * (for a reload: gyr_loop_swap_design() then applies them between cycles). */
 int gyr_loop_prepare(const struct gyr_loop_config *cfg, struct gyr_discrete d[GYR_LOOP_CHANNELS],
 		     char *why, size_t why_len);
+/* The largest stride, 1..GYR_DESIGN_MAX_STRIDE, up to which every channel's
+ * prepared design, time-true, damps the hunting faster than its motor
+ * alone: gyr_design_stride_rho(m)^(1/m) < gyr_loop_open_rho(h) for every m
+ * up to it (at least 1).  The timing supervisor's bound: past it, doing
+ * nothing is better.  Off the cycle (a few matrix exponentials a stride). */
+unsigned gyr_loop_stride_max(const struct gyr_loop_config *cfg,
+			     const struct gyr_discrete d[GYR_LOOP_CHANNELS]);
+/* The model's motor alone, per period h: exp(Re(s) h), s its slowest root. */
+double gyr_loop_open_rho(const struct gyr_design_spec *spec, double h);
 void gyr_loop_swap_design(struct gyr_loop *lp, const struct gyr_loop_config *cfg,
-			  const struct gyr_discrete d[GYR_LOOP_CHANNELS]);
+			  const struct gyr_discrete d[GYR_LOOP_CHANNELS], unsigned stride_max);
 
 /* One received frame at now_ns (monotonic). Returns the decode result
  * (0 or a GYR_CAN_E* code) so the caller may log it. */
 int gyr_loop_rx(struct gyr_loop *lp, const struct gyr_can_frame *f, uint64_t now_ns);
 
-/* One cycle at now_ns. */
+/* One cycle at now_ns, `periods` (>= 1; 0 counts as 1) whole periods after
+ * the last one. */
+void gyr_loop_step_n(struct gyr_loop *lp, uint64_t now_ns, uint32_t periods,
+		     struct gyr_loop_output *out);
+/* The same, one period after the last (sync mode, tests). */
 void gyr_loop_step(struct gyr_loop *lp, uint64_t now_ns, struct gyr_loop_output *out);
 
 /* Frames that say "zero current" on every channel (for a clean stop). */

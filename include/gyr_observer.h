@@ -11,6 +11,17 @@
  * estimates true when the current limit is hit (the observer-form
  * anti-windup): the model sees the current the motor really got.
  * Without a sample, the model alone predicts: x[k+1] = am x[k] + bm I[k].
+ *
+ * Time-true steps: when the loop did not run for n periods (an overrun, a
+ * stalled host), the motor got the last command for all of them.  Before
+ * the next step the observer coasts them on the model under that held
+ * command, x <- am^n x + S(n) I (gyr_observer_coast), so its time base
+ * stays the plant's.  The cost is at most GYR_COAST_BITS small products:
+ * n is composed from the precomputed powers am^(2^i), S(2^i).
+ *
+ * Inhibit (the supervisor's safe output): the command applied is 0 A
+ * whatever the estimate, and the observer is fed that 0 A, the current the
+ * motor really gets, so its estimates stay true while the output is safe.
  */
 #ifndef GYR_OBSERVER_H
 #define GYR_OBSERVER_H
@@ -24,6 +35,7 @@ struct gyr_observer {
 	double i_limit;     /* |I| limit, A, > 0 (INFINITY for none) */
 	double x[3];        /* estimates: gamma (rad), gamma' (rad/s), X3 = M/J (rad/s^2) */
 	double innovation;  /* gamma[k] - x1[k] of the last update, rad */
+	bool inhibit;       /* apply 0 A (the supervisor's safe output) */
 };
 
 struct gyr_observer_out {
@@ -44,6 +56,10 @@ double gyr_observer_step(struct gyr_observer *obs, double gamma, struct gyr_obse
 
 /* One tick with no measurement: command from the estimate, the model predicts. */
 double gyr_observer_predict(struct gyr_observer *obs, struct gyr_observer_out *out);
+
+/* Coast n periods (0 < n < 2^GYR_COAST_BITS; larger n are clamped) on the
+ * model under the held current i_held (A):  x <- am^n x + S(n) i_held. */
+void gyr_observer_coast(struct gyr_observer *obs, unsigned long n, double i_held);
 
 /* Zero the estimates (after a divergence). */
 void gyr_observer_reset(struct gyr_observer *obs);

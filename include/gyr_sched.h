@@ -17,6 +17,8 @@ struct gyr_sched {
 	uint64_t cycles;
 	uint64_t overruns;   /* cycles that found their deadline already past */
 	uint64_t skipped;    /* periods skipped by those overruns */
+	int64_t step_ns;     /* the observers' time base: where the last step
+	                        stands, a whole number of periods on (0: none yet) */
 };
 
 void gyr_sched_start(struct gyr_sched *s, int64_t period_ns, int64_t now_ns);
@@ -30,6 +32,13 @@ uint64_t gyr_sched_before_sleep(struct gyr_sched *s, int64_t now_ns);
 /* After waking at now_ns: returns the lateness (now - deadline, ns) and
  * advances next_ns by one period. */
 int64_t gyr_sched_after_wake(struct gyr_sched *s, int64_t now_ns);
+
+/* The whole periods from the last step to a step at now_ns, for the
+ * time-true observers: round((now - base) / period), at least 1; the base
+ * then moves on by that many periods, so the periods summed over the steps
+ * follow the clock within half a period, whatever the lateness of each
+ * wake-up.  The first call returns 1 and sets the base to now_ns. */
+uint32_t gyr_sched_step_periods(struct gyr_sched *s, int64_t now_ns);
 
 /* A histogram of non-negative durations in 1 us bins up to GYR_HIST_BINS us;
  * longer values land in the last bin and are kept exactly as the max. */

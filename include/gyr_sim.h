@@ -15,7 +15,9 @@
 #ifndef GYR_SIM_H
 #define GYR_SIM_H
 
+#include <stdbool.h>
 #include <stddef.h>
+#include <stdint.h>
 
 #include "gyr_design.h"
 #include "gyr_motor.h"
@@ -32,6 +34,14 @@ struct gyr_sim_config {
 	double i_limit;                /* current limit, A; <= 0 for none */
 	unsigned delay_ticks;          /* sampled: the motor gets each command this many
 					  periods late (<= GYR_SIM_MAX_DELAY; 0 before) */
+	unsigned skip_max;             /* sampled: each cycle comes a random 1..skip_max
+					  periods after the last (a loop that falls
+					  behind; 0 or 1: every period).  Not with
+					  delay_ticks. */
+	bool time_true;                /* with skips: the observer coasts the periods
+					  skipped (gyrod's rule); false: it steps one
+					  period a cycle whatever passed */
+	uint64_t seed;                 /* of the skips (xorshift64*, nonzero) */
 };
 
 #define GYR_SIM_MAX_DELAY 64
@@ -50,6 +60,7 @@ struct gyr_sim_summary {
 	double x3_final;                       /* last X3 estimate, rad/s^2 */
 	double settling_ol, settling;          /* 5% band about the final value, s */
 	double sampling_error;  /* sampled mode: max |gamma - gamma_cont| / peak_gamma_cont */
+	double periods_per_cycle; /* sampled mode: mean periods between steps */
 	size_t rows;
 };
 

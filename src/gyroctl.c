@@ -38,11 +38,15 @@ static void usage(FILE *f)
 	fputs("usage: gyroctl gains    [--J X] [--n X] [--m X] [--chi X] [--T S] [--w0 RAD_S]\n"
 	      "                        [--observer-form F] [--control-form F] [--rate HZ]\n"
 	      "       gyroctl simulate --scenario paper [--csv FILE] [--plot DIR] [--rate HZ]\n"
-	      "                        [--delay N] [--M TORQUE] [--duration S]\n"
+	      "                        [--delay N | --skip N [--step-one]] [--M TORQUE]\n"
+	      "                        [--duration S]\n"
 	      "                        [design options as for gains]\n"
 	      "  gains --rate: also the sampled loop's poles and its delay margin (periods of\n"
 	      "  command delay it tolerates); simulate --delay N: the motor gets each command\n"
-	      "  N periods late (needs --rate)\n"
+	      "  N periods late (needs --rate); simulate --skip N: each step comes a random\n"
+	      "  1..N periods after the last (a loop that falls behind), the observer\n"
+	      "  coasting the periods skipped; --step-one: it steps one period whatever\n"
+	      "  passed (gyrod before time-true steps)\n"
 	      "       gyroctl dbc\n"
 	      "       gyroctl log2csv LOG CHANNEL [--out FILE]\n"
 	      "       gyroctl evaluate [--scenario NAME|all] [--json] [--seed N] [--draws N]\n"
@@ -72,6 +76,7 @@ struct opts {
 	struct gyr_sim_config sim;
 	const char *scenario, *csv, *plot;
 	double delay; /* simulate --delay, periods */
+	double skip;  /* simulate --skip, periods */
 };
 
 /* Parse the options common to gains and simulate.  Returns 0, or -1 after a
@@ -83,6 +88,9 @@ static int parse_opts(int argc, char **argv, struct opts *o, int simulate)
 	gyr_sim_config_default(&o->sim);
 	o->scenario = o->csv = o->plot = NULL;
 	o->delay = 0.0;
+	o->skip = 0.0;
+	o->sim.time_true = true;
+	o->sim.seed = 1;
 	for (int i = 0; i < argc; i++) {
 		const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
 		double *dst = NULL;
@@ -107,6 +115,12 @@ static int parse_opts(int argc, char **argv, struct opts *o, int simulate)
 			dst = &o->sim.duration;
 		else if (simulate && !strcmp(a, "--delay"))
 			dst = &o->delay;
+		else if (simulate && !strcmp(a, "--skip"))
+			dst = &o->skip;
+		if (simulate && !strcmp(a, "--step-one")) {
+			o->sim.time_true = false;
+			continue;
+		}
 		if (dst) {
 			if (parse_double(a, v, dst))
 				return -1;
@@ -151,6 +165,13 @@ static int parse_opts(int argc, char **argv, struct opts *o, int simulate)
 		return -1;
 	}
 	o->sim.delay_ticks = (unsigned)o->delay;
+	if (fabs(o->skip - floor(o->skip)) > 0.0 || o->skip < 0.0 || o->skip > 1000.0 ||
+	    (o->skip > 1.0 && (!(o->sim.rate_hz > 0.0) || o->delay > 0.0))) {
+		fprintf(stderr, "gyroctl: --skip must be an integer 0..1000, needs --rate and "
+				"excludes --delay\n");
+		return -1;
+	}
+	o->sim.skip_max = (unsigned)o->skip;
 	o->sim.plant = *mp;
 	return 0;
 }
@@ -291,8 +312,10 @@ static int cmd_simulate(int argc, char **argv)
 	       s.peak_gamma, s.ratio_gamma, s.peak_gammadot_ol, s.peak_gammadot, s.ratio_gammadot,
 	       s.x3_final, s.settling_ol, s.settling);
 	if (o.sim.rate_hz > 0.0)
-		printf(",\"sampling_error\":%.10g,\"delay_ticks\":%u", s.sampling_error,
-		       o.sim.delay_ticks);
+		printf(",\"sampling_error\":%.10g,\"delay_ticks\":%u,\"skip_max\":%u,"
+		       "\"time_true\":%s,\"periods_per_cycle\":%.10g",
+		       s.sampling_error, o.sim.delay_ticks, o.sim.skip_max,
+		       o.sim.time_true ? "true" : "false", s.periods_per_cycle);
 	printf(",\"rows\":%zu}\n", s.rows);
 	if (o.plot && plot(csv, o.plot) != 0)
 		return 1;

@@ -106,6 +106,7 @@ static struct {
 	 * (release); the cycle applies them between cycles and clears it. */
 	struct gyr_loop_config swap_cfg;
 	struct gyr_discrete swap_d[GYR_LOOP_CHANNELS];
+	unsigned swap_stride_max; /* the timing supervisor's bound for swap_d */
 	atomic_int swap_ready;
 	atomic_bool helper_stop;
 	uint64_t reloads_applied; /* by the cycle */
@@ -646,6 +647,7 @@ static void reload(struct gyr_config *running)
 		sleep_ms(1);
 	G.swap_cfg = nc.loop;
 	memcpy(G.swap_d, d, sizeof d);
+	G.swap_stride_max = gyr_loop_stride_max(&nc.loop, d);
 	atomic_store_explicit(&G.swap_ready, 1, memory_order_release);
 	*running = nc;
 	fprintf(stderr, "gyrod: reloaded %s: new design handed to the loop\n", G.opt.config);
@@ -791,7 +793,7 @@ static void apply_reload(void)
 {
 	if (!atomic_load_explicit(&G.swap_ready, memory_order_acquire))
 		return;
-	gyr_loop_swap_design(&G.loop, &G.swap_cfg, G.swap_d);
+	gyr_loop_swap_design(&G.loop, &G.swap_cfg, G.swap_d, G.swap_stride_max);
 	G.reloads_applied++;
 	atomic_store_explicit(&G.swap_ready, 0, memory_order_release);
 }
@@ -903,6 +905,7 @@ static void run(void)
 
 	while (!stop_requested) {
 		int64_t now, t_exec, step_ns;
+		uint32_t periods = 1u;
 
 		if (G.cfg.mode == GYR_CONFIG_MODE_TIMER) {
 			G.loop.overruns = (uint32_t)G.sched.overruns;
@@ -913,6 +916,8 @@ static void run(void)
 			gyr_hist_add(&G.lateness, gyr_sched_after_wake(&G.sched, now));
 			drain_rx(now, false);
 			step_ns = now;
+			/* time-true: the whole periods since the last step */
+			periods = gyr_sched_step_periods(&G.sched, now);
 		} else {
 			int64_t logical = (int64_t)G.sched.cycles * period_ns;
 			if (wait_for_sync(logical) != 0)
@@ -921,7 +926,7 @@ static void run(void)
 			step_ns = logical;
 			G.sched.cycles++;
 		}
-		gyr_loop_step(&G.loop, (uint64_t)step_ns, &G.out);
+		gyr_loop_step_n(&G.loop, (uint64_t)step_ns, periods, &G.out);
 		send_frames(G.out.frames, G.out.n_frames);
 		for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
 			if (!isnan(G.out.gamma_meas[j]))

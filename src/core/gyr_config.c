@@ -51,6 +51,8 @@ static const struct keydef keys[GYR_CK_COUNT] = {
 	[GYR_CK_SYNC_TIMEOUT_S] = { "sync_timeout_s", S_LOOP, T_REAL, 0.001, 1e6, false, "s" },
 	[GYR_CK_INNOVATION_MAX_RAD] = { "innovation_max_rad", S_LOOP, T_REAL, 0.0, 1.0, true, "rad" },
 	[GYR_CK_STUCK_AFTER_S] = { "stuck_after_s", S_LOOP, T_REAL, 0.0, 60.0, false, "s" },
+	[GYR_CK_SUPERVISE] = { "supervise", S_LOOP, T_BOOL, 0, 0, false, "" },
+	[GYR_CK_RESTART_X3_TAU_S] = { "restart_x3_tau_s", S_LOOP, T_REAL, 0.0, 1000.0, false, "s" },
 	[GYR_CK_J] = { "J", S_CHANNEL, T_REAL, 0.0, 1e6, true, "cN*cm*s^2" },
 	[GYR_CK_N] = { "n", S_CHANNEL, T_REAL, 0.0, 1e6, false, "cN*cm*s" },
 	[GYR_CK_M] = { "m", S_CHANNEL, T_REAL, 0.0, 1e6, true, "cN*cm/rad" },
@@ -208,6 +210,7 @@ static double *real_field(struct gyr_config *c, enum gyr_config_key k, unsigned 
 	case GYR_CK_SYNC_TIMEOUT_S: return &c->sync_timeout_s;
 	case GYR_CK_INNOVATION_MAX_RAD: return &c->loop.innovation_max_rad;
 	case GYR_CK_STUCK_AFTER_S: return &c->loop.stuck_after_s;
+	case GYR_CK_RESTART_X3_TAU_S: return &c->loop.restart_x3_tau_s;
 	case GYR_CK_J: return &s->model.J;
 	case GYR_CK_N: return &s->model.n;
 	case GYR_CK_M: return &s->model.m;
@@ -219,6 +222,7 @@ static double *real_field(struct gyr_config *c, enum gyr_config_key k, unsigned 
 	case GYR_CK_COMP_TRACK_TAU_S: return &c->loop.comp.track_tau_s;
 	case GYR_CK_COMP_MODE: case GYR_CK_COMP_FRICTION:
 	case GYR_CK_MODE: case GYR_CK_OBSERVER_FORM: case GYR_CK_CONTROL_FORM:
+	case GYR_CK_SUPERVISE:
 	case GYR_CK_INTERFACE: case GYR_CK_FD: case GYR_CK_ID_SYNC: case GYR_CK_ID_SENSOR0:
 	case GYR_CK_ID_SENSOR1: case GYR_CK_ID_SENSOR2: case GYR_CK_ID_SENSOR_FD:
 	case GYR_CK_ID_COMMAND0: case GYR_CK_ID_COMMAND1: case GYR_CK_ID_COMMAND2:
@@ -249,6 +253,7 @@ static uint32_t *id_field(struct gyr_can_ids *ids, enum gyr_config_key k)
 	case GYR_CK_RATE_HZ: case GYR_CK_MODE: case GYR_CK_I_LIMIT_A:
 	case GYR_CK_GAMMA_MAX_RAD: case GYR_CK_STALE_AFTER_S: case GYR_CK_HOLD_MAX_S:
 	case GYR_CK_SYNC_TIMEOUT_S: case GYR_CK_INNOVATION_MAX_RAD: case GYR_CK_STUCK_AFTER_S: case GYR_CK_J: case GYR_CK_N: case GYR_CK_M:
+	case GYR_CK_SUPERVISE: case GYR_CK_RESTART_X3_TAU_S:
 	case GYR_CK_CHI: case GYR_CK_OBSERVER_FORM: case GYR_CK_T: case GYR_CK_CONTROL_FORM:
 	case GYR_CK_W0: case GYR_CK_H_NOM: case GYR_CK_K_D: case GYR_CK_INTERFACE:
 	case GYR_CK_FD: case GYR_CK_LCM_URL: case GYR_CK_LCM_DECIMATE: case GYR_CK_LCM_SPLIT:
@@ -337,6 +342,8 @@ static int store(struct gyr_config *c, enum gyr_config_key k, unsigned ch, const
 				    kd->name, v);
 		if (k == GYR_CK_FD)
 			c->loop.fd = bv;
+		else if (k == GYR_CK_SUPERVISE)
+			c->loop.supervise = bv;
 		else
 			c->rt_mlock = bv;
 		break;

@@ -308,6 +308,70 @@ int gyr_design_late_rho(const struct gyr_design_spec *spec, const struct gyr_dis
 	return GYR_OK;
 }
 
+int gyr_design_stride_rho(const struct gyr_design_spec *spec, const struct gyr_discrete *d,
+			  unsigned stride, double *rho)
+{
+	struct gyr_mat a, b, c, f, gp, an, sn, m;
+	double cp[GYR_MAT_MAX + 1], e[3][3], eb[3], p[2];
+	double complex poles[5];
+	double hs;
+
+	if (!spec || !d || !rho || stride < 1 || stride > GYR_DESIGN_MAX_STRIDE || !(d->h > 0.0))
+		return GYR_EINVAL;
+	hs = d->h * (double)stride;
+	gyr_design_model(&spec->model, &a, &b, &c);
+	if (motor_zoh(&a, &b, hs, &f, &gp) != GYR_OK)
+		return GYR_EINVAL;
+	if (stride > 1) {
+		if (zoh(&a, &b, d->h * (double)(stride - 1), &an, &sn) != GYR_OK)
+			return GYR_EINVAL;
+	} else {
+		gyr_mat_identity(&an, 3);
+		gyr_mat_zero(&sn, 3, 1);
+	}
+	p[0] = d->p1;
+	p[1] = d->p2;
+	/* e = am^(stride-1) ad, eb = am^(stride-1) [by | bi] columns */
+	gyr_mat_zero(&m, 5, 5);
+	for (unsigned i = 0; i < 3; i++) {
+		double by = 0.0, bi = 0.0;
+
+		for (unsigned j = 0; j < 3; j++) {
+			e[i][j] = 0.0;
+			for (unsigned k = 0; k < 3; k++)
+				e[i][j] += an.a[i][k] * d->ad[k][j];
+			by += an.a[i][j] * d->by[j];
+			bi += an.a[i][j] * d->bi[j];
+		}
+		eb[i] = bi + sn.a[i][0];
+		m.a[2 + i][0] = by;
+		for (unsigned j = 0; j < 3; j++)
+			m.a[2 + i][2 + j] = e[i][j];
+		m.a[2 + i][2] += eb[i] * p[0];
+		m.a[2 + i][3] += eb[i] * p[1];
+	}
+	for (unsigned i = 0; i < 2; i++) {
+		m.a[i][0] = f.a[i][0];
+		m.a[i][1] = f.a[i][1];
+		m.a[i][2] = gp.a[i][0] * p[0];
+		m.a[i][3] = gp.a[i][0] * p[1];
+	}
+	/* z = 1 + hs mu, mu the eigenvalues of (M - I)/hs (see sampled_loop_poles) */
+	for (unsigned i = 0; i < 5; i++) {
+		m.a[i][i] -= 1.0;
+		for (unsigned j = 0; j < 5; j++)
+			m.a[i][j] /= hs;
+	}
+	if (gyr_mat_charpoly(&m, cp) != GYR_OK)
+		return GYR_EINVAL;
+	if (gyr_poly_roots(cp, 5, poles) != GYR_OK)
+		return GYR_ENOCONV;
+	*rho = 0.0;
+	for (unsigned i = 0; i < 5; i++)
+		*rho = fmax(*rho, cabs(1.0 + hs * poles[i]));
+	return GYR_OK;
+}
+
 int gyr_design_discretize(const struct gyr_design_spec *spec, const struct gyr_gains *g,
 			  double h, struct gyr_discrete *d, char *why, size_t why_len)
 {
@@ -347,6 +411,17 @@ int gyr_design_discretize(const struct gyr_design_spec *spec, const struct gyr_g
 		d->by[i] = bd.a[i][0];
 		d->bi[i] = bd.a[i][1];
 		d->bm[i] = bm.a[i][0];
+	}
+	for (unsigned k = 0; k < GYR_COAST_BITS; k++) {
+		struct gyr_mat ak, bk;
+
+		if (zoh(&a, &b, h * (double)(1ul << k), &ak, &bk) != GYR_OK)
+			return fail(GYR_EINVAL, why, why_len, "matrix exponential failed at h = %g s", h);
+		for (unsigned i = 0; i < 3; i++) {
+			for (unsigned j = 0; j < 3; j++)
+				d->am_pow[k][i][j] = ak.a[i][j];
+			d->bm_pow[k][i] = bk.a[i][0];
+		}
 	}
 
 	/* The sampled-data loop: the model's motor [gamma, gamma'] under a held

@@ -21,6 +21,8 @@ void gyr_loop_config_default(struct gyr_loop_config *cfg)
 	cfg->hold_max_s = 20e-3;
 	cfg->innovation_max_rad = 0.05;
 	cfg->stuck_after_s = 0.0;
+	cfg->supervise = true;
+	cfg->restart_x3_tau_s = 1.0;
 	gyr_can_ids_default(&cfg->ids);
 	cfg->fd = false;
 	gyr_comp_config_default(&cfg->comp);
@@ -37,6 +39,47 @@ static void comp_config(const struct gyr_loop_config *cfg, struct gyr_comp_confi
 	}
 }
 
+/* The motor alone (no control), per period: its hunting decays as
+ * exp(Re(s) h), s the roots of s^2 + (n/J) s + m/J. */
+double gyr_loop_open_rho(const struct gyr_design_spec *spec, double h)
+{
+	double a = spec->model.n / spec->model.J, b = spec->model.m / spec->model.J;
+	double disc = a * a - 4.0 * b;
+	double re = disc < 0.0 ? -0.5 * a : 0.5 * (-a + sqrt(disc));
+
+	return exp(re * h);
+}
+
+/* The largest stride up to which the loop, time-true, damps the hunting
+ * faster than the motor alone: rho(m)^(1/m) < the open loop's per period. */
+static unsigned stride_max(const struct gyr_design_spec *spec, const struct gyr_discrete *d)
+{
+	double rho_ol = gyr_loop_open_rho(spec, d->h);
+	unsigned m;
+
+	for (m = 1; m <= GYR_DESIGN_MAX_STRIDE; m++) {
+		double rho;
+
+		if (gyr_design_stride_rho(spec, d, m, &rho) != GYR_OK ||
+		    !(pow(rho, 1.0 / (double)m) < rho_ol))
+			break;
+	}
+	return m > 1 ? m - 1 : 1;
+}
+
+unsigned gyr_loop_stride_max(const struct gyr_loop_config *cfg,
+			     const struct gyr_discrete d[GYR_LOOP_CHANNELS])
+{
+	unsigned sm = GYR_DESIGN_MAX_STRIDE;
+
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+		unsigned m = stride_max(&cfg->spec[j], &d[j]);
+
+		sm = m < sm ? m : sm;
+	}
+	return sm;
+}
+
 int gyr_loop_prepare(const struct gyr_loop_config *cfg, struct gyr_discrete d[GYR_LOOP_CHANNELS],
 		     char *why, size_t why_len)
 {
@@ -46,7 +89,8 @@ int gyr_loop_prepare(const struct gyr_loop_config *cfg, struct gyr_discrete d[GY
 	    !(cfg->gamma_max_rad > 0.0) || !(cfg->stale_after_s > 0.0) ||
 	    !(cfg->hold_max_s >= cfg->stale_after_s) || !isfinite(cfg->hold_max_s) ||
 	    !(cfg->innovation_max_rad > 0.0) || !isfinite(cfg->innovation_max_rad) ||
-	    !(cfg->stuck_after_s >= 0.0) || !isfinite(cfg->stuck_after_s)) {
+	    !(cfg->stuck_after_s >= 0.0) || !isfinite(cfg->stuck_after_s) ||
+	    !(cfg->restart_x3_tau_s >= 0.0) || !isfinite(cfg->restart_x3_tau_s)) {
 		if (why)
 			snprintf(why, why_len, "loop settings out of range (rate, limits, timeouts)");
 		return GYR_EINVAL;
@@ -101,6 +145,7 @@ int gyr_loop_init(struct gyr_loop *lp, const struct gyr_loop_config *cfg, char *
 		return rc;
 	*lp = zero;
 	lp->cfg = *cfg;
+	lp->stride_max = gyr_loop_stride_max(cfg, d);
 	comp_config(cfg, &cc);
 	gyr_comp_init(&lp->comp, &cc);
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
@@ -109,9 +154,10 @@ int gyr_loop_init(struct gyr_loop *lp, const struct gyr_loop_config *cfg, char *
 }
 
 void gyr_loop_swap_design(struct gyr_loop *lp, const struct gyr_loop_config *cfg,
-			  const struct gyr_discrete d[GYR_LOOP_CHANNELS])
+			  const struct gyr_discrete d[GYR_LOOP_CHANNELS], unsigned stride_max_)
 {
 	lp->cfg = *cfg;
+	lp->stride_max = stride_max_;
 	/* New calibration and mode; the friction estimate is kept. */
 	comp_config(cfg, &lp->comp.cfg);
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
@@ -123,27 +169,95 @@ void gyr_loop_swap_design(struct gyr_loop *lp, const struct gyr_loop_config *cfg
 	}
 }
 
+/* One sensor frame's outcome into the channel's 64-frame trust window. */
+static void trust_note(struct gyr_loop_channel *c, bool jump, bool bad)
+{
+	c->jump_bits = (c->jump_bits << 1) | (jump ? 1u : 0u);
+	c->bad_bits = (c->bad_bits << 1) | (bad ? 1u : 0u);
+}
+
+static void reject(struct gyr_loop_channel *c, uint64_t *counter)
+{
+	(*counter)++;
+	c->rejected = true;
+	trust_note(c, false, true);
+}
+
+/* The observer has settled: 5 T of samples since its start or restart
+ * (before that a large innovation is its own transient). */
+static bool settled(const struct gyr_loop *lp, unsigned j)
+{
+	const struct gyr_loop_channel *c = &lp->ch[j];
+
+	return c->ever && !c->dead &&
+	       (double)c->run_ticks >= 5.0 * lp->cfg.spec[j].T * lp->cfg.rate_hz;
+}
+
+/* A sample beyond the gate: rejected, unless it completes a run of
+ * GYR_LOOP_GATE_RESTART that count by one and agree (real data the
+ * observer lost): then it is taken and the observer restarts from it. */
+static bool gate_passes(struct gyr_loop *lp, unsigned j, const struct gyr_can_sensor *s)
+{
+	struct gyr_loop_channel *c = &lp->ch[j];
+	double gate = lp->cfg.innovation_max_rad;
+
+	if (c->force_restart) {
+		c->force_restart = false;
+		c->restart_pending = true;
+		return true;
+	}
+	if (!settled(lp, j) || fabs(s->gamma_rad - c->obs.x[0]) <= gate) {
+		c->gate_run = 0;
+		return true;
+	}
+	if (c->gate_run > 0 && s->counter == (uint8_t)(c->gate_counter + 1u) &&
+	    fabs(s->gamma_rad - c->gate_gamma) <= 0.5 * gate)
+		c->gate_run++;
+	else
+		c->gate_run = 1;
+	c->gate_gamma = s->gamma_rad;
+	c->gate_counter = s->counter;
+	if (c->gate_run >= GYR_LOOP_GATE_RESTART) {
+		c->gate_run = 0;
+		c->restart_pending = true;
+		return true;
+	}
+	reject(c, &lp->n.rx_gated);
+	return false;
+}
+
 static void accept_sample(struct gyr_loop *lp, unsigned j, const struct gyr_can_sensor *s,
 			  uint64_t now_ns)
 {
 	struct gyr_loop_channel *c = &lp->ch[j];
+	bool jump = false;
 
 	if (!(fabs(s->gamma_rad) <= lp->cfg.gamma_max_rad) || !isfinite(s->tr_current_A)) {
-		lp->n.rx_bad_value++;
-		c->rejected = true;
+		reject(c, &lp->n.rx_bad_value);
 		return;
 	}
+	if (!gate_passes(lp, j, s))
+		return;
+	if (c->restart_pending)
+		gyr_can_seq_reset(&c->seq); /* a restart takes the sender's count */
 	switch (gyr_can_seq_check(&c->seq, s->counter, GYR_CAN_SEQ_MOD_U8)) {
 	case GYR_CAN_SEQ_REPEAT:
-		lp->n.rx_seq_repeat++;
-		c->rejected = true;
+		reject(c, &lp->n.rx_seq_repeat);
 		return;
 	case GYR_CAN_SEQ_JUMP:
 		lp->n.rx_seq_jump++;
+		jump = true;
 		break;
 	case GYR_CAN_SEQ_FIRST:
 	case GYR_CAN_SEQ_OK:
 		break;
+	}
+	trust_note(c, jump, false);
+	if (jump && c->untrusted) {
+		/* from a node the window distrusts: not a measurement */
+		lp->n.rx_distrusted++;
+		c->rejected = true;
+		return;
 	}
 	if (c->have_sample)
 		lp->n.rx_superseded++;
@@ -201,11 +315,15 @@ int gyr_loop_rx(struct gyr_loop *lp, const struct gyr_can_frame *f, uint64_t now
 		break;
 	}
 	if (rc != 0) {
-		if (m.kind == GYR_CAN_SENSOR && m.channel < GYR_LOOP_CHANNELS)
+		if (m.kind == GYR_CAN_SENSOR && m.channel < GYR_LOOP_CHANNELS) {
 			lp->ch[m.channel].rejected = true;
+			trust_note(&lp->ch[m.channel], false, true);
+		}
 		if (m.kind == GYR_CAN_SENSOR_FD)
-			for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+			for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
 				lp->ch[j].rejected = true;
+				trust_note(&lp->ch[j], false, true);
+			}
 		return rc;
 	}
 	switch (m.kind) {
@@ -233,11 +351,39 @@ int gyr_loop_rx(struct gyr_loop *lp, const struct gyr_can_frame *f, uint64_t now
 	return 0;
 }
 
-static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns,
+static unsigned popcount64(uint64_t x)
+{
+	unsigned n = 0;
+
+	for (; x; x &= x - 1u)
+		n++;
+	return n;
+}
+
+/* The channel's trust for this tick, from its 64-frame window (or, in a
+ * replay, from the log). */
+static void judge_trust(struct gyr_loop *lp, struct gyr_loop_channel *c)
+{
+	unsigned bad = popcount64(c->bad_bits), jumps = popcount64(c->jump_bits);
+
+	if (lp->trust_from_log)
+		c->untrusted = c->untrusted_log;
+	else if (!c->untrusted)
+		c->untrusted = bad > 8u || jumps > 32u;
+	else
+		c->untrusted = !(bad <= 2u && jumps <= 8u);
+}
+
+static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns, uint32_t periods,
 			struct gyr_loop_output *out)
 {
 	struct gyr_loop_channel *c = &lp->ch[j];
 
+	/* Time-true: the periods the loop missed passed for the motor too,
+	 * under the command it held. */
+	if (periods > 1u && c->ever && !c->dead)
+		gyr_observer_coast(&c->obs, periods - 1u, c->i_applied);
+	judge_trust(lp, c);
 	if (c->have_sample)
 		take_sample(c);
 	/* Ages and their limits are whole microseconds, the resolution the log
@@ -263,23 +409,33 @@ static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns,
 			lp->n.rx_stuck++;
 			flags |= GYR_CAN_CH_REJECTED;
 			c->have_sample = false; /* not used: predict, then no data */
+			c->restart_pending = false;
 		}
 	}
+	/* The supervisor's safe output: 0 A applied, and fed to the observer. */
+	c->obs.inhibit = lp->cfg.supervise && (lp->safe || c->untrusted);
 	if (c->have_sample && within_stale) {
 		if (c->dead) {
-			/* Data is back after an outage: restart from zero. */
+			/* Data is back after an outage: restart from the
+			 * measurement, with the load torque kept, as old as the
+			 * outage is long (in periods: what a replay knows too). */
+			double outage_s = (double)(c->quiet_periods + periods) / lp->cfg.rate_hz;
+			double x3 = c->obs.x[2];
+			double tau = lp->cfg.restart_x3_tau_s;
+
 			gyr_observer_reset(&c->obs);
+			if (tau > 0.0 && isfinite(x3)) {
+				c->obs.x[0] = c->gamma_rad;
+				c->obs.x[2] = x3 * exp(-outage_s / tau);
+			}
 			lp->n.observer_restarts[j]++;
 			flags |= GYR_CAN_CH_OBS_RESET;
 			c->dead = false;
 			c->run_ticks = 0;
-		}
-		/* Divergence: judged once the observer has settled, 5 T after a
-		 * start or a restart from zero (before that a large innovation
-		 * is its own transient). */
-		if ((double)c->run_ticks >= 5.0 * lp->cfg.spec[j].T * lp->cfg.rate_hz &&
-		    (!(fabs(c->gamma_rad - c->obs.x[0]) <= lp->cfg.innovation_max_rad) ||
-		     !isfinite(c->obs.x[1]) || !isfinite(c->obs.x[2]))) {
+		} else if (c->restart_pending ||
+			   (settled(lp, j) &&
+			    (!isfinite(c->obs.x[0]) || !isfinite(c->obs.x[1]) ||
+			     !isfinite(c->obs.x[2])))) {
 			/* Diverged (or corrupted): start again from the measurement. */
 			gyr_observer_reset(&c->obs);
 			c->obs.x[0] = c->gamma_rad;
@@ -308,9 +464,43 @@ static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns,
 		flags |= GYR_CAN_CH_SATURATED;
 		lp->n.saturated_ticks[j]++;
 	}
+	if (c->untrusted) {
+		flags |= GYR_CAN_CH_UNTRUSTED;
+		lp->n.untrusted_ticks[j]++;
+	}
+	if (lp->cfg.supervise && lp->safe)
+		flags |= GYR_CAN_CH_SAFE;
+	c->i_applied = out->current[j];
+	c->quiet_periods = out->fresh[j] ? 0u : c->quiet_periods + periods;
 	c->have_sample = false;
+	c->restart_pending = false;
 	c->rejected = false;
 	out->ch_flags[j] = flags;
+}
+
+/* The timing supervisor: the mean stride over the last steps against the
+ * largest stride the designs keep their margin at. */
+static void supervise_timing(struct gyr_loop *lp, uint32_t periods)
+{
+	unsigned slot = (unsigned)(lp->n.ticks % GYR_LOOP_SUPER_WINDOW);
+	uint8_t p = (uint8_t)(periods > 255u ? 255u : periods);
+	double mean;
+
+	if (lp->stride_n == GYR_LOOP_SUPER_WINDOW)
+		lp->stride_sum -= lp->stride_win[slot];
+	else
+		lp->stride_n++;
+	lp->stride_win[slot] = p;
+	lp->stride_sum += p;
+	mean = (double)lp->stride_sum / (double)lp->stride_n;
+	if (!lp->safe && mean > (double)lp->stride_max) {
+		lp->safe = true;
+		lp->n.supervisor_trips++;
+	} else if (lp->safe && mean <= fmax(1.0, 0.5 * (double)lp->stride_max)) {
+		lp->safe = false;
+	}
+	if (lp->safe && lp->cfg.supervise)
+		lp->n.safe_ticks++;
 }
 
 static void push(struct gyr_loop *lp, struct gyr_loop_output *out, int rc)
@@ -323,6 +513,12 @@ static void push(struct gyr_loop *lp, struct gyr_loop_output *out, int rc)
 
 void gyr_loop_step(struct gyr_loop *lp, uint64_t now_ns, struct gyr_loop_output *out)
 {
+	gyr_loop_step_n(lp, now_ns, 1u, out);
+}
+
+void gyr_loop_step_n(struct gyr_loop *lp, uint64_t now_ns, uint32_t periods,
+		     struct gyr_loop_output *out)
+{
 	const struct gyr_can_ids *ids = &lp->cfg.ids;
 	struct gyr_can_command cmd[GYR_LOOP_CHANNELS];
 	struct gyr_can_vec3 rate, accel;
@@ -332,11 +528,16 @@ void gyr_loop_step(struct gyr_loop *lp, uint64_t now_ns, struct gyr_loop_output 
 	uint8_t ctr = (uint8_t)(lp->n.ticks & 0xFFu);
 	bool degraded = false, init = false;
 
+	if (periods < 1u)
+		periods = 1u;
 	out->n_frames = 0;
 	out->tick = lp->n.ticks;
+	out->periods = periods;
+	lp->n.periods_skipped += periods - 1u;
+	supervise_timing(lp, periods);
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
-		run_channel(lp, j, now_ns, out);
-		if (out->ch_flags[j] & GYR_CAN_CH_NO_DATA)
+		run_channel(lp, j, now_ns, periods, out);
+		if (out->ch_flags[j] & (GYR_CAN_CH_NO_DATA | GYR_CAN_CH_UNTRUSTED))
 			degraded = true;
 		if (!lp->ch[j].ever)
 			init = true;
@@ -344,7 +545,7 @@ void gyr_loop_step(struct gyr_loop *lp, uint64_t now_ns, struct gyr_loop_output 
 		cin.icorr_A[j] = lp->icorr_last[j];
 		cin.gammadot[j] = out->obs[j].x[1];
 		cin.x3[j] = out->obs[j].x[2];
-		cin.valid[j] = !(out->ch_flags[j] & GYR_CAN_CH_NO_DATA);
+		cin.valid[j] = !(out->ch_flags[j] & (GYR_CAN_CH_NO_DATA | GYR_CAN_CH_UNTRUSTED));
 	}
 	/* Gyro j senses input axis j; motor j spins about axis (j+2) mod 3, so
 	 * its X3 (less the bearing friction) is that axis' angular acceleration:
@@ -360,7 +561,9 @@ void gyr_loop_step(struct gyr_loop *lp, uint64_t now_ns, struct gyr_loop_output 
 		cmd[j].flags = (uint8_t)(((out->ch_flags[j] & GYR_CAN_CH_NO_DATA) ? 0
 									   : GYR_CAN_CMD_VALID) |
 					 (out->obs[j].saturated ? GYR_CAN_CMD_SATURATED : 0) |
-					 ((out->ch_flags[j] & GYR_CAN_CH_STALE)
+					 ((out->ch_flags[j] & (GYR_CAN_CH_STALE |
+								       GYR_CAN_CH_UNTRUSTED |
+								       GYR_CAN_CH_SAFE))
 						  ? GYR_CAN_CMD_DEGRADED
 						  : 0));
 		cmd[j].counter = ctr;
@@ -374,8 +577,10 @@ void gyr_loop_step(struct gyr_loop *lp, uint64_t now_ns, struct gyr_loop_output 
 		out->accel[a] = accel.v[a];
 	}
 	rate.counter = accel.counter = (uint8_t)(ctr & 0x0Fu);
-	out->state = init ? GYR_CAN_STATE_INIT
-			  : (degraded ? GYR_CAN_STATE_DEGRADED : GYR_CAN_STATE_RUN);
+	out->state = (lp->safe && lp->cfg.supervise)
+			     ? GYR_CAN_STATE_FAULT
+			     : init ? GYR_CAN_STATE_INIT
+				    : (degraded ? GYR_CAN_STATE_DEGRADED : GYR_CAN_STATE_RUN);
 	st.state = out->state;
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
 		st.ch_flags[j] = out->ch_flags[j];

@@ -7,6 +7,7 @@ void gyr_observer_init(struct gyr_observer *obs, const struct gyr_discrete *d, d
 {
 	obs->d = *d;
 	obs->i_limit = (i_limit > 0.0) ? i_limit : (double)INFINITY;
+	obs->inhibit = false;
 	gyr_observer_reset(obs);
 }
 
@@ -28,6 +29,10 @@ static double command(const struct gyr_observer *obs, struct gyr_observer_out *o
 	out->saturated = !(fabs(i) <= obs->i_limit);
 	if (out->saturated)
 		i = isnan(i) ? 0.0 : copysign(obs->i_limit, i);
+	if (obs->inhibit) {
+		i = 0.0;
+		out->saturated = false;
+	}
 	out->current = i;
 	out->x[0] = obs->x[0];
 	out->x[1] = obs->x[1];
@@ -46,6 +51,17 @@ static void advance(struct gyr_observer *obs, double (*a)[3], const double *bu, 
 	obs->x[0] = n[0];
 	obs->x[1] = n[1];
 	obs->x[2] = n[2];
+}
+
+void gyr_observer_coast(struct gyr_observer *obs, unsigned long n, double i_held)
+{
+	const unsigned long max = (1ul << GYR_COAST_BITS) - 1u;
+
+	if (n > max)
+		n = max;
+	for (unsigned k = 0; n != 0; k++, n >>= 1)
+		if (n & 1u)
+			advance(obs, obs->d.am_pow[k], obs->d.bm_pow[k], i_held, 0, 0.0);
 }
 
 double gyr_observer_step(struct gyr_observer *obs, double gamma, struct gyr_observer_out *out)

@@ -32,6 +32,23 @@ int64_t gyr_sched_after_wake(struct gyr_sched *s, int64_t now_ns)
 	return late;
 }
 
+uint32_t gyr_sched_step_periods(struct gyr_sched *s, int64_t now_ns)
+{
+	int64_t k;
+
+	if (s->step_ns == 0 || s->period_ns <= 0) {
+		s->step_ns = now_ns;
+		return 1u;
+	}
+	k = (now_ns - s->step_ns + s->period_ns / 2) / s->period_ns;
+	if (now_ns - s->step_ns + s->period_ns / 2 < 0 || k < 1)
+		k = 1;
+	if (k > (int64_t)UINT32_MAX)
+		k = (int64_t)UINT32_MAX;
+	s->step_ns += k * s->period_ns;
+	return (uint32_t)k;
+}
+
 void gyr_hist_reset(struct gyr_hist *h)
 {
 	memset(h, 0, sizeof *h);

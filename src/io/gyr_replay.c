@@ -46,10 +46,21 @@ static int write_event(lcm_eventlog_t *log, unsigned chan, int64_t utime, const 
 static void replay_tick(struct gyr_loop *lp, const gyrod_raw_t *raw, int64_t tick, uint64_t now,
 			struct gyr_loop_output *out)
 {
+	uint32_t periods = 1u;
+
+	/* Decisions the live loop made on frames the log does not hold come
+	 * back from the log's flags: each channel's trust, and a restart from
+	 * a sample the innovation gate had rejected runs of (gyr_loop.h). */
+	lp->trust_from_log = true;
 	if (raw) {
+		periods = raw->periods > 0 ? (uint32_t)raw->periods : 1u;
 		for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
 			struct gyr_can_sensor s;
 			struct gyr_can_frame f;
+
+			lp->ch[j].untrusted_log = (raw->ch_flags[j] & GYR_CAN_CH_UNTRUSTED) != 0;
+			lp->ch[j].force_restart = raw->fresh[j] && !lp->ch[j].dead &&
+						  (raw->ch_flags[j] & GYR_CAN_CH_OBS_RESET) != 0;
 
 			/* A tick without a fresh sample: the live loop's staleness
 			 * decisions used the sample's age, which the log records. */
@@ -70,7 +81,9 @@ static void replay_tick(struct gyr_loop *lp, const gyrod_raw_t *raw, int64_t tic
 		}
 	}
 	lp->n.ticks = (uint64_t)tick;
-	gyr_loop_step(lp, now, out);
+	gyr_loop_step_n(lp, now, periods, out);
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+		lp->ch[j].force_restart = false;
 }
 
 /* |a - b|, with NaN against a number an infinite difference (fmax would

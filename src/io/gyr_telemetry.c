@@ -1,6 +1,7 @@
 /* gyr_telemetry.c - one cycle's LCM messages (see gyr_telemetry.h). */
 #include "gyr_telemetry.h"
 
+#include <stdint.h>
 #include <string.h>
 
 void gyr_telemetry_fill_cycle(struct gyr_telemetry *t, const struct gyr_loop_output *out,
@@ -35,6 +36,7 @@ void gyr_telemetry_fill_cycle(struct gyr_telemetry *t, const struct gyr_loop_out
 		t->cmd.flags[j] = out->cmd_flags[j];
 		t->cmd.counter[j] = (int16_t)(out->tick & 0xFFu);
 	}
+	t->raw.periods = (int32_t)(out->periods > INT32_MAX ? INT32_MAX : out->periods);
 	for (unsigned a = 0; a < 3; a++) {
 		t->rate.rate[a] = out->rate[a];
 		t->rate.accel[a] = out->accel[a];
@@ -70,8 +72,14 @@ void gyr_telemetry_fill_health(struct gyr_telemetry *t, const struct gyr_loop *l
 		h->saturated_ticks[j] = (int64_t)n->saturated_ticks[j];
 		h->observer_restarts[j] = (int64_t)n->observer_restarts[j];
 		h->observer_divergences[j] = (int64_t)n->observer_divergences[j];
+		h->untrusted_ticks[j] = (int64_t)n->untrusted_ticks[j];
 	}
 	h->tx_saturated_signals = (int64_t)n->tx_saturated_signals;
+	h->periods_skipped = (int64_t)n->periods_skipped;
+	h->supervisor_trips = (int64_t)n->supervisor_trips;
+	h->safe_ticks = (int64_t)n->safe_ticks;
+	h->rx_gated = (int64_t)n->rx_gated;
+	h->rx_distrusted = (int64_t)n->rx_distrusted;
 	h->overruns = (int64_t)lp->overruns;
 }
 

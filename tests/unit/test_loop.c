@@ -255,7 +255,7 @@ static void test_stuck_sender(void **state)
 		struct gyr_discrete d[GYR_LOOP_CHANNELS];
 		cfg.stuck_after_s = 0.0;
 		assert_int_equal(gyr_loop_prepare(&cfg, d, NULL, 0), GYR_OK);
-		gyr_loop_swap_design(&lp, &cfg, d);
+		gyr_loop_swap_design(&lp, &cfg, d, gyr_loop_stride_max(&cfg, d));
 	}
 	uint64_t dead_before = lp.n.dead_ticks[0], stuck_before = lp.n.rx_stuck;
 	for (unsigned q = 0; q < 10; q++, k++, t += MS) {
@@ -279,9 +279,12 @@ static void test_stuck_sender(void **state)
 	assert_int_equal((int)lp.n.stale_ticks[0], 0);
 }
 
-/* A diverged observer (here: its state corrupted) is restarted from the
- * measurement, x = [gamma, 0, 0], counted and flagged; a non-finite state
- * likewise.  Two samples in one cycle: the newest used, one superseded. */
+/* A diverged observer (here: its state corrupted).  A sample beyond the
+ * innovation gate is never used nor restarted from: it is gated (counted,
+ * flagged REJECTED) and the channel predicts.  Eight in a row that count by
+ * one and agree are real data: the observer restarts from the eighth,
+ * x = [gamma, 0, 0], counted and flagged.  A non-finite state restarts at
+ * once.  Two samples in one cycle: the newest used, one superseded. */
 static void test_divergence_and_superseded(void **state)
 {
 	uint64_t t = 0;
@@ -295,20 +298,40 @@ static void test_divergence_and_superseded(void **state)
 	}
 	assert_int_equal((int)lp.n.observer_divergences[0], 0);
 	lp.ch[0].obs.x[0] = 0.3; /* innovation 0.297 > 0.05 */
+	lp.ch[0].obs.x[1] = 0.0;
 	lp.ch[1].obs.x[2] = (double)NAN;
-	for (unsigned j = 0; j < 3; j++)
-		send_sensor(j, 0.003, (uint8_t)300, t);
-	gyr_loop_step(&lp, t, &out);
+	for (unsigned q = 0; q < GYR_LOOP_GATE_RESTART; q++, t += MS) {
+		double x1_before = lp.ch[0].obs.x[0];
+
+		for (unsigned j = 0; j < 3; j++)
+			send_sensor(j, 0.003, (uint8_t)(300 + q), t);
+		gyr_loop_step(&lp, t, &out);
+		if (q == 0) {
+			/* the non-finite state restarts at once, from the sample */
+			assert_int_equal((int)lp.n.observer_divergences[1], 1);
+			assert_true(status_flags(1) & GYR_CAN_CH_OBS_RESET);
+			assert_true(isfinite(lp.ch[1].obs.x[2]));
+		}
+		if (q + 1 < GYR_LOOP_GATE_RESTART) {
+			/* gated: not used, the model predicted from x1 = ~0.3 */
+			assert_int_equal((int)lp.n.rx_gated, (int)q + 1);
+			assert_int_equal((int)lp.n.observer_divergences[0], 0);
+			assert_false(out.fresh[0]);
+			assert_true(status_flags(0) & GYR_CAN_CH_REJECTED);
+			assert_true(status_flags(0) & GYR_CAN_CH_STALE);
+			assert_true(fabs(out.obs[0].x[0] - x1_before) < 1e-12);
+		}
+	}
+	/* the eighth: restarted from [gamma, 0, 0]: the command is p1 gamma,
+	 * the innovation 0 */
 	assert_int_equal((int)lp.n.observer_divergences[0], 1);
-	assert_int_equal((int)lp.n.observer_divergences[1], 1);
 	assert_int_equal((int)lp.n.observer_divergences[2], 0);
+	assert_int_equal((int)lp.n.rx_gated, GYR_LOOP_GATE_RESTART - 1);
 	assert_true(status_flags(0) & GYR_CAN_CH_OBS_RESET);
-	assert_true(status_flags(1) & GYR_CAN_CH_OBS_RESET);
 	assert_false(status_flags(2) & GYR_CAN_CH_OBS_RESET);
-	/* restarted from [gamma, 0, 0]: the command is p1 gamma, the innovation 0 */
+	assert_true(out.fresh[0]);
 	assert_true(fabs(out.obs[0].innovation) < 1e-12);
 	assert_true(fabs(command_of(0) - lp.ch[0].obs.d.p1 * 0.003) < 1e-6);
-	assert_true(isfinite(lp.ch[1].obs.x[2]));
 	t += MS;
 	/* a first sample far from the zero start is not a divergence, nor is
 	 * the first after a restart from zero */
@@ -332,8 +355,8 @@ static void test_divergence_and_superseded(void **state)
 		lp = keep;
 	}
 	/* two frames of channel 2 in one cycle */
-	send_sensor(2, 0.0031, (uint8_t)301, t);
-	send_sensor(2, 0.0032, (uint8_t)302, t);
+	send_sensor(2, 0.0031, (uint8_t)(300 + GYR_LOOP_GATE_RESTART), t);
+	send_sensor(2, 0.0032, (uint8_t)(301 + GYR_LOOP_GATE_RESTART), t);
 	gyr_loop_step(&lp, t, &out);
 	assert_int_equal((int)lp.n.rx_superseded, 1);
 	assert_true(fabs(out.gamma_meas[2] - 0.0032) < 1e-9);
