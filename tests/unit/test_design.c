@@ -691,6 +691,142 @@ static void test_poly_and_expm(void **state)
 	assert_close(cp[3], 1.0, 0.0);
 }
 
+
+/* Coasting n periods (composed from the exp(A 2^i h) tables) equals n
+ * explicit predictions x <- am x + bm I under the held current. */
+static void test_coast_matches_repeated_prediction(void **state)
+{
+	struct gyr_design_spec spec;
+	struct gyr_gains g;
+	struct gyr_discrete d;
+	struct gyr_observer obs;
+	const unsigned long ns[] = { 1, 2, 3, 7, 64, 1000, 54321 };
+
+	(void)state;
+	gyr_design_spec_default(&spec);
+	assert_int_equal(gyr_design_gains(&spec, &g, NULL, 0), GYR_OK);
+	assert_int_equal(gyr_design_discretize(&spec, &g, 1e-3, &d, NULL, 0), GYR_OK);
+	for (unsigned t = 0; t < sizeof ns / sizeof ns[0]; t++) {
+		double x[3] = { 0.01, 0.2, 3.0 }, err = 0.0, scale = 0.0;
+
+		gyr_observer_init(&obs, &d, 0.0);
+		obs.x[0] = x[0];
+		obs.x[1] = x[1];
+		obs.x[2] = x[2];
+		gyr_observer_coast(&obs, ns[t], 0.3);
+		for (unsigned long k = 0; k < ns[t]; k++) {
+			double n[3];
+
+			for (unsigned r = 0; r < 3; r++)
+				n[r] = d.am[r][0] * x[0] + d.am[r][1] * x[1] + d.am[r][2] * x[2] +
+				       d.bm[r] * 0.3;
+			memcpy(x, n, sizeof n);
+		}
+		for (unsigned r = 0; r < 3; r++) {
+			err = fmax(err, fabs(obs.x[r] - x[r]));
+			scale = fmax(scale, fabs(x[r]));
+		}
+		assert_true(err <= 1e-9 * scale);
+	}
+}
+
+/* The stride-m loop's spectral radius (gyr_design_stride_rho: the stride's
+ * ZOH and a characteristic polynomial) against the map built from single
+ * periods, the motor's ZOH over h and the observer's own step and
+ * predictions, its radius by power iteration. */
+static void test_stride_rho_by_power_iteration(void **state)
+{
+	struct gyr_design_spec spec;
+	struct gyr_gains g;
+	struct gyr_discrete d;
+	struct gyr_mat a, b, c, blk, ex;
+	const unsigned strides[] = { 1, 2, 3, 5, 20, 24 };
+	double f[2][2], gp[2], rho;
+
+	(void)state;
+	gyr_design_spec_default(&spec);
+	assert_int_equal(gyr_design_gains(&spec, &g, NULL, 0), GYR_OK);
+	assert_int_equal(gyr_design_discretize(&spec, &g, 1e-3, &d, NULL, 0), GYR_OK);
+	assert_int_equal(gyr_design_stride_rho(&spec, &d, 1, &rho), GYR_OK);
+	assert_true(fabs(rho - d.rho) < 1e-9);
+	gyr_design_model(&spec.model, &a, &b, &c);
+	gyr_mat_zero(&blk, 3, 3);
+	blk.a[0][1] = 1e-3;
+	blk.a[1][0] = a.a[1][0] * 1e-3;
+	blk.a[1][1] = a.a[1][1] * 1e-3;
+	blk.a[1][2] = b.a[1][0] * 1e-3;
+	assert_int_equal(gyr_mat_expm(&blk, &ex), GYR_OK);
+	for (unsigned i = 0; i < 2; i++) {
+		f[i][0] = ex.a[i][0];
+		f[i][1] = ex.a[i][1];
+		gp[i] = ex.a[i][2];
+	}
+	for (unsigned t = 0; t < sizeof strides / sizeof strides[0]; t++) {
+		unsigned m = strides[t];
+		double M[5][5], v[5] = { 1, 0.3, -0.2, 0.5, 0.1 }, logsum = 0.0, want;
+		const unsigned burn = 3000, n = 30000;
+
+		for (unsigned col = 0; col < 5; col++) {
+			double x[5] = { 0 }, u;
+
+			x[col] = 1.0;
+			u = d.p1 * x[2] + d.p2 * x[3];
+			{
+				double xo[3], g0 = x[0];
+
+				for (unsigned r = 0; r < 3; r++)
+					xo[r] = d.ad[r][0] * x[2] + d.ad[r][1] * x[3] + d.ad[r][2] * x[4] +
+						d.by[r] * g0 + d.bi[r] * u;
+				for (unsigned q = 1; q < m; q++) {
+					double nx[3];
+
+					for (unsigned r = 0; r < 3; r++)
+						nx[r] = d.am[r][0] * xo[0] + d.am[r][1] * xo[1] +
+							d.am[r][2] * xo[2] + d.bm[r] * u;
+					memcpy(xo, nx, sizeof nx);
+				}
+				for (unsigned q = 0; q < m; q++) {
+					double p0 = f[0][0] * x[0] + f[0][1] * x[1] + gp[0] * u;
+					double p1 = f[1][0] * x[0] + f[1][1] * x[1] + gp[1] * u;
+
+					x[0] = p0;
+					x[1] = p1;
+				}
+				x[2] = xo[0];
+				x[3] = xo[1];
+				x[4] = xo[2];
+			}
+			for (unsigned r = 0; r < 5; r++)
+				M[r][col] = x[r];
+		}
+		for (unsigned k = 0; k < n; k++) {
+			double w[5] = { 0 }, norm = 0.0;
+
+			for (unsigned r = 0; r < 5; r++)
+				for (unsigned q = 0; q < 5; q++)
+					w[r] += M[r][q] * v[q];
+			for (unsigned r = 0; r < 5; r++)
+				norm += w[r] * w[r];
+			norm = sqrt(norm);
+			for (unsigned r = 0; r < 5; r++)
+				v[r] = w[r] / norm;
+			if (k >= burn)
+				logsum += log(norm);
+		}
+		want = exp(logsum / (double)(n - burn));
+		assert_int_equal(gyr_design_stride_rho(&spec, &d, m, &rho), GYR_OK);
+		assert_true(fabs(rho - want) <= 1e-3 * want);
+	}
+	/* stable up to stride 20 at 1 kHz, not at 24 (what the table shows) */
+	assert_int_equal(gyr_design_stride_rho(&spec, &d, 20, &rho), GYR_OK);
+	assert_true(rho < 1.0);
+	assert_int_equal(gyr_design_stride_rho(&spec, &d, 24, &rho), GYR_OK);
+	assert_true(rho > 1.0);
+	assert_int_equal(gyr_design_stride_rho(&spec, &d, 0, &rho), GYR_EINVAL);
+	assert_int_equal(gyr_design_stride_rho(&spec, &d, GYR_DESIGN_MAX_STRIDE + 1, &rho),
+			 GYR_EINVAL);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -707,6 +843,8 @@ int main(void)
 		cmocka_unit_test(test_late_rho),
 		cmocka_unit_test(test_saturation_feeds_applied_current),
 		cmocka_unit_test(test_poly_and_expm),
+		cmocka_unit_test(test_coast_matches_repeated_prediction),
+		cmocka_unit_test(test_stride_rho_by_power_iteration),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -7,6 +7,7 @@
  */
 #include <math.h>
 #include <setjmp.h>
+#include <stdbool.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -23,6 +24,7 @@
 
 static struct gyr_loop lp;
 static struct gyr_loop_output out;
+static unsigned lp_periods_pending; /* strided_peak: periods since the last step */
 
 static void init_loop(void)
 {
@@ -622,6 +624,260 @@ static void test_comp_circuit_corrects_in_the_plant(void **state)
 	assert_true(r.icorr_frame_diff <= 5e-10); /* the COMMAND frame carries it */
 }
 
+
+/* xorshift64*: the tests' seeded randomness */
+static uint64_t rng_next(uint64_t *s)
+{
+	*s ^= *s >> 12;
+	*s ^= *s << 25;
+	*s ^= *s >> 27;
+	return (*s * 2685821657736338717ull) >> 11;
+}
+
+/* The paper's three motors in closed loop through the codec, each step a
+ * random 1..max_stride periods after the last (a loop that falls behind),
+ * the command held by the motors meanwhile; the loop told the periods
+ * (time_true) or told 1 (gyrod before time-true steps).  Returns the
+ * plant's peak |gamma| over every period of 2 s. */
+static double strided_peak(unsigned max_stride, bool time_true, bool supervise)
+{
+	struct gyr_loop_config cfg;
+	struct gyr_motor_params p = { GYR_MOTOR_PAPER_J, GYR_MOTOR_PAPER_N, GYR_MOTOR_PAPER_M,
+				      GYR_MOTOR_PAPER_CHI };
+	double x[3][2] = { { 0 } }, peak = 0.0;
+	uint64_t rng = 0x9E3779B97F4A7C15ull;
+	unsigned k = 0, ctr = 0;
+	char why[200];
+
+	gyr_loop_config_default(&cfg);
+	cfg.supervise = supervise;
+	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
+	while (k < 2000) {
+		unsigned n = 1u + (unsigned)(rng_next(&rng) % max_stride);
+		uint64_t now = (uint64_t)k * MS;
+
+		for (unsigned j = 0; j < 3; j++)
+			send_sensor(j, x[j][0], (uint8_t)ctr, now);
+		ctr++;
+		gyr_loop_step_n(&lp, now, time_true ? (k == 0 ? 1u : lp_periods_pending) : 1u, &out);
+		for (unsigned q = 0; q < n; q++, k++)
+			for (unsigned j = 0; j < 3; j++) {
+				gyr_plant_motor_step_rk4(&p, x[j], GYR_MOTOR_PAPER_STEP_M, command_of(j),
+							 1e-3, 10);
+				peak = fmax(peak, fabs(x[j][0]));
+			}
+		lp_periods_pending = n;
+	}
+	return peak;
+}
+
+/* The motor alone under the same step: the bound "never worse than doing
+ * nothing" is measured against. */
+static double open_loop_peak(void)
+{
+	struct gyr_motor_params p = { GYR_MOTOR_PAPER_J, GYR_MOTOR_PAPER_N, GYR_MOTOR_PAPER_M,
+				      GYR_MOTOR_PAPER_CHI };
+	double x[2] = { 0 }, peak = 0.0;
+
+	for (unsigned k = 0; k < 2000; k++) {
+		gyr_plant_motor_step_rk4(&p, x, GYR_MOTOR_PAPER_STEP_M, 0.0, 1e-3, 10);
+		peak = fmax(peak, fabs(x[0]));
+	}
+	return peak;
+}
+
+/* Time-true steps keep the loop damping at 1..4 periods a step (mean 2.5,
+ * within stride_max = 4, so the supervisor leaves it in control): the peak
+ * at most half the open loop's.  Stepping one period whatever passed, the
+ * same run is unstable: worse than no control. */
+static void test_time_true_steps_keep_control(void **state)
+{
+	double ol = open_loop_peak(), tt, one;
+
+	(void)state;
+	assert_true(fabs(ol - 0.01588) < 5e-5);
+	tt = strided_peak(4, true, true);
+	assert_int_equal((int)lp.stride_max, 4);
+	assert_int_equal((int)lp.n.supervisor_trips, 0);
+	assert_true(lp.n.periods_skipped > 1000u);
+	assert_true(tt <= 0.5 * ol);
+	one = strided_peak(4, false, false);
+	assert_true(one > ol);
+}
+
+/* The timing supervisor, step by step.  Window of 64 steps of 1 period;
+ * then steps of 6: the sum is 64 + 5 k, the mean passes stride_max = 4 when
+ * 5 k / 64 > 3, at k = 39.  Back at stride 1 once the window is all 6s: the
+ * sum is 384 - 5 k, the mean at most 4 / 2 = 2 from k = 52. */
+static void test_supervisor_trips_and_recovers(void **state)
+{
+	uint64_t t = 0;
+	unsigned ctr = 0;
+
+	(void)state;
+	init_loop();
+	for (unsigned k = 0; k < 300; k++, t += MS, ctr++) {
+		for (unsigned j = 0; j < 3; j++)
+			send_sensor(j, 0.004, (uint8_t)ctr, t);
+		gyr_loop_step(&lp, t, &out);
+	}
+	assert_int_equal(out.state, GYR_CAN_STATE_RUN);
+	for (unsigned k = 1; k <= 70; k++, ctr++) {
+		t += 6 * MS;
+		for (unsigned j = 0; j < 3; j++)
+			send_sensor(j, 0.004, (uint8_t)ctr, t);
+		gyr_loop_step_n(&lp, t, 6, &out);
+		if (k < 39) {
+			assert_int_equal(out.state, GYR_CAN_STATE_RUN);
+			assert_false(status_flags(0) & GYR_CAN_CH_SAFE);
+		} else {
+			assert_int_equal(out.state, GYR_CAN_STATE_FAULT);
+			for (unsigned j = 0; j < 3; j++) {
+				assert_true(status_flags(j) & GYR_CAN_CH_SAFE);
+				assert_true(fabs(command_of(j)) <= 0.0);
+				/* the observers run on, on the samples */
+				assert_true(out.fresh[j]);
+				assert_true(fabs(out.obs[j].x[0] - 0.004) < 0.5 * 0.05);
+			}
+		}
+	}
+	assert_int_equal((int)lp.n.supervisor_trips, 1);
+	assert_int_equal((int)lp.n.safe_ticks, 70 - 38);
+	assert_int_equal((int)lp.n.periods_skipped, 70 * 5);
+	for (unsigned k = 1; k <= 60; k++, ctr++) {
+		t += MS;
+		for (unsigned j = 0; j < 3; j++)
+			send_sensor(j, 0.004, (uint8_t)ctr, t);
+		gyr_loop_step(&lp, t, &out);
+		assert_int_equal(out.state, k < 52 ? GYR_CAN_STATE_FAULT : GYR_CAN_STATE_RUN);
+	}
+	assert_true(fabs(command_of(0)) > 0.0);
+	assert_int_equal((int)lp.n.supervisor_trips, 1);
+	assert_int_equal((int)lp.n.safe_ticks, 70 - 38 + 51);
+}
+
+/* A babbling node on sensor 0's id (random payloads, counters and values
+ * in range, after every other real frame, so the garbage is the newest)
+ * for 1 s of a closed loop: the channel is untrusted and held at 0 A, the
+ * garbage gated, the plant no worse than the open loop; control is back
+ * within 64 clean frames after the babble stops. */
+static void test_babbling_sensor_is_gated(void **state)
+{
+	struct gyr_motor_params p = { GYR_MOTOR_PAPER_J, GYR_MOTOR_PAPER_N, GYR_MOTOR_PAPER_M,
+				      GYR_MOTOR_PAPER_CHI };
+	double x[3][2] = { { 0 } }, peak_babble = 0.0, peak_after = 0.0, ol = open_loop_peak();
+	uint64_t rng = 12345;
+	unsigned untrusted_at_end = 0, trusted_again = 0;
+
+	(void)state;
+	init_loop();
+	for (unsigned k = 0; k < 2400; k++) {
+		uint64_t now = (uint64_t)k * MS;
+		bool babble = k >= 400 && k < 1400;
+
+		for (unsigned j = 0; j < 3; j++)
+			send_sensor(j, x[j][0], (uint8_t)k, now);
+		if (babble && k % 2 == 0) {
+			struct gyr_can_sensor s;
+			struct gyr_can_frame f;
+
+			s.gamma_rad = ((double)(rng_next(&rng) % 100000u) / 100000.0 - 0.5) * 0.99;
+			s.tr_current_A = 0.0;
+			s.counter = (uint8_t)rng_next(&rng);
+			assert_true(gyr_can_encode_sensor(NULL, 0, &s, &f) >= 0);
+			gyr_loop_rx(&lp, &f, now);
+		}
+		gyr_loop_step(&lp, now, &out);
+		if (k == 1399)
+			untrusted_at_end = status_flags(0) & GYR_CAN_CH_UNTRUSTED;
+		if (k >= 1400 && !trusted_again && !(status_flags(0) & GYR_CAN_CH_UNTRUSTED))
+			trusted_again = k;
+		if (status_flags(0) & GYR_CAN_CH_UNTRUSTED)
+			assert_true(fabs(command_of(0)) <= 0.0);
+		for (unsigned j = 0; j < 3; j++)
+			gyr_plant_motor_step_rk4(&p, x[j], GYR_MOTOR_PAPER_STEP_M, command_of(j), 1e-3,
+						 10);
+		if (babble)
+			peak_babble = fmax(peak_babble, fabs(x[0][0]));
+		if (k >= 2000)
+			peak_after = fmax(peak_after, fabs(x[0][0]));
+	}
+	assert_true(untrusted_at_end);
+	assert_true(lp.n.untrusted_ticks[0] > 900u);
+	assert_int_equal((int)lp.n.untrusted_ticks[1], 0);
+	assert_true(lp.n.rx_gated > 300u);
+	assert_true(peak_babble <= ol);
+	/* back in control: 64 clean frames clear the window */
+	assert_true(trusted_again > 1400u && trusted_again <= 1400u + 64u);
+	assert_int_equal(out.state, GYR_CAN_STATE_RUN);
+	/* and damping again: the controlled equilibrium M / (m + chi p1) */
+	assert_true(peak_after < 0.5 * ol);
+}
+
+/* After an outage the observer restarts from the measurement with X3 kept,
+ * decayed by exp(-outage / restart_x3_tau_s), gamma' = 0; with tau 0 from
+ * zero.  The outage: from the last tick that used a sample to the first
+ * that does again, in periods. */
+static void test_restart_keeps_x3(void **state)
+{
+	for (unsigned variant = 0; variant < 2; variant++) {
+		struct gyr_loop_config cfg;
+		char why[200];
+		uint64_t t = 0;
+		unsigned k;
+		double x3;
+
+		(void)state;
+		gyr_loop_config_default(&cfg);
+		cfg.restart_x3_tau_s = variant ? 0.0 : 0.5;
+		assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
+		for (k = 0; k < 400; k++, t += MS) {
+			send_sensor(0, 0.004, (uint8_t)k, t);
+			gyr_loop_step(&lp, t, &out);
+		}
+		x3 = lp.ch[0].obs.x[2]; /* after the last advance; the model holds X3 */
+		assert_true(fabs(x3) > 0.1);
+		for (unsigned q = 0; q < 50; q++, t += MS) /* silent 50 ticks: dead */
+			gyr_loop_step(&lp, t, &out);
+		assert_true(status_flags(0) & GYR_CAN_CH_NO_DATA);
+		send_sensor(0, 0.0035, (uint8_t)k, t);
+		gyr_loop_step(&lp, t, &out);
+		assert_int_equal((int)lp.n.observer_restarts[0], 1);
+		assert_true(status_flags(0) & GYR_CAN_CH_OBS_RESET);
+		if (variant == 0) {
+			assert_true(fabs(out.obs[0].x[0] - 0.0035) < 1e-12);
+			assert_true(fabs(out.obs[0].x[1]) <= 0.0);
+			assert_true(fabs(out.obs[0].x[2] - x3 * exp(-0.051 / 0.5)) < 1e-12 * fabs(x3));
+		} else {
+			assert_true(fabs(out.obs[0].x[0]) <= 0.0 && fabs(out.obs[0].x[2]) <= 0.0);
+		}
+	}
+}
+
+/* The observers' time base: whole periods, rounded from the clock, at
+ * least one; summed, they follow the clock. */
+static void test_step_periods_follow_the_clock(void **state)
+{
+	struct gyr_sched s;
+	const int64_t P = 1000000, t0 = 10 * P;
+	const int64_t wake[] = { t0, t0 + P + 50000, t0 + 3 * P + 400000, t0 + 3 * P + 600000,
+				 t0 + 4 * P + 900000, t0 + 5 * P + 200000, t0 + 7 * P };
+	const uint32_t want[] = { 1, 1, 2, 1, 1, 1, 1 };
+	uint32_t sum = 0;
+
+	(void)state;
+	gyr_sched_start(&s, P, t0 - P);
+	for (unsigned i = 0; i < sizeof wake / sizeof wake[0]; i++) {
+		uint32_t k = gyr_sched_step_periods(&s, wake[i]);
+
+		assert_int_equal(k, want[i]);
+		if (i)
+			sum += k;
+	}
+	assert_int_equal(sum, 7); /* 7 ms from the first step to the last */
+	assert_true(s.step_ns == t0 + 7 * P);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -636,6 +892,11 @@ int main(void)
 		cmocka_unit_test(test_comp_removes_output_axis_term),
 		cmocka_unit_test(test_comp_friction_window_converges),
 		cmocka_unit_test(test_comp_circuit_corrects_in_the_plant),
+		cmocka_unit_test(test_time_true_steps_keep_control),
+		cmocka_unit_test(test_supervisor_trips_and_recovers),
+		cmocka_unit_test(test_babbling_sensor_is_gated),
+		cmocka_unit_test(test_restart_keeps_x3),
+		cmocka_unit_test(test_step_periods_follow_the_clock),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }
