@@ -1031,6 +1031,16 @@ static void write_summary(FILE *f)
 		}
 		fprintf(f, "},");
 	}
+	fprintf(f,
+		"\"supervisor\":{\"on\":%s,\"stride_max\":%u,\"periods_skipped\":%llu,"
+		"\"trips\":%llu,\"safe_ticks\":%llu,\"safe_now\":%s,\"rx_gated\":%llu,"
+		"\"rx_distrusted\":%llu,\"untrusted_ticks\":[%llu,%llu,%llu]},",
+		G.cfg.loop.supervise ? "true" : "false", G.loop.stride_max,
+		(unsigned long long)n->periods_skipped, (unsigned long long)n->supervisor_trips,
+		(unsigned long long)n->safe_ticks, G.loop.safe ? "true" : "false",
+		(unsigned long long)n->rx_gated, (unsigned long long)n->rx_distrusted,
+		(unsigned long long)n->untrusted_ticks[0], (unsigned long long)n->untrusted_ticks[1],
+		(unsigned long long)n->untrusted_ticks[2]);
 	fprintf(f, "\"log_dropped\":%llu,\"sync_timeouts\":%llu,\"last_tick\":%llu,\"channels\":[",
 		(unsigned long long)gyr_ring_drops(&rt_log_ring, 0),
 		(unsigned long long)G.sync_timeouts, (unsigned long long)G.out.tick);

@@ -178,13 +178,14 @@ check("stall: one seq jump, nothing rejected", rx["seq_jump"] == 1 and
 check("stall: ch0/ch1 untouched", all(c["stale_ticks"] == x and c["dead_ticks"] == 0
                                       for c in ch[:2]))
 rows = truth("stall")
-# ch2's applied current around the stall: 0 A on the dead ticks, and on the
-# tick the frames return (the observer restarts from zero: its first command
-# is 0); the predicted command on the stale ticks is not
+# ch2's applied current around the stall: 0 A on exactly the dead ticks;
+# the predicted command on the stale ticks is not, nor is the command of the
+# tick the frames return (the observer restarts from the measurement, X3
+# kept: p1 gamma)
 lo, end = st["start_tick"] + H, st["start_tick"] + D
 zero = [k for k in range(st["start_tick"] - 5, end + 5) if float(rows[k]["I2"]) == 0.0]
-check("stall: command 0 A on exactly the dead ticks %d..%d and the restart tick %d"
-      % (lo, end - 1, end), zero == list(range(lo, end + 1)))
+check("stall: command 0 A on exactly the dead ticks %d..%d, not on the restart tick %d"
+      % (lo, end - 1, end), zero == list(range(lo, end)))
 # STATUS frames: ch2_flags is byte 3; bit4 NO_DATA, bit2 OBS_RESET, bit0 STALE
 flags = []
 for line in open(os.path.join(out, "stall.status.log")):
