@@ -12,6 +12,8 @@ pkgs=(
 	libjchart2d-java default-jdk          # lcm-spy's charts; javac and AWT for lcm-spy
 	xvfb                                  # lcm-spy under a virtual display in the tests
 	can-utils iproute2                    # candump/cansend, ip link add ... type vcan
+	procps                                # pgrep (run-all's leftover check), sysctl (LCM buffers)
+	systemd                               # guest_systemd: the guest's systemd runs gyrod.service
 	qemu-system-x86 busybox-static kmod cpio   # the vcan guest (scripts/vcan-run.sh)
 	gnuplot-nox                           # plots
 	valgrind rt-tests                     # make bench: callgrind, cyclictest
