@@ -36,8 +36,9 @@
  * winding one period earlier), clamped to +-icorr_max_A; the published rate
  * is then the plain k_d i / H_nom.
  *
- * Friction M_O/J per motor: from the config, or the mean of X3 over a
- * start-up window (ticks [settle, settle + window)) while the body is not
+ * Friction M_O/J per motor: from the config, or the time-weighted mean of X3
+ * over a start-up window (ticks [settle, settle + window), a step of in.dt_s
+ * counting as round(dt_s / cfg.dt_s) ticks) while the body is not
  * accelerating; before the window is complete the config value is used.
  * Optionally (track_tau_s > 0) the estimate then keeps tracking slow changes
  * of M_O (a motor torque step is otherwise taken for a lasting acceleration):
@@ -46,6 +47,20 @@
  *   f_m = LP(X3_m) - (w_a - LP(w_a)) / tau      (= LP(X3_m) - LP(w'_a))
  * which makes the acceleration X3 - f a complementary filter: the gyros'
  * own rate derivative below 1/(2 pi tau), the observer's X3 above.
+ *
+ * Acceleration source (accel_mode).  ACCEL_X3 is the paper's a = X3 - f
+ * above.  ACCEL_FUSED (the default) differentiates the block's own rates
+ * w0 (the inversion with the acceleration terms left out: cross-axis and
+ * scale factor removed) through N = fuse_order first-order low-passes of
+ * time constant tau = fuse_tau_s, and adds the complement of X3 - f with
+ * weight k = fuse_x3:
+ *   a_hat = s/(1 + s tau)^N w0 + k [1 - 1/(1 + s tau)^N] (X3 - f)
+ * The low-passes are advanced over in.dt_s exactly for inputs linear
+ * between samples (exp(-dt/tau), no fixed coefficient), so a step that
+ * covers several periods is handled as such.  The default N = 2, tau = 2 ms,
+ * k = 0 was chosen by measurement (docs/compensation.md): X3's lag and its
+ * load torque cost more than its lower noise gains.  A motor torque step
+ * therefore does not enter the acceleration at all.
  */
 #ifndef GYR_COMP_H
 #define GYR_COMP_H
@@ -63,6 +78,14 @@ enum gyr_comp_mode {
 	GYR_COMP_NONE = 0,    /* publish k_d i / H_nom, no correction current */
 	GYR_COMP_ALGORITHMIC, /* publish the inverted rates */
 	GYR_COMP_CIRCUIT      /* command icorr, publish k_d i / H_nom */
+};
+
+/* Source of the body acceleration the e_out / e_spin terms use. */
+enum gyr_comp_accel {
+	GYR_COMP_ACCEL_X3 = 0, /* the paper: a = X3 - f (f: config / start-up window,
+	                          optionally tracked, track_tau_s) */
+	GYR_COMP_ACCEL_FUSED   /* complementary: the derivative of the block's own
+	                          rates, low-passed, plus the X3 rest (fuse_*) */
 };
 
 enum gyr_comp_friction {
@@ -91,7 +114,11 @@ struct gyr_comp_config {
 	double icorr_max_A;     /* |icorr| clamp, A, > 0 */
 	double dt_s;            /* cycle period, s (> 0 when tracking) */
 	double track_tau_s;     /* friction tracking time constant, s; 0 = off,
-	                           else >= 2 dt_s */
+	                           else >= 2 dt_s (ACCEL_X3 only) */
+	enum gyr_comp_accel accel_mode;
+	unsigned fuse_order;    /* ACCEL_FUSED: 1 or 2 (the filter's order) */
+	double fuse_tau_s;      /* ACCEL_FUSED: time constant of each stage, s, > 0 */
+	double fuse_x3;         /* ACCEL_FUSED: weight of the X3 complement, [0, 1] */
 	/* Terms applied (all true by default; the evaluation switches them). */
 	bool use_sf, use_cross, use_out, use_spin;
 };
@@ -102,9 +129,13 @@ struct gyr_comp {
 	double sum[3];          /* start-up window sums of X3 */
 	uint32_t n_sum;
 	bool friction_ready;    /* the window is complete (or CONFIG mode) */
-	bool tracking;          /* the tracker has been started */
-	double x3_lp[3], w_lp[3]; /* tracker low-pass states (motor, body axis) */
-	double friction[3];     /* f = M_O/J in use, rad/s^2 */
+	struct gyr_comp_cascade {
+		double z[2];    /* stage outputs */
+		double u;       /* last input */
+	} lp_w[3], lp_x[3];     /* per body axis: rate and X3 - f low-passes */
+	bool lp_on[3];          /* the axis' low-passes are running */
+	double friction[3];     /* f = M_O/J from the config / window, rad/s^2 (tracked:
+	                           X3 - accel is the tracked f) */
 	uint64_t icorr_clamped; /* ticks x channels clamped to icorr_max_A */
 };
 
@@ -116,6 +147,7 @@ struct gyr_comp_in {
 	double gammadot[3];   /* observer gamma' estimate of motor j, rad/s */
 	double x3[3];         /* observer X3 estimate of motor j, rad/s^2 */
 	bool valid[3];        /* motor j's observer is running (not NO_DATA) */
+	double dt_s;          /* time since the last step, s (> 0) */
 };
 
 struct gyr_comp_out {
@@ -129,7 +161,8 @@ struct gyr_comp_out {
 
 /* Mode NONE, the plant's default gyro calibration (gyr_plant_params_default),
  * friction from the config = 0, start-up window 200 + 300 ticks, no tracking
- * (dt 1 ms), all terms on, icorr clamp = the codec's limit. */
+ * (dt 1 ms), acceleration FUSED with N = 2, tau = 2 ms, k = 0, all terms on,
+ * icorr clamp = the codec's limit. */
 void gyr_comp_config_default(struct gyr_comp_config *cfg);
 
 /* GYR_COMP_OK or GYR_COMP_EINVAL (a value out of the ranges above, a mode or
@@ -149,8 +182,9 @@ void gyr_comp_invert(const struct gyr_comp_config *cfg, const double i_total_A[3
 void gyr_comp_terms(const struct gyr_comp_config *cfg, const double w[3],
 		    const double gammadot[3], const double accel[3], struct gyr_comp_out *out);
 
-/* One cycle: friction window, acceleration vector, rates and (circuit) the
- * correction currents, by cfg.mode.  Constant time, no allocation. */
+/* One cycle of in->dt_s: friction window, acceleration vector, rates and
+ * (circuit) the correction currents, by cfg.mode.  Constant time, no
+ * allocation.  A dt_s that is not > 0 holds the filters (no time passed). */
 void gyr_comp_step(struct gyr_comp *c, const struct gyr_comp_in *in, struct gyr_comp_out *out);
 
 #endif

@@ -29,6 +29,10 @@ void gyr_comp_config_default(struct gyr_comp_config *cfg)
 	cfg->icorr_max_A = GYR_COMP_ICORR_MAX_A;
 	cfg->dt_s = 1e-3;
 	cfg->track_tau_s = 0.0;
+	cfg->accel_mode = GYR_COMP_ACCEL_FUSED;
+	cfg->fuse_order = 2;
+	cfg->fuse_tau_s = 2e-3;
+	cfg->fuse_x3 = 0.0;
 	cfg->use_sf = cfg->use_cross = cfg->use_out = cfg->use_spin = true;
 }
 
@@ -71,6 +75,17 @@ int gyr_comp_config_validate(const struct gyr_comp_config *cfg)
 	default:
 		return GYR_COMP_EINVAL;
 	}
+	switch (cfg->accel_mode) {
+	case GYR_COMP_ACCEL_X3:
+		break;
+	case GYR_COMP_ACCEL_FUSED:
+		if (cfg->fuse_order < 1 || cfg->fuse_order > 2 || !pos(cfg->fuse_tau_s) ||
+		    !(cfg->fuse_x3 >= 0.0 && cfg->fuse_x3 <= 1.0))
+			return GYR_COMP_EINVAL;
+		break;
+	default:
+		return GYR_COMP_EINVAL;
+	}
 	if (!pos(cfg->icorr_max_A) || !nonneg(cfg->track_tau_s))
 		return GYR_COMP_EINVAL;
 	if (cfg->track_tau_s > 0.0 && !(pos(cfg->dt_s) && cfg->track_tau_s >= 2.0 * cfg->dt_s))
@@ -99,9 +114,9 @@ void gyr_comp_init(struct gyr_comp *c, const struct gyr_comp_config *cfg)
 	for (unsigned j = 0; j < 3; j++) {
 		c->sum[j] = 0.0;
 		c->friction[j] = cfg->friction_x3[j];
+		c->lp_on[j] = false;
 	}
 	c->friction_ready = cfg->friction_mode == GYR_COMP_FRICTION_CONFIG;
-	c->tracking = false;
 }
 
 void gyr_comp_invert(const struct gyr_comp_config *cfg, const double i_total_A[3],
@@ -142,7 +157,17 @@ void gyr_comp_terms(const struct gyr_comp_config *cfg, const double w[3],
 	}
 }
 
-static void friction_window(struct gyr_comp *c, const struct gyr_comp_in *in)
+/* Ticks (periods of cfg.dt_s) a step of dt_s covers: at least 1. */
+static uint32_t periods_of(const struct gyr_comp_config *cfg, double dt_s)
+{
+	double n = pos(cfg->dt_s) && pos(dt_s) ? floor(dt_s / cfg->dt_s + 0.5) : 1.0;
+
+	return n < 1.0 ? 1u : n > 1e6 ? 1000000u : (uint32_t)n;
+}
+
+/* The window is counted in periods and the mean is weighted by time, so a
+ * step that covers several periods counts as several. */
+static void friction_window(struct gyr_comp *c, const struct gyr_comp_in *in, uint32_t n)
 {
 	const struct gyr_comp_config *cfg = &c->cfg;
 
@@ -151,58 +176,122 @@ static void friction_window(struct gyr_comp *c, const struct gyr_comp_in *in)
 	if (!(in->valid[0] && in->valid[1] && in->valid[2]))
 		return;
 	for (unsigned j = 0; j < 3; j++)
-		c->sum[j] += in->x3[j];
-	if (++c->n_sum >= cfg->window_ticks) {
+		c->sum[j] += (double)n * in->x3[j];
+	c->n_sum += n;
+	if (c->n_sum >= cfg->window_ticks) {
 		for (unsigned j = 0; j < 3; j++)
 			c->friction[j] = c->sum[j] / (double)c->n_sum;
 		c->friction_ready = true;
 	}
 }
 
-/* Motor m spins about axis a = (m+2)%3; w_raw is indexed by body axis. */
-static void friction_track(struct gyr_comp *c, const struct gyr_comp_in *in,
-			   const double w_raw[3])
+/*
+ * A cascade of `order` first-order low-passes 1/(1 + s tau), advanced over
+ * h exactly for an input that is linear between the samples (first-order
+ * hold): with r = (u1 - u0)/h, the forced response to the ramp is
+ * z_n = u - n r tau, and the deviations d_n = z_n - (u0 - n r tau) decay as
+ * d1 e, (d2 + d1 h/tau) e with e = exp(-h/tau).  Exact for any h > 0.
+ */
+static void cascade_start(struct gyr_comp_cascade *f, double u, double z)
 {
-	double tau = c->cfg.track_tau_s, al;
+	f->z[0] = f->z[1] = z;
+	f->u = u;
+}
 
-	if (!(tau > 0.0) || !c->friction_ready ||
-	    !(in->valid[0] && in->valid[1] && in->valid[2]))
-		return;
-	if (!c->tracking) {
-		for (unsigned m = 0; m < 3; m++) {
-			c->x3_lp[m] = c->friction[m];
-			c->w_lp[(m + 2) % 3] = w_raw[(m + 2) % 3];
-		}
-		c->tracking = true;
-		return;
+static void cascade_step(struct gyr_comp_cascade *f, unsigned order, double tau, double h,
+			 double u1)
+{
+	double r = (u1 - f->u) / h, e = exp(-h / tau);
+	double d1 = f->z[0] - (f->u - r * tau), d2 = f->z[1] - (f->u - 2.0 * r * tau);
+
+	f->z[0] = u1 - r * tau + d1 * e;
+	if (order > 1)
+		f->z[1] = u1 - 2.0 * r * tau + (d2 + d1 * h / tau) * e;
+	f->u = u1;
+}
+
+/* s/(1 + s tau)^order of the input: (z_(order-1) - z_order)/tau, z_0 = u. */
+static double cascade_rate(const struct gyr_comp_cascade *f, unsigned order, double tau)
+{
+	return (order > 1 ? f->z[0] - f->z[1] : f->u - f->z[0]) / tau;
+}
+
+/* 1 - 1/(1 + s tau)^order of the input. */
+static double cascade_rest(const struct gyr_comp_cascade *f, unsigned order)
+{
+	return f->u - f->z[order > 1 ? 1 : 0];
+}
+
+/*
+ * The complementary estimate of axis a from its rate w (accelerations left
+ * out) and x = X3 - f of the motor spinning about it:
+ *   a_hat = s/(1 + s tau)^N w + k [1 - 1/(1 + s tau)^N] x
+ * The rate's low-passes start at w (the body not accelerating), the X3
+ * one at 0 (f right), so a_hat starts at k x.
+ */
+static double complementary(struct gyr_comp *c, unsigned a, unsigned order, double tau,
+			    double k, double h, double w, double x)
+{
+	if (!c->lp_on[a]) {
+		cascade_start(&c->lp_w[a], w, w);
+		cascade_start(&c->lp_x[a], x, 0.0);
+		c->lp_on[a] = true;
+	} else if (pos(h)) {
+		cascade_step(&c->lp_w[a], order, tau, h, w);
+		cascade_step(&c->lp_x[a], order, tau, h, x);
 	}
-	al = c->cfg.dt_s / tau;
-	for (unsigned m = 0; m < 3; m++) {
-		unsigned a = (m + 2) % 3;
+	return cascade_rate(&c->lp_w[a], order, tau) + k * cascade_rest(&c->lp_x[a], order);
+}
 
-		c->x3_lp[m] += al * (in->x3[m] - c->x3_lp[m]);
-		c->w_lp[a] += al * (w_raw[a] - c->w_lp[a]);
-		c->friction[m] = c->x3_lp[m] - (w_raw[a] - c->w_lp[a]) / tau;
+/* Body acceleration per axis a, from motor m = (a+1)%3 and the rates w0
+ * (inverted without the acceleration terms). */
+static void accel_estimate(struct gyr_comp *c, const struct gyr_comp_in *in,
+			   const double w0[3], double acc[3])
+{
+	const struct gyr_comp_config *cfg = &c->cfg;
+	bool fused = cfg->accel_mode == GYR_COMP_ACCEL_FUSED;
+	bool track = !fused && cfg->track_tau_s > 0.0 && c->friction_ready;
+
+	for (unsigned a = 0; a < 3; a++) {
+		unsigned m = (a + 1) % 3;
+		double x = in->x3[m] - c->friction[m];
+
+		if (!in->valid[m] || !in->valid[a]) {
+			c->lp_on[a] = false;
+			acc[a] = in->valid[m] && !fused ? x : 0.0;
+		} else if (fused) {
+			acc[a] = complementary(c, a, cfg->fuse_order, cfg->fuse_tau_s,
+					       cfg->fuse_x3, in->dt_s, w0[a], x);
+		} else if (track) {
+			/* a = X3 - f_tracked: the first-order complementary filter;
+			 * f as tracked is what it leaves of X3 */
+			acc[a] = complementary(c, a, 1, cfg->track_tau_s, 1.0, in->dt_s, w0[a],
+					       x);
+		} else {
+			acc[a] = x;
+		}
 	}
 }
 
 void gyr_comp_step(struct gyr_comp *c, const struct gyr_comp_in *in, struct gyr_comp_out *out)
 {
+	static const double zero[3] = { 0.0, 0.0, 0.0 };
 	struct gyr_comp_config eff = c->cfg;
 	double gd[3], acc[3], itot[3], w[3];
+	uint32_t n = periods_of(&c->cfg, in->dt_s);
 
-	for (unsigned j = 0; j < 3; j++)
-		out->rate_raw[j] = c->cfg.gyro[j].k_d * in->i_A[j] / c->cfg.gyro[j].H_nom;
-	friction_window(c, in);
-	friction_track(c, in, out->rate_raw);
-	c->ticks++;
-	out->friction_ready = c->friction_ready;
 	for (unsigned j = 0; j < 3; j++) {
-		unsigned m = (j + 1) % 3; /* the motor spinning about axis j */
-
-		acc[j] = in->valid[m] ? in->x3[m] - c->friction[m] : 0.0;
+		out->rate_raw[j] = c->cfg.gyro[j].k_d * in->i_A[j] / c->cfg.gyro[j].H_nom;
 		gd[j] = (in->valid[j] && c->cfg.use_sf) ? in->gammadot[j] : 0.0;
 		itot[j] = in->i_A[j] + (c->cfg.mode == GYR_COMP_CIRCUIT ? in->icorr_A[j] : 0.0);
+	}
+	friction_window(c, in, n);
+	c->ticks = c->ticks > UINT32_MAX - n ? UINT32_MAX : c->ticks + n;
+	out->friction_ready = c->friction_ready;
+	/* the rates without the acceleration terms feed the derivative */
+	gyr_comp_invert(&c->cfg, itot, gd, zero, w);
+	accel_estimate(c, in, w, acc);
+	for (unsigned j = 0; j < 3; j++) {
 		if (!c->cfg.use_cross)
 			eff.gyro[j].theta_O = 0.0;
 		if (!c->cfg.use_spin)

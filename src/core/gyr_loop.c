@@ -346,6 +346,7 @@ void gyr_loop_step(struct gyr_loop *lp, uint64_t now_ns, struct gyr_loop_output 
 		cin.x3[j] = out->obs[j].x[2];
 		cin.valid[j] = !(out->ch_flags[j] & GYR_CAN_CH_NO_DATA);
 	}
+	cin.dt_s = 1.0 / lp->cfg.rate_hz;
 	/* Gyro j senses input axis j; motor j spins about axis (j+2) mod 3, so
 	 * its X3 (less the bearing friction) is that axis' angular acceleration:
 	 * the compensation combines the three channels (gyr_comp.h). */

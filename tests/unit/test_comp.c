@@ -140,12 +140,14 @@ static void test_axis_mapping_and_friction_window(void **state)
 	(void)state;
 	gyr_comp_config_default(&c);
 	c.mode = GYR_COMP_ALGORITHMIC;
+	c.accel_mode = GYR_COMP_ACCEL_X3; /* the paper's a = X3 - f */
 	c.friction_mode = GYR_COMP_FRICTION_STARTUP;
 	c.settle_ticks = 10;
 	c.window_ticks = 100;
 	assert_int_equal(gyr_comp_config_validate(&c), GYR_COMP_OK);
 	gyr_comp_init(&cp, &c);
 	memset(&in, 0, sizeof in);
+	in.dt_s = 1e-3;
 	for (unsigned j = 0; j < 3; j++)
 		in.valid[j] = true;
 	for (unsigned k = 0; k < 110; k++) {
@@ -184,7 +186,9 @@ static void test_circuit_current_is_error_torque_over_kd(void **state)
 
 	(void)state;
 	config_test(&c, GYR_COMP_CIRCUIT);
+	c.accel_mode = GYR_COMP_ACCEL_X3;
 	gyr_comp_init(&cp, &c);
+	in.dt_s = 1e-3;
 	currents_for(&c, i);
 	/* X3 of motor m = acceleration about (m+2)%3 (friction 0 in the config) */
 	for (unsigned m = 0; m < 3; m++)
@@ -226,8 +230,10 @@ static void test_mode_none_and_switches(void **state)
 
 	(void)state;
 	config_test(&c, GYR_COMP_NONE);
+	c.accel_mode = GYR_COMP_ACCEL_X3;
 	gyr_comp_init(&cp, &c);
 	currents_for(&c, i);
+	in.dt_s = 1e-3;
 	for (unsigned j = 0; j < 3; j++) {
 		in.i_A[j] = i[j];
 		in.icorr_A[j] = 0.0;
@@ -271,6 +277,208 @@ static void test_mode_none_and_switches(void **state)
 	config_test(&c, GYR_COMP_ALGORITHMIC);
 	c.track_tau_s = 1e-3; /* < 2 dt */
 	assert_int_equal(gyr_comp_config_validate(&c), GYR_COMP_EINVAL);
+	config_test(&c, GYR_COMP_ALGORITHMIC);
+	c.accel_mode = GYR_COMP_ACCEL_FUSED;
+	c.fuse_order = 3;
+	assert_int_equal(gyr_comp_config_validate(&c), GYR_COMP_EINVAL);
+	c.fuse_order = 0;
+	assert_int_equal(gyr_comp_config_validate(&c), GYR_COMP_EINVAL);
+	c.fuse_order = 1;
+	c.fuse_tau_s = 0.0;
+	assert_int_equal(gyr_comp_config_validate(&c), GYR_COMP_EINVAL);
+	c.fuse_tau_s = 2e-3;
+	c.fuse_x3 = 1.5;
+	assert_int_equal(gyr_comp_config_validate(&c), GYR_COMP_EINVAL);
+	c.fuse_x3 = 0.5;
+	assert_int_equal(gyr_comp_config_validate(&c), GYR_COMP_OK);
+	c.accel_mode = (enum gyr_comp_accel)7;
+	assert_int_equal(gyr_comp_config_validate(&c), GYR_COMP_EINVAL);
+}
+
+/*
+ * The fused acceleration against the continuous-time responses, written
+ * out here.  Body axis a's estimate is s/(1 + s tau)^N of its rate plus
+ * k [1 - 1/(1 + s tau)^N] of X3 - f.  Inputs that are linear between the
+ * samples (a rate ramp from rest, an X3 ramp) have closed-form responses,
+ * and the module discretises exactly for such inputs, so the samples agree
+ * to rounding whatever the step lengths:
+ *   rate ramp w = r t (t >= 0):   N = 1: r (1 - e^(-t/tau))
+ *                                 N = 2: r [1 - e^(-t/tau) (1 + t/tau)]
+ *   X3 ramp x = b t, weight k:    N = 1: k b tau (1 - e^(-t/tau))
+ *                                 N = 2: k b [2 tau - e^(-t/tau) (2 tau + t)]
+ *   X3 step x0 at t = 0 (the start: the low-passes at 0, i.e. f right):
+ *                                 N = 1: k x0 e^(-t/tau)
+ *                                 N = 2: k x0 e^(-t/tau) (1 + t/tau)
+ */
+static const double DT_IRREGULAR[] = { 1e-3, 3e-3, 0.5e-3, 2e-3, 1e-3, 7e-3, 0.25e-3, 1e-3 };
+
+static double ramp_rate_response(unsigned order, double tau, double r, double t)
+{
+	double e = exp(-t / tau);
+
+	return order == 1 ? r * (1.0 - e) : r * (1.0 - e * (1.0 + t / tau));
+}
+
+static double ramp_x3_response(unsigned order, double tau, double k, double x0, double b,
+			       double t)
+{
+	double e = exp(-t / tau);
+
+	return order == 1 ? k * (b * tau * (1.0 - e) + x0 * e)
+			  : k * (b * (2.0 * tau - e * (2.0 * tau + t)) + x0 * e * (1.0 + t / tau));
+}
+
+/* Currents of a body turning at w[] (no acceleration terms: the estimate
+ * differentiates the rate inverted without them). */
+static void currents_at(const struct gyr_comp_config *c, const double w[3], double i[3])
+{
+	for (unsigned j = 0; j < 3; j++)
+		i[j] = forward_torque(&c->gyro[j], w[j], w[(j + 2) % 3], 0.0, 0.0, 0.0) /
+		       c->gyro[j].k_d;
+}
+
+/* track: the paper's X3 path with friction tracking (track_tau_s = tau),
+ * which is the first-order complementary filter with k = 1. */
+static void run_fused_ramps(unsigned order, double tau, double k, bool track)
+{
+	struct gyr_comp_config c;
+	struct gyr_comp cp;
+	struct gyr_comp_in in;
+	struct gyr_comp_out out;
+	const double r[3] = { 2.0, -1.5, 0.7 };   /* rad/s^2, from t = 0 */
+	const double b[3] = { 30.0, -12.0, 5.0 }; /* X3 ramps of motors 0..2, rad/s^3 */
+	double t = 0.0, worst = 0.0;
+
+	config_test(&c, GYR_COMP_ALGORITHMIC);
+	c.accel_mode = GYR_COMP_ACCEL_FUSED;
+	c.fuse_order = order;
+	c.fuse_tau_s = tau;
+	c.fuse_x3 = k;
+	if (track) {
+		c.accel_mode = GYR_COMP_ACCEL_X3;
+		c.track_tau_s = tau;
+	}
+	assert_int_equal(gyr_comp_config_validate(&c), GYR_COMP_OK);
+	gyr_comp_init(&cp, &c);
+	memset(&in, 0, sizeof in);
+	for (unsigned j = 0; j < 3; j++)
+		in.valid[j] = true;
+	for (unsigned n = 0; n < 4 * sizeof DT_IRREGULAR / sizeof DT_IRREGULAR[0]; n++) {
+		double w[3];
+
+		for (unsigned a = 0; a < 3; a++)
+			w[a] = 0.3 + r[a] * t; /* a constant rate, then the ramp */
+		currents_at(&c, w, in.i_A);
+		for (unsigned m = 0; m < 3; m++)
+			in.x3[m] = 0.25 + b[m] * t; /* friction 0 in the config */
+		gyr_comp_step(&cp, &in, &out);
+		for (unsigned a = 0; a < 3; a++) {
+			unsigned m = (a + 1) % 3; /* the motor spinning about a */
+			double want = ramp_rate_response(order, tau, r[a], t) +
+				      ramp_x3_response(order, tau, k, 0.25, b[m], t);
+
+			worst = fmax(worst, fabs(out.accel[a] - want));
+		}
+		in.dt_s = DT_IRREGULAR[n % (sizeof DT_IRREGULAR / sizeof DT_IRREGULAR[0])];
+		t += in.dt_s;
+	}
+	print_message("      order %u tau %g k %g: worst |a_hat - closed form| %.2e\n", order, tau,
+		      k, worst);
+	assert_true(worst < 1e-9);
+}
+
+static void test_fused_matches_closed_form_at_any_step(void **state)
+{
+	(void)state;
+	run_fused_ramps(1, 2e-3, 0.0, false);
+	run_fused_ramps(2, 2e-3, 0.0, false);
+	run_fused_ramps(1, 5e-3, 1.0, false);
+	run_fused_ramps(2, 1e-3, 0.6, false);
+	run_fused_ramps(1, 50e-3, 1.0, true);
+}
+
+/* A motor torque step with the body turning steadily: X3 jumps by M/J, the
+ * default estimate stays at 0 (the paper's path reads M/J). */
+static void test_torque_step_is_not_acceleration(void **state)
+{
+	struct gyr_comp_config c;
+	struct gyr_comp cp, cx;
+	struct gyr_comp_in in;
+	struct gyr_comp_out out, ox;
+	const double w[3] = { 1.0, -0.6, 0.8 };
+
+	(void)state;
+	config_test(&c, GYR_COMP_ALGORITHMIC);
+	assert_int_equal(c.accel_mode, GYR_COMP_ACCEL_FUSED); /* the default */
+	gyr_comp_init(&cp, &c);
+	c.accel_mode = GYR_COMP_ACCEL_X3;
+	gyr_comp_init(&cx, &c);
+	memset(&in, 0, sizeof in);
+	in.dt_s = 1e-3;
+	currents_at(&c, w, in.i_A);
+	for (unsigned j = 0; j < 3; j++) {
+		in.gammadot[j] = 0.0;
+		in.valid[j] = true;
+	}
+	for (unsigned k = 0; k < 200; k++) {
+		for (unsigned m = 0; m < 3; m++)
+			in.x3[m] = k >= 100 ? 4.0 : 0.0;
+		gyr_comp_step(&cp, &in, &out);
+		gyr_comp_step(&cx, &in, &ox);
+		for (unsigned a = 0; a < 3; a++) {
+			assert_true(fabs(out.accel[a]) < 1e-9);
+			assert_true(fabs(out.rate[a] - w[a]) < 1e-12);
+			assert_true(fabs(ox.accel[a] - (k >= 100 ? 4.0 : 0.0)) < 1e-12);
+		}
+	}
+}
+
+/* A step covering n periods counts n ticks in the start-up window, and the
+ * mean is weighted by time. */
+static void test_friction_window_counts_periods(void **state)
+{
+	struct gyr_comp_config c;
+	struct gyr_comp cp;
+	struct gyr_comp_in in;
+	struct gyr_comp_out out;
+	unsigned k;
+
+	(void)state;
+	gyr_comp_config_default(&c);
+	c.accel_mode = GYR_COMP_ACCEL_X3;
+	c.friction_mode = GYR_COMP_FRICTION_STARTUP;
+	c.settle_ticks = 10;
+	c.window_ticks = 100;
+	gyr_comp_init(&cp, &c);
+	memset(&in, 0, sizeof in);
+	for (unsigned j = 0; j < 3; j++)
+		in.valid[j] = true;
+	/* steps of 2 periods: ticks 0, 2, .., 8 settle; then 50 steps of 2
+	 * periods fill the window of 100; X3 alternates 3 and 1 */
+	in.dt_s = 2e-3;
+	for (k = 0; !cp.friction_ready && k < 1000; k++) {
+		for (unsigned m = 0; m < 3; m++)
+			in.x3[m] = (k & 1u) ? 1.0 : 3.0;
+		gyr_comp_step(&cp, &in, &out);
+	}
+	assert_int_equal(k, 55);
+	for (unsigned m = 0; m < 3; m++)
+		assert_true(fabs(cp.friction[m] - 2.0) < 1e-12);
+	/* a 1-period step and a 3-period step: weights 1 and 3 */
+	c.settle_ticks = 0;
+	c.window_ticks = 4;
+	gyr_comp_init(&cp, &c);
+	in.dt_s = 1e-3;
+	for (unsigned m = 0; m < 3; m++)
+		in.x3[m] = 8.0;
+	gyr_comp_step(&cp, &in, &out);
+	in.dt_s = 3e-3;
+	for (unsigned m = 0; m < 3; m++)
+		in.x3[m] = 0.0;
+	gyr_comp_step(&cp, &in, &out);
+	assert_true(cp.friction_ready);
+	for (unsigned m = 0; m < 3; m++)
+		assert_true(fabs(cp.friction[m] - 2.0) < 1e-12); /* (8 + 3 * 0) / 4 */
 }
 
 int main(void)
@@ -282,6 +490,9 @@ int main(void)
 		cmocka_unit_test(test_axis_mapping_and_friction_window),
 		cmocka_unit_test(test_circuit_current_is_error_torque_over_kd),
 		cmocka_unit_test(test_mode_none_and_switches),
+		cmocka_unit_test(test_fused_matches_closed_form_at_any_step),
+		cmocka_unit_test(test_torque_step_is_not_acceleration),
+		cmocka_unit_test(test_friction_window_counts_periods),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -118,9 +118,11 @@ static void test_closed_loop_through_codec_matches_offline(void **state)
 	assert_true(maxdiff < 1e-6); /* ... and bounded */
 	assert_int_equal((int)lp.n.rx_samples, 3 * 1001);
 	assert_int_equal((int)lp.n.stale_ticks[0], 0);
-	/* X3 of motor 0 is the acceleration about zeta (its spin axis) */
-	assert_true(fabs(out.accel[2] - 4.0) < 1e-3);
-	assert_true(fabs(out.accel[0] - 4.0) < 1e-3 && fabs(out.accel[1] - 4.0) < 1e-3);
+	/* X3 = M/J = 4 on every motor, but the body is at rest (no gyro current):
+	 * the default (fused) acceleration does not take the torque for an
+	 * acceleration; the paper's X3 path is checked in test_comp */
+	assert_true(fabs(out.accel[0]) < 1e-12 && fabs(out.accel[1]) < 1e-12 &&
+		    fabs(out.accel[2]) < 1e-12);
 }
 
 static void test_stale_predict_then_zero_then_recover(void **state)
