@@ -57,9 +57,10 @@
  *   a_hat = s/(1 + s tau)^N w0 + k [1 - 1/(1 + s tau)^N] (X3 - f)
  * The low-passes are advanced over in.dt_s exactly for inputs linear
  * between samples (exp(-dt/tau), no fixed coefficient), so a step that
- * covers several periods is handled as such.  The default N = 2, tau = 2 ms,
+ * covers several periods is handled as such.  The default N = 1, tau = 4 ms,
  * k = 0 was chosen by measurement (docs/compensation.md): X3's lag and its
- * load torque cost more than its lower noise gains.  A motor torque step
+ * load torque cost more than its lower noise gains, and N = 2 lags past
+ * 90 degrees (worse than no correction) from about 55 Hz.  A motor torque step
  * therefore does not enter the acceleration at all.
  */
 #ifndef GYR_COMP_H
@@ -161,7 +162,7 @@ struct gyr_comp_out {
 
 /* Mode NONE, the plant's default gyro calibration (gyr_plant_params_default),
  * friction from the config = 0, start-up window 200 + 300 ticks, no tracking
- * (dt 1 ms), acceleration FUSED with N = 2, tau = 2 ms, k = 0, all terms on,
+ * (dt 1 ms), acceleration FUSED with N = 1, tau = 4 ms, k = 0, all terms on,
  * icorr clamp = the codec's limit. */
 void gyr_comp_config_default(struct gyr_comp_config *cfg);
 

@@ -24,6 +24,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "gyr_loop.h"
 #include "gyr_plant.h"
 
 #define GYR_EVAL_OK       0
@@ -54,6 +55,15 @@ unsigned gyr_eval_scenario_count(void);
 const struct gyr_eval_scenario *gyr_eval_scenario_at(unsigned i);
 const struct gyr_eval_scenario *gyr_eval_scenario_find(const char *name);
 
+/* Scenario "sine" (not in the list; gyr_eval_run with cfg->sine_hz,
+ * sine_dw): sines of peak acceleration dw at f_hz on every axis, phases 0,
+ * 120, 240 deg, the scenarios' bearing friction.  GYR_EVAL_OK or EINVAL
+ * (f not in (0, rate/2), dw not > 0). */
+int gyr_eval_sine_setup(double f_hz, double dw, double rate_hz, struct gyr_plant_params *p,
+			struct gyr_profile *prof);
+/* Its default run length: 0.5 s + max(1.5 s, 3 periods). */
+double gyr_eval_sine_duration(double f_hz);
+
 /* Plant parameters and body profile of a scenario (from
  * gyr_plant_params_default), disturbance step times on the tick grid of
  * rate_hz.  paper/rest/manoeuvre/vibration/combined are the definitions of
@@ -65,17 +75,28 @@ int gyr_eval_scenario_setup(const char *name, double rate_hz, struct gyr_plant_p
 /* ---- evaluation ---- */
 
 struct gyr_eval_config {
-	double rate_hz;      /* loop rate, Hz (1000) */
+	/* The design under test (gyr_loop_config_default): the observer's
+	 * model, forms, T, w0 per channel, loop.rate_hz, the compensation's
+	 * acceleration source and filters (loop.comp.accel_mode, fuse_*,
+	 * track_tau_s, use_*).  The evaluation sets the rest per run: comp.mode,
+	 * the friction mode and window, the gyros' calibration (the plant's),
+	 * stale_after_s / hold_max_s (1.5 periods). */
+	struct gyr_loop_config loop;
+	/* The true motors of all three channels (gyr_plant_params_default's,
+	 * the paper's): a model != plant is a mismatch under test. */
+	struct gyr_motor_params plant;
 	unsigned substeps;   /* plant RK4 substeps per period (10) */
 	bool noise;          /* gyrosim --noise measurement noise (true) */
 	uint64_t seed;       /* noise and Monte-Carlo seed (1) */
 	double duration_s;   /* 0: the scenario's */
 	double skip_s;       /* statistics from this time (0.5 s) */
 	bool circuit;        /* also the CIRCUIT run (true) */
-	double track_tau_s;  /* friction tracking of the compensation, s (0:
-	                        start-up window / config only, the paper) */
-	unsigned mc_draws;   /* robustness draws per level (20; 0: none) */
+	unsigned mc_draws;   /* robustness draws per level (20; 0: none): the
+	                        model (loop.spec[j].model) of every motor off by
+	                        exactly +-level per parameter, random signs */
 	unsigned n_levels;   /* <= GYR_EVAL_MAX_LEVELS (2) */
+	double sine_hz;      /* scenario "sine": frequency, 0 < f < rate/2 (5) */
+	double sine_dw;      /* scenario "sine": peak w' per axis, rad/s^2 (2.5) */
 	double level[GYR_EVAL_MAX_LEVELS]; /* model errors (0.1, 0.2) */
 };
 

@@ -25,6 +25,7 @@
 #include <lcm/eventlog.h>
 
 #include "gyr_can.h"
+#include "gyr_config.h"
 #include "gyr_design.h"
 #include "gyr_design_json.h"
 #include "gyr_eval.h"
@@ -433,10 +434,17 @@ static void json_spread(const char *key, const struct gyr_eval_spread *s)
 static void print_json(const struct gyr_eval_result *r, const struct gyr_eval_config *c)
 {
 	printf("{\"scenario\":\"%s\",\"what\":\"%s\",\"rate_hz\":%g,\"noise\":%s,\"seed\":%llu,"
-	       "\"skip_s\":%g,\"track_tau_s\":%g,\"friction\":\"%s\",\"samples\":%u,\"axes\":[",
-	       r->sc->name, r->sc->what, c->rate_hz, c->noise ? "true" : "false",
-	       (unsigned long long)c->seed, c->skip_s, c->track_tau_s,
+	       "\"skip_s\":%g,\"track_tau_s\":%g,\"friction\":\"%s\",\"samples\":%u,",
+	       r->sc->name, r->sc->what, c->loop.rate_hz, c->noise ? "true" : "false",
+	       (unsigned long long)c->seed, c->skip_s, c->loop.comp.track_tau_s,
 	       r->sc->friction_startup ? "startup" : "config", r->samples);
+	printf("\"accel\":\"%s\",\"fuse_order\":%u,\"fuse_tau_s\":%g,\"fuse_x3\":%g,",
+	       c->loop.comp.accel_mode == GYR_COMP_ACCEL_X3 ? "x3" : "fused", c->loop.comp.fuse_order,
+	       c->loop.comp.fuse_tau_s, c->loop.comp.fuse_x3);
+	printf("\"model\":{\"J\":%g,\"n\":%g,\"m\":%g,\"chi\":%g},"
+	       "\"plant\":{\"J\":%g,\"n\":%g,\"m\":%g,\"chi\":%g},\"axes\":[",
+	       c->loop.spec[0].model.J, c->loop.spec[0].model.n, c->loop.spec[0].model.m,
+	       c->loop.spec[0].model.chi, c->plant.J, c->plant.n, c->plant.m, c->plant.chi);
 	for (unsigned a = 0; a < 3; a++) {
 		printf("%s{\"axis\":\"%s\",", a ? "," : "", axis_names[a]);
 		json_stat("rate_true", &r->rate_true[a]);
@@ -500,10 +508,19 @@ static void print_json(const struct gyr_eval_result *r, const struct gyr_eval_co
 
 static void print_table(const struct gyr_eval_result *r, const struct gyr_eval_config *c)
 {
+	const struct gyr_comp_config *cc = &c->loop.comp;
+
 	printf("== %s: %s (%u samples from t = %g s, %s, friction %s%s)\n", r->sc->name,
 	       r->sc->what, r->samples, c->skip_s, c->noise ? "noise" : "no noise",
 	       r->sc->friction_startup ? "start-up window" : "config",
-	       c->track_tau_s > 0.0 ? " + tracking" : "");
+	       cc->accel_mode == GYR_COMP_ACCEL_X3 && cc->track_tau_s > 0.0 ? " + tracking" : "");
+	if (!strcmp(r->sc->name, "sine"))
+		printf("sine: %g Hz, peak w' %g rad/s^2\n", c->sine_hz, c->sine_dw);
+	if (cc->accel_mode == GYR_COMP_ACCEL_X3)
+		printf("acceleration: x3 (the paper)\n");
+	else
+		printf("acceleration: fused, order %u, tau %g s, X3 weight %g\n", cc->fuse_order,
+		       cc->fuse_tau_s, cc->fuse_x3);
 	printf("rate error, rad/s  rms / peak:\n");
 	printf("  axis  %-19s %-19s %-19s %-19s  open/ctl open/alg ctl/alg open/circ (rms)\n",
 	       "open", "control", "algorithmic", "circuit");
@@ -560,67 +577,432 @@ static void print_table(const struct gyr_eval_result *r, const struct gyr_eval_c
 		       (unsigned long long)r->icorr_clamped);
 }
 
+/* evaluate's design options: each is a configuration key, applied after
+ * --config FILE in the order given, as --set would be. */
+static const struct {
+	const char *opt, *section, *key;
+} eval_keys[] = {
+	{ "--J", "channel", "J" },
+	{ "--n", "channel", "n" },
+	{ "--m", "channel", "m" },
+	{ "--chi", "channel", "chi" },
+	{ "--T", "channel", "T" },
+	{ "--w0", "channel", "w0" },
+	{ "--observer-form", "channel", "observer_form" },
+	{ "--control-form", "channel", "control_form" },
+	{ "--rate", "loop", "rate_hz" },
+	{ "--accel", "comp", "accel" },
+	{ "--fuse-order", "comp", "fuse_order" },
+	{ "--fuse-tau", "comp", "fuse_tau_s" },
+	{ "--fuse-x3", "comp", "fuse_x3" },
+	{ "--track-tau", "comp", "track_tau_s" },
+};
+#define N_EVAL_KEYS (sizeof eval_keys / sizeof eval_keys[0])
+#define EVAL_MAX_SETS 64
+#define SWEEP_MAX 200u
+
+struct eval_set {
+	const char *opt;
+	char section[32], key[32];
+	const char *value;
+};
+
+struct eval_opts {
+	const char *scenario, *config, *plot;
+	bool json, force, sweep, draws_given;
+	double sweep_f1, sweep_f2;
+	unsigned sweep_n;
+	struct eval_set set[EVAL_MAX_SETS];
+	unsigned n_set;
+};
+
+static int add_set(struct eval_opts *o, const char *opt, const char *section, size_t sec_len,
+		   const char *key, size_t key_len, const char *value)
+{
+	struct eval_set *s = &o->set[o->n_set];
+
+	if (o->n_set >= EVAL_MAX_SETS || sec_len >= sizeof s->section ||
+	    key_len >= sizeof s->key) {
+		fprintf(stderr, "gyroctl: evaluate: %s: too many or too long\n", opt);
+		return -1;
+	}
+	s->opt = opt;
+	memcpy(s->section, section, sec_len);
+	s->section[sec_len] = '\0';
+	memcpy(s->key, key, key_len);
+	s->key[key_len] = '\0';
+	s->value = value;
+	o->n_set++;
+	return 0;
+}
+
+/* --set SECTION.KEY=VALUE: the section is what precedes the last '.'
+ * before the '=' (channel.1.T = section channel.1, key T). */
+static int add_set_arg(struct eval_opts *o, const char *arg)
+{
+	const char *eq = strchr(arg, '='), *dot = NULL;
+
+	for (const char *p = arg; eq && p < eq; p++)
+		if (*p == '.')
+			dot = p;
+	if (!eq || !dot || dot == arg || dot + 1 == eq || !eq[1]) {
+		fprintf(stderr, "gyroctl: evaluate: --set: '%s' is not SECTION.KEY=VALUE\n", arg);
+		return -1;
+	}
+	return add_set(o, "--set", arg, (size_t)(dot - arg), dot + 1, (size_t)(eq - dot - 1),
+		       eq + 1);
+}
+
+/* "A[:B[:C]]": up to n numbers separated by ':' (at least one); how many, or
+ * -1 after a message. */
+static int parse_list(const char *opt, const char *s, double *v, int n)
+{
+	char buf[128], *p = buf;
+	int k = 0;
+
+	if (!s || strlen(s) >= sizeof buf) {
+		fprintf(stderr, "gyroctl: evaluate: %s needs a value\n", opt);
+		return -1;
+	}
+	strcpy(buf, s);
+	while (p) {
+		char *q = strchr(p, ':');
+
+		if (q)
+			*q++ = '\0';
+		if (k == n) {
+			fprintf(stderr, "gyroctl: evaluate: %s: at most %d values\n", opt, n);
+			return -1;
+		}
+		if (parse_double(opt, p, &v[k++]))
+			return -1;
+		p = q;
+	}
+	return k;
+}
+
+static int parse_eval(int argc, char **argv, struct eval_opts *o, struct gyr_eval_config *cfg)
+{
+	memset(o, 0, sizeof *o);
+	o->scenario = "all";
+	o->sweep_n = 13;
+	for (int i = 0; i < argc; i++) {
+		const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+		double x, y, n = 0.0, *plant = NULL;
+		size_t k;
+
+		for (k = 0; k < N_EVAL_KEYS && strcmp(a, eval_keys[k].opt); k++)
+			;
+		if (!strcmp(a, "--plant-J"))
+			plant = &cfg->plant.J;
+		else if (!strcmp(a, "--plant-n"))
+			plant = &cfg->plant.n;
+		else if (!strcmp(a, "--plant-m"))
+			plant = &cfg->plant.m;
+		else if (!strcmp(a, "--plant-chi"))
+			plant = &cfg->plant.chi;
+		if (!strcmp(a, "--json") || !strcmp(a, "--no-noise") || !strcmp(a, "--force")) {
+			if (a[2] == 'j')
+				o->json = true;
+			else if (a[2] == 'n')
+				cfg->noise = false;
+			else
+				o->force = true;
+			continue;
+		}
+		if (!v) {
+			fprintf(stderr, "gyroctl: evaluate: unknown or incomplete option '%s'\n", a);
+			return -1;
+		}
+		i++;
+		if (k < N_EVAL_KEYS) {
+			if (add_set(o, a, eval_keys[k].section, strlen(eval_keys[k].section),
+				    eval_keys[k].key, strlen(eval_keys[k].key), v))
+				return -1;
+		} else if (plant) {
+			if (parse_double(a, v, plant))
+				return -1;
+		} else if (!strcmp(a, "--set")) {
+			if (add_set_arg(o, v))
+				return -1;
+		} else if (!strcmp(a, "--config")) {
+			o->config = v;
+		} else if (!strcmp(a, "--scenario")) {
+			o->scenario = v;
+		} else if (!strcmp(a, "--plot")) {
+			o->plot = v;
+		} else if (!strcmp(a, "--sine")) {
+			double fa[2] = { 0.0, cfg->sine_dw };
+
+			if (parse_list(a, v, fa, 2) < 0)
+				return -1;
+			cfg->sine_hz = fa[0];
+			cfg->sine_dw = fa[1];
+			o->scenario = "sine";
+		} else if (!strcmp(a, "--sweep")) {
+			double fs[3] = { 0.0, 0.0, (double)o->sweep_n };
+			int got = parse_list(a, v, fs, 3);
+
+			x = fs[0];
+			y = fs[1];
+			n = fs[2];
+			if (got < 2 || !(x > 0.0 && y > x) || n < 2.0 || n > SWEEP_MAX ||
+			    fabs(n - floor(n)) > 0.0) {
+				fprintf(stderr, "gyroctl: evaluate: --sweep F1:F2[:N] with "
+						"0 < F1 < F2, N an integer 2..%u\n", SWEEP_MAX);
+				return -1;
+			}
+			o->sweep = true;
+			o->sweep_f1 = x;
+			o->sweep_f2 = y;
+			o->sweep_n = (unsigned)n;
+		} else if (!strcmp(a, "--seed") || !strcmp(a, "--draws") ||
+			   !strcmp(a, "--duration")) {
+			if (parse_double(a, v, &x) || x < 0.0 || x > 1e15 ||
+			    (!strcmp(a, "--draws") && x > 10000.0)) {
+				fprintf(stderr, "gyroctl: evaluate: %s out of range\n", a);
+				return -1;
+			}
+			if (a[2] == 's')
+				cfg->seed = (uint64_t)x;
+			else if (a[3] == 'r') {
+				cfg->mc_draws = (unsigned)x;
+				o->draws_given = true;
+			} else
+				cfg->duration_s = x;
+		} else {
+			fprintf(stderr, "gyroctl: evaluate: unknown option '%s'\n", a);
+			return -1;
+		}
+	}
+	if (o->plot && !o->sweep) {
+		fprintf(stderr, "gyroctl: evaluate: --plot DIR goes with --sweep\n");
+		return -1;
+	}
+	return 0;
+}
+
+/* The whole of a small text file into buf; its length, or -1 after a message. */
+static long read_text(const char *path, char *buf, size_t cap)
+{
+	FILE *f = fopen(path, "rb");
+	size_t n;
+
+	if (!f) {
+		fprintf(stderr, "gyroctl: %s: %s\n", path, strerror(errno));
+		return -1;
+	}
+	n = fread(buf, 1, cap, f);
+	if (ferror(f) || n == cap) {
+		fprintf(stderr, "gyroctl: %s: %s\n", path, ferror(f) ? "read error" : "too large");
+		fclose(f);
+		return -1;
+	}
+	fclose(f);
+	return (long)n;
+}
+
+/* Defaults, --config FILE, then the design options and --set in order;
+ * the designs checked as gyrod checks them.  0 or -1 after a message. */
+static int eval_design(const struct eval_opts *o, struct gyr_eval_config *cfg)
+{
+	static struct gyr_config c;
+	static char text[1u << 20];
+	struct gyr_config_error err;
+
+	gyr_config_default(&c);
+	if (o->config) {
+		long n = read_text(o->config, text, sizeof text);
+
+		if (n < 0)
+			return -1;
+		if (gyr_config_parse(&c, text, (size_t)n, &err)) {
+			fprintf(stderr, "gyroctl: %s:%u: %s\n", o->config, err.line, err.reason);
+			return -1;
+		}
+	}
+	for (unsigned i = 0; i < o->n_set; i++) {
+		const struct eval_set *s = &o->set[i];
+
+		if (gyr_config_set(&c, s->section, s->key, s->value, 0, &err)) {
+			fprintf(stderr, "gyroctl: evaluate: %s %s.%s=%s: %s\n", s->opt, s->section,
+				s->key, s->value, err.reason);
+			return -1;
+		}
+	}
+	if (gyr_config_finish(&c, NULL, &err)) {
+		if (o->config && err.line)
+			fprintf(stderr, "gyroctl: %s:%u: %s\n", o->config, err.line, err.reason);
+		else
+			fprintf(stderr, "gyroctl: evaluate: %s\n", err.reason);
+		return -1;
+	}
+	cfg->loop = c.loop;
+	return 0;
+}
+
+static bool exists(const char *path)
+{
+	FILE *f = fopen(path, "rb");
+
+	if (f)
+		fclose(f);
+	return f != NULL;
+}
+
+/* The sweep's plot: DIR/sweep.csv and DIR/sweep.png with gnuplot; an
+ * existing file is kept unless --force. */
+static int sweep_plot(const char *dir, bool force, const double *f, double (*ratio)[3],
+		      unsigned n)
+{
+	char csv[4096], png[4096];
+	FILE *out, *gp;
+
+	if ((size_t)snprintf(csv, sizeof csv, "%s/sweep.csv", dir) >= sizeof csv ||
+	    (size_t)snprintf(png, sizeof png, "%s/sweep.png", dir) >= sizeof png) {
+		fprintf(stderr, "gyroctl: --plot: directory name too long\n");
+		return -1;
+	}
+	if (!force && (exists(csv) || exists(png))) {
+		fprintf(stderr, "gyroctl: %s or %s exists; not overwritten (use --force)\n", csv,
+			png);
+		return -1;
+	}
+	out = fopen(csv, "w");
+	if (!out) {
+		fprintf(stderr, "gyroctl: %s: %s\n", csv, strerror(errno));
+		return -1;
+	}
+	fprintf(out, "f_hz,ratio_xi,ratio_eta,ratio_zeta\n");
+	for (unsigned i = 0; i < n; i++)
+		fprintf(out, "%.6g,%.6g,%.6g,%.6g\n", f[i], ratio[i][0], ratio[i][1], ratio[i][2]);
+	if (fclose(out) != 0) {
+		fprintf(stderr, "gyroctl: %s: write failed\n", csv);
+		return -1;
+	}
+	gp = popen("gnuplot", "w");
+	if (!gp) {
+		fprintf(stderr, "gyroctl: cannot run gnuplot: %s\n", strerror(errno));
+		return -1;
+	}
+	fprintf(gp,
+		"set terminal pngcairo size 900,540 noenhanced\n"
+		"set datafile separator ','\nset grid\nset logscale xy\nset key top right\n"
+		"set xlabel 'sine frequency, Hz'\n"
+		"set ylabel 'rate error rms: control / compensated'\n"
+		"set title 'Compensation gain against frequency (peak w'' per axis as given)'\n"
+		"set output '%s'\n"
+		"plot '%s' every ::1 using 1:2 with linespoints title 'xi', "
+		"'' every ::1 using 1:3 with linespoints title 'eta', "
+		"'' every ::1 using 1:4 with linespoints title 'zeta', 1 with lines dt 2 "
+		"title '1', 2 with lines dt 3 title '2'\n",
+		png, csv);
+	if (pclose(gp) != 0) {
+		fprintf(stderr, "gyroctl: gnuplot failed; is gnuplot installed?\n");
+		return -1;
+	}
+	return 0;
+}
+
+/* Control / compensated rate-error ratio against frequency. */
+static int eval_sweep(const struct eval_opts *o, struct gyr_eval_config *cfg,
+		      struct gyr_eval_result *res)
+{
+	static double f[SWEEP_MAX], ratio[SWEEP_MAX][3];
+	double worst = INFINITY, band_lo = NAN, band_hi = NAN;
+	char why[256];
+
+	if (!o->draws_given)
+		cfg->mc_draws = 0;
+	cfg->circuit = false;
+	if (!o->json)
+		printf("sweep: peak w' %g rad/s^2 per axis, %u points from %g to %g Hz\n"
+		       "  f_hz      ctl/alg rms ratio  xi      eta     zeta    min\n",
+		       cfg->sine_dw, o->sweep_n, o->sweep_f1, o->sweep_f2);
+	else
+		printf("{\"sweep\":{\"sine_dw\":%g,\"points\":[", cfg->sine_dw);
+	for (unsigned i = 0; i < o->sweep_n; i++) {
+		double m = INFINITY;
+
+		f[i] = o->sweep_f1 *
+		       pow(o->sweep_f2 / o->sweep_f1, (double)i / (double)(o->sweep_n - 1));
+		cfg->sine_hz = f[i];
+		if (gyr_eval_run(cfg, "sine", res, why, sizeof why) != GYR_EVAL_OK) {
+			fprintf(stderr, "gyroctl: evaluate --sweep at %g Hz: %s\n", f[i], why);
+			return 1;
+		}
+		for (unsigned a = 0; a < 3; a++) {
+			ratio[i][a] = ratio_of(res->rate_err[GYR_EVAL_CONTROL][a].rms,
+					       res->rate_err[GYR_EVAL_ALGO][a].rms);
+			m = fmin(m, ratio[i][a]);
+		}
+		worst = fmin(worst, m);
+		if (m >= 2.0) {
+			if (isnan(band_lo))
+				band_lo = f[i];
+			band_hi = f[i];
+		}
+		if (o->json)
+			printf("%s{\"f_hz\":%.6g,\"ratio\":[%.6g,%.6g,%.6g]}", i ? "," : "", f[i],
+			       ratio[i][0], ratio[i][1], ratio[i][2]);
+		else
+			printf("  %-9.4g %24.3f %7.3f %7.3f %7.3f\n", f[i], ratio[i][0], ratio[i][1],
+			       ratio[i][2], m);
+		fflush(stdout);
+	}
+	if (o->json) {
+		printf("],\"min_ratio\":%.6g,\"band_2x_hz\":[", worst);
+		json_num(band_lo);
+		printf(",");
+		json_num(band_hi);
+		printf("]}}\n");
+	} else {
+		printf("minimum ratio %.3f; ratio >= 2 on every axis ", worst);
+		if (isnan(band_lo))
+			printf("at no point\n");
+		else
+			printf("from %.4g to %.4g Hz (the points of the sweep)\n", band_lo, band_hi);
+	}
+	if (o->plot && sweep_plot(o->plot, o->force, f, ratio, o->sweep_n) != 0)
+		return 1;
+	return 0;
+}
+
 static int cmd_evaluate(int argc, char **argv)
 {
 	static struct gyr_eval_result res;
+	static struct eval_opts o;
 	struct gyr_eval_config cfg;
-	const char *scenario = "all";
-	bool json = false;
 	char why[256];
 	int first = 1;
 
 	gyr_eval_config_default(&cfg);
-	for (int i = 0; i < argc; i++) {
-		const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-		double x;
-
-		if (!strcmp(a, "--json")) {
-			json = true;
-		} else if (!strcmp(a, "--no-noise")) {
-			cfg.noise = false;
-		} else if (!strcmp(a, "--scenario") && v) {
-			scenario = v;
-			i++;
-		} else if ((!strcmp(a, "--seed") || !strcmp(a, "--draws") ||
-			    !strcmp(a, "--duration") || !strcmp(a, "--track-tau")) && v) {
-			if (parse_double(a, v, &x) || x < 0.0 || x > 1e15 ||
-			    (!strcmp(a, "--draws") && x > 10000.0)) {
-				fprintf(stderr, "gyroctl: evaluate: %s out of range\n", a);
-				return 2;
-			}
-			if (!strcmp(a, "--seed"))
-				cfg.seed = (uint64_t)x;
-			else if (!strcmp(a, "--draws"))
-				cfg.mc_draws = (unsigned)x;
-			else if (!strcmp(a, "--track-tau"))
-				cfg.track_tau_s = x;
-			else
-				cfg.duration_s = x;
-			i++;
-		} else {
-			fprintf(stderr, "gyroctl: evaluate: unknown or incomplete option '%s'\n", a);
-			return 2;
-		}
-	}
-	if (strcmp(scenario, "all") != 0 && !gyr_eval_scenario_find(scenario)) {
-		fprintf(stderr, "gyroctl: evaluate: unknown scenario '%s'; one of:", scenario);
+	if (parse_eval(argc, argv, &o, &cfg) || eval_design(&o, &cfg))
+		return 2;
+	if (o.sweep)
+		return eval_sweep(&o, &cfg, &res);
+	if (strcmp(o.scenario, "all") != 0 && strcmp(o.scenario, "sine") != 0 &&
+	    !gyr_eval_scenario_find(o.scenario)) {
+		fprintf(stderr, "gyroctl: evaluate: unknown scenario '%s'; one of:", o.scenario);
 		for (unsigned i = 0; i < gyr_eval_scenario_count(); i++)
 			fprintf(stderr, " %s", gyr_eval_scenario_at(i)->name);
-		fprintf(stderr, " all\n");
+		fprintf(stderr, " all (or --sine F[:AMP])\n");
 		return 2;
 	}
-	if (json)
+	if (o.json)
 		printf("{\"scenarios\":[");
-	for (unsigned i = 0; i < gyr_eval_scenario_count(); i++) {
-		const char *name = gyr_eval_scenario_at(i)->name;
+	for (unsigned i = 0; i <= gyr_eval_scenario_count(); i++) {
+		const char *name = i < gyr_eval_scenario_count() ? gyr_eval_scenario_at(i)->name
+								: "sine";
 
-		if (strcmp(scenario, "all") != 0 && strcmp(scenario, name) != 0)
+		if (strcmp(o.scenario, "all") ? strcmp(o.scenario, name) != 0
+					      : i == gyr_eval_scenario_count())
 			continue;
 		if (gyr_eval_run(&cfg, name, &res, why, sizeof why) != GYR_EVAL_OK) {
 			fprintf(stderr, "gyroctl: evaluate %s: %s\n", name, why);
 			return 1;
 		}
-		if (json) {
+		if (o.json) {
 			printf("%s", first ? "" : ",");
 			print_json(&res, &cfg);
 		} else {
@@ -629,7 +1011,7 @@ static int cmd_evaluate(int argc, char **argv)
 		fflush(stdout);
 		first = 0;
 	}
-	if (json)
+	if (o.json)
 		printf("]}\n");
 	return 0;
 }

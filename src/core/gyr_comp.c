@@ -30,8 +30,8 @@ void gyr_comp_config_default(struct gyr_comp_config *cfg)
 	cfg->dt_s = 1e-3;
 	cfg->track_tau_s = 0.0;
 	cfg->accel_mode = GYR_COMP_ACCEL_FUSED;
-	cfg->fuse_order = 2;
-	cfg->fuse_tau_s = 2e-3;
+	cfg->fuse_order = 1;
+	cfg->fuse_tau_s = 4e-3;
 	cfg->fuse_x3 = 0.0;
 	cfg->use_sf = cfg->use_cross = cfg->use_out = cfg->use_spin = true;
 }

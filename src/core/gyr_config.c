@@ -28,7 +28,8 @@ enum type {
 	T_IFACE,
 	T_URL,
 	T_COMP_MODE, /* none | algorithmic | circuit */
-	T_FRICTION   /* startup | config */
+	T_FRICTION,  /* startup | config */
+	T_ACCEL      /* x3 | fused */
 };
 
 struct keydef {
@@ -86,6 +87,10 @@ static const struct keydef keys[GYR_CK_COUNT] = {
 	[GYR_CK_COMP_MODE] = { "mode", S_COMP, T_COMP_MODE, 0, 0, false, "" },
 	[GYR_CK_COMP_FRICTION] = { "friction", S_COMP, T_FRICTION, 0, 0, false, "" },
 	[GYR_CK_COMP_TRACK_TAU_S] = { "track_tau_s", S_COMP, T_REAL, 0.0, 1e6, false, "s" },
+	[GYR_CK_COMP_ACCEL] = { "accel", S_COMP, T_ACCEL, 0, 0, false, "" },
+	[GYR_CK_COMP_FUSE_ORDER] = { "fuse_order", S_COMP, T_UINT, 1, 2, false, "" },
+	[GYR_CK_COMP_FUSE_TAU_S] = { "fuse_tau_s", S_COMP, T_REAL, 0.0, 1.0, true, "s" },
+	[GYR_CK_COMP_FUSE_X3] = { "fuse_x3", S_COMP, T_REAL, 0.0, 1.0, false, "" },
 };
 
 static const char *const sec_names[] = { "loop", "channel", "can", "lcm", "rt", "comp" };
@@ -217,7 +222,10 @@ static double *real_field(struct gyr_config *c, enum gyr_config_key k, unsigned 
 	case GYR_CK_H_NOM: return &c->loop.H_nom[ch];
 	case GYR_CK_K_D: return &c->loop.k_d[ch];
 	case GYR_CK_COMP_TRACK_TAU_S: return &c->loop.comp.track_tau_s;
-	case GYR_CK_COMP_MODE: case GYR_CK_COMP_FRICTION:
+	case GYR_CK_COMP_FUSE_TAU_S: return &c->loop.comp.fuse_tau_s;
+	case GYR_CK_COMP_FUSE_X3: return &c->loop.comp.fuse_x3;
+	case GYR_CK_COMP_MODE: case GYR_CK_COMP_FRICTION: case GYR_CK_COMP_ACCEL:
+	case GYR_CK_COMP_FUSE_ORDER:
 	case GYR_CK_MODE: case GYR_CK_OBSERVER_FORM: case GYR_CK_CONTROL_FORM:
 	case GYR_CK_INTERFACE: case GYR_CK_FD: case GYR_CK_ID_SYNC: case GYR_CK_ID_SENSOR0:
 	case GYR_CK_ID_SENSOR1: case GYR_CK_ID_SENSOR2: case GYR_CK_ID_SENSOR_FD:
@@ -254,7 +262,8 @@ static uint32_t *id_field(struct gyr_can_ids *ids, enum gyr_config_key k)
 	case GYR_CK_FD: case GYR_CK_LCM_URL: case GYR_CK_LCM_DECIMATE: case GYR_CK_LCM_SPLIT:
 	case GYR_CK_LCM_SLOTS: case GYR_CK_LCM_BATCH: case GYR_CK_RT_PRIORITY: case GYR_CK_RT_CPU:
 	case GYR_CK_RT_MLOCK: case GYR_CK_COMP_MODE: case GYR_CK_COMP_FRICTION:
-	case GYR_CK_COMP_TRACK_TAU_S: case GYR_CK_COUNT:
+	case GYR_CK_COMP_TRACK_TAU_S: case GYR_CK_COMP_ACCEL: case GYR_CK_COMP_FUSE_ORDER:
+	case GYR_CK_COMP_FUSE_TAU_S: case GYR_CK_COMP_FUSE_X3: case GYR_CK_COUNT:
 		break;
 	}
 	return NULL;
@@ -317,6 +326,8 @@ static int store(struct gyr_config *c, enum gyr_config_key k, unsigned ch, const
 			c->lcm_slots = (unsigned)iv;
 		else if (k == GYR_CK_LCM_BATCH)
 			c->lcm_batch = (unsigned)iv;
+		else if (k == GYR_CK_COMP_FUSE_ORDER)
+			c->loop.comp.fuse_order = (unsigned)iv;
 		else if (k == GYR_CK_RT_PRIORITY)
 			c->rt_priority = (int)iv;
 		else
@@ -373,6 +384,14 @@ static int store(struct gyr_config *c, enum gyr_config_key k, unsigned ch, const
 			c->loop.comp.friction_mode = GYR_COMP_FRICTION_CONFIG;
 		else
 			return fail(err, line, "friction: 'startup' or 'config', not '%s'", v);
+		break;
+	case T_ACCEL:
+		if (!strcmp(v, "x3"))
+			c->loop.comp.accel_mode = GYR_COMP_ACCEL_X3;
+		else if (!strcmp(v, "fused"))
+			c->loop.comp.accel_mode = GYR_COMP_ACCEL_FUSED;
+		else
+			return fail(err, line, "accel: 'x3' or 'fused', not '%s'", v);
 		break;
 	case T_MODE:
 		if (!strcmp(v, "timer"))

@@ -75,6 +75,43 @@ static const double steps_t[3] = { 0.6, 1.2, 1.8 };
 /* sines: peak acceleration */
 #define SINE_DW 2.5
 
+/* Sines of peak acceleration dw at f Hz on every axis, phases 0/120/240 deg. */
+static int sines(struct gyr_profile *prof, double f, double dw)
+{
+	int rc = GYR_PLANT_OK;
+
+	for (unsigned a = 0; a < 3 && rc == GYR_PLANT_OK; a++)
+		rc = gyr_profile_add_sine(prof, a, dw / (2.0 * EVAL_PI * f), f, phase3[a]);
+	return rc;
+}
+
+static const struct gyr_eval_scenario custom_sine = {
+	"sine", "sines at sine_hz on every axis, peak w' sine_dw, phases 0, 120, 240 deg", 0.0,
+	false
+};
+
+int gyr_eval_sine_setup(double f_hz, double dw, double rate_hz, struct gyr_plant_params *p,
+			struct gyr_profile *prof)
+{
+	int rc;
+
+	if (!p || !prof || !(rate_hz > 0.0) || !(f_hz > 0.0) || !(f_hz < 0.5 * rate_hz) ||
+	    !(dw > 0.0) || !isfinite(dw) || gyr_plant_params_default(p) != 0 ||
+	    gyr_profile_init(prof, NULL) != 0)
+		return GYR_EVAL_EINVAL;
+	rc = sines(prof, f_hz, dw);
+	for (unsigned j = 0; j < 3; j++)
+		p->dist[j].friction = friction[j];
+	if (rc == GYR_PLANT_OK)
+		rc = gyr_profile_validate(prof);
+	return rc == GYR_PLANT_OK ? GYR_EVAL_OK : GYR_EVAL_EINVAL;
+}
+
+double gyr_eval_sine_duration(double f_hz)
+{
+	return 0.5 + fmax(1.5, 3.0 / f_hz);
+}
+
 static double on_grid(double t, double rate_hz)
 {
 	return floor(t * rate_hz + 0.5) / rate_hz;
@@ -121,11 +158,7 @@ int gyr_eval_scenario_setup(const char *name, double rate_hz, struct gyr_plant_p
 							  STEPS_RAMP);
 		}
 	} else { /* sineF */
-		double f = strtod(name + 4, NULL);
-
-		for (unsigned a = 0; a < 3 && rc == GYR_PLANT_OK; a++)
-			rc = gyr_profile_add_sine(prof, a, SINE_DW / (2.0 * EVAL_PI * f), f,
-						  phase3[a]);
+		rc = sines(prof, strtod(name + 4, NULL), SINE_DW);
 	}
 	if (rc == GYR_PLANT_OK && man)
 		rc = gyr_profile_add_manoeuvre(prof, 0.5, 1.0, 0.5);
@@ -151,19 +184,24 @@ int gyr_eval_scenario_setup(const char *name, double rate_hz, struct gyr_plant_p
 
 void gyr_eval_config_default(struct gyr_eval_config *cfg)
 {
+	struct gyr_plant_params p;
+
 	memset(cfg, 0, sizeof *cfg);
-	cfg->rate_hz = 1000.0;
+	gyr_loop_config_default(&cfg->loop);
+	gyr_plant_params_default(&p);
+	cfg->plant = p.motor[0];
 	cfg->substeps = 10;
 	cfg->noise = true;
 	cfg->seed = 1;
 	cfg->duration_s = 0.0;
 	cfg->skip_s = 0.5;
 	cfg->circuit = true;
-	cfg->track_tau_s = 0.0;
 	cfg->mc_draws = 20;
 	cfg->n_levels = 2;
 	cfg->level[0] = 0.1;
 	cfg->level[1] = 0.2;
+	cfg->sine_hz = 5.0;
+	cfg->sine_dw = SINE_DW;
 }
 
 struct acc {
@@ -221,7 +259,7 @@ static double pred_of(const struct gyr_comp_out *c, unsigned t, unsigned j)
 }
 
 /* One run: mode NONE / ALGORITHMIC / CIRCUIT, control on or off, the
- * observer's model (NULL: the true motors). */
+ * observer's model (NULL: the configured one). */
 static int run_once(const struct setup *su, enum gyr_comp_mode mode, bool control,
 		    const struct gyr_motor_params *model, struct run *r, char *why,
 		    size_t why_len)
@@ -235,20 +273,18 @@ static int run_once(const struct setup *su, enum gyr_comp_mode mode, bool contro
 	struct gyr_plant_state st;
 	struct gyr_plant_input in;
 	struct gyr_plant_rng rng;
-	double h = 1.0 / cfg->rate_hz, win_sum[3] = { 0.0, 0.0, 0.0 };
+	double rate_hz = cfg->loop.rate_hz, h = 1.0 / rate_hz, win_sum[3] = { 0.0, 0.0, 0.0 };
 	unsigned win_n = 0;
 	int rc;
 
 	memset(r, 0, sizeof *r);
-	gyr_loop_config_default(&lc);
-	lc.rate_hz = cfg->rate_hz;
+	lc = cfg->loop;
 	lc.stale_after_s = 1.5 * h;
 	if (lc.hold_max_s < lc.stale_after_s)
 		lc.hold_max_s = lc.stale_after_s;
 	lc.comp.mode = mode;
-	lc.comp.settle_ticks = (uint32_t)lround(0.2 * cfg->rate_hz);
-	lc.comp.window_ticks = (uint32_t)lround(0.3 * cfg->rate_hz);
-	lc.comp.track_tau_s = cfg->track_tau_s;
+	lc.comp.settle_ticks = (uint32_t)lround(0.2 * rate_hz);
+	lc.comp.window_ticks = (uint32_t)lround(0.3 * rate_hz);
 	lc.comp.friction_mode = su->sc->friction_startup ? GYR_COMP_FRICTION_STARTUP
 							 : GYR_COMP_FRICTION_CONFIG;
 	for (unsigned j = 0; j < 3; j++) {
@@ -256,8 +292,6 @@ static int run_once(const struct setup *su, enum gyr_comp_mode mode, bool contro
 
 		if (model)
 			lc.spec[j].model = model[j];
-		else
-			lc.spec[j].model = p->motor[j];
 		lc.H_nom[j] = g->H_nom;
 		lc.k_d[j] = g->k_d;
 		lc.comp.gyro[j].H = g->H;
@@ -274,7 +308,7 @@ static int run_once(const struct setup *su, enum gyr_comp_mode mode, bool contro
 	memset(&in, 0, sizeof in);
 	gyr_plant_rng_seed(&rng, cfg->seed);
 	for (uint64_t k = 0; k < su->n_ticks; k++) {
-		uint64_t now = (uint64_t)llround((double)k * 1e9 / cfg->rate_hz);
+		uint64_t now = (uint64_t)llround((double)k * 1e9 / rate_hz);
 		struct gyr_plant_meas m;
 		struct gyr_plant_truth tr;
 		double t = (double)k * h;
@@ -370,25 +404,47 @@ int gyr_eval_run(const struct gyr_eval_config *cfg, const char *scenario,
 	double dur;
 	int rc;
 
-	if (!cfg || !res || !(cfg->rate_hz > 0.0) || !isfinite(cfg->rate_hz) ||
+	if (!cfg || !res || !(cfg->loop.rate_hz > 0.0) || !isfinite(cfg->loop.rate_hz) ||
 	    cfg->substeps < 1 || cfg->substeps > GYR_PLANT_MAX_SUBSTEPS ||
 	    cfg->n_levels > GYR_EVAL_MAX_LEVELS || !(cfg->duration_s >= 0.0) ||
-	    !(cfg->skip_s >= 0.0) || !isfinite(cfg->duration_s) ||
-	    !(cfg->track_tau_s >= 0.0) || !isfinite(cfg->track_tau_s)) {
+	    !(cfg->skip_s >= 0.0) || !isfinite(cfg->duration_s)) {
 		if (why)
 			snprintf(why, why_len, "evaluation settings out of range");
 		return GYR_EVAL_EINVAL;
 	}
 	memset(res, 0, sizeof *res);
 	su.cfg = cfg;
-	su.sc = gyr_eval_scenario_find(scenario);
-	if (!su.sc || gyr_eval_scenario_setup(scenario, cfg->rate_hz, &su.p, &su.prof) != 0) {
+	if (scenario && !strcmp(scenario, custom_sine.name)) {
+		su.sc = &custom_sine;
+		if (gyr_eval_sine_setup(cfg->sine_hz, cfg->sine_dw, cfg->loop.rate_hz, &su.p,
+					&su.prof) != GYR_EVAL_OK) {
+			if (why)
+				snprintf(why, why_len,
+					 "sine: %g Hz, %g rad/s^2 out of range (0 < f < rate/2)",
+					 cfg->sine_hz, cfg->sine_dw);
+			return GYR_EVAL_EINVAL;
+		}
+	} else {
+		su.sc = gyr_eval_scenario_find(scenario);
+		if (!su.sc ||
+		    gyr_eval_scenario_setup(scenario, cfg->loop.rate_hz, &su.p, &su.prof) != 0) {
+			if (why)
+				snprintf(why, why_len, "unknown scenario '%s'",
+					 scenario ? scenario : "");
+			return GYR_EVAL_EINVAL;
+		}
+	}
+	for (unsigned j = 0; j < 3; j++)
+		su.p.motor[j] = cfg->plant;
+	if (gyr_plant_params_validate(&su.p) != GYR_PLANT_OK) {
 		if (why)
-			snprintf(why, why_len, "unknown scenario '%s'", scenario ? scenario : "");
+			snprintf(why, why_len, "plant motor out of range");
 		return GYR_EVAL_EINVAL;
 	}
-	dur = cfg->duration_s > 0.0 ? cfg->duration_s : su.sc->duration_s;
-	su.n_ticks = (uint64_t)llround(dur * cfg->rate_hz) + 1u;
+	dur = su.sc == &custom_sine ? gyr_eval_sine_duration(cfg->sine_hz) : su.sc->duration_s;
+	if (cfg->duration_s > 0.0)
+		dur = cfg->duration_s;
+	su.n_ticks = (uint64_t)llround(dur * cfg->loop.rate_hz) + 1u;
 	res->sc = su.sc;
 
 	/* OPEN */
@@ -448,7 +504,7 @@ int gyr_eval_run(const struct gyr_eval_config *cfg, const char *scenario,
 				double *v[4] = { &model[j].J, &model[j].n, &model[j].m,
 						 &model[j].chi };
 
-				model[j] = su.p.motor[j];
+				model[j] = cfg->loop.spec[j].model;
 				for (unsigned q = 0; q < 4; q++) {
 					double sgn = (gyr_plant_rng_u64(&mc) >> 63) ? 1.0 : -1.0;
 					*v[q] *= 1.0 + sgn * cfg->level[l];

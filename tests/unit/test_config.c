@@ -397,13 +397,18 @@ static void test_value_errors(void **state)
 	expect_error("[comp]\nfriction = guess\n", 2, "'startup' or 'config'");
 	expect_error("[comp]\ntrack_tau_s = -1\n", 2, "out of range");
 	expect_error("[comp]\nspeed = 1\n", 2, "unknown key");
+	expect_error("[comp]\naccel = guess\n", 2, "'x3' or 'fused'");
+	expect_error("[comp]\nfuse_order = 3\n", 2, "out of range");
+	expect_error("[comp]\nfuse_tau_s = 0\n", 2, "out of range");
+	expect_error("[comp]\nfuse_x3 = 1.5\n", 2, "out of range");
 }
 
 static void test_comp_section(void **state)
 {
 	struct gyr_config c;
 	struct gyr_config_error e;
-	const char *text = "[comp]\nmode = circuit\nfriction = startup\ntrack_tau_s = 0.5\n";
+	const char *text = "[comp]\nmode = circuit\nfriction = startup\ntrack_tau_s = 0.5\n"
+			   "accel = x3\nfuse_order = 1\nfuse_tau_s = 0.004\nfuse_x3 = 0.25\n";
 
 	(void)state;
 	gyr_config_default(&c);
@@ -413,6 +418,10 @@ static void test_comp_section(void **state)
 	assert_int_equal(c.loop.comp.mode, GYR_COMP_CIRCUIT);
 	assert_int_equal(c.loop.comp.friction_mode, GYR_COMP_FRICTION_STARTUP);
 	assert_true(fabs(c.loop.comp.track_tau_s - 0.5) < 1e-15);
+	assert_int_equal(c.loop.comp.accel_mode, GYR_COMP_ACCEL_X3);
+	assert_int_equal(c.loop.comp.fuse_order, 1);
+	assert_true(fabs(c.loop.comp.fuse_tau_s - 0.004) < 1e-18);
+	assert_true(fabs(c.loop.comp.fuse_x3 - 0.25) < 1e-15);
 }
 
 static void test_cross_errors(void **state)

@@ -2,7 +2,9 @@
  * test_eval.c - the offline evaluation: deterministic for a seed, the
  * compensation's ratios above 1 where the paper's method applies (a slow
  * manoeuvre), the hunting-rate ratio of the paper's run (1.84 in the paper),
- * the residual of the cross-axis term against its size, bad input refused.
+ * the residual of the cross-axis term against its size, bad input refused;
+ * the default (fused) acceleration against the paper's X3 on a motor torque
+ * step, model and plant set apart, the sine of any frequency.
  */
 #include <math.h>
 #include <setjmp.h>
@@ -13,6 +15,7 @@
 
 #include <cmocka.h>
 
+#include "gyr_comp.h"
 #include "gyr_eval.h"
 
 static struct gyr_eval_result r1, r2;
@@ -107,8 +110,107 @@ static void test_scenarios_and_refusals(void **state)
 	assert_null(gyr_eval_scenario_find("nope"));
 	gyr_eval_config_default(&cfg);
 	assert_int_equal(gyr_eval_run(&cfg, "nope", &r1, NULL, 0), GYR_EVAL_EINVAL);
-	cfg.rate_hz = 0.0;
+	cfg.loop.rate_hz = 0.0;
 	assert_int_equal(gyr_eval_run(&cfg, "rest", &r1, NULL, 0), GYR_EVAL_EINVAL);
+}
+
+/* scale: the body turns steadily, a 0.12 cN cm step on every motor at
+ * 0.6 s.  The paper's X3 reads M/J = 0.12/0.03 = 4 rad/s^2 from then on:
+ * over the statistics' 0.5..2.0 s its error rms is 4 sqrt(1.4/1.5) = 3.86
+ * (less the observer's rise).  The fused default does not see the step. */
+static void test_torque_step_fused_against_paper(void **state)
+{
+	struct gyr_eval_config cfg;
+	char why[200];
+
+	(void)state;
+	gyr_eval_config_default(&cfg);
+	cfg.mc_draws = 0;
+	cfg.circuit = false;
+	assert_int_equal(cfg.loop.comp.accel_mode, GYR_COMP_ACCEL_FUSED);
+	assert_int_equal(gyr_eval_run(&cfg, "scale", &r1, why, sizeof why), GYR_EVAL_OK);
+	cfg.loop.comp.accel_mode = GYR_COMP_ACCEL_X3;
+	assert_int_equal(gyr_eval_run(&cfg, "scale", &r2, why, sizeof why), GYR_EVAL_OK);
+	for (unsigned a = 0; a < 3; a++) {
+		double ctl = r1.rate_err[GYR_EVAL_CONTROL][a].rms;
+
+		print_message("      axis %u: ctl/fused %.2f ctl/x3 %.2f accel err %.4f / %.3f\n", a,
+			      ctl / r1.rate_err[GYR_EVAL_ALGO][a].rms,
+			      ctl / r2.rate_err[GYR_EVAL_ALGO][a].rms, r1.accel_err[a].rms,
+			      r2.accel_err[a].rms);
+		assert_true(r2.accel_err[a].rms > 0.9 * 4.0 * sqrt(1.4 / 1.5) &&
+			    r2.accel_err[a].rms < 4.0 * sqrt(1.4 / 1.5));
+		assert_true(r1.accel_err[a].rms < 0.1);     /* issue 11: <= 0.1 rad/s^2 */
+		assert_true(ctl / r1.rate_err[GYR_EVAL_ALGO][a].rms > 5.0); /* >= 5x */
+		assert_true(ctl / r2.rate_err[GYR_EVAL_ALGO][a].rms < 1.0); /* the paper's loss */
+		/* the control itself does not depend on the acceleration source */
+		assert_memory_equal(&r1.rate_err[GYR_EVAL_CONTROL][a],
+				    &r2.rate_err[GYR_EVAL_CONTROL][a], sizeof(struct gyr_eval_stat));
+	}
+}
+
+/* The observer's model and the plant are separate: a model J off by 20 %
+ * leaves the uncontrolled (OPEN) run, which is the plant alone, bit for bit;
+ * a plant J off moves it. */
+static void test_model_and_plant_apart(void **state)
+{
+	struct gyr_eval_config cfg;
+	char why[200];
+
+	(void)state;
+	gyr_eval_config_default(&cfg);
+	cfg.mc_draws = 0;
+	cfg.circuit = false;
+	cfg.noise = false;
+	cfg.duration_s = 1.0;
+	assert_int_equal(gyr_eval_run(&cfg, "paper", &r1, why, sizeof why), GYR_EVAL_OK);
+	for (unsigned j = 0; j < 3; j++)
+		cfg.loop.spec[j].model.J *= 1.2;
+	assert_int_equal(gyr_eval_run(&cfg, "paper", &r2, why, sizeof why), GYR_EVAL_OK);
+	assert_memory_equal(r1.gammadot_peak[0], r2.gammadot_peak[0], sizeof r1.gammadot_peak[0]);
+	assert_true(fabs(r1.gammadot_peak[1][0] - r2.gammadot_peak[1][0]) > 1e-4);
+	gyr_eval_config_default(&cfg);
+	cfg.mc_draws = 0;
+	cfg.circuit = false;
+	cfg.noise = false;
+	cfg.duration_s = 1.0;
+	cfg.plant.J *= 1.2;
+	assert_int_equal(gyr_eval_run(&cfg, "paper", &r2, why, sizeof why), GYR_EVAL_OK);
+	assert_true(fabs(r1.gammadot_peak[0][0] - r2.gammadot_peak[0][0]) > 1e-4);
+	cfg.plant.J = -1.0;
+	assert_int_equal(gyr_eval_run(&cfg, "paper", &r2, NULL, 0), GYR_EVAL_EINVAL);
+}
+
+/* The "sine" scenario takes any frequency below Nyquist and its amplitude. */
+static void test_sine_of_any_frequency(void **state)
+{
+	struct gyr_eval_config cfg;
+	struct gyr_plant_params p;
+	struct gyr_profile prof;
+	char why[200];
+
+	(void)state;
+	assert_int_equal(gyr_eval_sine_setup(7.3, 1.5, 1000.0, &p, &prof), GYR_EVAL_OK);
+	assert_int_equal((int)prof.n_sines, 3);
+	for (unsigned a = 0; a < 3; a++) {
+		assert_true(fabs(prof.sine[a].freq_hz - 7.3) < 1e-15);
+		assert_true(fabs(2.0 * 3.141592653589793 * 7.3 * prof.sine[a].amp - 1.5) < 1e-12);
+	}
+	assert_int_equal(gyr_eval_sine_setup(500.0, 1.5, 1000.0, &p, &prof), GYR_EVAL_EINVAL);
+	assert_int_equal(gyr_eval_sine_setup(5.0, 0.0, 1000.0, &p, &prof), GYR_EVAL_EINVAL);
+	assert_true(fabs(gyr_eval_sine_duration(0.1) - 30.5) < 1e-12);
+	assert_true(fabs(gyr_eval_sine_duration(50.0) - 2.0) < 1e-12);
+	gyr_eval_config_default(&cfg);
+	cfg.mc_draws = 0;
+	cfg.circuit = false;
+	cfg.sine_hz = 7.3;
+	assert_int_equal(gyr_eval_run(&cfg, "sine", &r1, why, sizeof why), GYR_EVAL_OK);
+	assert_int_equal((int)r1.samples, 1501);
+	for (unsigned a = 0; a < 3; a++) /* the compensation's aim at 7 Hz: >= 2x */
+		assert_true(r1.rate_err[GYR_EVAL_CONTROL][a].rms >
+			    2.0 * r1.rate_err[GYR_EVAL_ALGO][a].rms);
+	cfg.sine_hz = 600.0;
+	assert_int_equal(gyr_eval_run(&cfg, "sine", &r1, NULL, 0), GYR_EVAL_EINVAL);
 }
 
 int main(void)
@@ -117,6 +219,9 @@ int main(void)
 		cmocka_unit_test(test_manoeuvre_ratios_and_determinism),
 		cmocka_unit_test(test_paper_hunting_rate_ratio),
 		cmocka_unit_test(test_scenarios_and_refusals),
+		cmocka_unit_test(test_torque_step_fused_against_paper),
+		cmocka_unit_test(test_model_and_plant_apart),
+		cmocka_unit_test(test_sine_of_any_frequency),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }
