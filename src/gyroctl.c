@@ -3,17 +3,25 @@
  *
  *   gyroctl gains    [design options] [--rate HZ]
  *   gyroctl simulate --scenario paper [--csv FILE] [--plot DIR] [--rate HZ] [--delay N]
- *                    [design options] [--M TORQUE] [--duration S]
+ *                    [design options] [plant options] [--M TORQUE] [--duration S]
  *   gyroctl dbc      (the DBC text of the CAN protocol, from the codec's table)
  *   gyroctl log2csv LOG CHANNEL [--out FILE]   (one channel of an LCM log as CSV)
- *   gyroctl evaluate [--scenario NAME|all] [--json] [--seed N] [--draws N]
- *                    [--no-noise] [--duration S] [--track-tau S]
+ *   gyroctl evaluate [--scenario NAME|all | --sine F[:AMP] | --sweep F1:F2[:N]
+ *                    [--plot DIR [--force]]] [--json] [--seed N] [--draws N]
+ *                    [--no-noise] [--duration S] [design options] [plant options]
+ *                    [--config FILE] [--set S.K=V] [--accel x3|fused]
+ *                    [--fuse-order N] [--fuse-tau S] [--fuse-x3 K] [--track-tau S]
  *                    (rate compensation, gyr_eval.h)
  *
- * Design options set the motor for all three channels (plant and observer
- * model alike, as in the paper's run): --J --n --m --chi --T --w0
+ * Design options set the observer's model and the design for all three
+ * channels: --J --n --m --chi --T --w0
  * --observer-form paper|binomial|butterworth|itae
- * --control-form binomial|butterworth|itae.  Everything in the paper's units.
+ * --control-form binomial|butterworth|itae.  The plant (the true motor) is
+ * the paper's unless simulate / evaluate get --plant-J --plant-n --plant-m
+ * --plant-chi: a model != plant is always explicit.  evaluate also takes
+ * --config FILE and --set SECTION.KEY=VALUE (gyrod's keys) and the
+ * compensation's --accel x3|fused --fuse-order --fuse-tau --fuse-x3.
+ * Everything in the paper's units.
  */
 #include <complex.h>
 #include <errno.h>
@@ -40,14 +48,24 @@ static void usage(FILE *f)
 	      "                        [--observer-form F] [--control-form F] [--rate HZ]\n"
 	      "       gyroctl simulate --scenario paper [--csv FILE] [--plot DIR] [--rate HZ]\n"
 	      "                        [--delay N] [--M TORQUE] [--duration S]\n"
-	      "                        [design options as for gains]\n"
+	      "                        [design options as for gains] [plant options]\n"
+	      "  design options set the observer's model; the plant (true motor) is the\n"
+	      "  paper's unless --plant-J X --plant-n X --plant-m X --plant-chi X\n"
 	      "  gains --rate: also the sampled loop's poles and its delay margin (periods of\n"
 	      "  command delay it tolerates); simulate --delay N: the motor gets each command\n"
 	      "  N periods late (needs --rate)\n"
 	      "       gyroctl dbc\n"
 	      "       gyroctl log2csv LOG CHANNEL [--out FILE]\n"
-	      "       gyroctl evaluate [--scenario NAME|all] [--json] [--seed N] [--draws N]\n"
-	      "                        [--no-noise] [--duration S] [--track-tau S]\n"
+	      "       gyroctl evaluate [--scenario NAME|all | --sine F[:AMP] |\n"
+	      "                        --sweep F1:F2[:N] [--plot DIR [--force]]]\n"
+	      "                        [--json] [--seed N] [--draws N] [--no-noise] [--duration S]\n"
+	      "                        [design options as for gains] [plant options]\n"
+	      "                        [--config FILE] [--set SECTION.KEY=VALUE]\n"
+	      "                        [--accel x3|fused] [--fuse-order 1|2] [--fuse-tau S]\n"
+	      "                        [--fuse-x3 K] [--track-tau S]\n"
+	      "  --sine F[:AMP]: sines of F Hz, peak w' AMP (2.5 rad/s^2) on every axis;\n"
+	      "  --sweep: the control/compensated ratio over N (13) log-spaced frequencies;\n"
+	      "  --plot DIR: DIR/sweep.csv and DIR/sweep.png (kept if present, unless --force)\n"
 	      "Units are the paper's: cN*cm, s, rad, A.  Forms: paper binomial butterworth itae.\n",
 	      f);
 }
@@ -108,6 +126,14 @@ static int parse_opts(int argc, char **argv, struct opts *o, int simulate)
 			dst = &o->sim.duration;
 		else if (simulate && !strcmp(a, "--delay"))
 			dst = &o->delay;
+		else if (simulate && !strcmp(a, "--plant-J"))
+			dst = &o->sim.plant.J;
+		else if (simulate && !strcmp(a, "--plant-n"))
+			dst = &o->sim.plant.n;
+		else if (simulate && !strcmp(a, "--plant-m"))
+			dst = &o->sim.plant.m;
+		else if (simulate && !strcmp(a, "--plant-chi"))
+			dst = &o->sim.plant.chi;
 		if (dst) {
 			if (parse_double(a, v, dst))
 				return -1;
@@ -152,7 +178,6 @@ static int parse_opts(int argc, char **argv, struct opts *o, int simulate)
 		return -1;
 	}
 	o->sim.delay_ticks = (unsigned)o->delay;
-	o->sim.plant = *mp;
 	return 0;
 }
 
@@ -850,16 +875,13 @@ static bool exists(const char *path)
 	return f != NULL;
 }
 
-/* The sweep's plot: DIR/sweep.csv and DIR/sweep.png with gnuplot; an
- * existing file is kept unless --force. */
-static int sweep_plot(const char *dir, bool force, const double *f, double (*ratio)[3],
-		      unsigned n)
+/* The sweep's plot files DIR/sweep.csv and DIR/sweep.png: an existing one is
+ * kept unless --force (checked before the sweep runs, and the CSV opened
+ * exclusively).  0 or -1 after a message. */
+static int sweep_paths(const char *dir, bool force, char *csv, char *png, size_t len)
 {
-	char csv[4096], png[4096];
-	FILE *out, *gp;
-
-	if ((size_t)snprintf(csv, sizeof csv, "%s/sweep.csv", dir) >= sizeof csv ||
-	    (size_t)snprintf(png, sizeof png, "%s/sweep.png", dir) >= sizeof png) {
+	if ((size_t)snprintf(csv, len, "%s/sweep.csv", dir) >= len ||
+	    (size_t)snprintf(png, len, "%s/sweep.png", dir) >= len) {
 		fprintf(stderr, "gyroctl: --plot: directory name too long\n");
 		return -1;
 	}
@@ -868,7 +890,15 @@ static int sweep_plot(const char *dir, bool force, const double *f, double (*rat
 			png);
 		return -1;
 	}
-	out = fopen(csv, "w");
+	return 0;
+}
+
+static int sweep_plot(const char *csv, const char *png, bool force, const double *f,
+		      double (*ratio)[3], unsigned n)
+{
+	FILE *out, *gp;
+
+	out = fopen(csv, force ? "w" : "wx");
 	if (!out) {
 		fprintf(stderr, "gyroctl: %s: %s\n", csv, strerror(errno));
 		return -1;
@@ -909,8 +939,12 @@ static int eval_sweep(const struct eval_opts *o, struct gyr_eval_config *cfg,
 		      struct gyr_eval_result *res)
 {
 	static double f[SWEEP_MAX], ratio[SWEEP_MAX][3];
+	static char csv[4096], png[4096];
 	double worst = INFINITY, band_lo = NAN, band_hi = NAN;
 	char why[256];
+
+	if (o->plot && sweep_paths(o->plot, o->force, csv, png, sizeof csv))
+		return 1;
 
 	if (!o->draws_given)
 		cfg->mc_draws = 0;
@@ -963,7 +997,7 @@ static int eval_sweep(const struct eval_opts *o, struct gyr_eval_config *cfg,
 		else
 			printf("from %.4g to %.4g Hz (the points of the sweep)\n", band_lo, band_hi);
 	}
-	if (o->plot && sweep_plot(o->plot, o->force, f, ratio, o->sweep_n) != 0)
+	if (o->plot && sweep_plot(csv, png, o->force, f, ratio, o->sweep_n) != 0)
 		return 1;
 	return 0;
 }

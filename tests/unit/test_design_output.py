@@ -17,7 +17,11 @@ numbers are checked against formulas written from the paper, not from the C:
   that channel's design;
 - in timer mode a rate whose design tolerates less than one period of
   command delay is refused with FILE:LINE (101 Hz), the next one taken
-  (102 Hz), and sync mode takes 100 Hz with a warning.
+  (102 Hz), and sync mode takes 100 Hz with a warning;
+- simulate: --J sets the observer's model only, --plant-J the true motor,
+  whose open-loop peak hunting rate is the closed form of J g'' + n g' + m g
+  = M; evaluate: the design from --config FILE, --set and the options
+  alike, the plant apart, the sweep's plot kept unless --force.
 
 usage: python3 tests/unit/test_design_output.py [BUILD_DIR]
 GYR_TEST_RUNNER (e.g. qemu-aarch64 -L SYSROOT) runs programs built for
@@ -180,6 +184,82 @@ class Design(unittest.TestCase):
         self.assertEqual(rc, 0, err)
         self.assertEqual(err.count("one period of command delay makes the loop unstable"), 3)
         self.assertEqual(json.loads(out)["channels"][2]["delay_margin_periods"], 0)
+
+
+def open_loop_peak_rate(J, n, m, M=0.12):
+    """Peak of g' for J g'' + n g' + m g = M from rest (underdamped):
+    g' = M/(J wd) e^(-a t) sin(wd t), a = n/(2J), peak at tan(wd t) = wd/a."""
+    a = n / (2 * J)
+    wd = math.sqrt(m / J - a * a)
+    t = math.atan2(wd, a) / wd
+    return M / (J * wd) * math.exp(-a * t) * math.sin(wd * t)
+
+
+class SimulateEvaluateOptions(unittest.TestCase):
+    def simulate(self, *args):
+        rc, out, err = run("gyroctl", "simulate", "--scenario", "paper", *args)
+        self.assertEqual(rc, 0, err)
+        return json.loads(out)
+
+    def test_simulate_model_and_plant_apart(self):
+        base = self.simulate()
+        model = self.simulate("--J", "0.036")
+        plant = self.simulate("--plant-J", "0.036")
+        for d, J in ((base, 0.03), (model, 0.03), (plant, 0.036)):
+            want = open_loop_peak_rate(J, 0.2, 12.0)
+            self.assertAlmostEqual(d["peak_gammadot_ol"] / want, 1.0, delta=2e-3)
+        self.assertEqual(model["peak_gammadot_ol"], base["peak_gammadot_ol"])
+        self.assertNotEqual(model["peak_gammadot"], base["peak_gammadot"])
+
+    def evaluate(self, *args):
+        rc, out, err = run("gyroctl", "evaluate", "--scenario", "scale", "--draws", "0",
+                           "--json", *args)
+        self.assertEqual(rc, 0, err)
+        return json.loads(out)["scenarios"][0]
+
+    def test_evaluate_design_sources_agree(self):
+        with tempfile.NamedTemporaryFile("w", suffix=".ini", delete=False) as f:
+            f.write("[comp]\naccel = x3\n[channel.0]\nT = 0.06\n")
+        try:
+            from_file = self.evaluate("--config", f.name)
+        finally:
+            os.unlink(f.name)
+        from_set = self.evaluate("--set", "comp.accel=x3", "--set", "channel.0.T=0.06")
+        self.assertEqual(from_file, from_set)
+        from_opt = self.evaluate("--accel", "x3", "--set", "channel.0.T=0.06")
+        self.assertEqual(from_file, from_opt)
+        self.assertEqual(from_file["accel"], "x3")
+        default = self.evaluate()
+        self.assertEqual(default["accel"], "fused")
+        for a in range(3):  # the paper's X3 reads the torque step, the fused does not
+            self.assertLess(from_file["axes"][a]["ratio_rms"]["control_algorithmic"], 1.0)
+            self.assertGreater(default["axes"][a]["ratio_rms"]["control_algorithmic"], 5.0)
+        model = self.evaluate("--J", "0.036")
+        plant = self.evaluate("--plant-J", "0.036")
+        self.assertEqual((model["model"]["J"], model["plant"]["J"]), (0.036, 0.03))
+        self.assertEqual((plant["model"]["J"], plant["plant"]["J"]), (0.03, 0.036))
+        rc, _, err = run("gyroctl", "evaluate", "--set", "comp.fuse_order=3")
+        self.assertEqual(rc, 2)
+        self.assertIn("fuse_order", err)
+
+    def test_sweep_plot_not_overwritten(self):
+        with tempfile.TemporaryDirectory() as d:
+            rc, out, err = run("gyroctl", "evaluate", "--sweep", "2:8:2", "--plot", d)
+            if rc != 0 and "gnuplot" in err:
+                self.skipTest("no gnuplot")
+            self.assertEqual(rc, 0, err)
+            self.assertIn("minimum ratio", out)
+            with open(os.path.join(d, "sweep.csv")) as f:
+                rows = f.read().splitlines()
+            self.assertEqual(rows[0], "f_hz,ratio_xi,ratio_eta,ratio_zeta")
+            self.assertEqual([float(r.split(",")[0]) for r in rows[1:]], [2.0, 8.0])
+            rc, _, err = run("gyroctl", "evaluate", "--sweep", "2:8:2", "--plot", d)
+            self.assertEqual(rc, 1)
+            self.assertIn("not overwritten", err)
+            with open(os.path.join(d, "sweep.csv")) as f:
+                self.assertEqual(f.read().splitlines(), rows)
+            rc, _, err = run("gyroctl", "evaluate", "--sweep", "2:8:2", "--plot", d, "--force")
+            self.assertEqual(rc, 0, err)
 
 
 if __name__ == "__main__":
