@@ -30,6 +30,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <sys/stat.h>
+
 #include <lcm/eventlog.h>
 
 #include "gyr_can.h"
@@ -875,7 +877,8 @@ static bool exists(const char *path)
 	return f != NULL;
 }
 
-/* The sweep's plot files DIR/sweep.csv and DIR/sweep.png: an existing one is
+/* The sweep's plot files DIR/sweep.csv and DIR/sweep.png (DIR made if
+ * missing, its parent must exist): an existing one is
  * kept unless --force (checked before the sweep runs, and the CSV opened
  * exclusively).  0 or -1 after a message. */
 static int sweep_paths(const char *dir, bool force, char *csv, char *png, size_t len)
@@ -883,6 +886,10 @@ static int sweep_paths(const char *dir, bool force, char *csv, char *png, size_t
 	if ((size_t)snprintf(csv, len, "%s/sweep.csv", dir) >= len ||
 	    (size_t)snprintf(png, len, "%s/sweep.png", dir) >= len) {
 		fprintf(stderr, "gyroctl: --plot: directory name too long\n");
+		return -1;
+	}
+	if (mkdir(dir, 0777) != 0 && errno != EEXIST) {
+		fprintf(stderr, "gyroctl: %s: %s\n", dir, strerror(errno));
 		return -1;
 	}
 	if (!force && (exists(csv) || exists(png))) {
