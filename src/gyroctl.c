@@ -230,23 +230,40 @@ static void csv_row(void *ctx, const struct gyr_sim_row *r)
 		r->x3_est, r->current);
 }
 
+/* gnuplot with the common settings sent; NULL after a message. */
+static FILE *gnuplot_open(void)
+{
+	FILE *gp = popen("gnuplot", "w");
+
+	if (!gp)
+		fprintf(stderr, "gyroctl: cannot run gnuplot: %s\n", strerror(errno));
+	else
+		fputs("set terminal pngcairo size 900,540 noenhanced\n"
+		      "set datafile separator ','\nset grid\nset key top right\n",
+		      gp);
+	return gp;
+}
+
+static int gnuplot_close(FILE *gp)
+{
+	int rc = pclose(gp);
+
+	if (rc != 0) {
+		fprintf(stderr, "gyroctl: gnuplot failed (status %d); is gnuplot installed?\n", rc);
+		return -1;
+	}
+	return 0;
+}
+
 /* Fig. 2 and Fig. 3 of the paper from the CSV, with gnuplot. */
 static int plot(const char *csv, const char *dir)
 {
-	char cmd[64];
-	FILE *gp;
-	int rc;
+	FILE *gp = gnuplot_open();
 
-	snprintf(cmd, sizeof cmd, "gnuplot");
-	gp = popen(cmd, "w");
-	if (!gp) {
-		fprintf(stderr, "gyroctl: cannot run gnuplot: %s\n", strerror(errno));
+	if (!gp)
 		return -1;
-	}
 	fprintf(gp,
-		"set terminal pngcairo size 900,540 noenhanced\n"
-		"set datafile separator ','\n"
-		"set grid\nset key top right\nset xlabel 't, s'\n"
+		"set xlabel 't, s'\n"
 		"set output '%s/fig2_gamma.png'\n"
 		"set title 'Fig. 2: rotor hunting angle gamma (step M at t = 0)'\n"
 		"set ylabel 'gamma, rad'\n"
@@ -264,12 +281,7 @@ static int plot(const char *csv, const char *dir)
 		"set ylabel 'X3, rad/s^2'\n"
 		"plot '%s' every ::1 using 1:8 with lines lw 2 title 'X3 estimate'\n",
 		dir, csv, dir, csv, dir, csv);
-	rc = pclose(gp);
-	if (rc != 0) {
-		fprintf(stderr, "gyroctl: gnuplot failed (status %d); is gnuplot installed?\n", rc);
-		return -1;
-	}
-	return 0;
+	return gnuplot_close(gp);
 }
 
 static int cmd_simulate(int argc, char **argv)
@@ -917,15 +929,11 @@ static int sweep_plot(const char *csv, const char *png, bool force, const double
 		fprintf(stderr, "gyroctl: %s: write failed\n", csv);
 		return -1;
 	}
-	gp = popen("gnuplot", "w");
-	if (!gp) {
-		fprintf(stderr, "gyroctl: cannot run gnuplot: %s\n", strerror(errno));
+	gp = gnuplot_open();
+	if (!gp)
 		return -1;
-	}
 	fprintf(gp,
-		"set terminal pngcairo size 900,540 noenhanced\n"
-		"set datafile separator ','\nset grid\nset logscale xy\nset key top right\n"
-		"set xlabel 'sine frequency, Hz'\n"
+		"set logscale xy\nset xlabel 'sine frequency, Hz'\n"
 		"set ylabel 'rate error rms: control / compensated'\n"
 		"set title 'Compensation gain against frequency (peak w'' per axis as given)'\n"
 		"set output '%s'\n"
@@ -934,11 +942,7 @@ static int sweep_plot(const char *csv, const char *png, bool force, const double
 		"'' every ::1 using 1:4 with linespoints title 'zeta', 1 with lines dt 2 "
 		"title '1', 2 with lines dt 3 title '2'\n",
 		png, csv);
-	if (pclose(gp) != 0) {
-		fprintf(stderr, "gyroctl: gnuplot failed; is gnuplot installed?\n");
-		return -1;
-	}
-	return 0;
+	return gnuplot_close(gp);
 }
 
 /* Control / compensated rate-error ratio against frequency. */

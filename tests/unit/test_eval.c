@@ -20,6 +20,16 @@
 
 static struct gyr_eval_result r1, r2;
 
+/* The defaults without the robustness draws and the circuit run. */
+static void config_quick(struct gyr_eval_config *cfg, bool noise, double duration_s)
+{
+	gyr_eval_config_default(cfg);
+	cfg->mc_draws = 0;
+	cfg->circuit = false;
+	cfg->noise = noise;
+	cfg->duration_s = duration_s;
+}
+
 static void test_manoeuvre_ratios_and_determinism(void **state)
 {
 	struct gyr_eval_config cfg;
@@ -72,11 +82,7 @@ static void test_paper_hunting_rate_ratio(void **state)
 	char why[200];
 
 	(void)state;
-	gyr_eval_config_default(&cfg);
-	cfg.mc_draws = 0;
-	cfg.circuit = false;
-	cfg.noise = false;
-	cfg.duration_s = 1.0;
+	config_quick(&cfg, false, 1.0);
 	assert_int_equal(gyr_eval_run(&cfg, "paper", &r1, why, sizeof why), GYR_EVAL_OK);
 	for (unsigned j = 0; j < 3; j++) {
 		double ratio = r1.gammadot_peak[0][j] / r1.gammadot_peak[1][j];
@@ -124,9 +130,7 @@ static void test_torque_step_fused_against_paper(void **state)
 	char why[200];
 
 	(void)state;
-	gyr_eval_config_default(&cfg);
-	cfg.mc_draws = 0;
-	cfg.circuit = false;
+	config_quick(&cfg, true, 0.0);
 	assert_int_equal(cfg.loop.comp.accel_mode, GYR_COMP_ACCEL_FUSED);
 	assert_int_equal(gyr_eval_run(&cfg, "scale", &r1, why, sizeof why), GYR_EVAL_OK);
 	cfg.loop.comp.accel_mode = GYR_COMP_ACCEL_X3;
@@ -158,22 +162,14 @@ static void test_model_and_plant_apart(void **state)
 	char why[200];
 
 	(void)state;
-	gyr_eval_config_default(&cfg);
-	cfg.mc_draws = 0;
-	cfg.circuit = false;
-	cfg.noise = false;
-	cfg.duration_s = 1.0;
+	config_quick(&cfg, false, 1.0);
 	assert_int_equal(gyr_eval_run(&cfg, "paper", &r1, why, sizeof why), GYR_EVAL_OK);
 	for (unsigned j = 0; j < 3; j++)
 		cfg.loop.spec[j].model.J *= 1.2;
 	assert_int_equal(gyr_eval_run(&cfg, "paper", &r2, why, sizeof why), GYR_EVAL_OK);
 	assert_memory_equal(r1.gammadot_peak[0], r2.gammadot_peak[0], sizeof r1.gammadot_peak[0]);
 	assert_true(fabs(r1.gammadot_peak[1][0] - r2.gammadot_peak[1][0]) > 1e-4);
-	gyr_eval_config_default(&cfg);
-	cfg.mc_draws = 0;
-	cfg.circuit = false;
-	cfg.noise = false;
-	cfg.duration_s = 1.0;
+	config_quick(&cfg, false, 1.0);
 	cfg.plant.J *= 1.2;
 	assert_int_equal(gyr_eval_run(&cfg, "paper", &r2, why, sizeof why), GYR_EVAL_OK);
 	assert_true(fabs(r1.gammadot_peak[0][0] - r2.gammadot_peak[0][0]) > 1e-4);
@@ -200,9 +196,7 @@ static void test_sine_of_any_frequency(void **state)
 	assert_int_equal(gyr_eval_sine_setup(5.0, 0.0, 1000.0, &p, &prof), GYR_EVAL_EINVAL);
 	assert_true(fabs(gyr_eval_sine_duration(0.1) - 30.5) < 1e-12);
 	assert_true(fabs(gyr_eval_sine_duration(50.0) - 2.0) < 1e-12);
-	gyr_eval_config_default(&cfg);
-	cfg.mc_draws = 0;
-	cfg.circuit = false;
+	config_quick(&cfg, true, 0.0);
 	cfg.sine_hz = 7.3;
 	assert_int_equal(gyr_eval_run(&cfg, "sine", &r1, why, sizeof why), GYR_EVAL_OK);
 	assert_int_equal((int)r1.samples, 1501);
