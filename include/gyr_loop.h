@@ -144,7 +144,7 @@ struct gyr_loop_output {
 	double rate[3];                        /* body rate, rad/s (xi, eta, zeta) */
 	double rate_uncorrected[3];            /* k_d i / H_nom, rad/s */
 	double accel[3];                       /* body angular acceleration, rad/s^2
-	                                          (X3 less the friction estimate) */
+	                                          (gyr_comp: comp.accel_mode) */
 	struct gyr_comp_out comp;              /* compensation detail: predicted
 	                                          error terms, friction_ready */
 	uint8_t ch_flags[GYR_LOOP_CHANNELS];   /* GYR_CAN_CH_* */
