@@ -126,7 +126,7 @@ struct gyr_comp_config {
 
 struct gyr_comp {
 	struct gyr_comp_config cfg;
-	uint32_t ticks;         /* steps since init */
+	uint32_t ticks;         /* periods since init (a step counts round(dt_s / cfg.dt_s)) */
 	double sum[3];          /* start-up window sums of X3 */
 	uint32_t n_sum;
 	bool friction_ready;    /* the window is complete (or CONFIG mode) */
