@@ -592,8 +592,8 @@ static void print_table(const struct gyr_eval_result *r, const struct gyr_eval_c
 	for (unsigned j = 0; j < 3; j++)
 		printf(" g%u %.2e/%.2e/%.2e", j, r->term[0][0][j].peak, r->term[1][0][j].peak,
 		       r->term[2][0][j].peak);
-	printf("\naccel estimate (X3 - friction) vs true w', rad/s^2: true rms / err rms / err "
-	       "peak\n");
+	printf("\naccel estimate (the acceleration source) vs true w', rad/s^2: "
+	       "true rms / err rms / err peak\n");
 	for (unsigned a = 0; a < 3; a++)
 		printf("  %-5s %8.3f %8.3f %8.3f   friction M_O/J motor %u: est %.4f true %.4f\n",
 		       axis_names[a], r->accel_true[a].rms, r->accel_err[a].rms,
