@@ -547,6 +547,7 @@ void gyr_loop_step_n(struct gyr_loop *lp, uint64_t now_ns, uint32_t periods,
 		cin.x3[j] = out->obs[j].x[2];
 		cin.valid[j] = !(out->ch_flags[j] & (GYR_CAN_CH_NO_DATA | GYR_CAN_CH_UNTRUSTED));
 	}
+	cin.dt_s = (double)periods / lp->cfg.rate_hz; /* the time that really passed */
 	/* Gyro j senses input axis j; motor j spins about axis (j+2) mod 3, so
 	 * its X3 (less the bearing friction) is that axis' angular acceleration:
 	 * the compensation combines the three channels (gyr_comp.h). */
