@@ -98,6 +98,11 @@ struct gyr_eval_config {
 	double sine_hz;      /* scenario "sine": frequency, 0 < f < rate/2 (5) */
 	double sine_dw;      /* scenario "sine": peak w' per axis, rad/s^2 (2.5) */
 	double level[GYR_EVAL_MAX_LEVELS]; /* model errors (0.1, 0.2) */
+	/* A sensor outage (gyrosim --fault stall): channel stall_ch sends no
+	 * SENSOR frame for stall_ticks ticks from stall_at_s (0 ticks: none).
+	 * The loop's restart after it follows loop.restart_x3_tau_s. */
+	unsigned stall_ch, stall_ticks;
+	double stall_at_s;
 };
 
 void gyr_eval_config_default(struct gyr_eval_config *cfg);
@@ -133,6 +138,13 @@ struct gyr_eval_result {
 	struct gyr_eval_spread robust_open_algo[GYR_EVAL_MAX_LEVELS][3];
 	struct gyr_eval_spread robust_ctl_algo[GYR_EVAL_MAX_LEVELS][3];
 	struct gyr_eval_spread robust_accel_rms[GYR_EVAL_MAX_LEVELS][3];
+	/* With a stall (CONTROL/ALGO run), over the second after it ends: the
+	 * stalled motor's peak |gamma| and the published rates' error. */
+	struct {
+		unsigned samples;
+		double peak_gamma, rms_gamma;
+		struct gyr_eval_stat rate_err[3];
+	} after_stall;
 };
 
 /* Evaluate one scenario.  GYR_EVAL_OK, or an error with the reason in why

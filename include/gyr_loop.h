@@ -46,11 +46,14 @@
  *   - no new sample this cycle: the observer predicts with its model
  *     (flag STALE, counter stale_ticks);
  *   - no sample for longer than hold_max_s: the command goes to zero, the
- *     channel is flagged NO_DATA/DEGRADED (counter dead_ticks); when samples
- *     return, the observer restarts from the measurement with X3 (the
+ *     channel is flagged NO_DATA/DEGRADED (counter dead_ticks) and the
+ *     observer predicts on, fed the 0 A the motor gets.  When samples
+ *     return (observer_restarts, flag OBS_RESET): one that agrees with the
+ *     prediction within innovation_max_rad resumes the observer on it;
+ *     otherwise it restarts from the measurement, gamma' = 0, with X3 (the
  *     motor's load torque, which changes slowly) kept from before the
- *     outage and decayed by exp(-outage / restart_x3_tau_s), gamma' = 0
- *     (restart_x3_tau_s = 0: from zero), and the channel recovers;
+ *     outage and decayed by exp(-outage / restart_x3_tau_s)
+ *     (restart_x3_tau_s = 0: from zero, always), and the channel recovers;
  *   - a repeated counter (a stuck or duplicating sender) is rejected; a
  *     jump (lost frames) is counted and the sample used while the channel
  *     is trusted: it is the newest measurement there is;

@@ -65,6 +65,7 @@ static void usage(FILE *f)
 	      "       gyroctl evaluate [--scenario NAME|all | --sine F[:AMP] |\n"
 	      "                        --sweep F1:F2[:N] [--plot DIR [--force]]]\n"
 	      "                        [--json] [--seed N] [--draws N] [--no-noise] [--duration S]\n"
+	      "                        [--stall CH:AT_S:TICKS]\n"
 	      "                        [design options as for gains] [plant options]\n"
 	      "                        [--config FILE] [--set SECTION.KEY=VALUE]\n"
 	      "                        [--accel x3|fused] [--fuse-order 1|2] [--fuse-tau S]\n"
@@ -565,7 +566,23 @@ static void print_json(const struct gyr_eval_result *r, const struct gyr_eval_co
 		}
 		printf("]}");
 	}
-	printf("],\"icorr_clamped\":%llu}", (unsigned long long)r->icorr_clamped);
+	printf("],\"icorr_clamped\":%llu", (unsigned long long)r->icorr_clamped);
+	if (c->stall_ticks) {
+		printf(",\"stall\":{\"channel\":%u,\"at_s\":%g,\"ticks\":%u,"
+		       "\"restart_x3_tau_s\":%g,\"after\":{\"samples\":%u,\"peak_gamma\":",
+		       c->stall_ch, c->stall_at_s, c->stall_ticks, c->loop.restart_x3_tau_s,
+		       r->after_stall.samples);
+		json_num(r->after_stall.peak_gamma);
+		printf(",\"rms_gamma\":");
+		json_num(r->after_stall.rms_gamma);
+		printf(",\"rate_err_rms\":[");
+		for (unsigned a = 0; a < 3; a++) {
+			printf("%s", a ? "," : "");
+			json_num(r->after_stall.rate_err[a].rms);
+		}
+		printf("]}}");
+	}
+	printf("}");
 }
 
 static void print_table(const struct gyr_eval_result *r, const struct gyr_eval_config *c)
@@ -637,6 +654,15 @@ static void print_table(const struct gyr_eval_result *r, const struct gyr_eval_c
 	if (r->icorr_clamped)
 		printf("circuit: %llu correction currents clamped\n",
 		       (unsigned long long)r->icorr_clamped);
+	if (c->stall_ticks)
+		printf("stall: sensor %u silent %u ticks from %g s (restart_x3_tau_s %g); the second "
+		       "after: peak |gamma%u| %.5f rad, rms %.5f rad, rate error rms %.3e %.3e %.3e "
+		       "rad/s (%u ticks)\n",
+		       c->stall_ch, c->stall_ticks, c->stall_at_s, c->loop.restart_x3_tau_s,
+		       c->stall_ch, r->after_stall.peak_gamma, r->after_stall.rms_gamma,
+		       r->after_stall.rate_err[0].rms,
+		       r->after_stall.rate_err[1].rms, r->after_stall.rate_err[2].rms,
+		       r->after_stall.samples);
 }
 
 /* evaluate's design options: each is a configuration key, applied after
@@ -801,6 +827,19 @@ static int parse_eval(int argc, char **argv, struct eval_opts *o, struct gyr_eva
 			cfg->sine_hz = fa[0];
 			cfg->sine_dw = fa[1];
 			o->scenario = "sine";
+		} else if (!strcmp(a, "--stall")) {
+			double st[3] = { 0.0, 0.0, 0.0 };
+
+			if (parse_list(a, v, st, 3) != 3 || !(st[0] >= 0.0 && st[0] <= 2.0) ||
+			    fabs(st[0] - floor(st[0])) > 0.0 || !(st[1] >= 0.0 && st[1] <= 1e6) ||
+			    !(st[2] >= 1.0 && st[2] <= 1e6) || fabs(st[2] - floor(st[2])) > 0.0) {
+				fprintf(stderr, "gyroctl: evaluate: --stall CH:AT_S:TICKS with CH 0..2, "
+						"AT_S >= 0, TICKS an integer >= 1\n");
+				return -1;
+			}
+			cfg->stall_ch = (unsigned)st[0];
+			cfg->stall_at_s = st[1];
+			cfg->stall_ticks = (unsigned)st[2];
 		} else if (!strcmp(a, "--sweep")) {
 			double fs[3] = { 0.0, 0.0, (double)o->sweep_n };
 			int got = parse_list(a, v, fs, 3);

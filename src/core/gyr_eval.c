@@ -200,6 +200,9 @@ void gyr_eval_config_default(struct gyr_eval_config *cfg)
 	cfg->n_levels = 2;
 	cfg->level[0] = 0.1;
 	cfg->level[1] = 0.2;
+	cfg->stall_ch = 0;
+	cfg->stall_ticks = 0;
+	cfg->stall_at_s = 0.0;
 	cfg->sine_hz = 5.0;
 	cfg->sine_dw = SINE_DW;
 }
@@ -235,6 +238,8 @@ struct run {
 	double gd_peak[3];
 	double friction_est[3], friction_true[3];
 	uint64_t clamped;
+	double post_peak_gamma;  /* the second after a stall */
+	struct acc post_rate[3], post_gamma;
 };
 
 struct setup {
@@ -275,6 +280,8 @@ static int run_once(const struct setup *su, enum gyr_comp_mode mode, bool contro
 	struct gyr_plant_rng rng;
 	double rate_hz = cfg->loop.rate_hz, h = 1.0 / rate_hz, win_sum[3] = { 0.0, 0.0, 0.0 };
 	unsigned win_n = 0;
+	uint64_t stall_k0 = (uint64_t)llround(cfg->stall_at_s * rate_hz);
+	uint64_t stall_k1 = stall_k0 + cfg->stall_ticks;
 	int rc;
 
 	memset(r, 0, sizeof *r);
@@ -325,6 +332,8 @@ static int run_once(const struct setup *su, enum gyr_comp_mode mode, bool contro
 
 			if (gyr_can_encode_sensor(NULL, j, &s, &f) < 0)
 				return GYR_EVAL_EPLANT;
+			if (j == cfg->stall_ch && k >= stall_k0 && k < stall_k1)
+				continue; /* the sensor is silent */
 			gyr_loop_rx(&lp, &f, now);
 		}
 		gyr_loop_step(&lp, now, &out);
@@ -340,6 +349,12 @@ static int run_once(const struct setup *su, enum gyr_comp_mode mode, bool contro
 		}
 		for (unsigned j = 0; j < 3; j++)
 			r->gd_peak[j] = fmax(r->gd_peak[j], fabs(tr.gammadot[j]));
+		if (cfg->stall_ticks && k >= stall_k1 && (double)(k - stall_k1) < rate_hz) {
+			r->post_peak_gamma = fmax(r->post_peak_gamma, fabs(tr.gamma[cfg->stall_ch]));
+			acc_add(&r->post_gamma, tr.gamma[cfg->stall_ch]);
+			for (unsigned a = 0; a < 3; a++)
+				acc_add(&r->post_rate[a], out.rate[a] - tr.w[a]);
+		}
 		if (k >= lc.comp.settle_ticks && win_n < lc.comp.window_ticks) {
 			for (unsigned j = 0; j < 3; j++)
 				win_sum[j] += tr.M_O[j] / p->motor[j].J;
@@ -407,7 +422,8 @@ int gyr_eval_run(const struct gyr_eval_config *cfg, const char *scenario,
 	if (!cfg || !res || !(cfg->loop.rate_hz > 0.0) || !isfinite(cfg->loop.rate_hz) ||
 	    cfg->substeps < 1 || cfg->substeps > GYR_PLANT_MAX_SUBSTEPS ||
 	    cfg->n_levels > GYR_EVAL_MAX_LEVELS || !(cfg->duration_s >= 0.0) ||
-	    !(cfg->skip_s >= 0.0) || !isfinite(cfg->duration_s)) {
+	    !(cfg->skip_s >= 0.0) || !isfinite(cfg->duration_s) || cfg->stall_ch > 2u ||
+	    !(cfg->stall_at_s >= 0.0) || !isfinite(cfg->stall_at_s)) {
 		if (why)
 			snprintf(why, why_len, "evaluation settings out of range");
 		return GYR_EVAL_EINVAL;
@@ -472,11 +488,15 @@ int gyr_eval_run(const struct gyr_eval_config *cfg, const char *scenario,
 		res->gammadot_peak[1][a] = r.gd_peak[a];
 		res->friction_est[a] = r.friction_est[a];
 		res->friction_true[a] = r.friction_true[a];
+		res->after_stall.rate_err[a] = acc_stat(&r.post_rate[a]);
 		for (unsigned q = 0; q < GYR_EVAL_NTERMS; q++) {
 			res->term[GYR_EVAL_CONTROL][q][a] = acc_stat(&r.term_true[q][a]);
 			res->term[GYR_EVAL_ALGO][q][a] = acc_stat(&r.term_res[q][a]);
 		}
 	}
+	res->after_stall.samples = r.post_rate[0].n;
+	res->after_stall.peak_gamma = r.post_peak_gamma;
+	res->after_stall.rms_gamma = acc_stat(&r.post_gamma).rms;
 	if (cfg->circuit) {
 		rc = run_once(&su, GYR_COMP_CIRCUIT, true, NULL, &r, why, why_len);
 		if (rc != GYR_EVAL_OK)

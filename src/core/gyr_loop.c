@@ -381,7 +381,7 @@ static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns, uint32
 
 	/* Time-true: the periods the loop missed passed for the motor too,
 	 * under the command it held. */
-	if (periods > 1u && c->ever && !c->dead)
+	if (periods > 1u && c->ever)
 		gyr_observer_coast(&c->obs, periods - 1u, c->i_applied);
 	judge_trust(lp, c);
 	if (c->have_sample)
@@ -416,17 +416,25 @@ static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns, uint32
 	c->obs.inhibit = lp->cfg.supervise && (lp->safe || c->untrusted);
 	if (c->have_sample && within_stale) {
 		if (c->dead) {
-			/* Data is back after an outage: restart from the
-			 * measurement, with the load torque kept, as old as the
-			 * outage is long (in periods: what a replay knows too). */
+			/* Data is back after an outage.  The observer predicted
+			 * through it on the 0 A the motor got: where the sample
+			 * agrees with that (within the gate), it resumes;
+			 * otherwise it restarts from the measurement with the
+			 * load torque kept, as old as the outage is long (in
+			 * periods: what a replay knows too).  restart_x3_tau_s = 0:
+			 * from zero. */
 			double outage_s = (double)(c->quiet_periods + periods) / lp->cfg.rate_hz;
 			double x3 = c->obs.x[2];
 			double tau = lp->cfg.restart_x3_tau_s;
+			bool agrees = fabs(c->gamma_rad - c->obs.x[0]) <= lp->cfg.innovation_max_rad &&
+				      isfinite(c->obs.x[1]) && isfinite(x3);
 
-			gyr_observer_reset(&c->obs);
-			if (tau > 0.0 && isfinite(x3)) {
-				c->obs.x[0] = c->gamma_rad;
-				c->obs.x[2] = x3 * exp(-outage_s / tau);
+			if (!(tau > 0.0 && agrees)) {
+				gyr_observer_reset(&c->obs);
+				if (tau > 0.0 && isfinite(x3)) {
+					c->obs.x[0] = c->gamma_rad;
+					c->obs.x[2] = x3 * exp(-outage_s / tau);
+				}
 			}
 			lp->n.observer_restarts[j]++;
 			flags |= GYR_CAN_CH_OBS_RESET;
@@ -453,10 +461,16 @@ static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns, uint32
 		lp->n.stale_ticks[j]++;
 		out->current[j] = gyr_observer_predict(&c->obs, &out->obs[j]);
 	} else {
-		struct gyr_observer_out o = { 0 };
+		struct gyr_observer_out o = { 0 }, pred;
 		flags |= GYR_CAN_CH_STALE | GYR_CAN_CH_NO_DATA;
 		lp->n.dead_ticks[j]++;
 		c->dead = true;
+		/* the motor gets 0 A: the model predicts what it does (the
+		 * estimates published for a dead channel stay 0) */
+		if (c->ever) {
+			c->obs.inhibit = true;
+			gyr_observer_predict(&c->obs, &pred);
+		}
 		out->obs[j] = o;
 		out->current[j] = 0.0;
 	}

@@ -816,40 +816,63 @@ static void test_babbling_sensor_is_gated(void **state)
 	assert_true(peak_after < 0.5 * ol);
 }
 
-/* After an outage the observer restarts from the measurement with X3 kept,
- * decayed by exp(-outage / restart_x3_tau_s), gamma' = 0; with tau 0 from
- * zero.  The outage: from the last tick that used a sample to the first
- * that does again, in periods. */
-static void test_restart_keeps_x3(void **state)
+/* After an outage.  The observer predicts through it on the 0 A the motor
+ * gets; a returning sample that agrees with the prediction (within the
+ * gate) resumes it on that prediction; one that does not restarts it from
+ * the measurement with X3 kept, decayed by exp(-outage / restart_x3_tau_s),
+ * gamma' = 0; with tau 0 it restarts from zero.  The outage: from the last
+ * tick that used a sample to the first that does again, in periods.  The
+ * expected prediction: the observer's own predictions over the silence,
+ * under its command while within hold_max_s, then under 0 A. */
+static void test_restart_after_outage(void **state)
 {
-	for (unsigned variant = 0; variant < 2; variant++) {
+	for (unsigned variant = 0; variant < 3; variant++) {
 		struct gyr_loop_config cfg;
+		struct gyr_observer pred;
 		char why[200];
 		uint64_t t = 0;
 		unsigned k;
-		double x3;
+		double x3, back;
 
 		(void)state;
 		gyr_loop_config_default(&cfg);
-		cfg.restart_x3_tau_s = variant ? 0.0 : 0.5;
+		cfg.restart_x3_tau_s = variant == 2 ? 0.0 : 0.5;
 		assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
 		for (k = 0; k < 400; k++, t += MS) {
 			send_sensor(0, 0.004, (uint8_t)k, t);
 			gyr_loop_step(&lp, t, &out);
 		}
-		x3 = lp.ch[0].obs.x[2]; /* after the last advance; the model holds X3 */
+		pred = lp.ch[0].obs; /* after the last advance, 1 period on */
+		x3 = pred.x[2];
 		assert_true(fabs(x3) > 0.1);
+		/* 20 silent ticks within hold_max_s predict under the control's
+		 * own command, 30 dead ones under 0 A */
+		for (unsigned q = 0; q < 50; q++) {
+			struct gyr_observer_out po;
+
+			pred.inhibit = q >= 20;
+			gyr_observer_predict(&pred, &po);
+		}
 		for (unsigned q = 0; q < 50; q++, t += MS) /* silent 50 ticks: dead */
 			gyr_loop_step(&lp, t, &out);
 		assert_true(status_flags(0) & GYR_CAN_CH_NO_DATA);
-		send_sensor(0, 0.0035, (uint8_t)k, t);
+		assert_true(fabs(command_of(0)) <= 0.0);
+		/* variant 0: a sample near the prediction; 1: one 0.1 rad off it */
+		back = variant == 1 ? pred.x[0] + 0.1 : pred.x[0] + 0.001;
+		send_sensor(0, back, (uint8_t)k, t);
 		gyr_loop_step(&lp, t, &out);
 		assert_int_equal((int)lp.n.observer_restarts[0], 1);
 		assert_true(status_flags(0) & GYR_CAN_CH_OBS_RESET);
 		if (variant == 0) {
-			assert_true(fabs(out.obs[0].x[0] - 0.0035) < 1e-12);
+			for (unsigned r = 0; r < 3; r++)
+				assert_true(fabs(out.obs[0].x[r] - pred.x[r]) <=
+					    1e-9 * (fabs(pred.x[r]) + 1e-6));
+			assert_true(fabs(out.obs[0].innovation - 0.001) < 1e-6);
+		} else if (variant == 1) {
+			assert_true(fabs(out.obs[0].x[0] - back) <= 5e-8); /* the codec's LSB / 2 */
 			assert_true(fabs(out.obs[0].x[1]) <= 0.0);
-			assert_true(fabs(out.obs[0].x[2] - x3 * exp(-0.051 / 0.5)) < 1e-12 * fabs(x3));
+			assert_true(fabs(out.obs[0].x[2] - x3 * exp(-0.051 / 0.5)) <
+				    1e-9 * fabs(x3));
 		} else {
 			assert_true(fabs(out.obs[0].x[0]) <= 0.0 && fabs(out.obs[0].x[2]) <= 0.0);
 		}
@@ -897,7 +920,7 @@ int main(void)
 		cmocka_unit_test(test_time_true_steps_keep_control),
 		cmocka_unit_test(test_supervisor_trips_and_recovers),
 		cmocka_unit_test(test_babbling_sensor_is_gated),
-		cmocka_unit_test(test_restart_keeps_x3),
+		cmocka_unit_test(test_restart_after_outage),
 		cmocka_unit_test(test_step_periods_follow_the_clock),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
