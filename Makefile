@@ -2,6 +2,8 @@
 #   make            core library, adapters, gyrod, gyrosim, gyroctl
 #   make test       unit tests, then the vcan integration tests through scripts/vcan-run.sh
 #   make unit       unit tests only (no kernel CAN needed)
+#   make coverage   the unit tests built -O0 --coverage into $(BUILD)/cov,
+#                then gcov's line and branch figures for src/core
 #   make valgrind-test  the unit tests and offline commands under memcheck
 #                (part of make test)
 #   make cross-test the ARM build's unit tests under qemu-user (part of make test)
@@ -64,7 +66,7 @@ else
 UNIT_RUN := $(UNIT_BIN)
 endif
 
-.PHONY: all test unit san-test valgrind-test fuzz-test vcan-test cross-test demo soak clean
+.PHONY: all test unit coverage san-test valgrind-test fuzz-test vcan-test cross-test demo soak clean
 all: $(CORE_LIB) $(IO_LIB) $(PROGS) lcm-jar
 
 $(BUILD)/obj/%.o: %.c
@@ -92,6 +94,10 @@ $(BUILD)/tests/%: $(BUILD)/obj/tests/unit/%.o $(CORE_LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) -lcmocka
 
+# test_can writes its vectors (and a DBC that differs) into this build's
+# folder, where test_can_dbc.py reads them: any BUILD= works.
+unit: export GYR_CAN_VECTORS = $(BUILD)/tests/can_vectors.txt
+unit: export GYR_CAN_DBC_GENERATED = $(BUILD)/tests/gyrod.dbc.generated
 unit: $(UNIT_BIN) $(PROGS)
 	@scripts/run-unit-tests.sh $(UNIT_RUN)
 	@python3 tests/unit/test_can_dbc.py
@@ -109,6 +115,13 @@ vcan-test: all $(SPY_PROBE)
 	@scripts/vcan-run.sh --timeout 1500 -- tests/vcan/run-all.sh $(BUILD)
 	@python3 tests/vcan/check_candump_dbc.py out/vcan-test/guest_timer_loop/candump.log \
 		out/vcan-test/guest_timer_loop/truth.csv
+
+# Line and branch coverage of src/core by the unit tests (gcov): a build of
+# its own under $(BUILD)/cov, then scripts/coverage.sh's table.
+coverage:
+	@rm -f $$(find $(BUILD)/cov -name '*.gcda' 2>/dev/null)
+	@CFLAGS='-O0 -g --coverage' LDFLAGS=--coverage $(MAKE) -s BUILD=$(BUILD)/cov unit
+	@scripts/coverage.sh $(BUILD)/cov src/core
 
 # The unit tests again under AddressSanitizer and UBSan (a build of its own),
 # and the fuzzers for a bounded time: part of make test.

@@ -4,7 +4,8 @@
  * Run from the repository root: it compares the generated DBC with
  * can/gyrod.dbc and writes build/tests/can_vectors.txt, which
  * tests/unit/test_can_dbc.py decodes independently with cantools.
- * Overrides: GYR_CAN_DBC=<path>, GYR_CAN_VECTORS=<path>.
+ * Overrides: GYR_CAN_DBC=<path>, GYR_CAN_VECTORS=<path>,
+ * GYR_CAN_DBC_GENERATED=<path> (make unit sets the last two under $(BUILD)).
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -886,14 +887,15 @@ static void test_dbc_matches_file(void **state)
     size_t got = fread(file_buf, 1, sizeof file_buf, fp);
     fclose(fp);
     if (got != n || memcmp(file_buf, dbc_buf, n) != 0) {
-        FILE *out = fopen("build/tests/gyrod.dbc.generated", "wb");
+        const char *gen = getenv("GYR_CAN_DBC_GENERATED");
+        FILE *out = fopen(gen ? gen : "build/tests/gyrod.dbc.generated", "wb");
         if (out != NULL) {
             fwrite(dbc_buf, 1, n, out);
             fclose(out);
         }
         print_error("%s differs from gyr_can_dbc_write() output (%zu vs %zu bytes); "
-                    "see build/tests/gyrod.dbc.generated, regenerate with "
-                    "gyroctl dbc > can/gyrod.dbc\n", path, got, n);
+                    "see %s, regenerate with gyroctl dbc > can/gyrod.dbc\n", path, got, n,
+                    gen ? gen : "build/tests/gyrod.dbc.generated");
         fail();
     }
 }
