@@ -98,6 +98,11 @@ $(BUILD)/tests/%: $(BUILD)/obj/tests/unit/%.o $(CORE_LIB)
 # folder, where test_can_dbc.py reads them: any BUILD= works.
 unit: export GYR_CAN_VECTORS = $(BUILD)/tests/can_vectors.txt
 unit: export GYR_CAN_DBC_GENERATED = $(BUILD)/tests/gyrod.dbc.generated
+# The JSON writer's test links it from the adapters (pure otherwise).
+$(BUILD)/tests/test_json: $(BUILD)/obj/tests/unit/test_json.o $(BUILD)/obj/src/io/gyr_json.o
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) -lcmocka
+
 unit: $(UNIT_BIN) $(PROGS)
 	@scripts/run-unit-tests.sh $(UNIT_RUN)
 	@python3 tests/unit/test_can_dbc.py

@@ -37,6 +37,7 @@ struct gyr_replay_report {
 int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_loop_config *cfg,
 		   struct gyr_replay_report *rep, char *why, size_t why_len);
 
-void gyr_replay_print(FILE *f, const struct gyr_replay_report *rep);
+/* The report as JSON ({"replay":{...}}) on f; 0, or -1 if writing failed. */
+int gyr_replay_print(FILE *f, const struct gyr_replay_report *rep);
 
 #endif

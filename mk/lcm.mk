@@ -93,6 +93,6 @@ $(BUILD)/tests/test_lcm_memq: $(BUILD)/obj/tests/unit/test_lcm_memq.o \
 # gyr_telemetry.o, the generated types and liblcm's eventlog).
 $(BUILD)/tests/test_replay: $(BUILD)/obj/tests/unit/test_replay.o \
 		$(BUILD)/obj/src/io/gyr_replay.o $(BUILD)/obj/src/io/gyr_telemetry.o \
-		$(BUILD)/obj/src/io/gyr_lcm.o $(LCM_LIB) $(CORE_LIB)
+		$(BUILD)/obj/src/io/gyr_lcm.o $(BUILD)/obj/src/io/gyr_json.o $(LCM_LIB) $(CORE_LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) $(LCM_LIBS) -pthread -lcmocka

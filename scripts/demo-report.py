@@ -27,6 +27,8 @@ def main(out):
     ol = load_csv(os.path.join(out, "openloop_truth.csv"))
     cl = load_csv(os.path.join(out, "truth.csv"))
     rep = json.load(open(os.path.join(out, "replay.json")))["replay"]
+    # null: a NaN against a number, an infinite difference
+    rep = {k: float("inf") if v is None else v for k, v in rep.items()}
     gam = ["gamma0", "gamma1", "gamma2"]
     peak_ol, peak_cl = peak(ol, gam), peak(cl, gam)
 

@@ -32,6 +32,7 @@
 #include "gyr_can.h"
 #include "gyr_clock.h"
 #include "gyr_eval.h"
+#include "gyr_json.h"
 #include "gyr_lcm.h"
 #include "gyr_plant.h"
 #include "gyr_sched.h"
@@ -1191,54 +1192,22 @@ static int run_realtime(struct sim *s)
 /* ------------------------------------------------------------------ */
 /* summary                                                             */
 
-static void json_num(FILE *f, double v)
+static void json_vec(struct gyr_json *j, const char *key, const double v[NCH])
 {
-	if (isfinite(v))
-		fprintf(f, "%.9g", v);
-	else
-		fputs("null", f);
+	gyr_json_arr(j, key);
+	for (unsigned k = 0; k < NCH; k++)
+		gyr_json_num(j, NULL, v[k]);
+	gyr_json_end(j);
 }
 
-/* "key": "value" with the JSON escapes a user-given string may need. */
-static void json_str(FILE *f, const char *key, const char *v)
+static void json_hist(struct gyr_json *j, const char *key, const struct gyr_hist *h)
 {
-	fprintf(f, "  \"%s\": \"", key);
-	for (const unsigned char *c = (const unsigned char *)v; *c; c++) {
-		if (*c == '"' || *c == '\\')
-			fprintf(f, "\\%c", *c);
-		else if (*c < 0x20)
-			fprintf(f, "\\u%04x", *c);
-		else
-			fputc(*c, f);
-	}
-	fputs("\",\n", f);
-}
-
-static void json_vec(FILE *f, const char *key, const double v[NCH])
-{
-	fprintf(f, "  \"%s\": [", key);
-	for (unsigned j = 0; j < NCH; j++) {
-		if (j)
-			fputs(", ", f);
-		json_num(f, v[j]);
-	}
-	fputs("],\n", f);
-}
-
-static void json_u64(FILE *f, const char *key, uint64_t v)
-{
-	fprintf(f, "  \"%s\": %" PRIu64 ",\n", key, v);
-}
-
-static void json_hist(FILE *f, const char *key, const struct gyr_hist *h)
-{
-	fprintf(f, "  \"%s\": {\"count\": %" PRIu64 ", \"p50\": ", key, h->count);
-	json_num(f, us_from_ns(gyr_hist_quantile_ns(h, 0.5)));
-	fputs(", \"p99\": ", f);
-	json_num(f, us_from_ns(gyr_hist_quantile_ns(h, 0.99)));
-	fputs(", \"max\": ", f);
-	json_num(f, us_from_ns(h->max_ns));
-	fputs("},\n", f);
+	gyr_json_obj(j, key);
+	gyr_json_u64(j, "count", h->count);
+	gyr_json_num(j, "p50", us_from_ns(gyr_hist_quantile_ns(h, 0.5)));
+	gyr_json_num(j, "p99", us_from_ns(gyr_hist_quantile_ns(h, 0.99)));
+	gyr_json_num(j, "max", us_from_ns(h->max_ns));
+	gyr_json_end(j);
 }
 
 static uint64_t rx_decode_errors(const struct sim *s)
@@ -1246,74 +1215,73 @@ static uint64_t rx_decode_errors(const struct sim *s)
 	return s->n.rx_unknown_id + s->n.rx_bad_len + s->n.rx_bad_format + s->n.rx_bad_value;
 }
 
-static void write_summary(const struct sim *s, FILE *f)
+static int write_summary(const struct sim *s, FILE *f)
 {
 	const struct counters *n = &s->n;
 	bool lock = s->opt.mode == MODE_LOCKSTEP;
 	double final_gamma[NCH];
+	struct gyr_json j;
 
-	for (unsigned j = 0; j < NCH; j++)
-		final_gamma[j] = s->st.gamma[j];
-	fputs("{\n", f);
-	fprintf(f, "  \"program\": \"gyrosim\",\n  \"version\": \"%s\",\n", GYROSIM_VERSION);
-	fprintf(f, "  \"status\": \"%s\",\n", s->status);
-	fprintf(f, "  \"mode\": \"%s\",\n", lock ? "lockstep" : "realtime");
-	fprintf(f, "  \"scenario\": \"%s\",\n", scenario_names[s->opt.scenario]);
-	json_str(f, "iface", s->opt.iface);
-	fprintf(f, "  \"fd\": %s,\n  \"noise\": %s,\n", s->opt.fd ? "true" : "false",
-		s->opt.noise ? "true" : "false");
-	json_u64(f, "seed", s->opt.seed);
-	fputs("  \"rate_hz\": ", f);
-	json_num(f, s->opt.rate_hz);
-	fputs(",\n", f);
-	json_u64(f, "substeps", s->opt.substeps);
-	json_u64(f, "ticks", s->ticks);
-	fputs("  \"duration_s\": ", f);
-	json_num(f, (double)s->ticks * s->h);
-	fputs(",\n  \"wall_s\": ", f);
-	json_num(f, (double)(s->t_end_ns - s->t_start_ns) * 1e-9);
-	fputs(",\n", f);
-	json_vec(f, "peak_abs_gamma_rad", s->peak_gamma);
-	json_vec(f, "peak_abs_I_A", s->peak_I);
-	json_vec(f, "final_gamma_rad", final_gamma);
-	json_u64(f, "rx_frames", n->rx_frames);
-	json_u64(f, "command_frames", n->cmd_frames);
-	json_u64(f, "command_repeats", n->cmd_repeat);
-	json_u64(f, "commands_not_valid", n->cmd_not_valid);
-	json_u64(f, "rx_decode_errors", rx_decode_errors(s));
-	json_u64(f, "rx_unknown_id", n->rx_unknown_id);
-	json_u64(f, "rx_bad_len", n->rx_bad_len);
-	json_u64(f, "rx_bad_format", n->rx_bad_format);
-	json_u64(f, "rx_bad_value", n->rx_bad_value);
-	json_u64(f, "rx_wrong_kind", n->rx_wrong_kind);
-	json_u64(f, "rx_errors", n->rx_errors);
-	json_u64(f, "rx_enetdown", n->rx_enetdown);
-	json_u64(f, "rx_error_frames", s->can.rx_error_frames);
-	json_u64(f, "rx_kernel_dropped", s->can.rx_dropped);
-	json_u64(f, "tx_frames", n->tx.frames);
+	for (unsigned k = 0; k < NCH; k++)
+		final_gamma[k] = s->st.gamma[k];
+	gyr_json_begin(&j, f, true);
+	j.num_fmt = "%.9g";
+	gyr_json_obj(&j, NULL);
+	gyr_json_str(&j, "program", "gyrosim");
+	gyr_json_str(&j, "version", GYROSIM_VERSION);
+	gyr_json_str(&j, "status", s->status);
+	gyr_json_str(&j, "mode", lock ? "lockstep" : "realtime");
+	gyr_json_str(&j, "scenario", scenario_names[s->opt.scenario]);
+	gyr_json_str(&j, "iface", s->opt.iface);
+	gyr_json_bool(&j, "fd", s->opt.fd);
+	gyr_json_bool(&j, "noise", s->opt.noise);
+	gyr_json_u64(&j, "seed", s->opt.seed);
+	gyr_json_num(&j, "rate_hz", s->opt.rate_hz);
+	gyr_json_u64(&j, "substeps", s->opt.substeps);
+	gyr_json_u64(&j, "ticks", s->ticks);
+	gyr_json_num(&j, "duration_s", (double)s->ticks * s->h);
+	gyr_json_num(&j, "wall_s", (double)(s->t_end_ns - s->t_start_ns) * 1e-9);
+	json_vec(&j, "peak_abs_gamma_rad", s->peak_gamma);
+	json_vec(&j, "peak_abs_I_A", s->peak_I);
+	json_vec(&j, "final_gamma_rad", final_gamma);
+	gyr_json_u64(&j, "rx_frames", n->rx_frames);
+	gyr_json_u64(&j, "command_frames", n->cmd_frames);
+	gyr_json_u64(&j, "command_repeats", n->cmd_repeat);
+	gyr_json_u64(&j, "commands_not_valid", n->cmd_not_valid);
+	gyr_json_u64(&j, "rx_decode_errors", rx_decode_errors(s));
+	gyr_json_u64(&j, "rx_unknown_id", n->rx_unknown_id);
+	gyr_json_u64(&j, "rx_bad_len", n->rx_bad_len);
+	gyr_json_u64(&j, "rx_bad_format", n->rx_bad_format);
+	gyr_json_u64(&j, "rx_bad_value", n->rx_bad_value);
+	gyr_json_u64(&j, "rx_wrong_kind", n->rx_wrong_kind);
+	gyr_json_u64(&j, "rx_errors", n->rx_errors);
+	gyr_json_u64(&j, "rx_enetdown", n->rx_enetdown);
+	gyr_json_u64(&j, "rx_error_frames", s->can.rx_error_frames);
+	gyr_json_u64(&j, "rx_kernel_dropped", s->can.rx_dropped);
+	gyr_json_u64(&j, "tx_frames", n->tx.frames);
 	/* tx_errors: every failure but a full queue (tx_enetdown among them) */
-	json_u64(f, "tx_errors", n->tx.other + n->tx.netdown + n->tx_encode_errors);
-	json_u64(f, "tx_enobufs", n->tx.enobufs);
-	json_u64(f, "tx_enetdown", n->tx.netdown);
-	json_u64(f, "tx_saturated_signals", n->tx_saturated);
+	gyr_json_u64(&j, "tx_errors", n->tx.other + n->tx.netdown + n->tx_encode_errors);
+	gyr_json_u64(&j, "tx_enobufs", n->tx.enobufs);
+	gyr_json_u64(&j, "tx_enetdown", n->tx.netdown);
+	gyr_json_u64(&j, "tx_saturated_signals", n->tx_saturated);
 	if (lock) {
-		json_u64(f, "command_sets", n->cmd_sets);
-		json_u64(f, "command_timeouts", n->cmd_timeouts);
-		json_u64(f, "command_partial_timeouts", n->cmd_partial);
-		json_u64(f, "command_late", n->cmd_late);
-		json_u64(f, "handshake_syncs", n->handshake_syncs);
-		json_u64(f, "sync_retries", n->sync_retries);
-		json_hist(f, "round_trip_us", &s->rtt_hist);
+		gyr_json_u64(&j, "command_sets", n->cmd_sets);
+		gyr_json_u64(&j, "command_timeouts", n->cmd_timeouts);
+		gyr_json_u64(&j, "command_partial_timeouts", n->cmd_partial);
+		gyr_json_u64(&j, "command_late", n->cmd_late);
+		gyr_json_u64(&j, "handshake_syncs", n->handshake_syncs);
+		gyr_json_u64(&j, "sync_retries", n->sync_retries);
+		json_hist(&j, "round_trip_us", &s->rtt_hist);
 	} else {
-		json_u64(f, "ticks_without_new_command", n->ticks_no_cmd);
-		json_u64(f, "overruns", s->sched.overruns);
-		json_u64(f, "catchup_ticks", n->catchup_ticks);
-		json_hist(f, "lateness_us", &s->late_hist);
+		gyr_json_u64(&j, "ticks_without_new_command", n->ticks_no_cmd);
+		gyr_json_u64(&j, "overruns", s->sched.overruns);
+		gyr_json_u64(&j, "catchup_ticks", n->catchup_ticks);
+		json_hist(&j, "lateness_us", &s->late_hist);
 	}
-	sim_faults_json(&s->faults, f);
-	fputs(",\n", f);
-	/* last member without a trailing comma */
-	fprintf(f, "  \"n_ticks_planned\": %" PRIu64 "\n}\n", s->n_ticks);
+	sim_faults_json(&s->faults, &j);
+	gyr_json_u64(&j, "n_ticks_planned", s->n_ticks);
+	gyr_json_end(&j);
+	return gyr_json_finish(&j);
 }
 
 static void summary_line(const struct sim *s)
@@ -1471,8 +1439,7 @@ int main(int argc, char **argv)
 		code = EXIT_FAIL;
 	}
 	if (s->summary_f) {
-		write_summary(s, s->summary_f);
-		if (fclose(s->summary_f) != 0) {
+		if ((write_summary(s, s->summary_f) != 0) | (fclose(s->summary_f) != 0)) {
 			fprintf(stderr, "gyrosim: writing %s failed: %s\n", s->opt.summary_path,
 				strerror(errno));
 			code = EXIT_FAIL;

@@ -343,19 +343,24 @@ unsigned sim_faults_apply(struct sim_faults *fs, uint64_t k,
 	return n;
 }
 
-void sim_faults_json(const struct sim_faults *fs, FILE *f)
+void sim_faults_json(const struct sim_faults *fs, struct gyr_json *j)
 {
-	fputs("  \"faults\": [", f);
+	gyr_json_arr(j, "faults");
 	for (unsigned a = 0; a < fs->n; a++) {
 		const struct sim_fault *x = &fs->f[a];
 
-		fprintf(f,
-			"%s\n    {\"spec\": \"%s\", \"kind\": \"%s\", \"channel\": %u, "
-			"\"start_tick\": %" PRIu64 ", \"window_ticks\": %" PRIu64
-			", \"ticks_run\": %" PRIu64 ", \"frames\": %" PRIu64 ", \"runs\": %" PRIu64
-			", \"longest_run\": %" PRIu64 ", \"bursts\": %" PRIu64 "}",
-			a ? "," : "", x->spec, sim_fault_kind_name(x->kind), x->channel, x->start,
-			x->ticks, x->window_ticks, x->frames, x->runs, x->longest_run, x->bursts);
+		gyr_json_obj(j, NULL);
+		gyr_json_str(j, "spec", x->spec);
+		gyr_json_str(j, "kind", sim_fault_kind_name(x->kind));
+		gyr_json_u64(j, "channel", x->channel);
+		gyr_json_u64(j, "start_tick", x->start);
+		gyr_json_u64(j, "window_ticks", x->ticks);
+		gyr_json_u64(j, "ticks_run", x->window_ticks);
+		gyr_json_u64(j, "frames", x->frames);
+		gyr_json_u64(j, "runs", x->runs);
+		gyr_json_u64(j, "longest_run", x->longest_run);
+		gyr_json_u64(j, "bursts", x->bursts);
+		gyr_json_end(j);
 	}
-	fputs(fs->n ? "\n  ]" : "]", f);
+	gyr_json_end(j);
 }

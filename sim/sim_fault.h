@@ -31,6 +31,7 @@
 #include <stdio.h>
 
 #include "gyr_can.h"
+#include "gyr_json.h"
 
 #define SIM_FAULT_CHANNELS 3u
 #define SIM_FAULT_MAX 16u
@@ -98,9 +99,9 @@ unsigned sim_faults_apply(struct sim_faults *fs, uint64_t k,
 			  const struct gyr_can_frame in[SIM_FAULT_CHANNELS],
 			  struct gyr_can_frame *out);
 
-/* "faults": [...] members for the summary JSON (indented two spaces, no
- * trailing comma). */
-void sim_faults_json(const struct sim_faults *fs, FILE *f);
+/* The summary's "faults" member: an array of one object per fault, into
+ * the object j has open. */
+void sim_faults_json(const struct sim_faults *fs, struct gyr_json *j);
 
 const char *sim_fault_kind_name(enum sim_fault_kind k);
 

@@ -28,6 +28,7 @@
 #include "gyr_design.h"
 #include "gyr_design_json.h"
 #include "gyr_eval.h"
+#include "gyr_json.h"
 #include "gyr_lcmcsv.h"
 #include "gyr_sim.h"
 
@@ -163,6 +164,7 @@ static int cmd_gains(int argc, char **argv)
 	char why[256];
 	int rc;
 	struct gyr_delay_margin dm = { 0 };
+	struct gyr_json j;
 
 	if (parse_opts(argc, argv, &o, 0))
 		return 2;
@@ -184,14 +186,19 @@ static int cmd_gains(int argc, char **argv)
 			return 1;
 		}
 	}
-	printf("{\"channels\":[");
+	gyr_json_begin(&j, stdout, false);
+	gyr_json_obj(&j, NULL);
+	gyr_json_arr(&j, "channels");
 	for (unsigned ch = 0; ch < CHANNELS; ch++) {
-		printf("%s{", ch ? "," : "");
-		gyr_design_json(stdout, &g, o.sim.rate_hz, o.sim.rate_hz > 0.0 ? &d : NULL,
+		gyr_json_obj(&j, NULL);
+		gyr_design_json(&j, &g, o.sim.rate_hz, o.sim.rate_hz > 0.0 ? &d : NULL,
 				o.sim.rate_hz > 0.0 ? &dm : NULL);
-		printf("}");
+		gyr_json_end(&j);
 	}
-	printf("]}\n");
+	gyr_json_end(&j);
+	gyr_json_end(&j);
+	if (gyr_json_finish(&j) != 0)
+		return 1;
 	return 0;
 }
 
@@ -252,6 +259,7 @@ static int cmd_simulate(int argc, char **argv)
 	const char *csv;
 	FILE *f = NULL;
 	int rc;
+	struct gyr_json j;
 
 	if (parse_opts(argc, argv, &o, 1))
 		return 2;
@@ -283,17 +291,28 @@ static int cmd_simulate(int argc, char **argv)
 		fprintf(stderr, "gyroctl: simulation rejected: %s\n", why);
 		return 1;
 	}
-	printf("{\"scenario\":\"paper\",\"mode\":\"%s\",\"rate_hz\":%.10g,"
-	       "\"peak_gamma_ol\":%.10g,\"peak_gamma\":%.10g,\"ratio_gamma\":%.10g,"
-	       "\"peak_gammadot_ol\":%.10g,\"peak_gammadot\":%.10g,\"ratio_gammadot\":%.10g,"
-	       "\"x3_final\":%.10g,\"settling_ol\":%.10g,\"settling\":%.10g",
-	       o.sim.rate_hz > 0.0 ? "sampled" : "continuous", o.sim.rate_hz, s.peak_gamma_ol,
-	       s.peak_gamma, s.ratio_gamma, s.peak_gammadot_ol, s.peak_gammadot, s.ratio_gammadot,
-	       s.x3_final, s.settling_ol, s.settling);
-	if (o.sim.rate_hz > 0.0)
-		printf(",\"sampling_error\":%.10g,\"delay_ticks\":%u", s.sampling_error,
-		       o.sim.delay_ticks);
-	printf(",\"rows\":%zu}\n", s.rows);
+	gyr_json_begin(&j, stdout, false);
+	gyr_json_obj(&j, NULL);
+	gyr_json_str(&j, "scenario", "paper");
+	gyr_json_str(&j, "mode", o.sim.rate_hz > 0.0 ? "sampled" : "continuous");
+	gyr_json_num(&j, "rate_hz", o.sim.rate_hz);
+	gyr_json_num(&j, "peak_gamma_ol", s.peak_gamma_ol);
+	gyr_json_num(&j, "peak_gamma", s.peak_gamma);
+	gyr_json_num(&j, "ratio_gamma", s.ratio_gamma);
+	gyr_json_num(&j, "peak_gammadot_ol", s.peak_gammadot_ol);
+	gyr_json_num(&j, "peak_gammadot", s.peak_gammadot);
+	gyr_json_num(&j, "ratio_gammadot", s.ratio_gammadot);
+	gyr_json_num(&j, "x3_final", s.x3_final);
+	gyr_json_num(&j, "settling_ol", s.settling_ol);
+	gyr_json_num(&j, "settling", s.settling);
+	if (o.sim.rate_hz > 0.0) {
+		gyr_json_num(&j, "sampling_error", s.sampling_error);
+		gyr_json_u64(&j, "delay_ticks", o.sim.delay_ticks);
+	}
+	gyr_json_u64(&j, "rows", s.rows);
+	gyr_json_end(&j);
+	if (gyr_json_finish(&j) != 0)
+		return 1;
 	if (o.plot && plot(csv, o.plot) != 0)
 		return 1;
 	return 0;
@@ -402,100 +421,100 @@ static double ratio_of(double a, double b)
 	return b > 0.0 ? a / b : (double)NAN;
 }
 
-static void json_num(double v)
+static void json_stat(struct gyr_json *j, const char *key, const struct gyr_eval_stat *s)
 {
-	if (isfinite(v))
-		printf("%.6g", v);
-	else
-		printf("null");
+	gyr_json_obj(j, key);
+	gyr_json_num(j, "rms", s->rms);
+	gyr_json_num(j, "peak", s->peak);
+	gyr_json_end(j);
 }
 
-static void json_stat(const char *key, const struct gyr_eval_stat *s)
+static void json_spread(struct gyr_json *j, const char *key, const struct gyr_eval_spread *s)
 {
-	printf("\"%s\":{\"rms\":", key);
-	json_num(s->rms);
-	printf(",\"peak\":");
-	json_num(s->peak);
-	printf("}");
+	gyr_json_obj(j, key);
+	gyr_json_num(j, "mean", s->mean);
+	gyr_json_num(j, "min", s->min);
+	gyr_json_num(j, "max", s->max);
+	gyr_json_end(j);
 }
 
-static void json_spread(const char *key, const struct gyr_eval_spread *s)
+static void json_ratio(struct gyr_json *j, const char *key, double a, double b)
 {
-	printf("\"%s\":{\"mean\":", key);
-	json_num(s->mean);
-	printf(",\"min\":");
-	json_num(s->min);
-	printf(",\"max\":");
-	json_num(s->max);
-	printf("}");
+	gyr_json_num(j, key, ratio_of(a, b));
 }
 
-static void print_json(const struct gyr_eval_result *r, const struct gyr_eval_config *c)
+static void print_json(struct gyr_json *j, const struct gyr_eval_result *r,
+		       const struct gyr_eval_config *c)
 {
-	printf("{\"scenario\":\"%s\",\"what\":\"%s\",\"rate_hz\":%g,\"noise\":%s,\"seed\":%llu,"
-	       "\"skip_s\":%g,\"track_tau_s\":%g,\"friction\":\"%s\",\"samples\":%u,\"axes\":[",
-	       r->sc->name, r->sc->what, c->rate_hz, c->noise ? "true" : "false",
-	       (unsigned long long)c->seed, c->skip_s, c->track_tau_s,
-	       r->sc->friction_startup ? "startup" : "config", r->samples);
+	gyr_json_obj(j, NULL);
+	gyr_json_str(j, "scenario", r->sc->name);
+	gyr_json_str(j, "what", r->sc->what);
+	gyr_json_num(j, "rate_hz", c->rate_hz);
+	gyr_json_bool(j, "noise", c->noise);
+	gyr_json_u64(j, "seed", c->seed);
+	gyr_json_num(j, "skip_s", c->skip_s);
+	gyr_json_num(j, "track_tau_s", c->track_tau_s);
+	gyr_json_str(j, "friction", r->sc->friction_startup ? "startup" : "config");
+	gyr_json_u64(j, "samples", r->samples);
+	gyr_json_arr(j, "axes");
 	for (unsigned a = 0; a < 3; a++) {
-		printf("%s{\"axis\":\"%s\",", a ? "," : "", axis_names[a]);
-		json_stat("rate_true", &r->rate_true[a]);
+		const struct gyr_eval_stat(*e)[3] = r->rate_err;
+
+		gyr_json_obj(j, NULL);
+		gyr_json_str(j, "axis", axis_names[a]);
+		json_stat(j, "rate_true", &r->rate_true[a]);
 		for (unsigned k = 0; k < GYR_EVAL_NRUNS; k++) {
 			char key[32];
 
 			snprintf(key, sizeof key, "rate_err_%s", run_names[k]);
-			printf(",");
-			json_stat(key, &r->rate_err[k][a]);
+			json_stat(j, key, &e[k][a]);
 		}
-		printf(",\"ratio_rms\":{\"open_control\":");
-		json_num(ratio_of(r->rate_err[0][a].rms, r->rate_err[1][a].rms));
-		printf(",\"open_algorithmic\":");
-		json_num(ratio_of(r->rate_err[0][a].rms, r->rate_err[2][a].rms));
-		printf(",\"control_algorithmic\":");
-		json_num(ratio_of(r->rate_err[1][a].rms, r->rate_err[2][a].rms));
-		printf(",\"open_circuit\":");
-		json_num(ratio_of(r->rate_err[0][a].rms, r->rate_err[3][a].rms));
-		printf("},\"ratio_peak\":{\"open_control\":");
-		json_num(ratio_of(r->rate_err[0][a].peak, r->rate_err[1][a].peak));
-		printf(",\"open_algorithmic\":");
-		json_num(ratio_of(r->rate_err[0][a].peak, r->rate_err[2][a].peak));
-		printf(",\"open_circuit\":");
-		json_num(ratio_of(r->rate_err[0][a].peak, r->rate_err[3][a].peak));
-		printf("},\"terms\":{");
+		gyr_json_obj(j, "ratio_rms");
+		json_ratio(j, "open_control", e[0][a].rms, e[1][a].rms);
+		json_ratio(j, "open_algorithmic", e[0][a].rms, e[2][a].rms);
+		json_ratio(j, "control_algorithmic", e[1][a].rms, e[2][a].rms);
+		json_ratio(j, "open_circuit", e[0][a].rms, e[3][a].rms);
+		gyr_json_end(j);
+		gyr_json_obj(j, "ratio_peak");
+		json_ratio(j, "open_control", e[0][a].peak, e[1][a].peak);
+		json_ratio(j, "open_algorithmic", e[0][a].peak, e[2][a].peak);
+		json_ratio(j, "open_circuit", e[0][a].peak, e[3][a].peak);
+		gyr_json_end(j);
+		gyr_json_obj(j, "terms");
 		for (unsigned q = 0; q < GYR_EVAL_NTERMS; q++) {
-			printf("%s\"%s\":{", q ? "," : "", term_names[q]);
-			for (unsigned k = 0; k < GYR_EVAL_NRUNS; k++) {
-				printf("%s", k ? "," : "");
-				json_stat(run_names[k], &r->term[k][q][a]);
-			}
-			printf("}");
+			gyr_json_obj(j, term_names[q]);
+			for (unsigned k = 0; k < GYR_EVAL_NRUNS; k++)
+				json_stat(j, run_names[k], &r->term[k][q][a]);
+			gyr_json_end(j);
 		}
-		printf("},");
-		json_stat("accel_true", &r->accel_true[a]);
-		printf(",");
-		json_stat("accel_err", &r->accel_err[a]);
-		printf(",\"gammadot_peak_motor\":{\"open\":");
-		json_num(r->gammadot_peak[0][a]);
-		printf(",\"control\":");
-		json_num(r->gammadot_peak[1][a]);
-		printf("},\"friction_x3_motor\":{\"estimate\":");
-		json_num(r->friction_est[a]);
-		printf(",\"true\":");
-		json_num(r->friction_true[a]);
-		printf("},\"robustness\":[");
+		gyr_json_end(j);
+		json_stat(j, "accel_true", &r->accel_true[a]);
+		json_stat(j, "accel_err", &r->accel_err[a]);
+		gyr_json_obj(j, "gammadot_peak_motor");
+		gyr_json_num(j, "open", r->gammadot_peak[0][a]);
+		gyr_json_num(j, "control", r->gammadot_peak[1][a]);
+		gyr_json_end(j);
+		gyr_json_obj(j, "friction_x3_motor");
+		gyr_json_num(j, "estimate", r->friction_est[a]);
+		gyr_json_num(j, "true", r->friction_true[a]);
+		gyr_json_end(j);
+		gyr_json_arr(j, "robustness");
 		for (unsigned l = 0; l < r->n_levels; l++) {
-			printf("%s{\"level\":%g,\"draws\":%u,\"failed\":%u,", l ? "," : "",
-			       r->level[l], r->draws, r->draws_failed[l]);
-			json_spread("open_algorithmic", &r->robust_open_algo[l][a]);
-			printf(",");
-			json_spread("control_algorithmic", &r->robust_ctl_algo[l][a]);
-			printf(",");
-			json_spread("accel_err_rms", &r->robust_accel_rms[l][a]);
-			printf("}");
+			gyr_json_obj(j, NULL);
+			gyr_json_num(j, "level", r->level[l]);
+			gyr_json_u64(j, "draws", r->draws);
+			gyr_json_u64(j, "failed", r->draws_failed[l]);
+			json_spread(j, "open_algorithmic", &r->robust_open_algo[l][a]);
+			json_spread(j, "control_algorithmic", &r->robust_ctl_algo[l][a]);
+			json_spread(j, "accel_err_rms", &r->robust_accel_rms[l][a]);
+			gyr_json_end(j);
 		}
-		printf("]}");
+		gyr_json_end(j);
+		gyr_json_end(j);
 	}
-	printf("],\"icorr_clamped\":%llu}", (unsigned long long)r->icorr_clamped);
+	gyr_json_end(j);
+	gyr_json_u64(j, "icorr_clamped", r->icorr_clamped);
+	gyr_json_end(j);
 }
 
 static void print_table(const struct gyr_eval_result *r, const struct gyr_eval_config *c)
@@ -567,7 +586,7 @@ static int cmd_evaluate(int argc, char **argv)
 	const char *scenario = "all";
 	bool json = false;
 	char why[256];
-	int first = 1;
+	struct gyr_json j;
 
 	gyr_eval_config_default(&cfg);
 	for (int i = 0; i < argc; i++) {
@@ -609,8 +628,12 @@ static int cmd_evaluate(int argc, char **argv)
 		fprintf(stderr, " all\n");
 		return 2;
 	}
-	if (json)
-		printf("{\"scenarios\":[");
+	gyr_json_begin(&j, stdout, false);
+	j.num_fmt = "%.6g";
+	if (json) {
+		gyr_json_obj(&j, NULL);
+		gyr_json_arr(&j, "scenarios");
+	}
 	for (unsigned i = 0; i < gyr_eval_scenario_count(); i++) {
 		const char *name = gyr_eval_scenario_at(i)->name;
 
@@ -621,16 +644,18 @@ static int cmd_evaluate(int argc, char **argv)
 			return 1;
 		}
 		if (json) {
-			printf("%s", first ? "" : ",");
-			print_json(&res, &cfg);
+			print_json(&j, &res, &cfg);
 		} else {
 			print_table(&res, &cfg);
 		}
 		fflush(stdout);
-		first = 0;
 	}
-	if (json)
-		printf("]}\n");
+	if (json) {
+		gyr_json_end(&j);
+		gyr_json_end(&j);
+		if (gyr_json_finish(&j) != 0)
+			return 1;
+	}
 	return 0;
 }
 

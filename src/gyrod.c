@@ -41,6 +41,7 @@
 #include "gyr_clock.h"
 #include "gyr_config.h"
 #include "gyr_design_json.h"
+#include "gyr_json.h"
 #include "gyr_lcm.h"
 #include "gyr_loop.h"
 #include "gyr_replay.h"
@@ -452,57 +453,94 @@ static int load_config(const char *path, const struct options *o, struct gyr_con
 }
 
 /* --check-config: the effective settings, the gains and poles per channel
- * (as `gyroctl gains --rate`), and the sampled loop's check at the rate. */
-static void print_check(FILE *f, const char *path, const struct gyr_config *c,
-			const struct gyr_discrete d[GYR_LOOP_CHANNELS])
+ * (as `gyroctl gains --rate`), and the sampled loop's check at the rate.
+ * 0, or -1 if writing failed. */
+static int print_check(FILE *f, const char *path, const struct gyr_config *c,
+		       const struct gyr_discrete d[GYR_LOOP_CHANNELS])
 {
 	const struct gyr_loop_config *l = &c->loop;
+	const struct gyr_can_ids *id = &l->ids;
+	struct gyr_json j;
 
-	fprintf(f, "{\"config\":\"%s\",\"valid\":true,", path);
-	fprintf(f,
-		"\"loop\":{\"rate_hz\":%.10g,\"mode\":\"%s\",\"i_limit_A\":%.10g,"
-		"\"gamma_max_rad\":%.10g,\"stale_after_s\":%.10g,\"hold_max_s\":%.10g,"
-		"\"innovation_max_rad\":%.10g,\"stuck_after_s\":%.10g,\"sync_timeout_s\":%.10g},",
-		l->rate_hz, c->mode == GYR_CONFIG_MODE_SYNC ? "sync" : "timer", l->i_limit_A,
-		l->gamma_max_rad, l->stale_after_s, l->hold_max_s, l->innovation_max_rad,
-		l->stuck_after_s, c->sync_timeout_s);
-	fprintf(f,
-		"\"can\":{\"interface\":\"%s\",\"fd\":%s,\"ids\":{\"sync\":%u,\"sensor\":[%u,%u,%u],"
-		"\"sensor_fd\":%u,\"command\":[%u,%u,%u],\"command_fd\":%u,\"rate\":%u,"
-		"\"accel\":%u,\"status\":%u}},",
-		c->iface, l->fd ? "true" : "false", l->ids.sync, l->ids.sensor[0], l->ids.sensor[1],
-		l->ids.sensor[2], l->ids.sensor_fd, l->ids.command[0], l->ids.command[1],
-		l->ids.command[2], l->ids.command_fd, l->ids.rate, l->ids.accel, l->ids.status);
-	fprintf(f, "\"lcm\":{\"url\":\"%s\",\"decimate\":%u,\"split\":%u,\"slots\":%u,"
-		   "\"batch\":%u},",
-		c->lcm_url[0] ? c->lcm_url : "none", c->lcm_decimate, c->lcm_split, c->lcm_slots,
-		c->lcm_batch);
-	fprintf(f, "\"rt\":{\"priority\":%d,\"cpu\":%d,\"mlock\":%s},\"channels\":[",
-		c->rt_priority, c->rt_cpu, c->rt_mlock ? "true" : "false");
-	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
-		const struct gyr_design_spec *s = &l->spec[j];
+	gyr_json_begin(&j, f, false);
+	gyr_json_obj(&j, NULL);
+	gyr_json_str(&j, "config", path);
+	gyr_json_bool(&j, "valid", true);
+	gyr_json_obj(&j, "loop");
+	gyr_json_num(&j, "rate_hz", l->rate_hz);
+	gyr_json_str(&j, "mode", c->mode == GYR_CONFIG_MODE_SYNC ? "sync" : "timer");
+	gyr_json_num(&j, "i_limit_A", l->i_limit_A);
+	gyr_json_num(&j, "gamma_max_rad", l->gamma_max_rad);
+	gyr_json_num(&j, "stale_after_s", l->stale_after_s);
+	gyr_json_num(&j, "hold_max_s", l->hold_max_s);
+	gyr_json_num(&j, "innovation_max_rad", l->innovation_max_rad);
+	gyr_json_num(&j, "stuck_after_s", l->stuck_after_s);
+	gyr_json_num(&j, "sync_timeout_s", c->sync_timeout_s);
+	gyr_json_end(&j);
+	gyr_json_obj(&j, "can");
+	gyr_json_str(&j, "interface", c->iface);
+	gyr_json_bool(&j, "fd", l->fd);
+	gyr_json_obj(&j, "ids");
+	gyr_json_u64(&j, "sync", id->sync);
+	gyr_json_arr(&j, "sensor");
+	for (unsigned k = 0; k < GYR_LOOP_CHANNELS; k++)
+		gyr_json_u64(&j, NULL, id->sensor[k]);
+	gyr_json_end(&j);
+	gyr_json_u64(&j, "sensor_fd", id->sensor_fd);
+	gyr_json_arr(&j, "command");
+	for (unsigned k = 0; k < GYR_LOOP_CHANNELS; k++)
+		gyr_json_u64(&j, NULL, id->command[k]);
+	gyr_json_end(&j);
+	gyr_json_u64(&j, "command_fd", id->command_fd);
+	gyr_json_u64(&j, "rate", id->rate);
+	gyr_json_u64(&j, "accel", id->accel);
+	gyr_json_u64(&j, "status", id->status);
+	gyr_json_end(&j);
+	gyr_json_end(&j);
+	gyr_json_obj(&j, "lcm");
+	gyr_json_str(&j, "url", c->lcm_url[0] ? c->lcm_url : "none");
+	gyr_json_u64(&j, "decimate", c->lcm_decimate);
+	gyr_json_u64(&j, "split", c->lcm_split);
+	gyr_json_u64(&j, "slots", c->lcm_slots);
+	gyr_json_u64(&j, "batch", c->lcm_batch);
+	gyr_json_end(&j);
+	gyr_json_obj(&j, "rt");
+	gyr_json_i64(&j, "priority", c->rt_priority);
+	gyr_json_i64(&j, "cpu", c->rt_cpu);
+	gyr_json_bool(&j, "mlock", c->rt_mlock);
+	gyr_json_end(&j);
+	gyr_json_arr(&j, "channels");
+	for (unsigned k = 0; k < GYR_LOOP_CHANNELS; k++) {
+		const struct gyr_design_spec *s = &l->spec[k];
 		struct gyr_gains g;
+		struct gyr_delay_margin dm;
+		bool have_dm;
 
 		gyr_design_gains(s, &g, NULL, 0); /* validated by gyr_config_finish */
-		fprintf(f,
-			"%s{\"J\":%.10g,\"n\":%.10g,\"m\":%.10g,\"chi\":%.10g,"
-			"\"observer_form\":\"%s\",\"T\":%.10g,\"control_form\":\"%s\",\"w0\":%.10g,"
-			"\"H_nom\":%.10g,\"k_d\":%.10g,",
-			j ? "," : "", s->model.J, s->model.n, s->model.m, s->model.chi,
-			gyr_form_name(s->observer_form), s->T, gyr_form_name(s->control_form), s->w0,
-			l->H_nom[j], l->k_d[j]);
-		struct gyr_delay_margin dm;
-		bool have_dm = gyr_design_delay_margin(s, &d[j], &dm) == GYR_OK;
-		gyr_design_json(f, &g, l->rate_hz, &d[j], have_dm ? &dm : NULL);
+		gyr_json_obj(&j, NULL);
+		gyr_json_num(&j, "J", s->model.J);
+		gyr_json_num(&j, "n", s->model.n);
+		gyr_json_num(&j, "m", s->model.m);
+		gyr_json_num(&j, "chi", s->model.chi);
+		gyr_json_str(&j, "observer_form", gyr_form_name(s->observer_form));
+		gyr_json_num(&j, "T", s->T);
+		gyr_json_str(&j, "control_form", gyr_form_name(s->control_form));
+		gyr_json_num(&j, "w0", s->w0);
+		gyr_json_num(&j, "H_nom", l->H_nom[k]);
+		gyr_json_num(&j, "k_d", l->k_d[k]);
+		have_dm = gyr_design_delay_margin(s, &d[k], &dm) == GYR_OK;
+		gyr_design_json(&j, &g, l->rate_hz, &d[k], have_dm ? &dm : NULL);
 		if (have_dm && dm.periods < 1) /* sync mode only: timer mode refuses it */
 			fprintf(stderr,
 				"gyrod: warning: channel.%u at %g Hz: one period of command "
 				"delay makes the loop unstable (it tolerates %.3g periods, "
 				"%.3g ms)\n",
-				j, l->rate_hz, dm.tau_periods, dm.tau_s * 1e3);
-		fprintf(f, "}");
+				k, l->rate_hz, dm.tau_periods, dm.tau_s * 1e3);
+		gyr_json_end(&j);
 	}
-	fprintf(f, "]}\n");
+	gyr_json_end(&j);
+	gyr_json_end(&j);
+	return gyr_json_finish(&j);
 }
 
 /* ---- real-time options ------------------------------------------------------ */
@@ -951,95 +989,128 @@ static void stop_outputs(void)
 	send_frames(frames, n);
 }
 
-static void write_summary(FILE *f)
+static void json_quantiles_us(struct gyr_json *j, const char *key, const struct gyr_hist *h,
+			      bool tail)
+{
+	gyr_json_obj(j, key);
+	gyr_json_numf(j, "p50", "%.3f", (double)gyr_hist_quantile_ns(h, 0.5) * 1e-3);
+	gyr_json_numf(j, "p99", "%.3f", (double)gyr_hist_quantile_ns(h, 0.99) * 1e-3);
+	if (tail)
+		gyr_json_numf(j, "p999", "%.3f", (double)gyr_hist_quantile_ns(h, 0.999) * 1e-3);
+	gyr_json_numf(j, "max", "%.3f", (double)gyr_hist_quantile_ns(h, 1.0) * 1e-3);
+	if (tail)
+		gyr_json_u64(j, "count", h->count);
+	gyr_json_end(j);
+}
+
+static int write_summary(FILE *f)
 {
 	const struct gyr_loop_counters *n = &G.loop.n;
 	double elapsed = (double)(G.t_end_ns - G.t_start_ns) * 1e-9;
+	struct gyr_json j;
 
-	fprintf(f, "{\"program\":\"gyrod\",\"version\":\"%s\",\"config\":\"%s\",\"mode\":\"%s\",\"iface\":\"%s\",",
-		GYROD_VERSION, G.opt.config ? G.opt.config : "", G.cfg.mode == GYR_CONFIG_MODE_TIMER ? "timer" : "sync", G.cfg.iface);
-	fprintf(f, "\"rate_hz_set\":%.6g,\"rate_hz\":%.6f,\"cycles\":%llu,\"elapsed_s\":%.6f,",
-		G.cfg.loop.rate_hz, elapsed > 0 ? (double)G.sched.cycles / elapsed : 0.0,
-		(unsigned long long)G.sched.cycles, elapsed);
-	fprintf(f, "\"overruns\":%llu,\"skipped\":%llu,",
-		(unsigned long long)G.sched.overruns, (unsigned long long)G.sched.skipped);
-	fprintf(f,
-		"\"lateness_us\":{\"p50\":%.3f,\"p99\":%.3f,\"p999\":%.3f,\"max\":%.3f,"
-		"\"count\":%llu},",
-		(double)gyr_hist_quantile_ns(&G.lateness, 0.5) * 1e-3,
-		(double)gyr_hist_quantile_ns(&G.lateness, 0.99) * 1e-3,
-		(double)gyr_hist_quantile_ns(&G.lateness, 0.999) * 1e-3,
-		(double)gyr_hist_quantile_ns(&G.lateness, 1.0) * 1e-3,
-		(unsigned long long)G.lateness.count);
-	fprintf(f, "\"exec_us\":{\"p50\":%.3f,\"p99\":%.3f,\"max\":%.3f},",
-		(double)gyr_hist_quantile_ns(&G.exec, 0.5) * 1e-3,
-		(double)gyr_hist_quantile_ns(&G.exec, 0.99) * 1e-3,
-		(double)gyr_hist_quantile_ns(&G.exec, 1.0) * 1e-3);
-	fprintf(f,
-		"\"rx\":{\"frames\":%llu,\"samples\":%llu,\"sync\":%llu,\"unknown_id\":%llu,"
-		"\"bad_len\":%llu,\"bad_format\":%llu,\"bad_value\":%llu,\"seq_repeat\":%llu,"
-		"\"seq_jump\":%llu,\"ignored\":%llu,\"error_frames\":%llu,\"queue_dropped\":%u,"
-		"\"netdown\":%llu,\"other_errors\":%llu,\"busoff\":%llu,\"malformed\":%llu,"
-		"\"superseded\":%llu,\"stuck\":%llu},",
-		(unsigned long long)n->rx_frames, (unsigned long long)n->rx_samples,
-		(unsigned long long)n->rx_sync, (unsigned long long)n->rx_unknown_id,
-		(unsigned long long)n->rx_bad_len, (unsigned long long)n->rx_bad_format,
-		(unsigned long long)n->rx_bad_value, (unsigned long long)n->rx_seq_repeat,
-		(unsigned long long)n->rx_seq_jump, (unsigned long long)n->rx_ignored,
-		(unsigned long long)G.can.rx_error_frames, G.can.rx_dropped,
-		(unsigned long long)G.rx_netdown, (unsigned long long)G.rx_other_err,
-		(unsigned long long)G.can.rx_busoff, (unsigned long long)G.can.rx_malformed,
-		(unsigned long long)n->rx_superseded, (unsigned long long)n->rx_stuck);
-	fprintf(f,
-		"\"link\":{\"down\":%s,\"down_events\":%llu,\"recoveries\":%llu,"
-		"\"reopens\":%llu,\"reopen_failures\":%llu,\"down_checks\":%llu,"
-		"\"down_s\":%.3f},",
-		G.link.down ? "true" : "false", (unsigned long long)G.link.down_events,
-		(unsigned long long)G.link.recoveries, (unsigned long long)G.can.reopens,
-		(unsigned long long)G.link.reopen_failures, (unsigned long long)G.link.checks_down,
-		(double)G.link.down_total_ns * 1e-9);
-	fprintf(f, "\"reload\":{\"applied\":%llu,\"refused\":%llu},",
-		(unsigned long long)G.reloads_applied, (unsigned long long)G.reloads_refused);
-	fprintf(f, "\"notify\":{\"sent\":%llu,\"failed\":%llu,\"watchdog_ms\":%lld},",
-		(unsigned long long)atomic_load(&N.sent), (unsigned long long)atomic_load(&N.failed),
-		(long long)(N.watchdog_ns / 1000000));
-	fprintf(f, "\"tx\":{\"frames\":%llu,\"enobufs\":%llu,\"netdown\":%llu,\"other\":%llu,"
-		   "\"saturated_signals\":%llu},",
-		(unsigned long long)G.tx.frames, (unsigned long long)G.tx.enobufs,
-		(unsigned long long)G.tx.netdown, (unsigned long long)G.tx.other,
-		(unsigned long long)n->tx_saturated_signals);
+	gyr_json_begin(&j, f, false);
+	gyr_json_obj(&j, NULL);
+	gyr_json_str(&j, "program", "gyrod");
+	gyr_json_str(&j, "version", GYROD_VERSION);
+	gyr_json_str(&j, "config", G.opt.config ? G.opt.config : "");
+	gyr_json_str(&j, "mode", G.cfg.mode == GYR_CONFIG_MODE_TIMER ? "timer" : "sync");
+	gyr_json_str(&j, "iface", G.cfg.iface);
+	gyr_json_numf(&j, "rate_hz_set", "%.6g", G.cfg.loop.rate_hz);
+	gyr_json_numf(&j, "rate_hz", "%.6f", elapsed > 0 ? (double)G.sched.cycles / elapsed : 0.0);
+	gyr_json_u64(&j, "cycles", G.sched.cycles);
+	gyr_json_numf(&j, "elapsed_s", "%.6f", elapsed);
+	gyr_json_u64(&j, "overruns", G.sched.overruns);
+	gyr_json_u64(&j, "skipped", G.sched.skipped);
+	json_quantiles_us(&j, "lateness_us", &G.lateness, true);
+	json_quantiles_us(&j, "exec_us", &G.exec, false);
+	gyr_json_obj(&j, "rx");
+	gyr_json_u64(&j, "frames", n->rx_frames);
+	gyr_json_u64(&j, "samples", n->rx_samples);
+	gyr_json_u64(&j, "sync", n->rx_sync);
+	gyr_json_u64(&j, "unknown_id", n->rx_unknown_id);
+	gyr_json_u64(&j, "bad_len", n->rx_bad_len);
+	gyr_json_u64(&j, "bad_format", n->rx_bad_format);
+	gyr_json_u64(&j, "bad_value", n->rx_bad_value);
+	gyr_json_u64(&j, "seq_repeat", n->rx_seq_repeat);
+	gyr_json_u64(&j, "seq_jump", n->rx_seq_jump);
+	gyr_json_u64(&j, "ignored", n->rx_ignored);
+	gyr_json_u64(&j, "error_frames", G.can.rx_error_frames);
+	gyr_json_u64(&j, "queue_dropped", G.can.rx_dropped);
+	gyr_json_u64(&j, "netdown", G.rx_netdown);
+	gyr_json_u64(&j, "other_errors", G.rx_other_err);
+	gyr_json_u64(&j, "busoff", G.can.rx_busoff);
+	gyr_json_u64(&j, "malformed", G.can.rx_malformed);
+	gyr_json_u64(&j, "superseded", n->rx_superseded);
+	gyr_json_u64(&j, "stuck", n->rx_stuck);
+	gyr_json_end(&j);
+	gyr_json_obj(&j, "link");
+	gyr_json_bool(&j, "down", G.link.down);
+	gyr_json_u64(&j, "down_events", G.link.down_events);
+	gyr_json_u64(&j, "recoveries", G.link.recoveries);
+	gyr_json_u64(&j, "reopens", G.can.reopens);
+	gyr_json_u64(&j, "reopen_failures", G.link.reopen_failures);
+	gyr_json_u64(&j, "down_checks", G.link.checks_down);
+	gyr_json_numf(&j, "down_s", "%.3f", (double)G.link.down_total_ns * 1e-9);
+	gyr_json_end(&j);
+	gyr_json_obj(&j, "reload");
+	gyr_json_u64(&j, "applied", G.reloads_applied);
+	gyr_json_u64(&j, "refused", G.reloads_refused);
+	gyr_json_end(&j);
+	gyr_json_obj(&j, "notify");
+	gyr_json_u64(&j, "sent", atomic_load(&N.sent));
+	gyr_json_u64(&j, "failed", atomic_load(&N.failed));
+	gyr_json_i64(&j, "watchdog_ms", N.watchdog_ns / 1000000);
+	gyr_json_end(&j);
+	gyr_json_obj(&j, "tx");
+	gyr_json_u64(&j, "frames", G.tx.frames);
+	gyr_json_u64(&j, "enobufs", G.tx.enobufs);
+	gyr_json_u64(&j, "netdown", G.tx.netdown);
+	gyr_json_u64(&j, "other", G.tx.other);
+	gyr_json_u64(&j, "saturated_signals", n->tx_saturated_signals);
+	gyr_json_end(&j);
 	if (G.lcm_on) {
 		struct gyr_lcm_stats cs;
+
 		gyr_lcm_pub_stats(&G.pub, GYR_LCM_CYCLE, &cs);
-		fprintf(f, "\"lcm\":{\"decimate\":%u,\"split\":%u,\"batch\":%u,\"cycle_batches\":%llu",
-			G.cfg.lcm_decimate, G.cfg.lcm_split, G.cfg.lcm_batch,
-			(unsigned long long)cs.batches);
+		gyr_json_obj(&j, "lcm");
+		gyr_json_u64(&j, "decimate", G.cfg.lcm_decimate);
+		gyr_json_u64(&j, "split", G.cfg.lcm_split);
+		gyr_json_u64(&j, "batch", G.cfg.lcm_batch);
+		gyr_json_u64(&j, "cycle_batches", cs.batches);
 		for (unsigned c = 0; gyr_lcm_channel_name(c); c++) {
 			struct gyr_lcm_stats st;
+
 			gyr_lcm_pub_stats(&G.pub, c, &st);
-			fprintf(f,
-				",\"%s\":{\"pushed\":%llu,\"published\":%llu,\"dropped\":%llu,"
-				"\"rejected\":%llu,\"errors\":%llu}",
-				gyr_lcm_channel_name(c), (unsigned long long)st.pushed,
-				(unsigned long long)st.published, (unsigned long long)st.dropped,
-				(unsigned long long)st.rejected, (unsigned long long)st.publish_errors);
+			gyr_json_obj(&j, gyr_lcm_channel_name(c));
+			gyr_json_u64(&j, "pushed", st.pushed);
+			gyr_json_u64(&j, "published", st.published);
+			gyr_json_u64(&j, "dropped", st.dropped);
+			gyr_json_u64(&j, "rejected", st.rejected);
+			gyr_json_u64(&j, "errors", st.publish_errors);
+			gyr_json_end(&j);
 		}
-		fprintf(f, "},");
+		gyr_json_end(&j);
 	}
-	fprintf(f, "\"log_dropped\":%llu,\"sync_timeouts\":%llu,\"last_tick\":%llu,\"channels\":[",
-		(unsigned long long)gyr_ring_drops(&rt_log_ring, 0),
-		(unsigned long long)G.sync_timeouts, (unsigned long long)G.out.tick);
-	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
-		fprintf(f,
-			"%s{\"peak_gamma\":%.9g,\"peak_current\":%.9g,\"stale_ticks\":%llu,"
-			"\"dead_ticks\":%llu,\"saturated_ticks\":%llu,\"observer_restarts\":%llu,"
-			"\"observer_divergences\":%llu,\"x3_est\":%.17g}",
-			j ? "," : "", G.peak_gamma[j], G.peak_current[j],
-			(unsigned long long)n->stale_ticks[j], (unsigned long long)n->dead_ticks[j],
-			(unsigned long long)n->saturated_ticks[j],
-			(unsigned long long)n->observer_restarts[j],
-			(unsigned long long)n->observer_divergences[j], G.out.obs[j].x[2]);
-	fprintf(f, "]}\n");
+	gyr_json_u64(&j, "log_dropped", gyr_ring_drops(&rt_log_ring, 0));
+	gyr_json_u64(&j, "sync_timeouts", G.sync_timeouts);
+	gyr_json_u64(&j, "last_tick", G.out.tick);
+	gyr_json_arr(&j, "channels");
+	for (unsigned k = 0; k < GYR_LOOP_CHANNELS; k++) {
+		gyr_json_obj(&j, NULL);
+		gyr_json_numf(&j, "peak_gamma", "%.9g", G.peak_gamma[k]);
+		gyr_json_numf(&j, "peak_current", "%.9g", G.peak_current[k]);
+		gyr_json_u64(&j, "stale_ticks", n->stale_ticks[k]);
+		gyr_json_u64(&j, "dead_ticks", n->dead_ticks[k]);
+		gyr_json_u64(&j, "saturated_ticks", n->saturated_ticks[k]);
+		gyr_json_u64(&j, "observer_restarts", n->observer_restarts[k]);
+		gyr_json_u64(&j, "observer_divergences", n->observer_divergences[k]);
+		gyr_json_numf(&j, "x3_est", "%.17g", G.out.obs[k].x[2]);
+		gyr_json_end(&j);
+	}
+	gyr_json_end(&j);
+	gyr_json_end(&j);
+	return gyr_json_finish(&j);
 }
 
 int main(int argc, char **argv)
@@ -1060,8 +1131,7 @@ int main(int argc, char **argv)
 			fprintf(stderr, "%s\n", why);
 			return 1;
 		}
-		print_check(stdout, G.opt.check, &G.cfg, d);
-		return 0;
+		return print_check(stdout, G.opt.check, &G.cfg, d) == 0 ? 0 : 1;
 	}
 	if (load_config(G.opt.config, &G.opt, &G.cfg, d, why, sizeof why)) {
 		fprintf(stderr, "gyrod: %s\n", why);
@@ -1076,8 +1146,7 @@ int main(int argc, char **argv)
 			fprintf(stderr, "gyrod: replay: %s\n", why);
 			return 1;
 		}
-		gyr_replay_print(stdout, &rep);
-		return 0;
+		return gyr_replay_print(stdout, &rep) == 0 ? 0 : 1;
 	}
 	if (gyr_loop_init(&G.loop, &G.cfg.loop, why, sizeof why) != GYR_OK) {
 		fprintf(stderr, "gyrod: design rejected: %s\n", why);
@@ -1153,9 +1222,8 @@ int main(int argc, char **argv)
 		FILE *f = fopen(G.opt.summary, "w");
 		if (!f) {
 			fprintf(stderr, "gyrod: %s: %s\n", G.opt.summary, strerror(errno));
-		} else {
-			write_summary(f);
-			fclose(f);
+		} else if ((write_summary(f) != 0) | (fclose(f) != 0)) {
+			fprintf(stderr, "gyrod: %s: write failed\n", G.opt.summary);
 		}
 	}
 	write_summary(stdout);

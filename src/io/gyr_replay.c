@@ -10,6 +10,7 @@
 
 #include <lcm/eventlog.h>
 
+#include "gyr_json.h"
 #include "gyr_lcm.h"
 #include "gyr_telemetry.h"
 
@@ -291,33 +292,33 @@ int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_l
 	return rc;
 }
 
-/* A difference as a JSON number; an infinite one (NaN against a number)
- * as 1e999, which JSON's grammar allows and readers take as infinity. */
-static const char *json_diff(char *buf, size_t len, double d)
+/* An infinite difference (NaN against a number) is written as null, as
+ * the JSON writer writes every number that is not finite. */
+int gyr_replay_print(FILE *f, const struct gyr_replay_report *r)
 {
-	if (isfinite(d))
-		snprintf(buf, len, "%.6g", d);
-	else
-		snprintf(buf, len, "1e999");
-	return buf;
-}
+	struct gyr_json j;
 
-void gyr_replay_print(FILE *f, const struct gyr_replay_report *r)
-{
-	char g[32], gd[32], x3[32], cur[32], rt[32], ac[32];
-
-	fprintf(f,
-		"{\"replay\":{\"raw_events\":%llu,\"gap_ticks\":%llu,\"resyncs\":%llu,"
-		"\"compared\":%llu,\"undecodable\":%llu,"
-		"\"max_diff_gamma\":%s,\"max_diff_gammadot\":%s,\"max_diff_x3\":%s,"
-		"\"max_diff_current\":%s,\"max_diff_rate\":%s,\"max_diff_accel\":%s,"
-		"\"first_diff_tick\":%lld,"
-		"\"first_diff_flags\":[%u,%u,%u]}}\n",
-		(unsigned long long)r->raw_events, (unsigned long long)r->gap_ticks,
-		(unsigned long long)r->resyncs, (unsigned long long)r->compared,
-		(unsigned long long)r->undecodable, json_diff(g, sizeof g, r->max_diff_gamma),
-		json_diff(gd, sizeof gd, r->max_diff_gammadot), json_diff(x3, sizeof x3, r->max_diff_x3),
-		json_diff(cur, sizeof cur, r->max_diff_current), json_diff(rt, sizeof rt, r->max_diff_rate),
-		json_diff(ac, sizeof ac, r->max_diff_accel), (long long)r->first_diff_tick,
-		r->first_diff_flags[0], r->first_diff_flags[1], r->first_diff_flags[2]);
+	gyr_json_begin(&j, f, false);
+	j.num_fmt = "%.6g";
+	gyr_json_obj(&j, NULL);
+	gyr_json_obj(&j, "replay");
+	gyr_json_u64(&j, "raw_events", r->raw_events);
+	gyr_json_u64(&j, "gap_ticks", r->gap_ticks);
+	gyr_json_u64(&j, "resyncs", r->resyncs);
+	gyr_json_u64(&j, "compared", r->compared);
+	gyr_json_u64(&j, "undecodable", r->undecodable);
+	gyr_json_num(&j, "max_diff_gamma", r->max_diff_gamma);
+	gyr_json_num(&j, "max_diff_gammadot", r->max_diff_gammadot);
+	gyr_json_num(&j, "max_diff_x3", r->max_diff_x3);
+	gyr_json_num(&j, "max_diff_current", r->max_diff_current);
+	gyr_json_num(&j, "max_diff_rate", r->max_diff_rate);
+	gyr_json_num(&j, "max_diff_accel", r->max_diff_accel);
+	gyr_json_i64(&j, "first_diff_tick", r->first_diff_tick);
+	gyr_json_arr(&j, "first_diff_flags");
+	for (unsigned k = 0; k < GYR_LOOP_CHANNELS; k++)
+		gyr_json_u64(&j, NULL, r->first_diff_flags[k]);
+	gyr_json_end(&j);
+	gyr_json_end(&j);
+	gyr_json_end(&j);
+	return gyr_json_finish(&j);
 }

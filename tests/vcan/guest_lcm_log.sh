@@ -37,6 +37,8 @@ import csv, json, sys
 g = json.load(open(sys.argv[1]))
 rows = list(csv.DictReader(open(sys.argv[2])))
 rep = json.load(open(sys.argv[3]))["replay"]
+# null: a NaN against a number, an infinite difference
+rep = {k: float("inf") if v is None else v for k, v in rep.items()}
 c = g["lcm"]["GYROD_CYCLE"]
 ticks = len({int(r["tick"]) for r in rows})
 frac = ticks / g["cycles"]
