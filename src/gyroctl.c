@@ -2,10 +2,13 @@
  * gyroctl - design, offline simulation and protocol tool for gyrod.
  *
  *   gyroctl gains    [design options] [--rate HZ]
- *   gyroctl simulate --scenario paper [--csv FILE] [--plot DIR] [--rate HZ] [--delay N]
- *                    [design options] [--M TORQUE] [--duration S]
+ *   gyroctl simulate --scenario paper [--csv FILE|-] [--plot DIR] [--force] [--rate HZ]
+ *                    [--delay N] [design options] [--M TORQUE] [--duration S]
  *   gyroctl dbc      (the DBC text of the CAN protocol, from the codec's table)
- *   gyroctl log2csv LOG CHANNEL [--out FILE]   (one channel of an LCM log as CSV)
+ *   gyroctl log2csv LOG CHANNEL [--out FILE|-] [--force]  (one channel of an LCM log as CSV)
+ *
+ * Outputs (gyr_output.h): an existing file is overwritten only with --force,
+ * the input never; "-" is stdout.
  *   gyroctl evaluate [--scenario NAME|all] [--json] [--seed N] [--draws N]
  *                    [--no-noise] [--duration S] [--track-tau S]
  *                    (rate compensation, gyr_eval.h)
@@ -21,6 +24,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <lcm/eventlog.h>
 
@@ -30,6 +35,7 @@
 #include "gyr_eval.h"
 #include "gyr_json.h"
 #include "gyr_lcmcsv.h"
+#include "gyr_output.h"
 #include "gyr_sim.h"
 
 #define CHANNELS 3
@@ -38,14 +44,16 @@ static void usage(FILE *f)
 {
 	fputs("usage: gyroctl gains    [--J X] [--n X] [--m X] [--chi X] [--T S] [--w0 RAD_S]\n"
 	      "                        [--observer-form F] [--control-form F] [--rate HZ]\n"
-	      "       gyroctl simulate --scenario paper [--csv FILE] [--plot DIR] [--rate HZ]\n"
-	      "                        [--delay N] [--M TORQUE] [--duration S]\n"
+	      "       gyroctl simulate --scenario paper [--csv FILE|-] [--plot DIR] [--force]\n"
+	      "                        [--rate HZ] [--delay N] [--M TORQUE] [--duration S]\n"
 	      "                        [design options as for gains]\n"
 	      "  gains --rate: also the sampled loop's poles and its delay margin (periods of\n"
 	      "  command delay it tolerates); simulate --delay N: the motor gets each command\n"
-	      "  N periods late (needs --rate)\n"
+	      "  N periods late (needs --rate); --plot DIR is made if missing; --csv -: the CSV\n"
+	      "  on stdout, the summary on stderr\n"
 	      "       gyroctl dbc\n"
-	      "       gyroctl log2csv LOG CHANNEL [--out FILE]\n"
+	      "       gyroctl log2csv LOG CHANNEL [--out FILE|-] [--force]\n"
+	      "  Existing output files are overwritten only with --force, an input never.\n"
 	      "       gyroctl evaluate [--scenario NAME|all] [--json] [--seed N] [--draws N]\n"
 	      "                        [--no-noise] [--duration S] [--track-tau S]\n"
 	      "Units are the paper's: cN*cm, s, rad, A.  Forms: paper binomial butterworth itae.\n",
@@ -73,6 +81,7 @@ struct opts {
 	struct gyr_sim_config sim;
 	const char *scenario, *csv, *plot;
 	double delay; /* simulate --delay, periods */
+	bool force;   /* simulate --force: overwrite existing outputs */
 };
 
 /* Parse the options common to gains and simulate.  Returns 0, or -1 after a
@@ -84,6 +93,7 @@ static int parse_opts(int argc, char **argv, struct opts *o, int simulate)
 	gyr_sim_config_default(&o->sim);
 	o->scenario = o->csv = o->plot = NULL;
 	o->delay = 0.0;
+	o->force = false;
 	for (int i = 0; i < argc; i++) {
 		const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
 		double *dst = NULL;
@@ -114,7 +124,9 @@ static int parse_opts(int argc, char **argv, struct opts *o, int simulate)
 			i++;
 			continue;
 		}
-		if (!strcmp(a, "--observer-form") || !strcmp(a, "--control-form")) {
+		if (simulate && !strcmp(a, "--force")) {
+			o->force = true;
+		} else if (!strcmp(a, "--observer-form") || !strcmp(a, "--control-form")) {
 			enum gyr_form *f = a[2] == 'o' ? &o->sim.spec.observer_form
 						       : &o->sim.spec.control_form;
 			if (!v || gyr_form_parse(v, f) != GYR_OK) {
@@ -212,12 +224,11 @@ static void csv_row(void *ctx, const struct gyr_sim_row *r)
 /* Fig. 2 and Fig. 3 of the paper from the CSV, with gnuplot. */
 static int plot(const char *csv, const char *dir)
 {
-	char cmd[64];
 	FILE *gp;
 	int rc;
 
-	snprintf(cmd, sizeof cmd, "gnuplot");
-	gp = popen(cmd, "w");
+	/* gnuplot writes a plot it cannot put in a file to its stdout: never ours */
+	gp = popen("gnuplot >/dev/null", "w");
 	if (!gp) {
 		fprintf(stderr, "gyroctl: cannot run gnuplot: %s\n", strerror(errno));
 		return -1;
@@ -251,11 +262,47 @@ static int plot(const char *csv, const char *dir)
 	return 0;
 }
 
+static const char *const plot_files[] = { "fig2_gamma.png", "fig3_gammadot.png",
+					    "x3_estimate.png" };
+
+/* --plot DIR: DIR exists (made here if its parent does), is writable, the
+ * plots may be written there (gyr_output_check), and gnuplot can be given
+ * the paths.  0, or -1 with why. */
+static int prepare_plot(const char *dir, const char *csv, bool force, char *why, size_t why_len)
+{
+	struct stat st;
+	char path[4096];
+
+	if (strpbrk(dir, "'\n") || strpbrk(csv, "'\n")) {
+		snprintf(why, why_len, "%s: a quote or newline in the path cannot be passed to "
+				       "gnuplot", strpbrk(dir, "'\n") ? dir : csv);
+		return -1;
+	}
+	if (!strcmp(csv, "-")) {
+		snprintf(why, why_len, "gnuplot reads the CSV from a file, not from --csv -");
+		return -1;
+	}
+	if (stat(dir, &st) != 0 && (errno != ENOENT || mkdir(dir, 0777) != 0)) {
+		snprintf(why, why_len, "%s: %s", dir, strerror(errno));
+		return -1;
+	}
+	if (stat(dir, &st) != 0 || !S_ISDIR(st.st_mode) || access(dir, W_OK | X_OK) != 0) {
+		snprintf(why, why_len, "%s: not a writable directory", dir);
+		return -1;
+	}
+	for (size_t i = 0; i < sizeof plot_files / sizeof plot_files[0]; i++) {
+		snprintf(path, sizeof path, "%s/%s", dir, plot_files[i]);
+		if (gyr_output_check(path, NULL, 0, force, why, why_len) != 0)
+			return -1;
+	}
+	return 0;
+}
+
 static int cmd_simulate(int argc, char **argv)
 {
 	struct opts o;
 	struct gyr_sim_summary s;
-	char why[256], csvbuf[4096];
+	char why[4400], csvbuf[4096];
 	const char *csv;
 	FILE *f = NULL;
 	int rc;
@@ -273,17 +320,26 @@ static int cmd_simulate(int argc, char **argv)
 		snprintf(csvbuf, sizeof csvbuf, "%s/paper.csv", o.plot);
 		csv = csvbuf;
 	}
+	/* Everything that could fail is checked before anything is written. */
+	if (csv && gyr_output_check(csv, NULL, 0, o.force, why, sizeof why) != 0) {
+		fprintf(stderr, "gyroctl: simulate: %s\n", why);
+		return 1;
+	}
+	if (o.plot && prepare_plot(o.plot, csv, o.force, why, sizeof why) != 0) {
+		fprintf(stderr, "gyroctl: simulate --plot: %s\n", why);
+		return 1;
+	}
 	if (csv) {
-		f = fopen(csv, "w");
+		f = gyr_output_open(csv, NULL, 0, o.force, why, sizeof why);
 		if (!f) {
-			fprintf(stderr, "gyroctl: %s: %s\n", csv, strerror(errno));
+			fprintf(stderr, "gyroctl: simulate --csv: %s\n", why);
 			return 1;
 		}
 		fprintf(f, "t,gamma_ol,gammadot_ol,gamma,gammadot,gamma_est,gammadot_est,x3_est,"
 			   "current\n");
 	}
 	rc = gyr_sim_paper(&o.sim, f ? csv_row : NULL, f, &s, why, sizeof why);
-	if (f && fclose(f) != 0) {
+	if (f && gyr_output_close(f) != 0) {
 		fprintf(stderr, "gyroctl: %s: write failed\n", csv);
 		return 1;
 	}
@@ -291,7 +347,8 @@ static int cmd_simulate(int argc, char **argv)
 		fprintf(stderr, "gyroctl: simulation rejected: %s\n", why);
 		return 1;
 	}
-	gyr_json_begin(&j, stdout, false);
+	/* the CSV on stdout (--csv -): the summary goes to stderr */
+	gyr_json_begin(&j, f == stdout ? stderr : stdout, false);
 	gyr_json_obj(&j, NULL);
 	gyr_json_str(&j, "scenario", "paper");
 	gyr_json_str(&j, "mode", o.sim.rate_hz > 0.0 ? "sampled" : "continuous");
@@ -355,30 +412,43 @@ static const struct gyr_lcmcsv_type *type_of(const uint8_t *data, int len)
 static int cmd_log2csv(int argc, char **argv)
 {
 	const struct gyr_lcmcsv_type *type = NULL;
-	const char *out_path = NULL;
+	const char *out_path = "-", *pos[2] = { NULL, NULL };
 	lcm_eventlog_t *log;
 	lcm_eventlog_event_t *ev;
 	unsigned long rows = 0, bad = 0;
-	FILE *out = stdout;
+	unsigned n_pos = 0;
+	bool force = false;
+	char why[600];
+	FILE *out;
 
-	if (argc == 4 && !strcmp(argv[2], "--out"))
-		out_path = argv[3];
-	else if (argc != 2) {
-		fprintf(stderr, "gyroctl: usage: gyroctl log2csv LOG CHANNEL [--out FILE]\n");
+	for (int i = 0; i < argc; i++) {
+		if (!strcmp(argv[i], "--out") && i + 1 < argc)
+			out_path = argv[++i];
+		else if (!strcmp(argv[i], "--force"))
+			force = true;
+		else if (argv[i][0] != '-' && n_pos < 2)
+			pos[n_pos++] = argv[i];
+		else
+			n_pos = 3;
+	}
+	if (n_pos != 2) {
+		fprintf(stderr,
+			"gyroctl: usage: gyroctl log2csv LOG CHANNEL [--out FILE|-] [--force]\n");
 		return 2;
 	}
-	log = lcm_eventlog_create(argv[0], "r");
+	log = lcm_eventlog_create(pos[0], "r");
 	if (!log) {
-		fprintf(stderr, "gyroctl: cannot read the LCM log %s\n", argv[0]);
+		fprintf(stderr, "gyroctl: cannot read the LCM log %s\n", pos[0]);
 		return 1;
 	}
-	if (out_path && !(out = fopen(out_path, "w"))) {
-		fprintf(stderr, "gyroctl: %s: %s\n", out_path, strerror(errno));
+	out = gyr_output_open(out_path, pos, 1, force, why, sizeof why);
+	if (!out) {
+		fprintf(stderr, "gyroctl: log2csv: %s\n", why);
 		lcm_eventlog_destroy(log);
 		return 1;
 	}
 	while ((ev = lcm_eventlog_read_next_event(log)) != NULL) {
-		if (!strcmp(ev->channel, argv[1])) {
+		if (!strcmp(ev->channel, pos[1])) {
 			const struct gyr_lcmcsv_type *t = type_of(ev->data, ev->datalen);
 			if (t && !type) {
 				type = t;
@@ -393,16 +463,16 @@ static int cmd_log2csv(int argc, char **argv)
 		lcm_eventlog_free_event(ev);
 	}
 	lcm_eventlog_destroy(log);
-	if (out_path && fclose(out) != 0) {
+	if (gyr_output_close(out) != 0) {
 		fprintf(stderr, "gyroctl: %s: write failed\n", out_path);
 		return 1;
 	}
-	fprintf(stderr, "gyroctl: %s: %lu rows of %s%s", argv[1], rows, type ? type->name : "?",
+	fprintf(stderr, "gyroctl: %s: %lu rows of %s%s", pos[1], rows, type ? type->name : "?",
 		bad ? "" : "\n");
 	if (bad)
 		fprintf(stderr, ", %lu messages of another or unknown type skipped\n", bad);
 	if (!type) {
-		fprintf(stderr, "gyroctl: no message of a known type on channel %s\n", argv[1]);
+		fprintf(stderr, "gyroctl: no message of a known type on channel %s\n", pos[1]);
 		return 1;
 	}
 	return 0;

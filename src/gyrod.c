@@ -44,6 +44,7 @@
 #include "gyr_json.h"
 #include "gyr_lcm.h"
 #include "gyr_loop.h"
+#include "gyr_output.h"
 #include "gyr_replay.h"
 #include "gyr_ring.h"
 #include "gyr_sched.h"
@@ -73,6 +74,7 @@ struct options {
 	double duration_s;       /* 0: until a signal */
 	const char *summary;
 	const char *replay, *replay_out;
+	bool force;              /* --force: --replay-out may overwrite a file */
 	struct override ov[MAX_OVERRIDES];
 	unsigned n_ov;
 };
@@ -210,9 +212,14 @@ static void usage(FILE *f)
 		"  --no-lcm            do not publish\n"
 		"  --duration S        stop after S seconds (0: run until SIGINT/SIGTERM)\n"
 		"  --summary FILE      write the run's summary as JSON to FILE\n"
-		"  --replay LOG        offline: run the observers on LOG's GYROD_RAW, compare\n"
-		"                      with its GYROD_OBSERVER, print the comparison as JSON\n"
+		"  --replay LOG        offline: run the observers on LOG's GYROD_CYCLE (else its\n"
+		"                      GYROD_RAW: exit 3, a partial comparison), compare with\n"
+		"                      the logged estimates, print the comparison as JSON; a\n"
+		"                      corrupted log or one recorded at another --rate: exit 1\n"
 		"  --replay-out FILE   with --replay: write the recomputed channels to FILE\n"
+		"                      (a new file: an existing one needs --force, the log\n"
+		"                      itself is refused)\n"
+		"  --force             --replay-out may overwrite an existing file\n"
 		"  --version, --help\n"
 		"signals: SIGTERM/SIGINT stop (zero currents sent first), SIGHUP reloads --config\n");
 }
@@ -321,6 +328,7 @@ static int parse_args(int argc, char **argv, struct options *o)
 		{ "no-lcm", no_argument, 0, 'N' },
 		{ "replay", required_argument, 0, 'R' },
 		{ "replay-out", required_argument, 0, 'O' },
+		{ "force", no_argument, 0, 'f' },
 		{ "version", no_argument, 0, 'V' },
 		{ "help", no_argument, 0, 'h' },
 		{ 0, 0, 0, 0 },
@@ -362,6 +370,9 @@ static int parse_args(int argc, char **argv, struct options *o)
 		case 'O':
 			o->replay_out = optarg;
 			break;
+		case 'f':
+			o->force = true;
+			break;
 		case 'V':
 			printf("gyrod %s\n", GYROD_VERSION);
 			exit(0);
@@ -377,6 +388,10 @@ static int parse_args(int argc, char **argv, struct options *o)
 		return -1;
 	if (optind < argc) {
 		fprintf(stderr, "gyrod: unexpected argument '%s'\n", argv[optind]);
+		return -1;
+	}
+	if (o->replay_out && !o->replay) {
+		fprintf(stderr, "gyrod: --replay-out needs --replay\n");
 		return -1;
 	}
 	return 0;
@@ -1140,13 +1155,34 @@ int main(int argc, char **argv)
 	gyr_hist_reset(&G.lateness);
 	gyr_hist_reset(&G.exec);
 	if (G.opt.replay) {
+		const char *inputs[] = { G.opt.replay, G.opt.config };
 		struct gyr_replay_report rep;
+
+		if (G.opt.replay_out && !strcmp(G.opt.replay_out, "-")) {
+			fprintf(stderr, "gyrod: --replay-out -: stdout carries the report; "
+					"give a file\n");
+			return 1;
+		}
+		if (G.opt.replay_out && gyr_output_check(G.opt.replay_out, inputs, 2,
+							 G.opt.force, why, sizeof why)) {
+			fprintf(stderr, "gyrod: --replay-out %s\n", why);
+			return 1;
+		}
 		if (gyr_replay_run(G.opt.replay, G.opt.replay_out, &G.cfg.loop, &rep, why,
 				   sizeof why)) {
 			fprintf(stderr, "gyrod: replay: %s\n", why);
 			return 1;
 		}
-		return gyr_replay_print(stdout, &rep) == 0 ? 0 : 1;
+		if (gyr_replay_print(stdout, &rep) != 0)
+			return 1;
+		if (rep.raw_only) {
+			fprintf(stderr, "gyrod: replay: %s has no %s: replayed from %s, which may "
+					"be a decimated copy and holds no rates: the comparison is "
+					"partial (exit 3)\n",
+				G.opt.replay, GYR_LCM_CH_CYCLE, GYR_LCM_CH_RAW);
+			return 3;
+		}
+		return 0;
 	}
 	if (gyr_loop_init(&G.loop, &G.cfg.loop, why, sizeof why) != GYR_OK) {
 		fprintf(stderr, "gyrod: design rejected: %s\n", why);

@@ -68,7 +68,7 @@ sleep 0.3
 kill "$lpid"
 wait "$lpid" 2>/dev/null || true
 cat "$OUT/gyrod.err"
-"$BUILD/gyroctl" log2csv "$OUT/health.lcm" GYROD_HEALTH --out "$OUT/health.csv"
+"$BUILD/gyroctl" log2csv "$OUT/health.lcm" GYROD_HEALTH --out "$OUT/health.csv" --force
 
 "$PY" - "$OUT/gyrod.json" "$OUT/gyrod.err" "$OUT/health.csv" <<'PYEOF'
 import csv, json, re, sys

@@ -6,7 +6,7 @@ set -euo pipefail
 : "${BUILD:=build}" "${OUT:=out/vcan-test/guest_sync_loop}"
 PY=${GYR_PYTHON:-/usr/bin/python3}
 mkdir -p "$OUT"
-"$BUILD/gyroctl" simulate --scenario paper --rate 1000 --csv "$OUT/ref.csv" >"$OUT/ref.json"
+"$BUILD/gyroctl" simulate --scenario paper --rate 1000 --csv "$OUT/ref.csv" --force >"$OUT/ref.json"
 "$BUILD/gyrod" --iface vcan0 --mode sync --rate 1000 --sync-timeout 3 \
 	--summary "$OUT/gyrod.json" >/dev/null &
 gpid=$!
