@@ -30,10 +30,29 @@ struct gyr_replay_report {
 	double max_diff_accel;    /* body angular acceleration, rad/s^2 (same) */
 	int64_t first_diff_tick;  /* first compared tick that differed (-1: none) */
 	uint8_t first_diff_flags[GYR_LOOP_CHANNELS]; /* its logged ch_flags */
+	/* What makes the log unfit (gyr_replay_run refuses it) or not exactly
+	 * comparable (raw_only). */
+	bool raw_only;            /* no GYROD_CYCLE: replayed from GYROD_RAW */
+	double log_rate_hz;       /* the rate the log was recorded at (0: unknown) */
+	uint64_t corrupt;         /* events skipped as unreadable, undecodable or implausible */
+	char corrupt_first[160];  /* the first of them, in words */
 };
 
 /* Replay in_path into out_path (NULL: no output log).  Returns 0, or -1 with
- * a message in why. */
+ * a message in why (rep still filled in as far as the replay went).  Refused
+ * (-1): a log with neither GYROD_CYCLE nor GYROD_RAW; a log recorded at a
+ * rate other than cfg->rate_hz (GYROD_CYCLE's or GYROD_TIMING's nominal
+ * period, else the mean period of the raw ticks' times, off by more than
+ * 1 %); a corrupted log: events the reader skipped (a gap in the event
+ * numbers, or bytes left after the last readable event), a GYROD_CYCLE or
+ * GYROD_RAW message on another channel (a garbled name), messages of the
+ * replayed channel that do not decode, or that decode to values no loop
+ * writes (ticks that go back, jump by over an hour or disagree within a
+ * cycle, inputs outside the CAN codec's ranges, a current beyond the
+ * command's range, an estimate or rate beyond 1e9 in magnitude).  A log with
+ * GYROD_RAW but no GYROD_CYCLE is replayed with rep->raw_only set: its
+ * GYROD_OBSERVER may be a decimated copy and it holds no rates, so the
+ * comparison is partial (gyrod exits 3). */
 int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_loop_config *cfg,
 		   struct gyr_replay_report *rep, char *why, size_t why_len);
 

@@ -121,6 +121,121 @@ static void compare(struct gyr_replay_report *rep, const gyrod_observer_t *live,
 	rep->compared++;
 }
 
+/* ---- what makes a log unfit: corruption and a rate mismatch --------------- */
+
+#define IMPLAUSIBLE_MAG 1e9       /* no estimate or rate of the loop comes near it */
+#define GAMMA_RANGE 0.8388608     /* SENSOR gamma's range, rad */
+#define TR_CURRENT_RANGE 2.147483648 /* SENSOR current's range, A */
+#define COMMAND_RANGE 8.388608    /* COMMAND current's range, A */
+#define RATE_TOLERANCE 0.01       /* relative period difference refused */
+
+static bool within(double v, double lim)
+{
+	return isnan(v) || fabs(v) <= lim;
+}
+
+/* NULL if raw could have been written by the loop, else what is wrong. */
+static const char *implausible_raw(const gyrod_raw_t *raw)
+{
+	if (raw->tick < 0)
+		return "negative tick";
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+		if (!within(raw->gamma[j], GAMMA_RANGE))
+			return "gamma beyond the SENSOR range";
+		if (!within(raw->tr_current[j], TR_CURRENT_RANGE))
+			return "current beyond the SENSOR range";
+		if (raw->counter[j] < -1 || raw->counter[j] > 255)
+			return "counter outside -1..255";
+		if (raw->age_us[j] < -1)
+			return "negative sample age";
+		if (raw->fresh[j] != 0 && raw->fresh[j] != 1)
+			return "fresh flag neither true nor false";
+		if (raw->ch_flags[j] < 0 || raw->ch_flags[j] > 0xFF)
+			return "channel flags beyond a byte";
+	}
+	return NULL;
+}
+
+static const char *implausible_observer(const gyrod_observer_t *o)
+{
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+		if (!within(o->gamma_est[j], IMPLAUSIBLE_MAG) ||
+		    !within(o->gammadot_est[j], IMPLAUSIBLE_MAG) ||
+		    !within(o->x3_est[j], IMPLAUSIBLE_MAG))
+			return "an estimate beyond 1e9";
+		if (!within(o->current[j], COMMAND_RANGE))
+			return "a current beyond the COMMAND range";
+	}
+	return NULL;
+}
+
+static const char *implausible_cycle(const gyrod_cycle_t *c)
+{
+	const char *why = implausible_raw(&c->raw);
+
+	if (why)
+		return why;
+	if (c->raw.tick != c->tick || c->observer.tick != c->tick || c->rate.tick != c->tick)
+		return "the cycle's parts disagree on the tick";
+	why = implausible_observer(&c->observer);
+	for (unsigned j = 0; !why && j < GYR_LOOP_CHANNELS; j++)
+		if (!within(c->rate.rate[j], IMPLAUSIBLE_MAG) ||
+		    !within(c->rate.accel[j], IMPLAUSIBLE_MAG))
+			why = "a rate beyond 1e9";
+	return why;
+}
+
+/* A message of a replayed type (its first 8 bytes are the type's hash) on
+ * a channel that is not the type's: the channel name was corrupted. */
+static bool misnamed(const lcm_eventlog_event_t *ev)
+{
+	const uint8_t *d = ev->data;
+	uint64_t h = 0;
+
+	if (ev->datalen < 8)
+		return false;
+	for (int i = 0; i < 8; i++)
+		h = (h << 8) | d[i];
+	if (h == (uint64_t)__gyrod_cycle_batch_t_get_hash())
+		return strcmp(ev->channel, GYR_LCM_CH_CYCLE) != 0;
+	if (h == (uint64_t)__gyrod_raw_t_get_hash())
+		return strcmp(ev->channel, GYR_LCM_CH_RAW) != 0;
+	return false;
+}
+
+/* Count one corrupt event; the first one is described. */
+static void note_corrupt(struct gyr_replay_report *rep, int64_t eventnum, const char *what)
+{
+	if (rep->corrupt++ == 0)
+		snprintf(rep->corrupt_first, sizeof rep->corrupt_first, "event %lld: %s",
+			 (long long)eventnum, what);
+}
+
+/* The recorded rate against the replay's: from a nominal period in ns (>0),
+ * else from the raw ticks' times.  0, or -1 with why. */
+static int check_rate(struct gyr_replay_report *rep, int64_t nominal_ns, int64_t t0_us,
+		      int64_t tick0, int64_t t1_us, int64_t tick1, double rate_hz, char *why,
+		      size_t why_len)
+{
+	double period_s = 0.0;
+
+	if (nominal_ns > 0)
+		period_s = (double)nominal_ns * 1e-9;
+	else if (tick1 > tick0)
+		period_s = (double)(t1_us - t0_us) * 1e-6 / (double)(tick1 - tick0);
+	if (!(period_s > 0.0))
+		return 0; /* one tick, no timing: nothing to tell the rate by */
+	rep->log_rate_hz = 1.0 / period_s;
+	if (fabs(period_s * rate_hz - 1.0) <= RATE_TOLERANCE)
+		return 0;
+	snprintf(why, why_len,
+		 "the log was recorded at %.6g Hz (%s), the replay runs at %.6g Hz: give "
+		 "--rate %.6g",
+		 rep->log_rate_hz, nominal_ns > 0 ? "its nominal period" : "its ticks' times",
+		 rate_hz, rep->log_rate_hz);
+	return -1;
+}
+
 /* State of one replay run. */
 struct replay {
 	struct gyr_loop lp;
@@ -130,6 +245,7 @@ struct replay {
 	lcm_eventlog_t *outlog;
 	int64_t next_tick;
 	int64_t period_ns;
+	int64_t tick0, utime0, tick1, utime1; /* first and last replayed tick, us */
 };
 
 /* One logged tick: its raw inputs, and the live estimates when the log
@@ -190,6 +306,32 @@ static int replay_logged(struct replay *r, const gyrod_raw_t *raw, const gyrod_o
 	return 0;
 }
 
+/* Replay one logged cycle unless it is corrupt (counted) or its tick goes
+ * back.  0, or -1 when writing the output log failed. */
+static int replay_checked(struct replay *r, int64_t eventnum, const gyrod_raw_t *raw,
+			  const gyrod_observer_t *live, const gyrod_rate_t *live_rate,
+			  int64_t timestamp, const char *implausible)
+{
+	if (!implausible && r->next_tick >= 0 && raw->tick < r->next_tick)
+		implausible = "the tick goes back";
+	/* an hour of ticks missing between two events: a tick corrupted, not
+	 * a gap to step through */
+	if (!implausible && r->next_tick >= 0 &&
+	    (double)(raw->tick - r->next_tick) > 3600.0 * 1e9 / (double)r->period_ns)
+		implausible = "the tick jumps by more than an hour";
+	if (implausible) {
+		note_corrupt(r->rep, eventnum, implausible);
+		return 0;
+	}
+	if (r->tick0 < 0) {
+		r->tick0 = raw->tick;
+		r->utime0 = raw->utime;
+	}
+	r->tick1 = raw->tick;
+	r->utime1 = raw->utime;
+	return replay_logged(r, raw, live, live_rate, timestamp);
+}
+
 int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_loop_config *cfg,
 		   struct gyr_replay_report *rep, char *why, size_t why_len)
 {
@@ -199,6 +341,8 @@ int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_l
 	lcm_eventlog_event_t *ev;
 	int source = 0; /* 1: GYROD_CYCLE, 2: GYROD_RAW + GYROD_OBSERVER */
 	int rc = 0;
+	int64_t nominal_ns = 0, next_eventnum = 0;
+	off_t good_end = 0; /* where the last event read ends */
 
 	memset(rep, 0, sizeof *rep);
 	rep->first_diff_tick = -1;
@@ -210,12 +354,37 @@ int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_l
 	}
 	r.rep = rep;
 	r.next_tick = -1;
+	r.tick0 = -1;
 	r.period_ns = (int64_t)llround(1e9 / cfg->rate_hz);
 	for (unsigned i = 0; i < WINDOW; i++)
 		window[i].tick = -1;
 	if (gyr_loop_init(&r.lp, cfg, why, why_len) != GYR_OK)
 		return -1;
 	in = lcm_eventlog_create(in_path, "r");
+	if (!in) {
+		snprintf(why, why_len, "cannot read the log %s", in_path);
+		return -1;
+	}
+	/* GYROD_CYCLE holds every cycle; GYROD_RAW/OBSERVER may be a decimated
+	 * copy (published before the batch that holds the same tick).  Use
+	 * GYROD_CYCLE if the log has it anywhere, else GYROD_RAW. */
+	while ((ev = lcm_eventlog_read_next_event(in)) != NULL) {
+		if (!strcmp(ev->channel, GYR_LCM_CH_CYCLE))
+			source = 1;
+		else if (source == 0 && !strcmp(ev->channel, GYR_LCM_CH_RAW))
+			source = 2;
+		lcm_eventlog_free_event(ev);
+		if (source == 1)
+			break;
+	}
+	lcm_eventlog_destroy(in);
+	if (source == 0) {
+		snprintf(why, why_len, "%s: neither %s nor %s in the log: nothing to replay",
+			 in_path, GYR_LCM_CH_CYCLE, GYR_LCM_CH_RAW);
+		return -1;
+	}
+	rep->raw_only = source == 2;
+	in = lcm_eventlog_create(in_path, "r"); /* from the start again */
 	if (!in) {
 		snprintf(why, why_len, "cannot read the log %s", in_path);
 		return -1;
@@ -228,64 +397,76 @@ int gyr_replay_run(const char *in_path, const char *out_path, const struct gyr_l
 			return -1;
 		}
 	}
-	/* GYROD_CYCLE holds every cycle; GYROD_RAW/OBSERVER may be a decimated
-	 * copy (published before the batch that holds the same tick).  Use
-	 * GYROD_CYCLE if the log has it anywhere, else GYROD_RAW. */
-	while (source == 0 && (ev = lcm_eventlog_read_next_event(in)) != NULL) {
-		if (!strcmp(ev->channel, GYR_LCM_CH_CYCLE))
-			source = 1;
-		lcm_eventlog_free_event(ev);
-	}
-	if (source == 0)
-		source = 2;
-	lcm_eventlog_destroy(in);
-	in = lcm_eventlog_create(in_path, "r"); /* from the start again */
-	if (!in) {
-		snprintf(why, why_len, "cannot read the log %s", in_path);
-		if (r.outlog)
-			lcm_eventlog_destroy(r.outlog);
-		return -1;
-	}
 	while (rc == 0 && (ev = lcm_eventlog_read_next_event(in)) != NULL) {
 		bool is_cycle = !strcmp(ev->channel, GYR_LCM_CH_CYCLE);
 		bool is_raw = !strcmp(ev->channel, GYR_LCM_CH_RAW);
 
+		good_end = ftello(in->f);
+		/* the reader skips what it cannot read: a gap in the numbers */
+		if (ev->eventnum != next_eventnum)
+			note_corrupt(rep, next_eventnum, "unreadable events skipped");
+		next_eventnum = ev->eventnum + 1;
+		if (misnamed(ev))
+			note_corrupt(rep, ev->eventnum, "a gyrod message on a garbled channel name");
 		if (is_cycle && source == 1) {
 			gyrod_cycle_batch_t b;
 			gyrod_cycle_t one;
 			if (gyrod_cycle_batch_t_decode(ev->data, 0, ev->datalen, &b) >= 0) {
-				for (int i = 0; rc == 0 && i < b.n; i++)
-					rc = replay_logged(&r, &b.cycle[i].raw, &b.cycle[i].observer,
-							   &b.cycle[i].rate, b.cycle[i].utime);
+				for (int i = 0; rc == 0 && i < b.n; i++) {
+					const gyrod_cycle_t *c = &b.cycle[i];
+					if (!nominal_ns)
+						nominal_ns = c->timing.nominal_period_ns;
+					rc = replay_checked(&r, ev->eventnum, &c->raw, &c->observer,
+							    &c->rate, c->utime, implausible_cycle(c));
+				}
 				gyrod_cycle_batch_t_decode_cleanup(&b);
 			} else if (gyrod_cycle_t_decode(ev->data, 0, ev->datalen, &one) >= 0) {
 				/* a log from before batching: one cycle_t per message */
-				rc = replay_logged(&r, &one.raw, &one.observer, &one.rate,
-						   one.utime);
+				if (!nominal_ns)
+					nominal_ns = one.timing.nominal_period_ns;
+				rc = replay_checked(&r, ev->eventnum, &one.raw, &one.observer,
+						    &one.rate, one.utime, implausible_cycle(&one));
 			} else {
 				rep->undecodable++;
+				note_corrupt(rep, ev->eventnum, "a GYROD_CYCLE that does not decode");
 			}
 		} else if (is_raw && source == 2) {
 			gyrod_raw_t raw;
-			if (gyrod_raw_t_decode(ev->data, 0, ev->datalen, &raw) >= 0)
-				rc = replay_logged(&r, &raw, NULL, NULL, ev->timestamp);
-			else
+			if (gyrod_raw_t_decode(ev->data, 0, ev->datalen, &raw) >= 0) {
+				rc = replay_checked(&r, ev->eventnum, &raw, NULL, NULL,
+						    ev->timestamp, implausible_raw(&raw));
+			} else {
 				rep->undecodable++;
+				note_corrupt(rep, ev->eventnum, "a GYROD_RAW that does not decode");
+			}
 		} else if (source == 2 && !strcmp(ev->channel, GYR_LCM_CH_OBSERVER)) {
 			gyrod_observer_t live;
-			if (gyrod_observer_t_decode(ev->data, 0, ev->datalen, &live) >= 0)
+			if (gyrod_observer_t_decode(ev->data, 0, ev->datalen, &live) >= 0 &&
+			    !implausible_observer(&live))
 				compare(rep, &live, NULL, NULL);
+		} else if (source == 2 && !nominal_ns && !strcmp(ev->channel, GYR_LCM_CH_TIMING)) {
+			gyrod_timing_t t;
+			if (gyrod_timing_t_decode(ev->data, 0, ev->datalen, &t) >= 0)
+				nominal_ns = t.nominal_period_ns;
 		}
 		lcm_eventlog_free_event(ev);
 	}
+	/* the reader stops at an event it cannot read to its end */
+	if (rc == 0 && good_end < st.st_size)
+		note_corrupt(rep, next_eventnum, "the rest of the log cannot be read");
 	if (rc)
 		snprintf(why, why_len, "write to %s failed", out_path);
-	else if (rep->raw_events == 0) {
-		snprintf(why, why_len, "%s: nothing to replay (%llu %s messages, none decodable)",
-			 in_path, (unsigned long long)rep->undecodable,
+	else if (rep->corrupt)
+		snprintf(why, why_len, "%s: corrupted: %llu events skipped (the first at %s)",
+			 in_path, (unsigned long long)rep->corrupt, rep->corrupt_first);
+	else if (rep->raw_events == 0)
+		snprintf(why, why_len, "%s: nothing to replay (no %s message)", in_path,
 			 source == 1 ? GYR_LCM_CH_CYCLE : GYR_LCM_CH_RAW);
+	else
+		rc = check_rate(rep, nominal_ns, r.utime0, r.tick0, r.utime1, r.tick1,
+				cfg->rate_hz, why, why_len);
+	if (rep->corrupt || rep->raw_events == 0)
 		rc = -1;
-	}
 	lcm_eventlog_destroy(in);
 	if (r.outlog)
 		lcm_eventlog_destroy(r.outlog);
@@ -318,6 +499,9 @@ int gyr_replay_print(FILE *f, const struct gyr_replay_report *r)
 	for (unsigned k = 0; k < GYR_LOOP_CHANNELS; k++)
 		gyr_json_u64(&j, NULL, r->first_diff_flags[k]);
 	gyr_json_end(&j);
+	gyr_json_str(&j, "source", r->raw_only ? GYR_LCM_CH_RAW : GYR_LCM_CH_CYCLE);
+	gyr_json_num(&j, "log_rate_hz", r->log_rate_hz > 0.0 ? r->log_rate_hz : (double)NAN);
+	gyr_json_u64(&j, "corrupt", r->corrupt);
 	gyr_json_end(&j);
 	gyr_json_end(&j);
 	return gyr_json_finish(&j);

@@ -250,11 +250,266 @@ static void test_replay_exact_over_a_long_hold(void **state)
 	assert_exact(&sc, &rep);
 }
 
+/* ---- logs the replay must refuse or flag ----------------------------------- */
+
+enum { WITH_CYCLE = 1, WITH_RAW = 2 };
+
+/* A plain log of `ticks` ticks at 1 kHz (every sample on time), as gyrod
+ * writes it: GYROD_CYCLE batches (nominal period nominal_ns; gyrod writes
+ * its own) and/or a GYROD_RAW message a tick; plus one GYROD_HEALTH. */
+static void write_plain_log(const char *path, unsigned ticks, int what, int64_t nominal_ns)
+{
+	struct gyr_loop_config cfg;
+	lcm_eventlog_t *log;
+	lcm_eventlog_event_t ev;
+	char why[256];
+	int n = 0;
+
+	gyr_loop_config_default(&cfg);
+	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
+	log = lcm_eventlog_create(path, "w");
+	assert_non_null(log);
+	for (unsigned k = 0; k < ticks; k++) {
+		uint64_t now = T0_NS + (uint64_t)k * MS;
+		int64_t utime = UTIME0 + (int64_t)k * 1000;
+
+		for (unsigned j = 0; j < 3; j++)
+			rx_sensor(j, 0.004 * sin(2.0 * M_PI * 5.0 * k * 1e-3 + j), k, now);
+		gyr_loop_step(&lp, now, &out);
+		gyr_telemetry_fill_cycle(&tm, &out, utime);
+		tm.timing.utime = utime;
+		tm.timing.tick = (int64_t)out.tick;
+		tm.timing.nominal_period_ns = nominal_ns;
+		gyr_telemetry_fill_aggregate(&tm);
+		if (what & WITH_RAW) {
+			int size = gyr_lcm_encode(GYR_LCM_RAW, &tm.raw, buf, (int)sizeof buf);
+
+			assert_true(size > 0);
+			memset(&ev, 0, sizeof ev);
+			ev.timestamp = utime;
+			ev.channel = (char *)GYR_LCM_CH_RAW;
+			ev.channellen = (int32_t)strlen(GYR_LCM_CH_RAW);
+			ev.data = buf;
+			ev.datalen = size;
+			assert_int_equal(lcm_eventlog_write_event(log, &ev), 0);
+		}
+		cycles[n++] = tm.cycle;
+		if ((what & WITH_CYCLE) && (n == BATCH || k + 1 == ticks))
+			write_batch(log, n, utime);
+		if (n == BATCH)
+			n = 0;
+	}
+	memset(&ev, 0, sizeof ev);
+	memset(buf, 0, 16);
+	ev.channel = (char *)GYR_LCM_CH_HEALTH;
+	ev.channellen = (int32_t)strlen(GYR_LCM_CH_HEALTH);
+	ev.data = buf;
+	ev.datalen = 16;
+	assert_int_equal(lcm_eventlog_write_event(log, &ev), 0);
+	lcm_eventlog_destroy(log);
+}
+
+static int replay_at(const char *path, double rate_hz, struct gyr_replay_report *rep,
+		     char *why, size_t why_len)
+{
+	struct gyr_loop_config cfg;
+
+	gyr_loop_config_default(&cfg);
+	cfg.rate_hz = rate_hz;
+	why[0] = '\0';
+	return gyr_replay_run(path, NULL, &cfg, rep, why, why_len);
+}
+
+static void temp_path(char *path)
+{
+	int fd = mkstemp(path);
+
+	assert_true(fd >= 0);
+	close(fd);
+}
+
+/* The plain log replays exactly at its rate; at another rate it is refused,
+ * by the nominal period gyrod logs, or without it by the ticks' times. */
+static void test_replay_refuses_another_rate(void **state)
+{
+	char path[] = "/tmp/test_replay_rate_XXXXXX", why[256];
+	struct gyr_replay_report rep;
+	const char *keep = getenv("GYR_REPLAY_LOG");
+
+	(void)state;
+	temp_path(path);
+	write_plain_log(path, 300, WITH_CYCLE, 1000000);
+	assert_int_equal(replay_at(path, 1000.0, &rep, why, sizeof why), 0);
+	assert_int_equal((int)rep.compared, 300);
+	assert_true(rep.max_diff_x3 <= 0.0 && rep.max_diff_rate <= 0.0);
+	assert_false(rep.raw_only);
+	assert_true(fabs(rep.log_rate_hz - 1000.0) < 1e-9);
+	assert_int_equal(replay_at(path, 500.0, &rep, why, sizeof why), -1);
+	assert_non_null(strstr(why, "recorded at 1000 Hz (its nominal period)"));
+	assert_non_null(strstr(why, "--rate 1000"));
+	/* within 1 %: the same rate */
+	assert_int_equal(replay_at(path, 1009.0, &rep, why, sizeof why), 0);
+	assert_int_equal(replay_at(path, 1011.0, &rep, why, sizeof why), -1);
+	/* tests/unit/test_outputs.py runs the programs on this log */
+	if (keep) {
+		FILE *a = fopen(path, "rb"), *b = fopen(keep, "wb");
+		size_t n;
+
+		assert_non_null(a);
+		assert_non_null(b);
+		while ((n = fread(buf, 1, sizeof buf, a)) > 0)
+			assert_int_equal(fwrite(buf, 1, n, b), n);
+		fclose(a);
+		assert_int_equal(fclose(b), 0);
+	}
+	/* no nominal period: 300 ticks 1 ms apart */
+	write_plain_log(path, 300, WITH_CYCLE, 0);
+	assert_int_equal(replay_at(path, 2000.0, &rep, why, sizeof why), -1);
+	assert_non_null(strstr(why, "recorded at 1000 Hz (its ticks' times)"));
+	unlink(path);
+}
+
+/* Without GYROD_CYCLE: GYROD_RAW alone is replayed and flagged; a log with
+ * neither is refused. */
+static void test_replay_without_cycle(void **state)
+{
+	char path[] = "/tmp/test_replay_raw_XXXXXX", why[256];
+	struct gyr_replay_report rep;
+
+	(void)state;
+	temp_path(path);
+	write_plain_log(path, 200, WITH_RAW, 1000000);
+	assert_int_equal(replay_at(path, 1000.0, &rep, why, sizeof why), 0);
+	assert_true(rep.raw_only);
+	assert_int_equal((int)rep.raw_events, 200);
+	assert_int_equal((int)rep.compared, 0); /* no GYROD_OBSERVER, no rates */
+	assert_int_equal(replay_at(path, 250.0, &rep, why, sizeof why), -1);
+	assert_non_null(strstr(why, "its ticks' times"));
+	write_plain_log(path, 200, 0, 1000000);
+	assert_int_equal(replay_at(path, 1000.0, &rep, why, sizeof why), -1);
+	assert_non_null(strstr(why, "neither GYROD_CYCLE nor GYROD_RAW"));
+	unlink(path);
+}
+
+/* Overwrite n bytes at offset with c. */
+static void spoil(const char *path, long offset, size_t n, int c)
+{
+	FILE *f = fopen(path, "r+b");
+
+	assert_non_null(f);
+	assert_int_equal(fseek(f, offset, SEEK_SET), 0);
+	for (size_t i = 0; i < n; i++)
+		assert_int_not_equal(fputc(c, f), EOF);
+	assert_int_equal(fclose(f), 0);
+}
+
+static long file_size(const char *path)
+{
+	FILE *f = fopen(path, "rb");
+	long n;
+
+	assert_non_null(f);
+	assert_int_equal(fseek(f, 0, SEEK_END), 0);
+	n = ftell(f);
+	fclose(f);
+	return n;
+}
+
+/* Corrupted logs are refused with the first bad event named: bytes
+ * overwritten inside a batch (values no loop writes), a channel name
+ * garbled, an event's magic destroyed (the reader skips it: a gap in the
+ * event numbers), a log cut in the middle of an event.  (An event [magic,
+ * number, time, two lengths: 28 bytes, then the channel name].) */
+static void test_replay_refuses_corrupted_logs(void **state)
+{
+	char path[] = "/tmp/test_replay_bad_XXXXXX", why[256];
+	struct gyr_replay_report rep;
+	long size;
+
+	(void)state;
+	temp_path(path);
+	write_plain_log(path, 300, WITH_CYCLE, 1000000);
+	size = file_size(path);
+	/* inside the 16th of 30 batches (~5 kB each), more than a cycle's
+	 * ~500 bytes: numbers become doubles near 1e303, ticks near 9e18 */
+	spoil(path, size / 2 + 100, 600, 0x7e);
+	assert_int_equal(replay_at(path, 1000.0, &rep, why, sizeof why), -1);
+	assert_true(rep.corrupt > 0);
+	assert_non_null(strstr(why, "corrupted"));
+	assert_non_null(strstr(why, "event "));
+
+	/* a channel name garbled, the payload intact */
+	write_plain_log(path, 300, WITH_CYCLE, 1000000);
+	spoil(path, 28, 1, 'X');
+	assert_int_equal(replay_at(path, 1000.0, &rep, why, sizeof why), -1);
+	assert_non_null(strstr(why, "event 0: a gyrod message on a garbled channel name"));
+
+	write_plain_log(path, 300, WITH_CYCLE, 1000000);
+	spoil(path, 0, 4, 0); /* the first event's magic */
+	assert_int_equal(replay_at(path, 1000.0, &rep, why, sizeof why), -1);
+	assert_non_null(strstr(why, "event 0: unreadable events skipped"));
+
+	write_plain_log(path, 300, WITH_CYCLE, 1000000);
+	assert_int_equal(truncate(path, file_size(path) - 30), 0);
+	assert_int_equal(replay_at(path, 1000.0, &rep, why, sizeof why), -1);
+	assert_non_null(strstr(why, "the rest of the log cannot be read"));
+	unlink(path);
+}
+
+/* What each value check refuses, one field at a time on a good cycle. */
+static void test_replay_implausible_values(void **state)
+{
+	char path[] = "/tmp/test_replay_val_XXXXXX", why[256];
+	struct gyr_replay_report rep;
+	lcm_eventlog_t *log;
+
+	(void)state;
+	temp_path(path);
+	for (int c = 0; c < 10; c++) {
+		static const char *const expect[] = {
+			"gamma beyond the SENSOR range", "current beyond the SENSOR range",
+			"counter outside -1..255",      "negative sample age",
+			"fresh flag neither",           "channel flags beyond a byte",
+			"disagree on the tick",         "an estimate beyond 1e9",
+			"a current beyond the COMMAND", "a rate beyond 1e9",
+		};
+		write_plain_log(path, BATCH, WITH_CYCLE, 1000000);
+		gyrod_cycle_t *y = &cycles[BATCH - 1];
+		switch (c) {
+		case 0: y->raw.gamma[1] = 0.9; break;
+		case 1: y->raw.tr_current[2] = -2.5; break;
+		case 2: y->raw.counter[0] = 256; break;
+		case 3: y->raw.age_us[0] = -2; break;
+		case 4: y->raw.fresh[0] = 2; break;
+		case 5: y->raw.ch_flags[0] = 0x100; break;
+		case 6: y->observer.tick = 3; break;
+		case 7: y->observer.x3_est[0] = 5.5e303; break;
+		case 8: y->observer.current[0] = 9.0; break;
+		default: y->rate.accel[2] = -2e9; break;
+		}
+		/* the log rewritten: that one batch alone */
+		log = lcm_eventlog_create(path, "w");
+		assert_non_null(log);
+		write_batch(log, BATCH, UTIME0);
+		lcm_eventlog_destroy(log);
+		assert_int_equal(replay_at(path, 1000.0, &rep, why, sizeof why), -1);
+		assert_int_equal((int)rep.corrupt, 1);
+		assert_int_equal((int)rep.raw_events, BATCH - 1);
+		if (!strstr(why, expect[c]))
+			fail_msg("case %d: '%s' lacks '%s'", c, why, expect[c]);
+	}
+	unlink(path);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_replay_exact_across_the_hold_limit),
 		cmocka_unit_test(test_replay_exact_over_a_long_hold),
+		cmocka_unit_test(test_replay_refuses_another_rate),
+		cmocka_unit_test(test_replay_without_cycle),
+		cmocka_unit_test(test_replay_refuses_corrupted_logs),
+		cmocka_unit_test(test_replay_implausible_values),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }
