@@ -30,6 +30,7 @@
 #include <lcm/eventlog.h>
 
 #include "gyr_can.h"
+#include "gyr_config.h"
 #include "gyr_design.h"
 #include "gyr_design_json.h"
 #include "gyr_eval.h"
@@ -77,6 +78,34 @@ static int parse_double(const char *opt, const char *s, double *v)
 	return 0;
 }
 
+/* A design option or the rate takes the limits gyrod's configuration
+ * sets for its key (gyr_config), so that what gyroctl designs gyrod would
+ * accept.  --rate 0 (the continuous loop) is gyroctl's own.  0, or -1
+ * after a message. */
+static int check_like_gyrod(const char *opt, const char *value, double v)
+{
+	static const char *const map[][3] = {
+		{ "--J", "channel", "J" },     { "--n", "channel", "n" },
+		{ "--m", "channel", "m" },     { "--chi", "channel", "chi" },
+		{ "--T", "channel", "T" },     { "--w0", "channel", "w0" },
+		{ "--rate", "loop", "rate_hz" },
+	};
+	static struct gyr_config scratch;
+	struct gyr_config_error e;
+
+	for (size_t i = 0; i < sizeof map / sizeof map[0]; i++) {
+		if (strcmp(opt, map[i][0]) != 0 || (!strcmp(opt, "--rate") && !(v > 0.0 || v < 0.0)))
+			continue;
+		gyr_config_default(&scratch);
+		if (gyr_config_set(&scratch, map[i][1], map[i][2], value, 0, &e) != 0) {
+			fprintf(stderr, "gyroctl: %s: %s (gyrod's [%s] %s)\n", opt, e.reason,
+				map[i][1], map[i][2]);
+			return -1;
+		}
+	}
+	return 0;
+}
+
 struct opts {
 	struct gyr_sim_config sim;
 	const char *scenario, *csv, *plot;
@@ -119,7 +148,7 @@ static int parse_opts(int argc, char **argv, struct opts *o, int simulate)
 		else if (simulate && !strcmp(a, "--delay"))
 			dst = &o->delay;
 		if (dst) {
-			if (parse_double(a, v, dst))
+			if (parse_double(a, v, dst) || check_like_gyrod(a, v, *dst))
 				return -1;
 			i++;
 			continue;
@@ -691,6 +720,12 @@ static int cmd_evaluate(int argc, char **argv)
 			return 2;
 		}
 	}
+	if (cfg.duration_s > 0.0 && cfg.duration_s < cfg.skip_s) {
+		fprintf(stderr, "gyroctl: evaluate: --duration %g s ends before the statistics "
+				"start at %g s: no sample would be evaluated\n",
+			cfg.duration_s, cfg.skip_s);
+		return 2;
+	}
 	if (strcmp(scenario, "all") != 0 && !gyr_eval_scenario_find(scenario)) {
 		fprintf(stderr, "gyroctl: evaluate: unknown scenario '%s'; one of:", scenario);
 		for (unsigned i = 0; i < gyr_eval_scenario_count(); i++)
@@ -711,6 +746,12 @@ static int cmd_evaluate(int argc, char **argv)
 			continue;
 		if (gyr_eval_run(&cfg, name, &res, why, sizeof why) != GYR_EVAL_OK) {
 			fprintf(stderr, "gyroctl: evaluate %s: %s\n", name, why);
+			return 1;
+		}
+		if (res.samples == 0) {
+			fprintf(stderr, "gyroctl: evaluate %s: no sample after t = %g s (the "
+					"statistics' start): nothing evaluated; a longer --duration\n",
+				name, cfg.skip_s);
 			return 1;
 		}
 		if (json) {
