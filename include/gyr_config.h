@@ -41,6 +41,8 @@
 #define GYR_CONFIG_URL_MAX   256u
 #define GYR_CONFIG_LINE_MAX  1024u
 #define GYR_CONFIG_REASON_MAX 256u
+#define GYR_CONFIG_WARN_MAX  4u
+#define GYR_CONFIG_HOLD_DEFAULT_S 0.020 /* hold_max_s unless given (at least stale_after_s) */
 
 enum gyr_config_mode { GYR_CONFIG_MODE_TIMER, GYR_CONFIG_MODE_SYNC };
 
@@ -49,7 +51,7 @@ enum gyr_config_mode { GYR_CONFIG_MODE_TIMER, GYR_CONFIG_MODE_SYNC };
 enum gyr_config_key {
 	/* [loop] */
 	GYR_CK_RATE_HZ, GYR_CK_MODE, GYR_CK_I_LIMIT_A, GYR_CK_GAMMA_MAX_RAD,
-	GYR_CK_STALE_AFTER_S, GYR_CK_HOLD_MAX_S, GYR_CK_SYNC_TIMEOUT_S,
+	GYR_CK_STALE_AFTER_PERIODS, GYR_CK_STALE_AFTER_S, GYR_CK_HOLD_MAX_S, GYR_CK_SYNC_TIMEOUT_S,
 	GYR_CK_INNOVATION_MAX_RAD, GYR_CK_STUCK_AFTER_S,
 	/* [channel.N] */
 	GYR_CK_J, GYR_CK_N, GYR_CK_M, GYR_CK_CHI, GYR_CK_OBSERVER_FORM, GYR_CK_T,
@@ -86,6 +88,7 @@ struct gyr_config {
 	int rt_priority;              /* SCHED_FIFO priority, 0 = normal scheduling */
 	int rt_cpu;                   /* CPU to pin to, -1 = none */
 	bool rt_mlock;
+	double stale_after_periods;   /* stale_after_s = this / rate_hz unless given */
 	/* Where each value came from: its line in the file, 0 = default or
 	 * command line.  Index [key][channel] (channel 0 for the other keys). */
 	unsigned line[GYR_CK_COUNT][GYR_LOOP_CHANNELS];
@@ -98,9 +101,18 @@ struct gyr_config_error {
 	char reason[GYR_CONFIG_REASON_MAX];
 };
 
+/* What gyr_config_finish accepted but finds suspicious: a key that
+ * contradicts the rate (a stale_after_s under one period, a hold_max_s
+ * under two).  line as in an error. */
+struct gyr_config_warnings {
+	unsigned n;
+	struct gyr_config_error w[GYR_CONFIG_WARN_MAX];
+};
+
 /* Built-in defaults: the paper's run on all three channels, 1 kHz timer
- * mode, 1 A, gamma_max 0.5 rad, stale after 1.5 periods, hold 20 ms,
- * default CAN ids on vcan0 without FD, LCM on its default URL. */
+ * mode, 1 A, gamma_max 0.5 rad, stale after 1.5 periods, hold 20 ms (at
+ * least the stale time), default CAN ids on vcan0 without FD, LCM on its
+ * default URL. */
 void gyr_config_default(struct gyr_config *c);
 
 /* Parse len bytes of INI text over *c (which holds defaults or an earlier
@@ -115,14 +127,19 @@ int gyr_config_parse(struct gyr_config *c, const char *text, size_t len,
 int gyr_config_set(struct gyr_config *c, const char *section, const char *key,
 		   const char *value, unsigned line, struct gyr_config_error *err);
 
-/* Derive what was left implicit (stale_after_s = 1.5 periods, hold_max_s
- * at least that), check what spans keys (hold >= stale, distinct CAN ids)
- * and design every channel at the rate (gyr_loop_prepare's rules: a
- * design unstable, without margin, or too slow for the period is refused).
- * The error's line is the offending key's, or the channel's section
- * header.  d (may be NULL) receives the discrete designs.  0 or -1. */
+/* Derive what was left implicit or "auto" (stale_after_s =
+ * stale_after_periods / rate_hz, hold_max_s = 20 ms but at least that),
+ * check what spans keys (hold >= stale, distinct CAN ids, not both
+ * stale_after_s and stale_after_periods) and design every channel at the
+ * rate (gyr_loop_prepare's rules: a design unstable, without margin, or
+ * too slow for the period is refused).  The error's line is the offending
+ * key's, or the channel's section header.  d (may be NULL) receives the
+ * discrete designs; warn (may be NULL) what is accepted but contradicts
+ * the rate.  0 or -1. */
 int gyr_config_finish(struct gyr_config *c, struct gyr_discrete d[GYR_LOOP_CHANNELS],
 		      struct gyr_config_error *err);
+int gyr_config_finish_warn(struct gyr_config *c, struct gyr_discrete d[GYR_LOOP_CHANNELS],
+			   struct gyr_config_error *err, struct gyr_config_warnings *warn);
 
 /* Name of a key ("rate_hz") and of its section ("loop", "channel"). */
 const char *gyr_config_key_name(enum gyr_config_key k);

@@ -428,11 +428,15 @@ static char *read_file(const char *path, size_t *len, char *why, size_t why_len)
 }
 
 /* Defaults, then the file (if any), then the command line; then the
- * cross-checks and the designs.  0, or -1 with "FILE:LINE: reason" in why. */
+ * cross-checks and the designs.  0, or -1 with "FILE:LINE: reason" in why.
+ * Warnings go to stderr as "FILE:LINE: warning: ...", and into warn (may
+ * be NULL). */
 static int load_config(const char *path, const struct options *o, struct gyr_config *c,
-		       struct gyr_discrete d[GYR_LOOP_CHANNELS], char *why, size_t why_len)
+		       struct gyr_discrete d[GYR_LOOP_CHANNELS], struct gyr_config_warnings *warn,
+		       char *why, size_t why_len)
 {
 	struct gyr_config_error err;
+	struct gyr_config_warnings local;
 
 	gyr_config_default(c);
 	if (path) {
@@ -457,12 +461,20 @@ static int load_config(const char *path, const struct options *o, struct gyr_con
 			return -1;
 		}
 	}
-	if (gyr_config_finish(c, d, &err)) {
+	if (!warn)
+		warn = &local;
+	if (gyr_config_finish_warn(c, d, &err, warn)) {
 		if (path && err.line)
 			snprintf(why, why_len, "%s:%u: %s", path, err.line, err.reason);
 		else
 			snprintf(why, why_len, "%s: %s", path ? path : "configuration", err.reason);
 		return -1;
+	}
+	for (unsigned i = 0; i < warn->n; i++) {
+		if (path && warn->w[i].line)
+			fprintf(stderr, "%s:%u: %s\n", path, warn->w[i].line, warn->w[i].reason);
+		else
+			fprintf(stderr, "gyrod: %s\n", warn->w[i].reason);
 	}
 	return 0;
 }
@@ -471,7 +483,8 @@ static int load_config(const char *path, const struct options *o, struct gyr_con
  * (as `gyroctl gains --rate`), and the sampled loop's check at the rate.
  * 0, or -1 if writing failed. */
 static int print_check(FILE *f, const char *path, const struct gyr_config *c,
-		       const struct gyr_discrete d[GYR_LOOP_CHANNELS])
+		       const struct gyr_discrete d[GYR_LOOP_CHANNELS],
+		       const struct gyr_config_warnings *warn)
 {
 	const struct gyr_loop_config *l = &c->loop;
 	const struct gyr_can_ids *id = &l->ids;
@@ -481,11 +494,20 @@ static int print_check(FILE *f, const char *path, const struct gyr_config *c,
 	gyr_json_obj(&j, NULL);
 	gyr_json_str(&j, "config", path);
 	gyr_json_bool(&j, "valid", true);
+	gyr_json_arr(&j, "warnings");
+	for (unsigned i = 0; i < warn->n; i++) {
+		gyr_json_obj(&j, NULL);
+		gyr_json_u64(&j, "line", warn->w[i].line);
+		gyr_json_str(&j, "reason", warn->w[i].reason);
+		gyr_json_end(&j);
+	}
+	gyr_json_end(&j);
 	gyr_json_obj(&j, "loop");
 	gyr_json_num(&j, "rate_hz", l->rate_hz);
 	gyr_json_str(&j, "mode", c->mode == GYR_CONFIG_MODE_SYNC ? "sync" : "timer");
 	gyr_json_num(&j, "i_limit_A", l->i_limit_A);
 	gyr_json_num(&j, "gamma_max_rad", l->gamma_max_rad);
+	gyr_json_num(&j, "stale_after_periods", l->stale_after_s * l->rate_hz);
 	gyr_json_num(&j, "stale_after_s", l->stale_after_s);
 	gyr_json_num(&j, "hold_max_s", l->hold_max_s);
 	gyr_json_num(&j, "innovation_max_rad", l->innovation_max_rad);
@@ -682,7 +704,7 @@ static void reload(struct gyr_config *running)
 		return;
 	}
 	why[0] = '\0';
-	if (load_config(G.opt.config, &G.opt, &nc, d, why, sizeof why) == 0 &&
+	if (load_config(G.opt.config, &G.opt, &nc, d, NULL, why, sizeof why) == 0 &&
 	    (fixed = needs_restart(running, &nc)) != NULL)
 		snprintf(why, sizeof why, "%s: %s changed: that needs a restart", G.opt.config,
 			 fixed);
@@ -1142,13 +1164,15 @@ int main(int argc, char **argv)
 	if (parse_args(argc, argv, &G.opt))
 		return 2;
 	if (G.opt.check) {
-		if (load_config(G.opt.check, &G.opt, &G.cfg, d, why, sizeof why)) {
+		struct gyr_config_warnings warn;
+
+		if (load_config(G.opt.check, &G.opt, &G.cfg, d, &warn, why, sizeof why)) {
 			fprintf(stderr, "%s\n", why);
 			return 1;
 		}
-		return print_check(stdout, G.opt.check, &G.cfg, d) == 0 ? 0 : 1;
+		return print_check(stdout, G.opt.check, &G.cfg, d, &warn) == 0 ? 0 : 1;
 	}
-	if (load_config(G.opt.config, &G.opt, &G.cfg, d, why, sizeof why)) {
+	if (load_config(G.opt.config, &G.opt, &G.cfg, d, NULL, why, sizeof why)) {
 		fprintf(stderr, "gyrod: %s\n", why);
 		return 1;
 	}

@@ -16,6 +16,7 @@ enum sec { S_LOOP, S_CHANNEL, S_CAN, S_LCM, S_RT, S_COMP };
 
 enum type {
 	T_REAL,    /* finite double in [lo, hi] (lo excluded when lo_open) */
+	T_REAL_AUTO, /* as T_REAL, or "auto": derived in gyr_config_finish */
 	T_NONZERO, /* finite double, != 0, |v| <= hi */
 	T_UINT,    /* decimal integer in [lo, hi] */
 	T_INT,     /* decimal integer, sign allowed, in [lo, hi] */
@@ -46,8 +47,10 @@ static const struct keydef keys[GYR_CK_COUNT] = {
 	[GYR_CK_MODE] = { "mode", S_LOOP, T_MODE, 0, 0, false, "" },
 	[GYR_CK_I_LIMIT_A] = { "i_limit_A", S_LOOP, T_REAL, 0.0, 8.388607, true, "A" },
 	[GYR_CK_GAMMA_MAX_RAD] = { "gamma_max_rad", S_LOOP, T_REAL, 0.0, 0.8388607, true, "rad" },
-	[GYR_CK_STALE_AFTER_S] = { "stale_after_s", S_LOOP, T_REAL, 0.0, 10.0, true, "s" },
-	[GYR_CK_HOLD_MAX_S] = { "hold_max_s", S_LOOP, T_REAL, 0.0, 60.0, true, "s" },
+	[GYR_CK_STALE_AFTER_PERIODS] = { "stale_after_periods", S_LOOP, T_REAL, 0.0, 1e6, true,
+					 "periods" },
+	[GYR_CK_STALE_AFTER_S] = { "stale_after_s", S_LOOP, T_REAL_AUTO, 0.0, 10.0, true, "s" },
+	[GYR_CK_HOLD_MAX_S] = { "hold_max_s", S_LOOP, T_REAL_AUTO, 0.0, 60.0, true, "s" },
 	[GYR_CK_SYNC_TIMEOUT_S] = { "sync_timeout_s", S_LOOP, T_REAL, 0.001, 1e6, false, "s" },
 	[GYR_CK_INNOVATION_MAX_RAD] = { "innovation_max_rad", S_LOOP, T_REAL, 0.0, 1.0, true, "rad" },
 	[GYR_CK_STUCK_AFTER_S] = { "stuck_after_s", S_LOOP, T_REAL, 0.0, 60.0, false, "s" },
@@ -120,7 +123,8 @@ void gyr_config_default(struct gyr_config *c)
 {
 	memset(c, 0, sizeof *c);
 	gyr_loop_config_default(&c->loop);
-	c->loop.stale_after_s = 1.5 / c->loop.rate_hz;
+	c->stale_after_periods = 1.5;
+	c->loop.stale_after_s = c->stale_after_periods / c->loop.rate_hz;
 	c->mode = GYR_CONFIG_MODE_TIMER;
 	c->sync_timeout_s = 10.0;
 	snprintf(c->iface, sizeof c->iface, "vcan0");
@@ -203,6 +207,7 @@ static double *real_field(struct gyr_config *c, enum gyr_config_key k, unsigned 
 	case GYR_CK_RATE_HZ: return &c->loop.rate_hz;
 	case GYR_CK_I_LIMIT_A: return &c->loop.i_limit_A;
 	case GYR_CK_GAMMA_MAX_RAD: return &c->loop.gamma_max_rad;
+	case GYR_CK_STALE_AFTER_PERIODS: return &c->stale_after_periods;
 	case GYR_CK_STALE_AFTER_S: return &c->loop.stale_after_s;
 	case GYR_CK_HOLD_MAX_S: return &c->loop.hold_max_s;
 	case GYR_CK_SYNC_TIMEOUT_S: return &c->sync_timeout_s;
@@ -247,7 +252,8 @@ static uint32_t *id_field(struct gyr_can_ids *ids, enum gyr_config_key k)
 	case GYR_CK_ID_ACCEL: return &ids->accel;
 	case GYR_CK_ID_STATUS: return &ids->status;
 	case GYR_CK_RATE_HZ: case GYR_CK_MODE: case GYR_CK_I_LIMIT_A:
-	case GYR_CK_GAMMA_MAX_RAD: case GYR_CK_STALE_AFTER_S: case GYR_CK_HOLD_MAX_S:
+	case GYR_CK_GAMMA_MAX_RAD: case GYR_CK_STALE_AFTER_PERIODS: case GYR_CK_STALE_AFTER_S:
+	case GYR_CK_HOLD_MAX_S:
 	case GYR_CK_SYNC_TIMEOUT_S: case GYR_CK_INNOVATION_MAX_RAD: case GYR_CK_STUCK_AFTER_S: case GYR_CK_J: case GYR_CK_N: case GYR_CK_M:
 	case GYR_CK_CHI: case GYR_CK_OBSERVER_FORM: case GYR_CK_T: case GYR_CK_CONTROL_FORM:
 	case GYR_CK_W0: case GYR_CK_H_NOM: case GYR_CK_K_D: case GYR_CK_INTERFACE:
@@ -272,6 +278,119 @@ static const char *range_text(const struct keydef *kd, char *buf, size_t n)
 	return buf;
 }
 
+/* Why v is not a name Linux gives a network interface (dev_valid_name:
+ * 1..IFNAMSIZ-1 bytes, not "." or "..", no '/', ':' or white space), or
+ * one gyrod refuses (quotes: a value is not quoted in this file), or NULL. */
+static const char *iface_problem(const char *v)
+{
+	if (strlen(v) >= GYR_CONFIG_IFACE_MAX)
+		return "is longer than 15 characters (IFNAMSIZ - 1)";
+	if (!strcmp(v, ".") || !strcmp(v, ".."))
+		return "is not an interface name";
+	if (strpbrk(v, "\"'"))
+		return "holds a quote: values are not quoted (interface = can0)";
+	for (const unsigned char *p = (const unsigned char *)v; *p; p++)
+		if (*p == '/' || *p == ':' || *p <= ' ' || *p == 0x7f)
+			return "holds '/', ':', a blank or a control character: not an interface "
+			       "name";
+	return NULL;
+}
+
+/* The digits of v up to stop (or the end) as a number in [lo, hi]. */
+static bool url_number(const char *v, const char *stop, long lo, long hi)
+{
+	long n = 0;
+
+	if (v == stop || !*v)
+		return false;
+	for (; *v && v != stop; v++) {
+		if (*v < '0' || *v > '9' || n > hi)
+			return false;
+		n = n * 10 + (*v - '0');
+	}
+	return n >= lo && n <= hi;
+}
+
+/* udpm's network: a multicast IPv4 address (224..239.x.x.x) and a port. */
+static bool udpm_network_ok(const char *net, const char *end)
+{
+	const char *p = net;
+	unsigned part = 0;
+
+	if (net == end)
+		return true; /* LCM's default group */
+	for (; part < 4; part++) {
+		const char *q = p;
+		while (q < end && *q >= '0' && *q <= '9')
+			q++;
+		if (q == p || q - p > 3 || !url_number(p, q, part ? 0 : 224, part ? 255 : 239))
+			return false;
+		if (part < 3 && (q >= end || *q != '.'))
+			return false;
+		p = q + 1;
+	}
+	return p[-1] == ':' && url_number(p, end, 1, 65535);
+}
+
+/* udpm's options: ttl=0..255, recv_buf_size=N, transmit_only=true|false. */
+static bool udpm_options_ok(const char *o)
+{
+	while (*o) {
+		const char *amp = strchr(o, '&'), *end = amp ? amp : o + strlen(o);
+		const char *eq = memchr(o, '=', (size_t)(end - o));
+
+		if (!eq)
+			return false;
+		if (!strncmp(o, "ttl=", 4) && eq == o + 3) {
+			if (!url_number(eq + 1, end, 0, 255))
+				return false;
+		} else if (!strncmp(o, "recv_buf_size=", 14) && eq == o + 13) {
+			if (!url_number(eq + 1, end, 1, 1L << 30))
+				return false;
+		} else if (!strncmp(o, "transmit_only=", 14) && eq == o + 13) {
+			size_t n = (size_t)(end - eq - 1);
+			if (!(n == 4 && !strncmp(eq + 1, "true", 4)) &&
+			    !(n == 5 && !strncmp(eq + 1, "false", 5)))
+				return false;
+		} else {
+			return false;
+		}
+		o = amp ? amp + 1 : end;
+	}
+	return true;
+}
+
+/* Why v is not an LCM URL liblcm would open (provider://network?options,
+ * its providers, and udpm's address and options, which it would reject
+ * only at start), or NULL. */
+static const char *url_problem(const char *v)
+{
+	static const char *const providers[] = { "udpm", "mpudpm", "tcpq", "memq", "file" };
+	const char *sep = strstr(v, "://"), *net, *q;
+	size_t plen;
+	unsigned i;
+
+	if (!sep)
+		return "is not an LCM URL (provider://...) or none";
+	plen = (size_t)(sep - v);
+	for (i = 0; i < sizeof providers / sizeof providers[0]; i++)
+		if (strlen(providers[i]) == plen && !strncmp(v, providers[i], plen))
+			break;
+	if (i == sizeof providers / sizeof providers[0])
+		return "has no LCM provider (udpm, mpudpm, tcpq, memq, file)";
+	net = sep + 3;
+	q = strchr(net, '?');
+	if (i == 0 && !udpm_network_ok(net, q ? q : net + strlen(net)))
+		return "is not udpm://GROUP:PORT with a multicast group (224..239.x.x.x) and a "
+		       "port 1..65535";
+	if (i == 0 && q && !udpm_options_ok(q + 1))
+		return "has an option udpm does not take (ttl=0..255, recv_buf_size=N, "
+		       "transmit_only=true|false, joined by &)";
+	if (i == 4 && (net[0] == '\0' || net[0] == '?'))
+		return "names no file";
+	return NULL;
+}
+
 /* Store value into key k of channel ch.  0 or -1 with err at line. */
 static int store(struct gyr_config *c, enum gyr_config_key k, unsigned ch, const char *v,
 		 unsigned line, struct gyr_config_error *err)
@@ -283,6 +402,10 @@ static int store(struct gyr_config *c, enum gyr_config_key k, unsigned ch, const
 	bool bv;
 
 	switch (kd->type) {
+	case T_REAL_AUTO:
+		if (!strcmp(v, "auto"))
+			break; /* derived by gyr_config_finish */
+		/* fall through */
 	case T_REAL:
 		if (!parse_real(v, &dv))
 			return fail(err, line, "%s: '%s' is not a number", kd->name, v);
@@ -382,24 +505,25 @@ static int store(struct gyr_config *c, enum gyr_config_key k, unsigned ch, const
 		else
 			return fail(err, line, "mode: 'timer' or 'sync', not '%s'", v);
 		break;
-	case T_IFACE:
-		if (strlen(v) >= GYR_CONFIG_IFACE_MAX)
-			return fail(err, line, "interface: '%s' is longer than %u characters", v,
-				    GYR_CONFIG_IFACE_MAX - 1);
-		if (strpbrk(v, " \t/:"))
-			return fail(err, line, "interface: '%s' is not an interface name", v);
+	case T_IFACE: {
+		const char *why = iface_problem(v);
+		if (why)
+			return fail(err, line, "interface: '%s' %s", v, why);
 		snprintf(c->iface, sizeof c->iface, "%s", v);
 		break;
-	case T_URL:
+	}
+	case T_URL: {
+		const char *why = strcmp(v, "none") ? url_problem(v) : NULL;
 		if (strlen(v) >= GYR_CONFIG_URL_MAX)
 			return fail(err, line, "url: longer than %u characters", GYR_CONFIG_URL_MAX - 1);
+		if (why)
+			return fail(err, line, "url: '%s' %s", v, why);
 		if (!strcmp(v, "none"))
 			c->lcm_url[0] = '\0';
-		else if (!strstr(v, "://"))
-			return fail(err, line, "url: '%s' is not an LCM URL (provider://...) or none", v);
 		else
 			snprintf(c->lcm_url, sizeof c->lcm_url, "%s", v);
 		break;
+	}
 	}
 	return 0;
 }
@@ -461,7 +585,7 @@ static int set_in(struct gyr_config *c, enum sec s, unsigned ch, const char *sec
 			return -1;
 		c->line[k][j] = line;
 	}
-	c->explicit_value[k] = true;
+	c->explicit_value[k] = strcmp(value, "auto") != 0; /* "auto": derived */
 	return 0;
 }
 
@@ -617,24 +741,82 @@ static const char *rate_origin(const struct gyr_config *c)
 		       : "";
 }
 
-int gyr_config_finish(struct gyr_config *c, struct gyr_discrete d[GYR_LOOP_CHANNELS],
-		      struct gyr_config_error *err)
+/* A warning at line (kept while there is room). */
+#if defined(__GNUC__)
+__attribute__((format(printf, 3, 4)))
+#endif
+static void warn_at(struct gyr_config_warnings *w, unsigned line, const char *fmt, ...)
 {
-	struct gyr_discrete dd[GYR_LOOP_CHANNELS];
-	const uint32_t *id[12];
-	char why[200];
-	int rc;
+	va_list ap;
 
-	if (!c->explicit_value[GYR_CK_STALE_AFTER_S])
-		c->loop.stale_after_s = 1.5 / c->loop.rate_hz;
-	if (!c->explicit_value[GYR_CK_HOLD_MAX_S] && c->loop.hold_max_s < c->loop.stale_after_s)
-		c->loop.hold_max_s = c->loop.stale_after_s;
+	if (!w || w->n >= GYR_CONFIG_WARN_MAX)
+		return;
+	w->w[w->n].line = line;
+	va_start(ap, fmt);
+	vsnprintf(w->w[w->n].reason, sizeof w->w[w->n].reason, fmt, ap);
+	va_end(ap);
+	w->n++;
+}
+
+/* The freshness keys: derived from the rate unless given, never both
+ * forms of one; a given one that contradicts the rate is warned about. */
+static int finish_freshness(struct gyr_config *c, struct gyr_config_error *err,
+			    struct gyr_config_warnings *warn)
+{
+	const double rate = c->loop.rate_hz;
+	const bool stale_s = c->explicit_value[GYR_CK_STALE_AFTER_S];
+	const bool stale_p = c->explicit_value[GYR_CK_STALE_AFTER_PERIODS];
+
+	if (stale_s && stale_p)
+		return fail(err,
+			    key_line(c, GYR_CK_STALE_AFTER_S) > key_line(c, GYR_CK_STALE_AFTER_PERIODS)
+				    ? key_line(c, GYR_CK_STALE_AFTER_S)
+				    : key_line(c, GYR_CK_STALE_AFTER_PERIODS),
+			    "stale_after_s and stale_after_periods both given: give one (the "
+			    "other is derived from rate_hz)");
+	if (!stale_s)
+		c->loop.stale_after_s = c->stale_after_periods / rate;
+	if (!c->explicit_value[GYR_CK_HOLD_MAX_S])
+		c->loop.hold_max_s = fmax(GYR_CONFIG_HOLD_DEFAULT_S, c->loop.stale_after_s);
 	if (c->loop.hold_max_s < c->loop.stale_after_s)
 		return fail(err,
 			    first_line(key_line(c, GYR_CK_HOLD_MAX_S),
 				       key_line(c, GYR_CK_STALE_AFTER_S)),
 			    "hold_max_s (%g s) must not be shorter than stale_after_s (%g s)",
 			    c->loop.hold_max_s, c->loop.stale_after_s);
+	if ((stale_s || stale_p) && c->loop.stale_after_s * rate < 1.0)
+		warn_at(warn,
+			key_line(c, stale_s ? GYR_CK_STALE_AFTER_S : GYR_CK_STALE_AFTER_PERIODS),
+			"warning: stale_after %g s is %.3g periods at %g Hz: a sample goes stale "
+			"before the next one is due%s",
+			c->loop.stale_after_s, c->loop.stale_after_s * rate, rate,
+			stale_s ? " (stale_after_periods follows the rate)" : "");
+	if (c->explicit_value[GYR_CK_HOLD_MAX_S] && c->loop.hold_max_s * rate < 2.0)
+		warn_at(warn, key_line(c, GYR_CK_HOLD_MAX_S),
+			"warning: hold_max_s %g s is %.3g periods at %g Hz: one late sample takes "
+			"the channel to zero current",
+			c->loop.hold_max_s, c->loop.hold_max_s * rate, rate);
+	return 0;
+}
+
+int gyr_config_finish(struct gyr_config *c, struct gyr_discrete d[GYR_LOOP_CHANNELS],
+		      struct gyr_config_error *err)
+{
+	return gyr_config_finish_warn(c, d, err, NULL);
+}
+
+int gyr_config_finish_warn(struct gyr_config *c, struct gyr_discrete d[GYR_LOOP_CHANNELS],
+			   struct gyr_config_error *err, struct gyr_config_warnings *warn)
+{
+	struct gyr_discrete dd[GYR_LOOP_CHANNELS];
+	const uint32_t *id[12];
+	char why[200];
+	int rc;
+
+	if (warn)
+		warn->n = 0;
+	if (finish_freshness(c, err, warn))
+		return -1;
 	/* Distinct ids: the later of two equal ones is the error. */
 	for (unsigned i = 0; i < 12; i++)
 		id[i] = id_field(&c->loop.ids, (enum gyr_config_key)(GYR_CK_ID_SYNC + i));

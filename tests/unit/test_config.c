@@ -444,6 +444,158 @@ static void test_hold_vs_derived_stale(void **state)
 	expect_error("[loop]\nhold_max_s = 0.001\n", 2, "must not be shorter");
 }
 
+/* Interface names as Linux allows them (dev_valid_name), never quoted:
+ * interface = "can0" was taken with its quotes and reported valid. */
+static void test_interface_names(void **state)
+{
+	struct gyr_config c;
+	struct gyr_config_error e;
+
+	(void)state;
+	expect_error("[can]\ninterface = \"can0\"\n", 2, "holds a quote");
+	expect_error("[can]\ninterface = 'can0'\n", 2, "holds a quote");
+	expect_error("[can]\ninterface = can/0\n", 2, "not an interface name");
+	expect_error("[can]\ninterface = can:0\n", 2, "not an interface name");
+	expect_error("[can]\ninterface = can\t0\n", 2, "not an interface name");
+	expect_error("[can]\ninterface = .\n", 2, "not an interface name");
+	expect_error("[can]\ninterface = ..\n", 2, "not an interface name");
+	/* IFNAMSIZ - 1 = 15 bytes fit, 16 do not */
+	assert_int_equal(load("[can]\ninterface = abcdefghijklmno\n", &c, &e), 0);
+	assert_string_equal(c.iface, "abcdefghijklmno");
+	expect_error("[can]\ninterface = abcdefghijklmnop\n", 2, "longer than 15");
+	assert_int_equal(load("[can]\ninterface = vcan-test.1_x\n", &c, &e), 0);
+	assert_int_not_equal(gyr_config_set(&c, "can", "interface", "\"vcan0\"", 0, &e), 0);
+	assert_non_null(strstr(e.reason, "holds a quote"));
+}
+
+/* LCM URLs are checked where they can be: url = bogus://x passed the check
+ * and failed only at start. */
+static void test_lcm_urls(void **state)
+{
+	static const char *const good[] = {
+		"none",
+		"udpm://",
+		"udpm://239.255.76.67:7667",
+		"udpm://239.255.76.67:7667?ttl=0",
+		"udpm://224.0.0.1:1?ttl=255&recv_buf_size=8388608&transmit_only=true",
+		"memq://",
+		"tcpq://localhost:7700",
+		"mpudpm://239.255.76.67:7667",
+		"file:///tmp/x.lcm?mode=w",
+	};
+	static const char *const bad[][2] = {
+		{ "bogus://x", "no LCM provider" },
+		{ "udp://239.255.76.67:7667", "no LCM provider" },
+		{ "localhost", "not an LCM URL" },
+		{ "udpm://10.0.0.1:7667", "multicast group" },
+		{ "udpm://240.0.0.1:7667", "multicast group" },
+		{ "udpm://239.255.76.256:7667", "multicast group" },
+		{ "udpm://239.255.76:7667", "multicast group" },
+		{ "udpm://239.255.76.67", "multicast group" },
+		{ "udpm://239.255.76.67:0", "port 1..65535" },
+		{ "udpm://239.255.76.67:65536", "port 1..65535" },
+		{ "udpm://239.255.76.67:76x", "port 1..65535" },
+		{ "udpm://239.255.76.67:7667?ttl=256", "ttl=0..255" },
+		{ "udpm://239.255.76.67:7667?ttl=", "ttl=0..255" },
+		{ "udpm://239.255.76.67:7667?ttl", "ttl=0..255" },
+		{ "udpm://239.255.76.67:7667?speed=1", "an option udpm does not take" },
+		{ "udpm://239.255.76.67:7667?transmit_only=t", "an option udpm does not take" },
+		{ "file://", "names no file" },
+	};
+	struct gyr_config c;
+	struct gyr_config_error e;
+	char text[512];
+
+	(void)state;
+	for (size_t i = 0; i < sizeof good / sizeof good[0]; i++) {
+		snprintf(text, sizeof text, "[lcm]\nurl = %s\n", good[i]);
+		if (load(text, &c, &e) != 0)
+			fail_msg("refused %s: %s", good[i], e.reason);
+	}
+	assert_string_equal(c.lcm_url, "file:///tmp/x.lcm?mode=w");
+	for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+		snprintf(text, sizeof text, "[lcm]\nurl = %s\n", bad[i][0]);
+		expect_error(text, 2, bad[i][1]);
+	}
+}
+
+static int load_warn(const char *text, struct gyr_config *c, struct gyr_config_error *e,
+		     struct gyr_config_warnings *w)
+{
+	gyr_config_default(c);
+	memset(e, 0, sizeof *e);
+	if (gyr_config_parse(c, text, strlen(text), e))
+		return -1;
+	return gyr_config_finish_warn(c, NULL, e, w);
+}
+
+/* The freshness limits follow the rate unless given: the shipped file at
+ * 200 Hz (it set stale_after_s = 0.0015, under a period there) stays
+ * fresh; given in periods; a given one that contradicts the rate warns
+ * with its line; both forms of one are an error. */
+static void test_freshness_follows_rate(void **state)
+{
+	struct gyr_config c;
+	struct gyr_config_error e;
+	struct gyr_config_warnings w;
+	static char buf[65536];
+	FILE *f = fopen("etc/gyrod.ini", "rb");
+	size_t n;
+
+	(void)state;
+	assert_non_null(f);
+	n = fread(buf, 1, sizeof buf, f);
+	fclose(f);
+	gyr_config_default(&c);
+	assert_int_equal(gyr_config_parse(&c, buf, n, &e), 0);
+	assert_int_equal(gyr_config_set(&c, "loop", "rate_hz", "200", 0, &e), 0);
+	assert_int_equal(gyr_config_finish_warn(&c, NULL, &e, &w), 0);
+	assert_int_equal(w.n, 0);
+	assert_close(c.loop.stale_after_s, 1.5 / 200.0);
+	assert_close(c.loop.hold_max_s, 0.020);
+
+	assert_int_equal(load_warn("[loop]\nrate_hz = 500\nstale_after_periods = 3\n", &c, &e,
+				   &w),
+			 0);
+	assert_close(c.loop.stale_after_s, 6e-3);
+	assert_int_equal(w.n, 0);
+	/* 25 periods at 1 kHz: the hold rises to the stale time */
+	assert_int_equal(load_warn("[loop]\nstale_after_periods = 25\n", &c, &e, &w), 0);
+	assert_close(c.loop.hold_max_s, 0.025);
+
+	/* the old file's line at 200 Hz: 0.3 periods */
+	assert_int_equal(load_warn("[loop]\nrate_hz = 200\nstale_after_s = 0.0015\n", &c, &e, &w),
+			 0);
+	assert_int_equal(w.n, 1);
+	assert_int_equal(w.w[0].line, 3);
+	assert_non_null(strstr(w.w[0].reason, "0.3 periods at 200 Hz"));
+	assert_int_equal(load_warn("[loop]\nstale_after_periods = 0.5\n", &c, &e, &w), 0);
+	assert_int_equal(w.n, 1);
+	assert_int_equal(w.w[0].line, 2);
+	/* 1.5 ms of hold at 1 kHz: 1.5 periods */
+	assert_int_equal(load_warn("[loop]\nstale_after_s = 0.001\nhold_max_s = 0.0015\n", &c, &e,
+				   &w),
+			 0);
+	assert_int_equal(w.n, 1);
+	assert_int_equal(w.w[0].line, 3);
+	assert_non_null(strstr(w.w[0].reason, "1.5 periods"));
+	/* no warning at two periods or more, and none without warn */
+	assert_int_equal(load_warn("[loop]\nhold_max_s = 0.002\n", &c, &e, &w), 0);
+	assert_int_equal(w.n, 0);
+
+	expect_error("[loop]\nstale_after_s = 0.002\nstale_after_periods = 2\n", 3,
+		     "both given");
+	expect_error("[loop]\nstale_after_periods = 2\n\nstale_after_s = 0.002\n", 4,
+		     "both given");
+	expect_error("[loop]\nstale_after_periods = 0\n", 2, "out of range");
+	expect_error("[loop]\nstale_after_s = often\n", 2, "is not a number");
+	/* auto after a number (an override): derived again */
+	assert_int_equal(load_warn("[loop]\nstale_after_s = 0.004\n", &c, &e, &w), 0);
+	assert_int_equal(gyr_config_set(&c, "loop", "stale_after_s", "auto", 0, &e), 0);
+	assert_int_equal(gyr_config_finish_warn(&c, NULL, &e, &w), 0);
+	assert_close(c.loop.stale_after_s, 1.5e-3);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -458,6 +610,9 @@ int main(void)
 		cmocka_unit_test(test_cross_errors),
 		cmocka_unit_test(test_hold_vs_derived_stale),
 		cmocka_unit_test(test_comp_section),
+		cmocka_unit_test(test_interface_names),
+		cmocka_unit_test(test_lcm_urls),
+		cmocka_unit_test(test_freshness_follows_rate),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }
