@@ -94,19 +94,22 @@ $(BUILD)/tests/%: $(BUILD)/obj/tests/unit/%.o $(CORE_LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) -lcmocka
 
-# test_can writes its vectors (and a DBC that differs) into this build's
-# folder, where test_can_dbc.py reads them: any BUILD= works.
-unit: export GYR_CAN_VECTORS = $(BUILD)/tests/can_vectors.txt
-unit: export GYR_CAN_DBC_GENERATED = $(BUILD)/tests/gyrod.dbc.generated
 # The JSON writer's test links it from the adapters (pure otherwise).
 $(BUILD)/tests/test_json: $(BUILD)/obj/tests/unit/test_json.o $(BUILD)/obj/src/io/gyr_json.o
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) -lcmocka
 
+# test_can writes its vectors (and a DBC that differs) into this build's
+# folder, where test_can_dbc.py reads them: any BUILD= works.
+unit: export GYR_CAN_VECTORS = $(BUILD)/tests/can_vectors.txt
+unit: export GYR_CAN_DBC_GENERATED = $(BUILD)/tests/gyrod.dbc.generated
+# test_replay leaves a log there for test_outputs.py (the programs' outputs)
+unit: export GYR_REPLAY_LOG = $(abspath $(BUILD))/tests/replay_fixture.lcm
 unit: $(UNIT_BIN) $(PROGS)
 	@scripts/run-unit-tests.sh $(UNIT_RUN)
 	@python3 tests/unit/test_can_dbc.py
 	@python3 tests/unit/test_design_output.py $(BUILD)
+	@python3 tests/unit/test_outputs.py $(BUILD)
 
 SPY_PROBE := $(BUILD)/tests/java/SpyProbe.class
 $(SPY_PROBE): tests/vcan/java/SpyProbe.java $(LCM_JAR)

@@ -128,9 +128,9 @@ int gyr_config_set(struct gyr_config *c, const char *section, const char *key,
 		   const char *value, unsigned line, struct gyr_config_error *err);
 
 /* Derive what was left implicit or "auto" (stale_after_s =
- * stale_after_periods / rate_hz, hold_max_s = 20 ms but at least that),
- * check what spans keys (hold >= stale, distinct CAN ids, not both
- * stale_after_s and stale_after_periods) and design every channel at the
+ * stale_after_periods / rate_hz unless stale_after_s is a number,
+ * hold_max_s = 20 ms but at least that), check what spans keys (hold >=
+ * stale, distinct CAN ids) and design every channel at the
  * rate (gyr_loop_prepare's rules: a design unstable, without margin, or
  * too slow for the period is refused).  The error's line is the offending
  * key's, or the channel's section header.  d (may be NULL) receives the

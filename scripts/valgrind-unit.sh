@@ -23,6 +23,8 @@ run() {
 # test_ring is left out: its million messages between two threads take
 # valgrind, which runs one thread at a time, over ten minutes; the ring
 # allocates nothing, and it runs under ASan+UBSan (make san-test).
+# test_can writes its vectors into this build (as make unit has it)
+export GYR_CAN_VECTORS="$B/tests/can_vectors.txt" GYR_CAN_DBC_GENERATED="$B/tests/gyrod.dbc.generated"
 for t in "$B"/tests/test_*; do
 	[ -x "$t" ] && [ "${t##*/}" != test_ring ] && run "$t"
 done

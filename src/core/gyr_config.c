@@ -758,8 +758,9 @@ static void warn_at(struct gyr_config_warnings *w, unsigned line, const char *fm
 	w->n++;
 }
 
-/* The freshness keys: derived from the rate unless given, never both
- * forms of one; a given one that contradicts the rate is warned about. */
+/* The freshness keys: derived from the rate unless given (stale_after_s,
+ * when a number, over stale_after_periods); a given one that contradicts
+ * the rate is warned about. */
 static int finish_freshness(struct gyr_config *c, struct gyr_config_error *err,
 			    struct gyr_config_warnings *warn)
 {
@@ -767,13 +768,6 @@ static int finish_freshness(struct gyr_config *c, struct gyr_config_error *err,
 	const bool stale_s = c->explicit_value[GYR_CK_STALE_AFTER_S];
 	const bool stale_p = c->explicit_value[GYR_CK_STALE_AFTER_PERIODS];
 
-	if (stale_s && stale_p)
-		return fail(err,
-			    key_line(c, GYR_CK_STALE_AFTER_S) > key_line(c, GYR_CK_STALE_AFTER_PERIODS)
-				    ? key_line(c, GYR_CK_STALE_AFTER_S)
-				    : key_line(c, GYR_CK_STALE_AFTER_PERIODS),
-			    "stale_after_s and stale_after_periods both given: give one (the "
-			    "other is derived from rate_hz)");
 	if (!stale_s)
 		c->loop.stale_after_s = c->stale_after_periods / rate;
 	if (!c->explicit_value[GYR_CK_HOLD_MAX_S])

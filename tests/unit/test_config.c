@@ -531,8 +531,8 @@ static int load_warn(const char *text, struct gyr_config *c, struct gyr_config_e
 
 /* The freshness limits follow the rate unless given: the shipped file at
  * 200 Hz (it set stale_after_s = 0.0015, under a period there) stays
- * fresh; given in periods; a given one that contradicts the rate warns
- * with its line; both forms of one are an error. */
+ * fresh; given in periods, or in seconds (which win); a given one that
+ * contradicts the rate warns with its line. */
 static void test_freshness_follows_rate(void **state)
 {
 	struct gyr_config c;
@@ -583,10 +583,11 @@ static void test_freshness_follows_rate(void **state)
 	assert_int_equal(load_warn("[loop]\nhold_max_s = 0.002\n", &c, &e, &w), 0);
 	assert_int_equal(w.n, 0);
 
-	expect_error("[loop]\nstale_after_s = 0.002\nstale_after_periods = 2\n", 3,
-		     "both given");
-	expect_error("[loop]\nstale_after_periods = 2\n\nstale_after_s = 0.002\n", 4,
-		     "both given");
+	/* seconds given: they override the periods */
+	assert_int_equal(load_warn("[loop]\nstale_after_periods = 2\nstale_after_s = 0.004\n", &c,
+				   &e, &w),
+			 0);
+	assert_close(c.loop.stale_after_s, 0.004);
 	expect_error("[loop]\nstale_after_periods = 0\n", 2, "out of range");
 	expect_error("[loop]\nstale_after_s = often\n", 2, "is not a number");
 	/* auto after a number (an override): derived again */
