@@ -597,6 +597,69 @@ static void test_freshness_follows_rate(void **state)
 	assert_close(c.loop.stale_after_s, 1.5e-3);
 }
 
+/* The parser's less travelled paths: names of keys, signs and bases of
+ * integers, numbers strtod would take but the file does not, sections
+ * that only look like channels, blanks, comments against values, the
+ * order of a duplicate id's lines, and URL details. */
+static void test_value_edges(void **state)
+{
+	struct gyr_config c;
+	struct gyr_config_error e;
+	char text[600];
+
+	(void)state;
+	assert_string_equal(gyr_config_key_name(GYR_CK_T), "T");
+	assert_string_equal(gyr_config_key_section(GYR_CK_T), "channel");
+	assert_string_equal(gyr_config_key_section(GYR_CK_LCM_BATCH), "lcm");
+	assert_string_equal(gyr_config_key_name(GYR_CK_COUNT), "?");
+	assert_string_equal(gyr_config_key_section(GYR_CK_COUNT), "?");
+	/* integers: a sign only where the key takes one; hex only for ids */
+	expect_error("[lcm]\ndecimate = +5\n", 2, "is not an integer");
+	assert_int_equal(load("[rt]\ncpu = +3\n", &c, &e), 0);
+	assert_int_equal(c.rt_cpu, 3);
+	assert_int_equal(load("[can]\nid_rate = 0X7fE\nid_accel = 0x7Fd\n", &c, &e), 0);
+	assert_int_equal(c.loop.ids.rate, 0x7FE);
+	assert_int_equal(c.loop.ids.accel, 0x7FD);
+	expect_error("[can]\nid_rate = 0x\n", 2, "is not a CAN identifier");
+	expect_error("[can]\nid_rate = 0x1z\n", 2, "is not a CAN identifier");
+	expect_error("[lcm]\nslots = 99999999999999999999999\n", 2, "is not an integer");
+	/* reals: overflow, a lone sign */
+	expect_error("[loop]\nrate_hz = 1e999\n", 2, "is not a number");
+	expect_error("[loop]\nrate_hz = -\n", 2, "is not a number");
+	expect_error("[channel.0]\nchi = x2\n", 2, "chi: 'x2' is not a number");
+	expect_error("[channel.0]\nchi = 2e6\n", 2, "out of range (0 < |chi| <= 1000000");
+	/* sections that are not channels */
+	expect_error("[channel.3]\n", 1, "unknown section");
+	expect_error("[channel.0x]\n", 1, "unknown section");
+	expect_error("[channelX]\n", 1, "unknown section");
+	expect_error("[loop] rate_hz = 5\n", 1, "");
+	assert_int_equal(load("[loop] ; a comment\nrate_hz\t=\t500\t# tabs\n", &c, &e), 0);
+	assert_close(c.loop.rate_hz, 500.0);
+	/* '#' without a blank before it is part of the value */
+	assert_int_equal(load("[can]\ninterface = can#0\n", &c, &e), 0);
+	assert_string_equal(c.iface, "can#0");
+	assert_int_equal(load("[comp]\nmode = algorithmic\n", &c, &e), 0);
+	assert_int_equal(c.loop.comp.mode, GYR_COMP_ALGORITHMIC);
+	/* a duplicate id: the later line is the error, whichever key it is */
+	expect_error("[can]\nid_sensor0 = 0x200\nid_sync = 0x200\n", 3,
+		     "id_sync: 0x200 is also id_sensor0's identifier");
+	expect_error("[can]\nid_sync = 0x200\nid_sensor0 = 0x200\n", 3,
+		     "id_sensor0: 0x200 is also id_sync's identifier");
+	/* URLs: too long, udpm details */
+	snprintf(text, sizeof text, "[lcm]\nurl = udpm://239.255.76.67:7667?ttl=0%0300d\n", 0);
+	expect_error(text, 2, "url: longer than 255 characters");
+	expect_error("[lcm]\nurl = udpm://239.255.76.67:7667?recv_buf_size=0\n", 2,
+		     "an option udpm does not take");
+	expect_error("[lcm]\nurl = udpm://239.255.76.67:7667?transmit_only=maybe\n", 2,
+		     "an option udpm does not take");
+	assert_int_equal(load("[lcm]\nurl = udpm://239.1.2.3:7?transmit_only=false\n", &c, &e), 0);
+	expect_error("[lcm]\nurl = udpm://239.1.2.3333:7667\n", 2, "multicast group");
+	expect_error("[lcm]\nurl = udpm://239..1.2:7667\n", 2, "multicast group");
+	expect_error("[lcm]\nurl = udpm://239.1.2.3:\n", 2, "multicast group");
+	expect_error("[lcm]\nurl = file://?mode=r\n", 2, "names no file");
+	expect_error("[can]\ninterface = can\x7f\n", 2, "control character");
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -614,6 +677,7 @@ int main(void)
 		cmocka_unit_test(test_interface_names),
 		cmocka_unit_test(test_lcm_urls),
 		cmocka_unit_test(test_freshness_follows_rate),
+		cmocka_unit_test(test_value_edges),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }
