@@ -700,6 +700,8 @@ uint64_t gyr_plant_rng_u64(struct gyr_plant_rng *r)
 
 double gyr_plant_rng_uniform(struct gyr_plant_rng *r)
 {
+	if (r == NULL)
+		return 0.0; /* as the header says of every draw */
 	/* 53 random bits, shifted to (0, 1]. */
 	return ((double)(gyr_plant_rng_u64(r) >> 11) + 1.0) *
 	       (1.0 / 9007199254740992.0);
