@@ -241,19 +241,27 @@ static void test_timer_mode_delay(void **state)
 		     "channel.1: design rejected at 200 Hz in timer mode");
 }
 
+/* The shipped etc/gyrod.ini into buf; its length. */
+static size_t read_example(char *buf, size_t len)
+{
+	FILE *f = fopen("etc/gyrod.ini", "rb");
+	size_t n;
+
+	assert_non_null(f);
+	n = fread(buf, 1, len, f);
+	fclose(f);
+	return n;
+}
+
 /* The file shipped in etc/ says the defaults, key by key. */
 static void test_example_file(void **state)
 {
 	struct gyr_config c, def;
 	struct gyr_config_error e;
 	static char buf[65536];
-	FILE *f = fopen("etc/gyrod.ini", "rb");
-	size_t n;
+	size_t n = read_example(buf, sizeof buf);
 
 	(void)state;
-	assert_non_null(f);
-	n = fread(buf, 1, sizeof buf, f);
-	fclose(f);
 	gyr_config_default(&c);
 	if (gyr_config_parse(&c, buf, n, &e))
 		fail_msg("etc/gyrod.ini:%u: %s", e.line, e.reason);
@@ -539,13 +547,9 @@ static void test_freshness_follows_rate(void **state)
 	struct gyr_config_error e;
 	struct gyr_config_warnings w;
 	static char buf[65536];
-	FILE *f = fopen("etc/gyrod.ini", "rb");
-	size_t n;
+	size_t n = read_example(buf, sizeof buf);
 
 	(void)state;
-	assert_non_null(f);
-	n = fread(buf, 1, sizeof buf, f);
-	fclose(f);
 	gyr_config_default(&c);
 	assert_int_equal(gyr_config_parse(&c, buf, n, &e), 0);
 	assert_int_equal(gyr_config_set(&c, "loop", "rate_hz", "200", 0, &e), 0);
