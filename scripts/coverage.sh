@@ -8,6 +8,8 @@ set -eu
 build=$1 dir=$2
 cd "$(dirname "$0")/.."
 obj=$build/obj/$dir
+[ -d "$obj" ] || { echo "coverage: no $obj (make coverage builds it)" >&2; exit 1; }
+obj=$(cd "$obj" && pwd) # gcov runs in a scratch folder
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 printf '%-22s %8s %8s %9s %8s\n' file lines 'line %' branches 'branch %'
@@ -21,7 +23,7 @@ for src in "$dir"/*.c; do
 	fi
 	# -n: no .gcov files; the summary of the source itself is the block
 	# after its "File '...'" line
-	out=$(cd "$tmp" && gcov -b -n -o "$OLDPWD/$obj" "$OLDPWD/$src" 2>/dev/null |
+	out=$(cd "$tmp" && gcov -b -n -o "$obj" "$OLDPWD/$src" 2>/dev/null |
 	      awk -v f="'$src'" '$0 ~ "^File" {on = index($0, f) > 0} on')
 	read -r lp ln <<<"$(sed -n "s/^Lines executed:\([0-9.]*\)% of \([0-9]*\)/\1 \2/p" <<<"$out")"
 	read -r bp bn <<<"$(sed -n "s/^Taken at least once:\([0-9.]*\)% of \([0-9]*\)/\1 \2/p" <<<"$out")"
@@ -31,6 +33,10 @@ for src in "$dir"/*.c; do
 	printf '%-22s %8s %7.1f%% %9s %7.1f%%\n' "$base.c" "$lc/$ln" "$lp" "$bc/$bn" "$bp"
 	tl=$((tl + ln)) tlc=$((tlc + lc)) tb=$((tb + bn)) tbc=$((tbc + bc))
 done
+if [ "$tl" -eq 0 ] || [ "$tb" -eq 0 ]; then
+	echo "coverage: no line or branch data for $dir" >&2
+	exit 1
+fi
 awk -v a="$tlc" -v b="$tl" -v c="$tbc" -v d="$tb" -v dir="$dir" 'BEGIN {
 	printf "%-22s %8s %7.1f%% %9s %7.1f%%\n", dir " total", a "/" b, 100 * a / b,
 	       c "/" d, 100 * c / d }'
