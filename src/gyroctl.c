@@ -2,15 +2,20 @@
  * gyroctl - design, offline simulation and protocol tool for gyrod.
  *
  *   gyroctl gains    [design options] [--rate HZ]
- *   gyroctl simulate --scenario paper [--csv FILE] [--plot DIR] [--rate HZ] [--delay N]
- *                    [design options] [plant options] [--M TORQUE] [--duration S]
+ *   gyroctl simulate --scenario paper [--csv FILE|-] [--plot DIR] [--force] [--rate HZ]
+ *                    [--delay N | --skip N [--step-one]] [design options]
+ *                    [plant options] [--M TORQUE] [--duration S]
  *   gyroctl dbc      (the DBC text of the CAN protocol, from the codec's table)
- *   gyroctl log2csv LOG CHANNEL [--out FILE]   (one channel of an LCM log as CSV)
+ *   gyroctl log2csv LOG CHANNEL [--out FILE|-] [--force]  (one channel of an LCM log as CSV)
  *   gyroctl evaluate [--scenario NAME|all | --sine F[:AMP] | --sweep F1:F2[:N]
  *                    [--plot DIR [--force]]] [--json] [--seed N] [--draws N]
- *                    [--no-noise] [--duration S] [design options] [plant options]
+ *                    [--no-noise] [--duration S] [--stall CH:AT_S:TICKS]
+ *                    [design options] [plant options]
  *                    [--config FILE] [--set S.K=V] [--accel x3|fused]
  *                    [--fuse-order N] [--fuse-tau S] [--fuse-x3 K] [--track-tau S]
+ *
+ * Outputs (gyr_output.h): an existing file is overwritten only with --force,
+ * the input never; "-" is stdout.
  *                    (rate compensation, gyr_eval.h)
  *
  * Design options set the observer's model and the design for all three
@@ -29,6 +34,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <sys/stat.h>
 
@@ -39,7 +46,9 @@
 #include "gyr_design.h"
 #include "gyr_design_json.h"
 #include "gyr_eval.h"
+#include "gyr_json.h"
 #include "gyr_lcmcsv.h"
+#include "gyr_output.h"
 #include "gyr_sim.h"
 
 #define CHANNELS 3
@@ -48,7 +57,8 @@ static void usage(FILE *f)
 {
 	fputs("usage: gyroctl gains    [--J X] [--n X] [--m X] [--chi X] [--T S] [--w0 RAD_S]\n"
 	      "                        [--observer-form F] [--control-form F] [--rate HZ]\n"
-	      "       gyroctl simulate --scenario paper [--csv FILE] [--plot DIR] [--rate HZ]\n"
+	      "       gyroctl simulate --scenario paper [--csv FILE|-] [--plot DIR] [--force]\n"
+	      "                        [--rate HZ]\n"
 	      "                        [--delay N | --skip N [--step-one]] [--M TORQUE]\n"
 	      "                        [--duration S]\n"
 	      "                        [design options as for gains] [plant options]\n"
@@ -59,9 +69,11 @@ static void usage(FILE *f)
 	      "  N periods late (needs --rate); simulate --skip N: each step comes a random\n"
 	      "  1..N periods after the last (a loop that falls behind), the observer\n"
 	      "  coasting the periods skipped; --step-one: it steps one period whatever\n"
-	      "  passed (gyrod before time-true steps)\n"
+	      "  passed (gyrod before time-true steps); --plot DIR is made if missing;\n"
+	      "  --csv -: the CSV on stdout, the summary on stderr\n"
 	      "       gyroctl dbc\n"
-	      "       gyroctl log2csv LOG CHANNEL [--out FILE]\n"
+	      "       gyroctl log2csv LOG CHANNEL [--out FILE|-] [--force]\n"
+	      "  Existing output files are overwritten only with --force, an input never.\n"
 	      "       gyroctl evaluate [--scenario NAME|all | --sine F[:AMP] |\n"
 	      "                        --sweep F1:F2[:N] [--plot DIR [--force]]]\n"
 	      "                        [--json] [--seed N] [--draws N] [--no-noise] [--duration S]\n"
@@ -72,7 +84,9 @@ static void usage(FILE *f)
 	      "                        [--fuse-x3 K] [--track-tau S]\n"
 	      "  --sine F[:AMP]: sines of F Hz, peak w' AMP (2.5 rad/s^2) on every axis;\n"
 	      "  --sweep: the control/compensated ratio over N (13) log-spaced frequencies;\n"
-	      "  --plot DIR: DIR/sweep.csv and DIR/sweep.png (kept if present, unless --force)\n"
+	      "  --plot DIR: DIR/sweep.csv and DIR/sweep.png (kept if present, unless --force);\n"
+	      "  --stall CH:AT_S:TICKS: sensor CH silent TICKS ticks from AT_S, and the\n"
+	      "  second after it measured\n"
 	      "Units are the paper's: cN*cm, s, rad, A.  Forms: paper binomial butterworth itae.\n",
 	      f);
 }
@@ -94,11 +108,40 @@ static int parse_double(const char *opt, const char *s, double *v)
 	return 0;
 }
 
+/* A design option or the rate takes the limits gyrod's configuration
+ * sets for its key (gyr_config), so that what gyroctl designs gyrod would
+ * accept.  --rate 0 (the continuous loop) is gyroctl's own.  0, or -1
+ * after a message. */
+static int check_like_gyrod(const char *opt, const char *value, double v)
+{
+	static const char *const map[][3] = {
+		{ "--J", "channel", "J" },     { "--n", "channel", "n" },
+		{ "--m", "channel", "m" },     { "--chi", "channel", "chi" },
+		{ "--T", "channel", "T" },     { "--w0", "channel", "w0" },
+		{ "--rate", "loop", "rate_hz" },
+	};
+	static struct gyr_config scratch;
+	struct gyr_config_error e;
+
+	for (size_t i = 0; i < sizeof map / sizeof map[0]; i++) {
+		if (strcmp(opt, map[i][0]) != 0 || (!strcmp(opt, "--rate") && !(v > 0.0 || v < 0.0)))
+			continue;
+		gyr_config_default(&scratch);
+		if (gyr_config_set(&scratch, map[i][1], map[i][2], value, 0, &e) != 0) {
+			fprintf(stderr, "gyroctl: %s: %s (gyrod's [%s] %s)\n", opt, e.reason,
+				map[i][1], map[i][2]);
+			return -1;
+		}
+	}
+	return 0;
+}
+
 struct opts {
 	struct gyr_sim_config sim;
 	const char *scenario, *csv, *plot;
 	double delay; /* simulate --delay, periods */
 	double skip;  /* simulate --skip, periods */
+	bool force;   /* simulate --force: overwrite existing outputs */
 };
 
 /* Parse the options common to gains and simulate.  Returns 0, or -1 after a
@@ -113,6 +156,7 @@ static int parse_opts(int argc, char **argv, struct opts *o, int simulate)
 	o->skip = 0.0;
 	o->sim.time_true = true;
 	o->sim.seed = 1;
+	o->force = false;
 	for (int i = 0; i < argc; i++) {
 		const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
 		double *dst = NULL;
@@ -152,12 +196,14 @@ static int parse_opts(int argc, char **argv, struct opts *o, int simulate)
 			continue;
 		}
 		if (dst) {
-			if (parse_double(a, v, dst))
+			if (parse_double(a, v, dst) || check_like_gyrod(a, v, *dst))
 				return -1;
 			i++;
 			continue;
 		}
-		if (!strcmp(a, "--observer-form") || !strcmp(a, "--control-form")) {
+		if (simulate && !strcmp(a, "--force")) {
+			o->force = true;
+		} else if (!strcmp(a, "--observer-form") || !strcmp(a, "--control-form")) {
 			enum gyr_form *f = a[2] == 'o' ? &o->sim.spec.observer_form
 						       : &o->sim.spec.control_form;
 			if (!v || gyr_form_parse(v, f) != GYR_OK) {
@@ -213,6 +259,7 @@ static int cmd_gains(int argc, char **argv)
 	char why[256];
 	int rc;
 	struct gyr_delay_margin dm = { 0 };
+	struct gyr_json j;
 
 	if (parse_opts(argc, argv, &o, 0))
 		return 2;
@@ -234,14 +281,19 @@ static int cmd_gains(int argc, char **argv)
 			return 1;
 		}
 	}
-	printf("{\"channels\":[");
+	gyr_json_begin(&j, stdout, false);
+	gyr_json_obj(&j, NULL);
+	gyr_json_arr(&j, "channels");
 	for (unsigned ch = 0; ch < CHANNELS; ch++) {
-		printf("%s{", ch ? "," : "");
-		gyr_design_json(stdout, &g, o.sim.rate_hz, o.sim.rate_hz > 0.0 ? &d : NULL,
+		gyr_json_obj(&j, NULL);
+		gyr_design_json(&j, &g, o.sim.rate_hz, o.sim.rate_hz > 0.0 ? &d : NULL,
 				o.sim.rate_hz > 0.0 ? &dm : NULL);
-		printf("}");
+		gyr_json_end(&j);
 	}
-	printf("]}\n");
+	gyr_json_end(&j);
+	gyr_json_end(&j);
+	if (gyr_json_finish(&j) != 0)
+		return 1;
 	return 0;
 }
 
@@ -255,7 +307,8 @@ static void csv_row(void *ctx, const struct gyr_sim_row *r)
 /* gnuplot with the common settings sent; NULL after a message. */
 static FILE *gnuplot_open(void)
 {
-	FILE *gp = popen("gnuplot", "w");
+	/* gnuplot writes a plot it cannot put in a file to its stdout: never ours */
+	FILE *gp = popen("gnuplot >/dev/null", "w");
 
 	if (!gp)
 		fprintf(stderr, "gyroctl: cannot run gnuplot: %s\n", strerror(errno));
@@ -306,14 +359,51 @@ static int plot(const char *csv, const char *dir)
 	return gnuplot_close(gp);
 }
 
+static const char *const plot_files[] = { "fig2_gamma.png", "fig3_gammadot.png",
+					    "x3_estimate.png" };
+
+/* --plot DIR: DIR exists (made here if its parent does), is writable, the
+ * plots may be written there (gyr_output_check), and gnuplot can be given
+ * the paths.  0, or -1 with why. */
+static int prepare_plot(const char *dir, const char *csv, bool force, char *why, size_t why_len)
+{
+	struct stat st;
+	char path[4096];
+
+	if (strpbrk(dir, "'\n") || strpbrk(csv, "'\n")) {
+		snprintf(why, why_len, "%s: a quote or newline in the path cannot be passed to "
+				       "gnuplot", strpbrk(dir, "'\n") ? dir : csv);
+		return -1;
+	}
+	if (!strcmp(csv, "-")) {
+		snprintf(why, why_len, "gnuplot reads the CSV from a file, not from --csv -");
+		return -1;
+	}
+	if (stat(dir, &st) != 0 && (errno != ENOENT || mkdir(dir, 0777) != 0)) {
+		snprintf(why, why_len, "%s: %s", dir, strerror(errno));
+		return -1;
+	}
+	if (stat(dir, &st) != 0 || !S_ISDIR(st.st_mode) || access(dir, W_OK | X_OK) != 0) {
+		snprintf(why, why_len, "%s: not a writable directory", dir);
+		return -1;
+	}
+	for (size_t i = 0; i < sizeof plot_files / sizeof plot_files[0]; i++) {
+		snprintf(path, sizeof path, "%s/%s", dir, plot_files[i]);
+		if (gyr_output_check(path, NULL, 0, force, why, why_len) != 0)
+			return -1;
+	}
+	return 0;
+}
+
 static int cmd_simulate(int argc, char **argv)
 {
 	struct opts o;
 	struct gyr_sim_summary s;
-	char why[256], csvbuf[4096];
+	char why[4400], csvbuf[4096];
 	const char *csv;
 	FILE *f = NULL;
 	int rc;
+	struct gyr_json j;
 
 	if (parse_opts(argc, argv, &o, 1))
 		return 2;
@@ -327,17 +417,26 @@ static int cmd_simulate(int argc, char **argv)
 		snprintf(csvbuf, sizeof csvbuf, "%s/paper.csv", o.plot);
 		csv = csvbuf;
 	}
+	/* Everything that could fail is checked before anything is written. */
+	if (csv && gyr_output_check(csv, NULL, 0, o.force, why, sizeof why) != 0) {
+		fprintf(stderr, "gyroctl: simulate: %s\n", why);
+		return 1;
+	}
+	if (o.plot && prepare_plot(o.plot, csv, o.force, why, sizeof why) != 0) {
+		fprintf(stderr, "gyroctl: simulate --plot: %s\n", why);
+		return 1;
+	}
 	if (csv) {
-		f = fopen(csv, "w");
+		f = gyr_output_open(csv, NULL, 0, o.force, why, sizeof why);
 		if (!f) {
-			fprintf(stderr, "gyroctl: %s: %s\n", csv, strerror(errno));
+			fprintf(stderr, "gyroctl: simulate --csv: %s\n", why);
 			return 1;
 		}
 		fprintf(f, "t,gamma_ol,gammadot_ol,gamma,gammadot,gamma_est,gammadot_est,x3_est,"
 			   "current\n");
 	}
 	rc = gyr_sim_paper(&o.sim, f ? csv_row : NULL, f, &s, why, sizeof why);
-	if (f && fclose(f) != 0) {
+	if (f && gyr_output_close(f) != 0) {
 		fprintf(stderr, "gyroctl: %s: write failed\n", csv);
 		return 1;
 	}
@@ -345,19 +444,32 @@ static int cmd_simulate(int argc, char **argv)
 		fprintf(stderr, "gyroctl: simulation rejected: %s\n", why);
 		return 1;
 	}
-	printf("{\"scenario\":\"paper\",\"mode\":\"%s\",\"rate_hz\":%.10g,"
-	       "\"peak_gamma_ol\":%.10g,\"peak_gamma\":%.10g,\"ratio_gamma\":%.10g,"
-	       "\"peak_gammadot_ol\":%.10g,\"peak_gammadot\":%.10g,\"ratio_gammadot\":%.10g,"
-	       "\"x3_final\":%.10g,\"settling_ol\":%.10g,\"settling\":%.10g",
-	       o.sim.rate_hz > 0.0 ? "sampled" : "continuous", o.sim.rate_hz, s.peak_gamma_ol,
-	       s.peak_gamma, s.ratio_gamma, s.peak_gammadot_ol, s.peak_gammadot, s.ratio_gammadot,
-	       s.x3_final, s.settling_ol, s.settling);
-	if (o.sim.rate_hz > 0.0)
-		printf(",\"sampling_error\":%.10g,\"delay_ticks\":%u,\"skip_max\":%u,"
-		       "\"time_true\":%s,\"periods_per_cycle\":%.10g",
-		       s.sampling_error, o.sim.delay_ticks, o.sim.skip_max,
-		       o.sim.time_true ? "true" : "false", s.periods_per_cycle);
-	printf(",\"rows\":%zu}\n", s.rows);
+	/* the CSV on stdout (--csv -): the summary goes to stderr */
+	gyr_json_begin(&j, f == stdout ? stderr : stdout, false);
+	gyr_json_obj(&j, NULL);
+	gyr_json_str(&j, "scenario", "paper");
+	gyr_json_str(&j, "mode", o.sim.rate_hz > 0.0 ? "sampled" : "continuous");
+	gyr_json_num(&j, "rate_hz", o.sim.rate_hz);
+	gyr_json_num(&j, "peak_gamma_ol", s.peak_gamma_ol);
+	gyr_json_num(&j, "peak_gamma", s.peak_gamma);
+	gyr_json_num(&j, "ratio_gamma", s.ratio_gamma);
+	gyr_json_num(&j, "peak_gammadot_ol", s.peak_gammadot_ol);
+	gyr_json_num(&j, "peak_gammadot", s.peak_gammadot);
+	gyr_json_num(&j, "ratio_gammadot", s.ratio_gammadot);
+	gyr_json_num(&j, "x3_final", s.x3_final);
+	gyr_json_num(&j, "settling_ol", s.settling_ol);
+	gyr_json_num(&j, "settling", s.settling);
+	if (o.sim.rate_hz > 0.0) {
+		gyr_json_num(&j, "sampling_error", s.sampling_error);
+		gyr_json_u64(&j, "delay_ticks", o.sim.delay_ticks);
+		gyr_json_u64(&j, "skip_max", o.sim.skip_max);
+		gyr_json_bool(&j, "time_true", o.sim.time_true);
+		gyr_json_num(&j, "periods_per_cycle", s.periods_per_cycle);
+	}
+	gyr_json_u64(&j, "rows", s.rows);
+	gyr_json_end(&j);
+	if (gyr_json_finish(&j) != 0)
+		return 1;
 	if (o.plot && plot(csv, o.plot) != 0)
 		return 1;
 	return 0;
@@ -400,30 +512,43 @@ static const struct gyr_lcmcsv_type *type_of(const uint8_t *data, int len)
 static int cmd_log2csv(int argc, char **argv)
 {
 	const struct gyr_lcmcsv_type *type = NULL;
-	const char *out_path = NULL;
+	const char *out_path = "-", *pos[2] = { NULL, NULL };
 	lcm_eventlog_t *log;
 	lcm_eventlog_event_t *ev;
 	unsigned long rows = 0, bad = 0;
-	FILE *out = stdout;
+	unsigned n_pos = 0;
+	bool force = false;
+	char why[600];
+	FILE *out;
 
-	if (argc == 4 && !strcmp(argv[2], "--out"))
-		out_path = argv[3];
-	else if (argc != 2) {
-		fprintf(stderr, "gyroctl: usage: gyroctl log2csv LOG CHANNEL [--out FILE]\n");
+	for (int i = 0; i < argc; i++) {
+		if (!strcmp(argv[i], "--out") && i + 1 < argc)
+			out_path = argv[++i];
+		else if (!strcmp(argv[i], "--force"))
+			force = true;
+		else if (argv[i][0] != '-' && n_pos < 2)
+			pos[n_pos++] = argv[i];
+		else
+			n_pos = 3;
+	}
+	if (n_pos != 2) {
+		fprintf(stderr,
+			"gyroctl: usage: gyroctl log2csv LOG CHANNEL [--out FILE|-] [--force]\n");
 		return 2;
 	}
-	log = lcm_eventlog_create(argv[0], "r");
+	log = lcm_eventlog_create(pos[0], "r");
 	if (!log) {
-		fprintf(stderr, "gyroctl: cannot read the LCM log %s\n", argv[0]);
+		fprintf(stderr, "gyroctl: cannot read the LCM log %s\n", pos[0]);
 		return 1;
 	}
-	if (out_path && !(out = fopen(out_path, "w"))) {
-		fprintf(stderr, "gyroctl: %s: %s\n", out_path, strerror(errno));
+	out = gyr_output_open(out_path, pos, 1, force, why, sizeof why);
+	if (!out) {
+		fprintf(stderr, "gyroctl: log2csv: %s\n", why);
 		lcm_eventlog_destroy(log);
 		return 1;
 	}
 	while ((ev = lcm_eventlog_read_next_event(log)) != NULL) {
-		if (!strcmp(ev->channel, argv[1])) {
+		if (!strcmp(ev->channel, pos[1])) {
 			const struct gyr_lcmcsv_type *t = type_of(ev->data, ev->datalen);
 			if (t && !type) {
 				type = t;
@@ -438,16 +563,16 @@ static int cmd_log2csv(int argc, char **argv)
 		lcm_eventlog_free_event(ev);
 	}
 	lcm_eventlog_destroy(log);
-	if (out_path && fclose(out) != 0) {
+	if (gyr_output_close(out) != 0) {
 		fprintf(stderr, "gyroctl: %s: write failed\n", out_path);
 		return 1;
 	}
-	fprintf(stderr, "gyroctl: %s: %lu rows of %s%s", argv[1], rows, type ? type->name : "?",
+	fprintf(stderr, "gyroctl: %s: %lu rows of %s%s", pos[1], rows, type ? type->name : "?",
 		bad ? "" : "\n");
 	if (bad)
 		fprintf(stderr, ", %lu messages of another or unknown type skipped\n", bad);
 	if (!type) {
-		fprintf(stderr, "gyroctl: no message of a known type on channel %s\n", argv[1]);
+		fprintf(stderr, "gyroctl: no message of a known type on channel %s\n", pos[1]);
 		return 1;
 	}
 	return 0;
@@ -466,123 +591,133 @@ static double ratio_of(double a, double b)
 	return b > 0.0 ? a / b : (double)NAN;
 }
 
-static void json_num(double v)
+static void json_stat(struct gyr_json *j, const char *key, const struct gyr_eval_stat *s)
 {
-	if (isfinite(v))
-		printf("%.6g", v);
-	else
-		printf("null");
+	gyr_json_obj(j, key);
+	gyr_json_num(j, "rms", s->rms);
+	gyr_json_num(j, "peak", s->peak);
+	gyr_json_end(j);
 }
 
-static void json_stat(const char *key, const struct gyr_eval_stat *s)
+static void json_spread(struct gyr_json *j, const char *key, const struct gyr_eval_spread *s)
 {
-	printf("\"%s\":{\"rms\":", key);
-	json_num(s->rms);
-	printf(",\"peak\":");
-	json_num(s->peak);
-	printf("}");
+	gyr_json_obj(j, key);
+	gyr_json_num(j, "mean", s->mean);
+	gyr_json_num(j, "min", s->min);
+	gyr_json_num(j, "max", s->max);
+	gyr_json_end(j);
 }
 
-static void json_spread(const char *key, const struct gyr_eval_spread *s)
+static void json_ratio(struct gyr_json *j, const char *key, double a, double b)
 {
-	printf("\"%s\":{\"mean\":", key);
-	json_num(s->mean);
-	printf(",\"min\":");
-	json_num(s->min);
-	printf(",\"max\":");
-	json_num(s->max);
-	printf("}");
+	gyr_json_num(j, key, ratio_of(a, b));
 }
 
-static void print_json(const struct gyr_eval_result *r, const struct gyr_eval_config *c)
+static void print_json(struct gyr_json *j, const struct gyr_eval_result *r,
+		       const struct gyr_eval_config *c)
 {
-	printf("{\"scenario\":\"%s\",\"what\":\"%s\",\"rate_hz\":%g,\"noise\":%s,\"seed\":%llu,"
-	       "\"skip_s\":%g,\"track_tau_s\":%g,\"friction\":\"%s\",\"samples\":%u,",
-	       r->sc->name, r->sc->what, c->loop.rate_hz, c->noise ? "true" : "false",
-	       (unsigned long long)c->seed, c->skip_s, c->loop.comp.track_tau_s,
-	       r->sc->friction_startup ? "startup" : "config", r->samples);
-	printf("\"accel\":\"%s\",\"fuse_order\":%u,\"fuse_tau_s\":%g,\"fuse_x3\":%g,",
-	       c->loop.comp.accel_mode == GYR_COMP_ACCEL_X3 ? "x3" : "fused", c->loop.comp.fuse_order,
-	       c->loop.comp.fuse_tau_s, c->loop.comp.fuse_x3);
-	printf("\"model\":{\"J\":%g,\"n\":%g,\"m\":%g,\"chi\":%g},"
-	       "\"plant\":{\"J\":%g,\"n\":%g,\"m\":%g,\"chi\":%g},\"axes\":[",
-	       c->loop.spec[0].model.J, c->loop.spec[0].model.n, c->loop.spec[0].model.m,
-	       c->loop.spec[0].model.chi, c->plant.J, c->plant.n, c->plant.m, c->plant.chi);
+	gyr_json_obj(j, NULL);
+	gyr_json_str(j, "scenario", r->sc->name);
+	gyr_json_str(j, "what", r->sc->what);
+	gyr_json_num(j, "rate_hz", c->loop.rate_hz);
+	gyr_json_bool(j, "noise", c->noise);
+	gyr_json_u64(j, "seed", c->seed);
+	gyr_json_num(j, "skip_s", c->skip_s);
+	gyr_json_num(j, "track_tau_s", c->loop.comp.track_tau_s);
+	gyr_json_str(j, "friction", r->sc->friction_startup ? "startup" : "config");
+	gyr_json_u64(j, "samples", r->samples);
+	gyr_json_str(j, "accel", c->loop.comp.accel_mode == GYR_COMP_ACCEL_X3 ? "x3" : "fused");
+	gyr_json_u64(j, "fuse_order", c->loop.comp.fuse_order);
+	gyr_json_num(j, "fuse_tau_s", c->loop.comp.fuse_tau_s);
+	gyr_json_num(j, "fuse_x3", c->loop.comp.fuse_x3);
+	gyr_json_obj(j, "model");
+	gyr_json_num(j, "J", c->loop.spec[0].model.J);
+	gyr_json_num(j, "n", c->loop.spec[0].model.n);
+	gyr_json_num(j, "m", c->loop.spec[0].model.m);
+	gyr_json_num(j, "chi", c->loop.spec[0].model.chi);
+	gyr_json_end(j);
+	gyr_json_obj(j, "plant");
+	gyr_json_num(j, "J", c->plant.J);
+	gyr_json_num(j, "n", c->plant.n);
+	gyr_json_num(j, "m", c->plant.m);
+	gyr_json_num(j, "chi", c->plant.chi);
+	gyr_json_end(j);
+	gyr_json_arr(j, "axes");
 	for (unsigned a = 0; a < 3; a++) {
-		printf("%s{\"axis\":\"%s\",", a ? "," : "", axis_names[a]);
-		json_stat("rate_true", &r->rate_true[a]);
+		const struct gyr_eval_stat(*e)[3] = r->rate_err;
+
+		gyr_json_obj(j, NULL);
+		gyr_json_str(j, "axis", axis_names[a]);
+		json_stat(j, "rate_true", &r->rate_true[a]);
 		for (unsigned k = 0; k < GYR_EVAL_NRUNS; k++) {
 			char key[32];
 
 			snprintf(key, sizeof key, "rate_err_%s", run_names[k]);
-			printf(",");
-			json_stat(key, &r->rate_err[k][a]);
+			json_stat(j, key, &e[k][a]);
 		}
-		printf(",\"ratio_rms\":{\"open_control\":");
-		json_num(ratio_of(r->rate_err[0][a].rms, r->rate_err[1][a].rms));
-		printf(",\"open_algorithmic\":");
-		json_num(ratio_of(r->rate_err[0][a].rms, r->rate_err[2][a].rms));
-		printf(",\"control_algorithmic\":");
-		json_num(ratio_of(r->rate_err[1][a].rms, r->rate_err[2][a].rms));
-		printf(",\"open_circuit\":");
-		json_num(ratio_of(r->rate_err[0][a].rms, r->rate_err[3][a].rms));
-		printf("},\"ratio_peak\":{\"open_control\":");
-		json_num(ratio_of(r->rate_err[0][a].peak, r->rate_err[1][a].peak));
-		printf(",\"open_algorithmic\":");
-		json_num(ratio_of(r->rate_err[0][a].peak, r->rate_err[2][a].peak));
-		printf(",\"open_circuit\":");
-		json_num(ratio_of(r->rate_err[0][a].peak, r->rate_err[3][a].peak));
-		printf("},\"terms\":{");
+		gyr_json_obj(j, "ratio_rms");
+		json_ratio(j, "open_control", e[0][a].rms, e[1][a].rms);
+		json_ratio(j, "open_algorithmic", e[0][a].rms, e[2][a].rms);
+		json_ratio(j, "control_algorithmic", e[1][a].rms, e[2][a].rms);
+		json_ratio(j, "open_circuit", e[0][a].rms, e[3][a].rms);
+		gyr_json_end(j);
+		gyr_json_obj(j, "ratio_peak");
+		json_ratio(j, "open_control", e[0][a].peak, e[1][a].peak);
+		json_ratio(j, "open_algorithmic", e[0][a].peak, e[2][a].peak);
+		json_ratio(j, "open_circuit", e[0][a].peak, e[3][a].peak);
+		gyr_json_end(j);
+		gyr_json_obj(j, "terms");
 		for (unsigned q = 0; q < GYR_EVAL_NTERMS; q++) {
-			printf("%s\"%s\":{", q ? "," : "", term_names[q]);
-			for (unsigned k = 0; k < GYR_EVAL_NRUNS; k++) {
-				printf("%s", k ? "," : "");
-				json_stat(run_names[k], &r->term[k][q][a]);
-			}
-			printf("}");
+			gyr_json_obj(j, term_names[q]);
+			for (unsigned k = 0; k < GYR_EVAL_NRUNS; k++)
+				json_stat(j, run_names[k], &r->term[k][q][a]);
+			gyr_json_end(j);
 		}
-		printf("},");
-		json_stat("accel_true", &r->accel_true[a]);
-		printf(",");
-		json_stat("accel_err", &r->accel_err[a]);
-		printf(",\"gammadot_peak_motor\":{\"open\":");
-		json_num(r->gammadot_peak[0][a]);
-		printf(",\"control\":");
-		json_num(r->gammadot_peak[1][a]);
-		printf("},\"friction_x3_motor\":{\"estimate\":");
-		json_num(r->friction_est[a]);
-		printf(",\"true\":");
-		json_num(r->friction_true[a]);
-		printf("},\"robustness\":[");
+		gyr_json_end(j);
+		json_stat(j, "accel_true", &r->accel_true[a]);
+		json_stat(j, "accel_err", &r->accel_err[a]);
+		gyr_json_obj(j, "gammadot_peak_motor");
+		gyr_json_num(j, "open", r->gammadot_peak[0][a]);
+		gyr_json_num(j, "control", r->gammadot_peak[1][a]);
+		gyr_json_end(j);
+		gyr_json_obj(j, "friction_x3_motor");
+		gyr_json_num(j, "estimate", r->friction_est[a]);
+		gyr_json_num(j, "true", r->friction_true[a]);
+		gyr_json_end(j);
+		gyr_json_arr(j, "robustness");
 		for (unsigned l = 0; l < r->n_levels; l++) {
-			printf("%s{\"level\":%g,\"draws\":%u,\"failed\":%u,", l ? "," : "",
-			       r->level[l], r->draws, r->draws_failed[l]);
-			json_spread("open_algorithmic", &r->robust_open_algo[l][a]);
-			printf(",");
-			json_spread("control_algorithmic", &r->robust_ctl_algo[l][a]);
-			printf(",");
-			json_spread("accel_err_rms", &r->robust_accel_rms[l][a]);
-			printf("}");
+			gyr_json_obj(j, NULL);
+			gyr_json_num(j, "level", r->level[l]);
+			gyr_json_u64(j, "draws", r->draws);
+			gyr_json_u64(j, "failed", r->draws_failed[l]);
+			json_spread(j, "open_algorithmic", &r->robust_open_algo[l][a]);
+			json_spread(j, "control_algorithmic", &r->robust_ctl_algo[l][a]);
+			json_spread(j, "accel_err_rms", &r->robust_accel_rms[l][a]);
+			gyr_json_end(j);
 		}
-		printf("]}");
+		gyr_json_end(j);
+		gyr_json_end(j);
 	}
-	printf("],\"icorr_clamped\":%llu", (unsigned long long)r->icorr_clamped);
+	gyr_json_end(j);
+	gyr_json_u64(j, "icorr_clamped", r->icorr_clamped);
 	if (c->stall_ticks) {
-		printf(",\"stall\":{\"channel\":%u,\"at_s\":%g,\"ticks\":%u,"
-		       "\"restart_x3_tau_s\":%g,\"after\":{\"samples\":%u,\"peak_gamma\":",
-		       c->stall_ch, c->stall_at_s, c->stall_ticks, c->loop.restart_x3_tau_s,
-		       r->after_stall.samples);
-		json_num(r->after_stall.peak_gamma);
-		printf(",\"rms_gamma\":");
-		json_num(r->after_stall.rms_gamma);
-		printf(",\"rate_err_rms\":[");
-		for (unsigned a = 0; a < 3; a++) {
-			printf("%s", a ? "," : "");
-			json_num(r->after_stall.rate_err[a].rms);
-		}
-		printf("]}}");
+		gyr_json_obj(j, "stall");
+		gyr_json_u64(j, "channel", c->stall_ch);
+		gyr_json_num(j, "at_s", c->stall_at_s);
+		gyr_json_u64(j, "ticks", c->stall_ticks);
+		gyr_json_num(j, "restart_x3_tau_s", c->loop.restart_x3_tau_s);
+		gyr_json_obj(j, "after");
+		gyr_json_u64(j, "samples", r->after_stall.samples);
+		gyr_json_num(j, "peak_gamma", r->after_stall.peak_gamma);
+		gyr_json_num(j, "rms_gamma", r->after_stall.rms_gamma);
+		gyr_json_arr(j, "rate_err_rms");
+		for (unsigned a = 0; a < 3; a++)
+			gyr_json_num(j, NULL, r->after_stall.rate_err[a].rms);
+		gyr_json_end(j);
+		gyr_json_end(j);
+		gyr_json_end(j);
 	}
-	printf("}");
+	gyr_json_end(j);
 }
 
 static void print_table(const struct gyr_eval_result *r, const struct gyr_eval_config *c)
@@ -1015,9 +1150,12 @@ static int eval_sweep(const struct eval_opts *o, struct gyr_eval_config *cfg,
 	static char csv[4096], png[4096];
 	double worst = INFINITY, band_lo = NAN, band_hi = NAN;
 	char why[256];
+	struct gyr_json j;
 
 	if (o->plot && sweep_paths(o->plot, o->force, csv, png, sizeof csv))
 		return 1;
+	gyr_json_begin(&j, stdout, false);
+	j.num_fmt = "%.6g";
 
 	if (!o->draws_given)
 		cfg->mc_draws = 0;
@@ -1026,8 +1164,12 @@ static int eval_sweep(const struct eval_opts *o, struct gyr_eval_config *cfg,
 		printf("sweep: peak w' %g rad/s^2 per axis, %u points from %g to %g Hz\n"
 		       "  f_hz      ctl/alg rms ratio  xi      eta     zeta    min\n",
 		       cfg->sine_dw, o->sweep_n, o->sweep_f1, o->sweep_f2);
-	else
-		printf("{\"sweep\":{\"sine_dw\":%g,\"points\":[", cfg->sine_dw);
+	else {
+		gyr_json_obj(&j, NULL);
+		gyr_json_obj(&j, "sweep");
+		gyr_json_num(&j, "sine_dw", cfg->sine_dw);
+		gyr_json_arr(&j, "points");
+	}
 	for (unsigned i = 0; i < o->sweep_n; i++) {
 		double m = INFINITY;
 
@@ -1049,20 +1191,30 @@ static int eval_sweep(const struct eval_opts *o, struct gyr_eval_config *cfg,
 				band_lo = f[i];
 			band_hi = f[i];
 		}
-		if (o->json)
-			printf("%s{\"f_hz\":%.6g,\"ratio\":[%.6g,%.6g,%.6g]}", i ? "," : "", f[i],
-			       ratio[i][0], ratio[i][1], ratio[i][2]);
-		else
+		if (o->json) {
+			gyr_json_obj(&j, NULL);
+			gyr_json_num(&j, "f_hz", f[i]);
+			gyr_json_arr(&j, "ratio");
+			for (unsigned a = 0; a < 3; a++)
+				gyr_json_num(&j, NULL, ratio[i][a]);
+			gyr_json_end(&j);
+			gyr_json_end(&j);
+		} else
 			printf("  %-9.4g %24.3f %7.3f %7.3f %7.3f\n", f[i], ratio[i][0], ratio[i][1],
 			       ratio[i][2], m);
 		fflush(stdout);
 	}
 	if (o->json) {
-		printf("],\"min_ratio\":%.6g,\"band_2x_hz\":[", worst);
-		json_num(band_lo);
-		printf(",");
-		json_num(band_hi);
-		printf("]}}\n");
+		gyr_json_end(&j);
+		gyr_json_num(&j, "min_ratio", worst);
+		gyr_json_arr(&j, "band_2x_hz");
+		gyr_json_num(&j, NULL, band_lo);
+		gyr_json_num(&j, NULL, band_hi);
+		gyr_json_end(&j);
+		gyr_json_end(&j);
+		gyr_json_end(&j);
+		if (gyr_json_finish(&j) != 0)
+			return 1;
 	} else {
 		printf("minimum ratio %.3f; ratio >= 2 on every axis ", worst);
 		if (isnan(band_lo))
@@ -1081,11 +1233,17 @@ static int cmd_evaluate(int argc, char **argv)
 	static struct eval_opts o;
 	struct gyr_eval_config cfg;
 	char why[256];
-	int first = 1;
+	struct gyr_json j;
 
 	gyr_eval_config_default(&cfg);
 	if (parse_eval(argc, argv, &o, &cfg) || eval_design(&o, &cfg))
 		return 2;
+	if (cfg.duration_s > 0.0 && cfg.duration_s < cfg.skip_s) {
+		fprintf(stderr, "gyroctl: evaluate: --duration %g s ends before the statistics "
+				"start at %g s: no sample would be evaluated\n",
+			cfg.duration_s, cfg.skip_s);
+		return 2;
+	}
 	if (o.sweep)
 		return eval_sweep(&o, &cfg, &res);
 	if (strcmp(o.scenario, "all") != 0 && strcmp(o.scenario, "sine") != 0 &&
@@ -1096,8 +1254,12 @@ static int cmd_evaluate(int argc, char **argv)
 		fprintf(stderr, " all (or --sine F[:AMP])\n");
 		return 2;
 	}
-	if (o.json)
-		printf("{\"scenarios\":[");
+	gyr_json_begin(&j, stdout, false);
+	j.num_fmt = "%.6g";
+	if (o.json) {
+		gyr_json_obj(&j, NULL);
+		gyr_json_arr(&j, "scenarios");
+	}
 	for (unsigned i = 0; i <= gyr_eval_scenario_count(); i++) {
 		const char *name = i < gyr_eval_scenario_count() ? gyr_eval_scenario_at(i)->name
 								: "sine";
@@ -1109,17 +1271,25 @@ static int cmd_evaluate(int argc, char **argv)
 			fprintf(stderr, "gyroctl: evaluate %s: %s\n", name, why);
 			return 1;
 		}
+		if (res.samples == 0) {
+			fprintf(stderr, "gyroctl: evaluate %s: no sample after t = %g s (the "
+					"statistics' start): nothing evaluated; a longer --duration\n",
+				name, cfg.skip_s);
+			return 1;
+		}
 		if (o.json) {
-			printf("%s", first ? "" : ",");
-			print_json(&res, &cfg);
+			print_json(&j, &res, &cfg);
 		} else {
 			print_table(&res, &cfg);
 		}
 		fflush(stdout);
-		first = 0;
 	}
-	if (o.json)
-		printf("]}\n");
+	if (o.json) {
+		gyr_json_end(&j);
+		gyr_json_end(&j);
+		if (gyr_json_finish(&j) != 0)
+			return 1;
+	}
 	return 0;
 }
 
