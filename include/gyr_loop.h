@@ -30,12 +30,15 @@
  *     start or restart), is gated: rejected, never used, never restarted
  *     from (rx_gated, flag REJECTED).  Over the channel's last 64 sensor
  *     frames, more than 8 rejected (gated, out of range, bad length or
- *     format, repeated counter) or more than 32 counter jumps (a second
- *     sender, a babbling node) make the channel untrusted: zero current,
- *     flag UNTRUSTED, untrusted_ticks; while untrusted a sample whose
- *     counter jumps is rejected too (rx_distrusted).  Trusted again when
- *     at most 2 rejected and 8 jumps remain in the window (64 clean frames
- *     after the fault stops);
+ *     format, repeated counter) or more than 32 foreign counter jumps (a
+ *     second sender, a babbling node: backwards, or forward further than
+ *     the frames a hold can lose, hold_max_s x rate + 1; a shorter jump is
+ *     frames lost on the way and counts only in rx_seq_jump) make the
+ *     channel untrusted: zero current, flag UNTRUSTED, untrusted_ticks;
+ *     while untrusted a sample with a foreign jump is rejected too
+ *     (rx_distrusted).  Trusted again when at most 2 rejected and 8
+ *     foreign jumps remain in the window (64 clean frames after the fault
+ *     stops);
  *   - a real change the observer missed: 8 gated samples in a row whose
  *     counters count by one and whose values agree within half the gate
  *     are data, not noise: the observer restarts from the last of them,
@@ -167,7 +170,7 @@ struct gyr_loop_channel {
 	uint8_t counter;    /* SENSOR counter of the last accepted sample */
 	double i_applied;   /* the current applied at the last tick, A (held
 	                       by the motor until the next) */
-	uint64_t jump_bits, bad_bits; /* the last 64 sensor frames: a counter jump,
+	uint64_t jump_bits, bad_bits; /* the last 64 sensor frames: a foreign jump,
 	                                 a rejection (1 = the newest in bit 0) */
 	bool untrusted;     /* the data is not trusted: zero current */
 	bool untrusted_log; /* replay: the state the log says (trust_from_log) */

@@ -226,6 +226,15 @@ static bool gate_passes(struct gyr_loop *lp, unsigned j, const struct gyr_can_se
 	return false;
 }
 
+/* The largest forward counter jump that frames lost on the way explain: a
+ * hold's worth of periods (at least 2), within the 8-bit counter. */
+static unsigned loss_max(const struct gyr_loop *lp)
+{
+	double n = floor(lp->cfg.hold_max_s * lp->cfg.rate_hz + 1e-9) + 1.0;
+
+	return n < 2.0 ? 2u : (n > 127.0 ? 127u : (unsigned)n);
+}
+
 static void accept_sample(struct gyr_loop *lp, unsigned j, const struct gyr_can_sensor *s,
 			  uint64_t now_ns)
 {
@@ -246,7 +255,11 @@ static void accept_sample(struct gyr_loop *lp, unsigned j, const struct gyr_can_
 		return;
 	case GYR_CAN_SEQ_JUMP:
 		lp->n.rx_seq_jump++;
-		jump = true;
+		/* Frames lost on the way make the counter jump forward by at
+		 * most a hold's worth of periods; a jump backwards or further
+		 * (uniform over the counter's 256 for random payloads, a fixed
+		 * far offset for a second sender) is a foreign frame's. */
+		jump = (uint8_t)(s->counter - c->counter) > loss_max(lp);
 		break;
 	case GYR_CAN_SEQ_FIRST:
 	case GYR_CAN_SEQ_OK:

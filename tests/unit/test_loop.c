@@ -879,6 +879,46 @@ static void test_restart_after_outage(void **state)
 	}
 }
 
+
+/* Lost frames are not a foreign sender.  A sensor that loses every other
+ * frame (each counter 2 past the last) stays trusted, in control; one that
+ * loses 20 in a row too (the most a 20 ms hold can lose at 1 kHz, a jump
+ * of 21).  A second sender on the id, counting 100 apart and sending the
+ * same plausible values, jumps far on every frame: untrusted, 0 A. */
+static void test_lost_frames_are_not_a_second_sender(void **state)
+{
+	uint64_t t = 0;
+	unsigned k;
+
+	(void)state;
+	init_loop();
+	for (k = 0; k < 600; k++, t += MS) {
+		send_sensor(0, 0.003, (uint8_t)(2 * k), t);
+		gyr_loop_step(&lp, t, &out);
+		assert_false(status_flags(0) & GYR_CAN_CH_UNTRUSTED);
+	}
+	assert_true(lp.n.rx_seq_jump >= 599u);
+	assert_true(fabs(command_of(0)) > 0.0);
+	/* 20 lost in a row: the counter jumps 21 */
+	t += 20 * MS;
+	send_sensor(0, 0.003, (uint8_t)(2 * k + 20), t);
+	gyr_loop_step(&lp, t, &out);
+	assert_false(status_flags(0) & GYR_CAN_CH_UNTRUSTED);
+	assert_int_equal((int)lp.n.untrusted_ticks[0], 0);
+	/* a second sender, 100 counts apart, interleaved */
+	init_loop();
+	t = 0;
+	for (k = 0; k < 300; k++, t += MS) {
+		send_sensor(1, 0.003, (uint8_t)k, t);
+		send_sensor(1, 0.003, (uint8_t)(k + 100), t + MS / 2);
+		gyr_loop_step(&lp, t + MS / 2, &out);
+	}
+	assert_true(status_flags(1) & GYR_CAN_CH_UNTRUSTED);
+	assert_true(fabs(command_of(1)) <= 0.0);
+	assert_true(lp.n.untrusted_ticks[1] > 250u);
+	assert_true(lp.n.rx_distrusted > 250u);
+}
+
 /* The observers' time base: whole periods, rounded from the clock, at
  * least one; summed, they follow the clock. */
 static void test_step_periods_follow_the_clock(void **state)
@@ -921,6 +961,7 @@ int main(void)
 		cmocka_unit_test(test_supervisor_trips_and_recovers),
 		cmocka_unit_test(test_babbling_sensor_is_gated),
 		cmocka_unit_test(test_restart_after_outage),
+		cmocka_unit_test(test_lost_frames_are_not_a_second_sender),
 		cmocka_unit_test(test_step_periods_follow_the_clock),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
