@@ -17,18 +17,27 @@
  * time base stays the plant's however the host schedules the loop.
  *
  * Supervisor (cfg.supervise), the loop's safe output:
- *   - timing: the mean periods per step over the last GYR_LOOP_SUPER_WINDOW
- *     steps above stride_max, the largest stride at which every channel's
- *     loop still damps the hunting faster than the motor alone
- *     (gyr_loop_stride_max, computed when the design is prepared; 4 for
- *     the paper's design at 1 kHz): every channel goes to zero current (flag SAFE,
- *     state FAULT, counters supervisor_trips, safe_ticks); the observers
- *     run on, fed the 0 A the motors get.  Back when the mean is at most
- *     stride_max / 2 (at least 1), i.e. the loop keeps up again;
- *   - data, per channel: a sample whose innovation |gamma - x1| exceeds
- *     innovation_max_rad, once the observer has settled (5 T after its
- *     start or restart), is gated: rejected, never used, never restarted
- *     from (rx_gated, flag REJECTED).  Over the channel's last 64 sensor
+ *   - timing: a step `stride` periods after the last is one step of the
+ *     stride loop, whose spectral radius rho(stride) gyr_design_stride_rho
+ *     gives; over the last GYR_LOOP_SUPER_WINDOW steps the loop contracts
+ *     by the product of those radii.  When the mean of log rho(stride) -
+ *     log rho_limit over the window (worst channel) passes 0, i.e. the loop
+ *     no longer keeps per step the margin the design must keep per period,
+ *     every channel goes to zero current (flag SAFE, state FAULT, counters
+ *     supervisor_trips, safe_ticks); the observers run on, fed the 0 A the
+ *     motors get.  Back when the mean is at most half the nominal margin
+ *     (log rho(1) - log rho_limit) / 2.  At a constant stride that trips
+ *     past stride_max, 20 periods for the paper's design at 1 kHz (a loop
+ *     at 50 Hz): at every stride up to it the loop damps a torque step
+ *     better than no control at all (docs/design.md), and from 22 it is
+ *     unstable;
+ *   - data, per channel: once the observer has settled (5 T after its
+ *     start or restart), a sample whose innovation |gamma - x1| exceeds
+ *     innovation_max_rad, or that lies further from the last accepted one
+ *     than the rotor can turn at gamma_rate_max_rad_s in the periods its
+ *     counter says passed (one, for a foreign counter), is gated:
+ *     rejected, never used, never restarted from (rx_gated, flag
+ *     REJECTED).  Over the channel's last 64 sensor
  *     frames, more than 8 rejected (gated, out of range, bad length or
  *     format, repeated counter) or more than 32 foreign counter jumps (a
  *     second sender, a babbling node: backwards, or forward further than
@@ -40,8 +49,8 @@
  *     foreign jumps remain in the window (64 clean frames after the fault
  *     stops);
  *   - a real change the observer missed: 8 gated samples in a row whose
- *     counters count by one and whose values agree within half the gate
- *     are data, not noise: the observer restarts from the last of them,
+ *     counters count by one and which move as a rotor can are data, not
+ *     noise: the observer restarts from the last of them,
  *     x = [gamma, 0, 0] (observer_divergences, flag OBS_RESET); so does a
  *     state that is not finite.  Random payloads never agree so.
  *
@@ -109,6 +118,9 @@ struct gyr_loop_config {
 	bool supervise;        /* the supervisor's safe output (on by default) */
 	double restart_x3_tau_s; /* X3 kept over an outage decays with this, s
 	                          (0: restart from zero) */
+	double gamma_rate_max_rad_s; /* the largest plausible |gamma'|: a sample
+	                          further from the last than the rotor can turn
+	                          is gated (2 rad/s; the hunting peaks at 0.25) */
 	double H_nom[GYR_LOOP_CHANNELS];  /* nominal angular momentum, cN*cm*s */
 	double k_d[GYR_LOOP_CHANNELS];    /* torque-sensor gain, cN*cm/A */
 	struct gyr_can_ids ids;
@@ -152,6 +164,15 @@ struct gyr_loop_counters {
 #define GYR_LOOP_SUPER_WINDOW 64u  /* steps the timing supervisor averages */
 #define GYR_LOOP_GATE_RESTART 8u   /* consistent gated samples that restart */
 
+/* The timing supervisor's table, computed off the cycle when a design is
+ * prepared: per stride m (1..GYR_DESIGN_MAX_STRIDE; longer steps count as
+ * the longest), the worst channel's log rho(m) - log rho_limit, and the
+ * largest stride up to which it stays <= 0. */
+struct gyr_loop_strides {
+	unsigned max;
+	double excess[GYR_DESIGN_MAX_STRIDE + 1]; /* [0] unused */
+};
+
 struct gyr_loop_channel {
 	struct gyr_observer obs;
 	struct gyr_can_seq_state seq;
@@ -192,10 +213,9 @@ struct gyr_loop {
 	uint32_t rx_errors;     /* set by the adapter (error frames), in STATUS */
 	struct gyr_comp comp;   /* compensation state (friction window) */
 	double icorr_last[GYR_LOOP_CHANNELS]; /* correction current sent last cycle, A */
-	unsigned stride_max;    /* largest stride every channel's design keeps its
-	                           margin at (1..GYR_DESIGN_MAX_STRIDE) */
-	uint8_t stride_win[GYR_LOOP_SUPER_WINDOW]; /* periods of the last steps */
-	uint32_t stride_sum;    /* their sum */
+	struct gyr_loop_strides strides; /* the supervisor's table for the design */
+	double stride_win[GYR_LOOP_SUPER_WINDOW]; /* excess of the last steps */
+	double stride_sum;      /* their sum (recomputed each window: no drift) */
 	uint32_t stride_n;      /* steps in the window (<= GYR_LOOP_SUPER_WINDOW) */
 	bool safe;              /* the timing supervisor holds zero current */
 	bool trust_from_log;    /* replay: channels' trust from untrusted_log */
@@ -236,17 +256,15 @@ int gyr_loop_init(struct gyr_loop *lp, const struct gyr_loop_config *cfg, char *
  * (for a reload: gyr_loop_swap_design() then applies them between cycles). */
 int gyr_loop_prepare(const struct gyr_loop_config *cfg, struct gyr_discrete d[GYR_LOOP_CHANNELS],
 		     char *why, size_t why_len);
-/* The largest stride, 1..GYR_DESIGN_MAX_STRIDE, up to which every channel's
- * prepared design, time-true, damps the hunting faster than its motor
- * alone: gyr_design_stride_rho(m)^(1/m) < gyr_loop_open_rho(h) for every m
- * up to it (at least 1).  The timing supervisor's bound: past it, doing
- * nothing is better.  Off the cycle (a few matrix exponentials a stride). */
-unsigned gyr_loop_stride_max(const struct gyr_loop_config *cfg,
-			     const struct gyr_discrete d[GYR_LOOP_CHANNELS]);
-/* The model's motor alone, per period h: exp(Re(s) h), s its slowest root. */
-double gyr_loop_open_rho(const struct gyr_design_spec *spec, double h);
+/* The timing supervisor's table for prepared designs (struct
+ * gyr_loop_strides).  GYR_OK, or the error of gyr_design_stride_rho.  Off
+ * the cycle: some hundred small matrix exponentials (one set per distinct
+ * channel design). */
+int gyr_loop_strides(const struct gyr_loop_config *cfg, const struct gyr_discrete d[GYR_LOOP_CHANNELS],
+		     struct gyr_loop_strides *st);
 void gyr_loop_swap_design(struct gyr_loop *lp, const struct gyr_loop_config *cfg,
-			  const struct gyr_discrete d[GYR_LOOP_CHANNELS], unsigned stride_max);
+			  const struct gyr_discrete d[GYR_LOOP_CHANNELS],
+			  const struct gyr_loop_strides *strides);
 
 /* One received frame at now_ns (monotonic). Returns the decode result
  * (0 or a GYR_CAN_E* code) so the caller may log it. */

@@ -38,6 +38,8 @@ struct gyr_sim_config {
 					  periods after the last (a loop that falls
 					  behind; 0 or 1: every period).  Not with
 					  delay_ticks. */
+	bool skip_fixed;               /* every step exactly skip_max periods after the
+					  last (a loop running at rate / skip_max) */
 	bool time_true;                /* with skips: the observer coasts the periods
 					  skipped (gyrod's rule); false: it steps one
 					  period a cycle whatever passed */

@@ -3,7 +3,7 @@
  *
  *   gyroctl gains    [design options] [--rate HZ]
  *   gyroctl simulate --scenario paper [--csv FILE|-] [--plot DIR] [--force] [--rate HZ]
- *                    [--delay N | --skip N [--step-one]] [design options]
+ *                    [--delay N | --skip N | --stride N [--step-one]] [design options]
  *                    [plant options] [--M TORQUE] [--duration S]
  *   gyroctl dbc      (the DBC text of the CAN protocol, from the codec's table)
  *   gyroctl log2csv LOG CHANNEL [--out FILE|-] [--force]  (one channel of an LCM log as CSV)
@@ -59,7 +59,8 @@ static void usage(FILE *f)
 	      "                        [--observer-form F] [--control-form F] [--rate HZ]\n"
 	      "       gyroctl simulate --scenario paper [--csv FILE|-] [--plot DIR] [--force]\n"
 	      "                        [--rate HZ]\n"
-	      "                        [--delay N | --skip N [--step-one]] [--M TORQUE]\n"
+	      "                        [--delay N | --skip N | --stride N [--step-one]]\n"
+	      "                        [--M TORQUE]\n"
 	      "                        [--duration S]\n"
 	      "                        [design options as for gains] [plant options]\n"
 	      "  design options set the observer's model; the plant (true motor) is the\n"
@@ -68,7 +69,8 @@ static void usage(FILE *f)
 	      "  command delay it tolerates); simulate --delay N: the motor gets each command\n"
 	      "  N periods late (needs --rate); simulate --skip N: each step comes a random\n"
 	      "  1..N periods after the last (a loop that falls behind), the observer\n"
-	      "  coasting the periods skipped; --step-one: it steps one period whatever\n"
+	      "  coasting the periods skipped; --stride N: every step N periods after the\n"
+	      "  last; --step-one: it steps one period whatever\n"
 	      "  passed (gyrod before time-true steps); --plot DIR is made if missing;\n"
 	      "  --csv -: the CSV on stdout, the summary on stderr\n"
 	      "       gyroctl dbc\n"
@@ -181,8 +183,10 @@ static int parse_opts(int argc, char **argv, struct opts *o, int simulate)
 			dst = &o->sim.duration;
 		else if (simulate && !strcmp(a, "--delay"))
 			dst = &o->delay;
-		else if (simulate && !strcmp(a, "--skip"))
+		else if (simulate && (!strcmp(a, "--skip") || !strcmp(a, "--stride"))) {
 			dst = &o->skip;
+			o->sim.skip_fixed = a[3] == 't';
+		}
 		else if (simulate && !strcmp(a, "--plant-J"))
 			dst = &o->sim.plant.J;
 		else if (simulate && !strcmp(a, "--plant-n"))
@@ -463,6 +467,7 @@ static int cmd_simulate(int argc, char **argv)
 		gyr_json_num(&j, "sampling_error", s.sampling_error);
 		gyr_json_u64(&j, "delay_ticks", o.sim.delay_ticks);
 		gyr_json_u64(&j, "skip_max", o.sim.skip_max);
+		gyr_json_bool(&j, "skip_fixed", o.sim.skip_fixed);
 		gyr_json_bool(&j, "time_true", o.sim.time_true);
 		gyr_json_num(&j, "periods_per_cycle", s.periods_per_cycle);
 	}

@@ -109,7 +109,7 @@ static struct {
 	 * (release); the cycle applies them between cycles and clears it. */
 	struct gyr_loop_config swap_cfg;
 	struct gyr_discrete swap_d[GYR_LOOP_CHANNELS];
-	unsigned swap_stride_max; /* the timing supervisor's bound for swap_d */
+	struct gyr_loop_strides swap_strides; /* the timing supervisor's table for swap_d */
 	atomic_int swap_ready;
 	atomic_bool helper_stop;
 	uint64_t reloads_applied; /* by the cycle */
@@ -722,7 +722,13 @@ static void reload(struct gyr_config *running)
 		sleep_ms(1);
 	G.swap_cfg = nc.loop;
 	memcpy(G.swap_d, d, sizeof d);
-	G.swap_stride_max = gyr_loop_stride_max(&nc.loop, d);
+	if (gyr_loop_strides(&nc.loop, d, &G.swap_strides) != GYR_OK) {
+		G.reloads_refused++;
+		fprintf(stderr, "gyrod: reload refused: the supervisor's stride table failed; "
+				"the running configuration stays\n");
+		notify("READY=1\nSTATUS=running; reload refused: stride table failed");
+		return;
+	}
 	atomic_store_explicit(&G.swap_ready, 1, memory_order_release);
 	*running = nc;
 	fprintf(stderr, "gyrod: reloaded %s: new design handed to the loop\n", G.opt.config);
@@ -868,7 +874,7 @@ static void apply_reload(void)
 {
 	if (!atomic_load_explicit(&G.swap_ready, memory_order_acquire))
 		return;
-	gyr_loop_swap_design(&G.loop, &G.swap_cfg, G.swap_d, G.swap_stride_max);
+	gyr_loop_swap_design(&G.loop, &G.swap_cfg, G.swap_d, &G.swap_strides);
 	G.reloads_applied++;
 	atomic_store_explicit(&G.swap_ready, 0, memory_order_release);
 }
@@ -1136,7 +1142,7 @@ static int write_summary(FILE *f)
 	}
 	gyr_json_obj(&j, "supervisor");
 	gyr_json_bool(&j, "on", G.cfg.loop.supervise);
-	gyr_json_u64(&j, "stride_max", G.loop.stride_max);
+	gyr_json_u64(&j, "stride_max", G.loop.strides.max);
 	gyr_json_u64(&j, "periods_skipped", n->periods_skipped);
 	gyr_json_u64(&j, "trips", n->supervisor_trips);
 	gyr_json_u64(&j, "safe_ticks", n->safe_ticks);

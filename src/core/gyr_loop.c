@@ -23,6 +23,7 @@ void gyr_loop_config_default(struct gyr_loop_config *cfg)
 	cfg->stuck_after_s = 0.0;
 	cfg->supervise = true;
 	cfg->restart_x3_tau_s = 1.0;
+	cfg->gamma_rate_max_rad_s = 2.0;
 	gyr_can_ids_default(&cfg->ids);
 	cfg->fd = false;
 	gyr_comp_config_default(&cfg->comp);
@@ -39,45 +40,41 @@ static void comp_config(const struct gyr_loop_config *cfg, struct gyr_comp_confi
 	}
 }
 
-/* The motor alone (no control), per period: its hunting decays as
- * exp(Re(s) h), s the roots of s^2 + (n/J) s + m/J. */
-double gyr_loop_open_rho(const struct gyr_design_spec *spec, double h)
+int gyr_loop_strides(const struct gyr_loop_config *cfg, const struct gyr_discrete d[GYR_LOOP_CHANNELS],
+		     struct gyr_loop_strides *st)
 {
-	double a = spec->model.n / spec->model.J, b = spec->model.m / spec->model.J;
-	double disc = a * a - 4.0 * b;
-	double re = disc < 0.0 ? -0.5 * a : 0.5 * (-a + sqrt(disc));
-
-	return exp(re * h);
-}
-
-/* The largest stride up to which the loop, time-true, damps the hunting
- * faster than the motor alone: rho(m)^(1/m) < the open loop's per period. */
-static unsigned stride_max(const struct gyr_design_spec *spec, const struct gyr_discrete *d)
-{
-	double rho_ol = gyr_loop_open_rho(spec, d->h);
-	unsigned m;
-
-	for (m = 1; m <= GYR_DESIGN_MAX_STRIDE; m++) {
-		double rho;
-
-		if (gyr_design_stride_rho(spec, d, m, &rho) != GYR_OK ||
-		    !(pow(rho, 1.0 / (double)m) < rho_ol))
-			break;
-	}
-	return m > 1 ? m - 1 : 1;
-}
-
-unsigned gyr_loop_stride_max(const struct gyr_loop_config *cfg,
-			     const struct gyr_discrete d[GYR_LOOP_CHANNELS])
-{
-	unsigned sm = GYR_DESIGN_MAX_STRIDE;
+	double ex[GYR_LOOP_CHANNELS][GYR_DESIGN_MAX_STRIDE + 1];
 
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
-		unsigned m = stride_max(&cfg->spec[j], &d[j]);
+		unsigned same = j;
 
-		sm = m < sm ? m : sm;
+		for (unsigned i = 0; i < j; i++)
+			if (memcmp(&cfg->spec[i], &cfg->spec[j], sizeof cfg->spec[j]) == 0 &&
+			    memcmp(&d[i], &d[j], sizeof d[j]) == 0)
+				same = i;
+		if (same != j) {
+			memcpy(ex[j], ex[same], sizeof ex[j]);
+			continue;
+		}
+		for (unsigned m = 1; m <= GYR_DESIGN_MAX_STRIDE; m++) {
+			double rho;
+			int rc = gyr_design_stride_rho(&cfg->spec[j], &d[j], m, &rho);
+
+			if (rc != GYR_OK)
+				return rc;
+			ex[j][m] = log(rho) - log(d[j].rho_limit);
+		}
 	}
-	return sm;
+	st->max = 0;
+	st->excess[0] = 0.0;
+	for (unsigned m = 1; m <= GYR_DESIGN_MAX_STRIDE; m++) {
+		st->excess[m] = ex[0][m];
+		for (unsigned j = 1; j < GYR_LOOP_CHANNELS; j++)
+			st->excess[m] = fmax(st->excess[m], ex[j][m]);
+		if (st->max == m - 1 && st->excess[m] <= 0.0)
+			st->max = m;
+	}
+	return GYR_OK;
 }
 
 int gyr_loop_prepare(const struct gyr_loop_config *cfg, struct gyr_discrete d[GYR_LOOP_CHANNELS],
@@ -90,7 +87,8 @@ int gyr_loop_prepare(const struct gyr_loop_config *cfg, struct gyr_discrete d[GY
 	    !(cfg->hold_max_s >= cfg->stale_after_s) || !isfinite(cfg->hold_max_s) ||
 	    !(cfg->innovation_max_rad > 0.0) || !isfinite(cfg->innovation_max_rad) ||
 	    !(cfg->stuck_after_s >= 0.0) || !isfinite(cfg->stuck_after_s) ||
-	    !(cfg->restart_x3_tau_s >= 0.0) || !isfinite(cfg->restart_x3_tau_s)) {
+	    !(cfg->restart_x3_tau_s >= 0.0) || !isfinite(cfg->restart_x3_tau_s) ||
+	    !(cfg->gamma_rate_max_rad_s > 0.0) || !isfinite(cfg->gamma_rate_max_rad_s)) {
 		if (why)
 			snprintf(why, why_len, "loop settings out of range (rate, limits, timeouts)");
 		return GYR_EINVAL;
@@ -145,7 +143,12 @@ int gyr_loop_init(struct gyr_loop *lp, const struct gyr_loop_config *cfg, char *
 		return rc;
 	*lp = zero;
 	lp->cfg = *cfg;
-	lp->stride_max = gyr_loop_stride_max(cfg, d);
+	rc = gyr_loop_strides(cfg, d, &lp->strides);
+	if (rc != GYR_OK) {
+		if (why)
+			snprintf(why, why_len, "the supervisor's stride table failed (%d)", rc);
+		return rc;
+	}
 	comp_config(cfg, &cc);
 	gyr_comp_init(&lp->comp, &cc);
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
@@ -154,10 +157,11 @@ int gyr_loop_init(struct gyr_loop *lp, const struct gyr_loop_config *cfg, char *
 }
 
 void gyr_loop_swap_design(struct gyr_loop *lp, const struct gyr_loop_config *cfg,
-			  const struct gyr_discrete d[GYR_LOOP_CHANNELS], unsigned stride_max_)
+			  const struct gyr_discrete d[GYR_LOOP_CHANNELS],
+			  const struct gyr_loop_strides *strides)
 {
 	lp->cfg = *cfg;
-	lp->stride_max = stride_max_;
+	lp->strides = *strides;
 	/* New calibration and mode; the friction estimate is kept. */
 	comp_config(cfg, &lp->comp.cfg);
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
@@ -193,25 +197,56 @@ static bool settled(const struct gyr_loop *lp, unsigned j)
 	       (double)c->run_ticks >= 5.0 * lp->cfg.spec[j].T * lp->cfg.rate_hz;
 }
 
-/* A sample beyond the gate: rejected, unless it completes a run of
- * GYR_LOOP_GATE_RESTART that count by one and agree (real data the
- * observer lost): then it is taken and the observer restarts from it. */
+/* The largest forward counter jump that frames lost on the way explain: a
+ * hold's worth of periods (at least 2), within the 8-bit counter. */
+static unsigned loss_max(const struct gyr_loop *lp)
+{
+	double n = floor(lp->cfg.hold_max_s * lp->cfg.rate_hz + 1e-9) + 1.0;
+
+	return n < 2.0 ? 2u : (n > 127.0 ? 127u : (unsigned)n);
+}
+
+/* The furthest the rotor can turn in `periods` periods at the largest
+ * plausible hunting rate, rad. */
+static double step_max(const struct gyr_loop *lp, unsigned periods)
+{
+	return lp->cfg.gamma_rate_max_rad_s * (double)periods / lp->cfg.rate_hz;
+}
+
+/* A sample beyond the gates (its innovation |gamma - x1| beyond
+ * innovation_max_rad, or further from the last accepted sample than the
+ * rotor can turn since it): rejected, unless it completes a run of
+ * GYR_LOOP_GATE_RESTART that count by one and move as a rotor can (real
+ * data the observer lost): then it is taken and the observer restarts from
+ * it.  A replay takes the samples the live loop used: they passed. */
 static bool gate_passes(struct gyr_loop *lp, unsigned j, const struct gyr_can_sensor *s)
 {
 	struct gyr_loop_channel *c = &lp->ch[j];
 	double gate = lp->cfg.innovation_max_rad;
+	unsigned d = (uint8_t)(s->counter - c->counter);
+	bool far;
 
 	if (c->force_restart) {
 		c->force_restart = false;
 		c->restart_pending = true;
 		return true;
 	}
-	if (!settled(lp, j) || fabs(s->gamma_rad - c->obs.x[0]) <= gate) {
+	if (lp->trust_from_log || !settled(lp, j)) {
+		c->gate_run = 0;
+		return true;
+	}
+	/* the periods since the last accepted sample, by its counter; a
+	 * repeat or a foreign jump tells nothing: one */
+	if (d == 0 || d > loss_max(lp))
+		d = 1;
+	far = !(fabs(s->gamma_rad - c->obs.x[0]) <= gate) ||
+	      !(fabs(s->gamma_rad - c->rx_gamma_rad) <= step_max(lp, d));
+	if (!far) {
 		c->gate_run = 0;
 		return true;
 	}
 	if (c->gate_run > 0 && s->counter == (uint8_t)(c->gate_counter + 1u) &&
-	    fabs(s->gamma_rad - c->gate_gamma) <= 0.5 * gate)
+	    fabs(s->gamma_rad - c->gate_gamma) <= step_max(lp, 1))
 		c->gate_run++;
 	else
 		c->gate_run = 1;
@@ -224,15 +259,6 @@ static bool gate_passes(struct gyr_loop *lp, unsigned j, const struct gyr_can_se
 	}
 	reject(c, &lp->n.rx_gated);
 	return false;
-}
-
-/* The largest forward counter jump that frames lost on the way explain: a
- * hold's worth of periods (at least 2), within the 8-bit counter. */
-static unsigned loss_max(const struct gyr_loop *lp)
-{
-	double n = floor(lp->cfg.hold_max_s * lp->cfg.rate_hz + 1e-9) + 1.0;
-
-	return n < 2.0 ? 2u : (n > 127.0 ? 127u : (unsigned)n);
 }
 
 static void accept_sample(struct gyr_loop *lp, unsigned j, const struct gyr_can_sensor *s,
@@ -505,25 +531,32 @@ static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns, uint32
 	out->ch_flags[j] = flags;
 }
 
-/* The timing supervisor: the mean stride over the last steps against the
- * largest stride the designs keep their margin at. */
+/* The timing supervisor: the mean excess of log rho(stride) over the
+ * design's margin, over the last steps (gyr_loop.h). */
 static void supervise_timing(struct gyr_loop *lp, uint32_t periods)
 {
 	unsigned slot = (unsigned)(lp->n.ticks % GYR_LOOP_SUPER_WINDOW);
-	uint8_t p = (uint8_t)(periods > 255u ? 255u : periods);
+	unsigned m = periods > GYR_DESIGN_MAX_STRIDE ? GYR_DESIGN_MAX_STRIDE : periods;
+	double old = lp->stride_n == GYR_LOOP_SUPER_WINDOW ? lp->stride_win[slot] : 0.0;
 	double mean;
 
-	if (lp->stride_n == GYR_LOOP_SUPER_WINDOW)
-		lp->stride_sum -= lp->stride_win[slot];
-	else
+	if (lp->stride_n < GYR_LOOP_SUPER_WINDOW)
 		lp->stride_n++;
-	lp->stride_win[slot] = p;
-	lp->stride_sum += p;
-	mean = (double)lp->stride_sum / (double)lp->stride_n;
-	if (!lp->safe && mean > (double)lp->stride_max) {
+	lp->stride_win[slot] = lp->strides.excess[m];
+	if (slot == GYR_LOOP_SUPER_WINDOW - 1u) {
+		/* from scratch once a window: no drift */
+		lp->stride_sum = 0.0;
+		for (unsigned i = 0; i < lp->stride_n; i++)
+			lp->stride_sum += lp->stride_win[(slot + GYR_LOOP_SUPER_WINDOW - i) %
+							 GYR_LOOP_SUPER_WINDOW];
+	} else {
+		lp->stride_sum += lp->stride_win[slot] - old;
+	}
+	mean = lp->stride_sum / (double)lp->stride_n;
+	if (!lp->safe && mean > 0.0) {
 		lp->safe = true;
 		lp->n.supervisor_trips++;
-	} else if (lp->safe && mean <= fmax(1.0, 0.5 * (double)lp->stride_max)) {
+	} else if (lp->safe && mean <= 0.5 * lp->strides.excess[1]) {
 		lp->safe = false;
 	}
 	if (lp->safe && lp->cfg.supervise)

@@ -20,6 +20,7 @@ void gyr_sim_config_default(struct gyr_sim_config *cfg)
 	cfg->i_limit = 0.0;
 	cfg->delay_ticks = 0;
 	cfg->skip_max = 0;
+	cfg->skip_fixed = false;
 	cfg->time_true = true;
 	cfg->seed = 1;
 }
@@ -154,8 +155,10 @@ int gyr_sim_paper(const struct gyr_sim_config *cfg, gyr_sim_row_fn row, void *ct
 				rng ^= rng >> 12;
 				rng ^= rng << 25;
 				rng ^= rng >> 27;
-				n = 1u + (unsigned long)((rng * 2685821657736338717ull) >> 33) %
-						 cfg->skip_max;
+				n = cfg->skip_fixed
+					    ? cfg->skip_max
+					    : 1u + (unsigned long)((rng * 2685821657736338717ull) >> 33) %
+							   cfg->skip_max;
 				for (unsigned long q = 0; q < n; q++, k++) {
 					r.t = (double)k * h;
 					r.gamma_ol = ol[0];

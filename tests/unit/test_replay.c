@@ -138,11 +138,12 @@ static void live_then_replay(const struct scenario *sc, struct gyr_replay_report
 			if (j == 0 && k % 71 == 3) /* a repeated counter, rejected */
 				rx_sensor(j, g, k - 1u, now);
 			if (j == 0 && k % 89 == 11) {
-				/* a second sender on the id: a frame of its own, then
-				 * the last tick's counter again, taken (a jump from the
-				 * other's) and used: the log then holds two used
-				 * samples in a row with one counter */
-				rx_sensor(j, -g, k + 100u, now);
+				/* a second sender on the id: a frame of its own (a
+				 * value the rotor could reach, so it passes the gates),
+				 * then the last tick's counter again, taken (a jump
+				 * from the other's) and used: the log then holds two
+				 * used samples in a row with one counter */
+				rx_sensor(j, g + 1e-4, k + 100u, now);
 				rx_sensor(j, g, k - 1u, now);
 				last_rx[j] = now;
 				continue;

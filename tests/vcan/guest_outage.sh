@@ -1,16 +1,17 @@
 #!/usr/bin/env bash
-# Recovery after a sensor outage (issue 11, part 4): gyrosim (lockstep,
-# manoeuvre scenario, noise) drives gyrod in sync mode with algorithmic
-# compensation; channel 2's sensor is silent for 20, 50 and 200 ticks from
-# t = 1.5 s (gyrosim --fault stall).  Each outage is run twice: with the
-# restart gyrod makes (gamma from the measurement, X3 kept from before the
-# outage, decayed over it: restart_x3_tau_s = 1) and with the restart from
-# zero it made before (restart_x3_tau_s = 0).  Lockstep runs are
-# deterministic, so the figures are exact for the build.  Printed per run:
-# the plant's peak |gamma2| in the second after the outage (gyrosim's
+# Recovery after a sensor outage (issue 11, part 4): gyrosim (lockstep, the
+# paper's load torque M = 0.12 on every motor, noise) drives gyrod in sync
+# mode with algorithmic compensation; channel 2's sensor is silent for 20,
+# 50 and 200 ticks from t = 1.5 s (gyrosim --fault stall).  Each outage is
+# run twice: with gyrod's restart (the observer predicts through the outage
+# on the 0 A the motor gets and resumes where the returning sample agrees,
+# else restarts from it with X3 kept: restart_x3_tau_s = 1) and with the
+# restart from zero it made before (restart_x3_tau_s = 0).  Lockstep runs
+# are deterministic, so the figures are exact for the build.  Printed per
+# run: the plant's peak |gamma2| in the second after the outage (gyrosim's
 # truth) and the rate error RMS over that second (GYROD_CYCLE against the
 # true body rates).  Asserted: where the outage outlasts hold_max_s (20 ms)
-# and the observer restarts, the kept-X3 restart swings no more than the
+# and the observer restarts, gyrod's restart swings no more than the
 # restart from zero.
 set -euo pipefail
 : "${BUILD:=build}" "${OUT:=out/vcan-test/guest_outage}"
@@ -29,7 +30,7 @@ for d in 20 50 200; do
 			--lcm-split 0 --set comp.mode=algorithmic --set comp.friction=startup \
 			--set loop.restart_x3_tau_s=$tau --summary "$RUN/$name.json" >/dev/null 2>&1 &
 		gpid=$!
-		"$BUILD/gyrosim" --iface vcan0 --mode lockstep --scenario manoeuvre --noise --seed 1 \
+		"$BUILD/gyrosim" --iface vcan0 --mode lockstep --scenario paper --noise --seed 1 \
 			--sync-timeout-ms 5000 --duration 3 \
 			--fault "stall:2:1.5:$(printf '0.%03d' "$d")" \
 			--truth "$RUN/truth_$name.csv" >/dev/null 2>&1
