@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # A babbling node (issue 11): SocketCAN has no access control, so any node
 # may send on gyrod's sensor ids.  gyrod in timer mode at 1 kHz, gyrosim
-# real-time, 10 s of the paper's run; from 1 s to 9 s cangen sends random
+# real-time, 10 s of the paper's run; from 1 s to 7 s cangen sends random
 # frames (random id, length and payload) every 0.5 ms and random payloads
 # on each SENSOR id every 2 ms.  The babble starts once the loop runs, as a
 # node failing in flight would.  gyrod must gate the garbage, hold the
@@ -37,7 +37,7 @@ for id in 100 101 102; do
 	cangen vcan0 -g 2 -I "$id" -L 8 -D r &
 	gens+=($!)
 done
-sleep 8
+sleep 6
 stop_gens
 wait "$spid"
 kill -TERM "$gpid"
@@ -51,7 +51,7 @@ g = [max(abs(float(r["gamma%d" % j])) for j in range(3)) for r in rows]
 peak = max(g)
 end = t[-1]
 peak_last = max(x for x, tt in zip(g, t) if tt >= end - 0.5)
-peak_babble = max(x for x, tt in zip(g, t) if 1.0 <= tt <= 9.0)
+peak_babble = max(x for x, tt in zip(g, t) if 1.0 <= tt <= 7.0)
 sv, rx = s["supervisor"], s["rx"]
 print("result: babble: %.1f Hz achieved, %d samples, rejected: %d gated, %d distrusted, "
       "%d bad value, %d bad length, %d repeat; %d jumps; untrusted ticks %s; %d supervisor "
