@@ -19,14 +19,15 @@
  * Supervisor (cfg.supervise), the loop's safe output:
  *   - timing: a step `stride` periods after the last is one step of the
  *     stride loop, whose spectral radius rho(stride) gyr_design_stride_rho
- *     gives; over the last GYR_LOOP_SUPER_WINDOW steps the loop contracts
- *     by the product of those radii.  When the mean of log rho(stride) -
- *     log rho_limit over the window (worst channel) passes 0, i.e. the loop
- *     no longer keeps per step the margin the design must keep per period,
- *     every channel goes to zero current (flag SAFE, state FAULT, counters
- *     supervisor_trips, safe_ticks); the observers run on, fed the 0 A the
- *     motors get.  Back when the mean is at most half the nominal margin
- *     (log rho(1) - log rho_limit) / 2.  At a constant stride that trips
+ *     gives.  Each step's excess log rho(stride) - log rho_limit (worst
+ *     channel), capped at the nominal margin's size |log rho(1) -
+ *     log rho_limit| (one long stall is harm done, not a loop that stays
+ *     unstable), is averaged over the last GYR_LOOP_SUPER_WINDOW steps.
+ *     When the mean passes 0, i.e. most recent steps lose the margin the
+ *     design must keep per period, every channel goes to zero current
+ *     (flag SAFE, state FAULT, counters supervisor_trips, safe_ticks); the
+ *     observers run on, fed the 0 A the motors get.  Back when the mean is
+ *     at most half the nominal margin.  At a constant stride that trips
  *     past stride_max, 20 periods for the paper's design at 1 kHz (a loop
  *     at 50 Hz): at every stride up to it the loop damps a torque step
  *     better than no control at all (docs/design.md), and from 22 it is
@@ -37,7 +38,8 @@
  *     than the rotor can turn at gamma_rate_max_rad_s in the periods its
  *     counter says passed (one, for a foreign counter), is gated:
  *     rejected, never used, never restarted from (rx_gated, flag
- *     REJECTED).  Over the channel's last 64 sensor
+ *     REJECTED).  The step gate needs no observer: it holds from the
+ *     second sample after a start or an outage.  Over the channel's last 64 sensor
  *     frames, more than 8 rejected (gated, out of range, bad length or
  *     format, repeated counter) or more than 32 foreign counter jumps (a
  *     second sender, a babbling node: backwards, or forward further than

@@ -219,11 +219,18 @@ static double step_max(const struct gyr_loop *lp, unsigned periods)
  * GYR_LOOP_GATE_RESTART that count by one and move as a rotor can (real
  * data the observer lost): then it is taken and the observer restarts from
  * it.  A replay takes the samples the live loop used: they passed. */
-static bool gate_passes(struct gyr_loop *lp, unsigned j, const struct gyr_can_sensor *s)
+static bool gate_passes(struct gyr_loop *lp, unsigned j, const struct gyr_can_sensor *s,
+			uint64_t now_ns)
 {
 	struct gyr_loop_channel *c = &lp->ch[j];
 	double gate = lp->cfg.innovation_max_rad;
 	unsigned d = (uint8_t)(s->counter - c->counter);
+	/* the innovation gate once the observer has settled; the step gate
+	 * whenever the last accepted sample is recent (within a hold): it
+	 * needs no observer, so a restart does not open the door */
+	bool innov_on = settled(lp, j);
+	bool step_on = c->ever && !c->dead &&
+		       (double)(now_ns - c->rx_ns) <= lp->cfg.hold_max_s * 1e9;
 	bool far;
 
 	if (c->force_restart) {
@@ -231,7 +238,7 @@ static bool gate_passes(struct gyr_loop *lp, unsigned j, const struct gyr_can_se
 		c->restart_pending = true;
 		return true;
 	}
-	if (lp->trust_from_log || !settled(lp, j)) {
+	if (lp->trust_from_log || !(innov_on || step_on)) {
 		c->gate_run = 0;
 		return true;
 	}
@@ -239,8 +246,8 @@ static bool gate_passes(struct gyr_loop *lp, unsigned j, const struct gyr_can_se
 	 * repeat or a foreign jump tells nothing: one */
 	if (d == 0 || d > loss_max(lp))
 		d = 1;
-	far = !(fabs(s->gamma_rad - c->obs.x[0]) <= gate) ||
-	      !(fabs(s->gamma_rad - c->rx_gamma_rad) <= step_max(lp, d));
+	far = (innov_on && !(fabs(s->gamma_rad - c->obs.x[0]) <= gate)) ||
+	      (step_on && !(fabs(s->gamma_rad - c->rx_gamma_rad) <= step_max(lp, d)));
 	if (!far) {
 		c->gate_run = 0;
 		return true;
@@ -271,7 +278,7 @@ static void accept_sample(struct gyr_loop *lp, unsigned j, const struct gyr_can_
 		reject(c, &lp->n.rx_bad_value);
 		return;
 	}
-	if (!gate_passes(lp, j, s))
+	if (!gate_passes(lp, j, s, now_ns))
 		return;
 	if (c->restart_pending)
 		gyr_can_seq_reset(&c->seq); /* a restart takes the sender's count */
@@ -542,7 +549,10 @@ static void supervise_timing(struct gyr_loop *lp, uint32_t periods)
 
 	if (lp->stride_n < GYR_LOOP_SUPER_WINDOW)
 		lp->stride_n++;
-	lp->stride_win[slot] = lp->strides.excess[m];
+	/* each step counts at most the nominal margin's size: a single long
+	 * stall is harm done, not a loop that stays unstable; the mean passes
+	 * 0 when most of the window's steps are past the stable strides */
+	lp->stride_win[slot] = fmin(lp->strides.excess[m], -lp->strides.excess[1]);
 	if (slot == GYR_LOOP_SUPER_WINDOW - 1u) {
 		/* from scratch once a window: no drift */
 		lp->stride_sum = 0.0;

@@ -712,12 +712,14 @@ static void test_time_true_steps_keep_control(void **state)
 
 /* The timing supervisor, step by step.  The excess e(m) = log rho(m) -
  * log rho_limit comes from gyr_design_stride_rho (checked against power
- * iteration in test_design).  A window of 64 steps of 1 period; then steps
- * of 25, beyond the stable strides: the window's sum is (64 - k) e(1) +
- * k e(25), and its mean passes 0 at the first k > 64 (-e(1)) / (e(25) -
- * e(1)).  Once the window is all 25s, steps of 1: the sum is (64 - k) e(25)
- * + k e(1), at most 64 e(1) / 2 from the first k >= 64 (e(25) - e(1) / 2) /
- * (e(25) - e(1)). */
+ * iteration in test_design), each step's capped at -e(1).  One stall of 64
+ * periods among steps of 1 does not trip it.  A window of 64 steps of 1
+ * period; then steps of 21, the first stride past the margin (rho(21) =
+ * 0.9993, under the cap): the window's sum is (64 - k) e(1) + k e(21), and
+ * its mean passes 0 at the first k > 64 (-e(1)) / (e(21) - e(1)).  Once
+ * the window is all 21s, steps of 1: the sum is (64 - k) e(21) + k e(1),
+ * at most 64 e(1) / 2 from the first k >= 64 (e(21) - e(1) / 2) /
+ * (e(21) - e(1)). */
 static void test_supervisor_trips_and_recovers(void **state)
 {
 	struct gyr_loop_config cfg;
@@ -725,32 +727,39 @@ static void test_supervisor_trips_and_recovers(void **state)
 	struct gyr_discrete d;
 	uint64_t t = 0;
 	unsigned ctr = 0, k_trip, k_back;
-	double r1, r25, e1, e25;
+	double r1, r21, e1, e21;
 
 	(void)state;
 	gyr_loop_config_default(&cfg);
 	assert_int_equal(gyr_design_gains(&cfg.spec[0], &g, NULL, 0), GYR_OK);
 	assert_int_equal(gyr_design_discretize(&cfg.spec[0], &g, 1e-3, &d, NULL, 0), GYR_OK);
 	assert_int_equal(gyr_design_stride_rho(&cfg.spec[0], &d, 1, &r1), GYR_OK);
-	assert_int_equal(gyr_design_stride_rho(&cfg.spec[0], &d, 25, &r25), GYR_OK);
+	assert_int_equal(gyr_design_stride_rho(&cfg.spec[0], &d, 21, &r21), GYR_OK);
 	e1 = log(r1) - log(d.rho_limit);
-	e25 = log(r25) - log(d.rho_limit);
-	assert_true(e1 < 0.0 && e25 > 0.0);
-	k_trip = (unsigned)floor(64.0 * -e1 / (e25 - e1)) + 1u;
-	k_back = (unsigned)ceil(64.0 * (e25 - 0.5 * e1) / (e25 - e1));
+	e21 = log(r21) - log(d.rho_limit);
+	assert_true(e1 < 0.0 && e21 > 0.0 && e21 < -e1);
+	k_trip = (unsigned)floor(64.0 * -e1 / (e21 - e1)) + 1u;
+	k_back = (unsigned)ceil(64.0 * (e21 - 0.5 * e1) / (e21 - e1));
 	init_loop();
-	assert_true(fabs(lp.strides.excess[25] - e25) < 1e-12);
+	assert_true(fabs(lp.strides.excess[21] - e21) < 1e-12);
+	assert_int_equal((int)lp.strides.max, 20);
 	for (unsigned k = 0; k < 300; k++, t += MS, ctr++) {
 		for (unsigned j = 0; j < 3; j++)
 			send_sensor(j, 0.004, (uint8_t)ctr, t);
-		gyr_loop_step(&lp, t, &out);
+		if (k == 200) {
+			t += 63 * MS; /* one stall of 64 periods */
+			gyr_loop_step_n(&lp, t, 64, &out);
+		} else {
+			gyr_loop_step(&lp, t, &out);
+		}
 	}
+	assert_int_equal((int)lp.n.supervisor_trips, 0);
 	assert_int_equal(out.state, GYR_CAN_STATE_RUN);
 	for (unsigned k = 1; k <= 70; k++, ctr++) {
-		t += 25 * MS;
+		t += 21 * MS;
 		for (unsigned j = 0; j < 3; j++)
 			send_sensor(j, 0.004, (uint8_t)ctr, t);
-		gyr_loop_step_n(&lp, t, 25, &out);
+		gyr_loop_step_n(&lp, t, 21, &out);
 		if (k < k_trip) {
 			assert_int_equal(out.state, GYR_CAN_STATE_RUN);
 			assert_false(status_flags(0) & GYR_CAN_CH_SAFE);
@@ -765,9 +774,10 @@ static void test_supervisor_trips_and_recovers(void **state)
 			}
 		}
 	}
+	assert_int_equal((int)k_trip, 33);
 	assert_int_equal((int)lp.n.supervisor_trips, 1);
 	assert_int_equal((int)lp.n.safe_ticks, 70 - (int)k_trip + 1);
-	assert_int_equal((int)lp.n.periods_skipped, 70 * 24);
+	assert_int_equal((int)lp.n.periods_skipped, 63 + 70 * 20);
 	for (unsigned k = 1; k <= 70; k++, ctr++) {
 		t += MS;
 		for (unsigned j = 0; j < 3; j++)
