@@ -7,12 +7,13 @@
  * (gyr_loop_rx), gyr_loop_step (three observers, controls, rates, and the
  * COMMAND x3, RATE, ACCEL, STATUS frames encoded).
  *
- * The baseline does the same decode and encode, but advances each channel's
- * observer by integrating its continuous model (paper eq. 12) with classical
- * RK4, BASE_SUBSTEPS sub-steps per period, instead of the precomputed
- * zero-order-hold update x' = ad x + by y + bi I.  The two estimates are
- * compared over the run (reported as baseline_agreement), so the baseline
- * is known to compute the same thing.
+ * The baseline (baseline.c) does the same decode and encode, but advances
+ * each channel's observer by integrating its continuous model (paper eq. 12)
+ * with classical RK4, BASE_SUBSTEPS sub-steps per period, instead of the
+ * precomputed zero-order-hold update x' = ad x + by y + bi I.  The two
+ * estimates are compared over the run (reported as baseline_agreement, with
+ * its bound BASE_AGREE_MAX; bench/report.py prints INVALID for a ratio whose
+ * baseline exceeds it); tests/unit/test_baseline.c checks the agreement.
  *
  *   cycle time [--runs R] [--run-ms MS] [--cpu N]   ns per cycle, JSON on stdout
  *   cycle count [--cycles N]      under callgrind: one dump per measurement,
@@ -49,9 +50,10 @@
 #include "gyr_loop.h"
 #include "gyr_observer.h"
 
+#include "baseline.h"
+
 #define RING 256u          /* cycles of pre-encoded input; counters wrap with it */
 #define MAX_LOOPS 4u
-#define BASE_SUBSTEPS 10u  /* RK4 sub-steps per period in the baseline */
 #define MAX_RUNS 31
 
 static const unsigned loop_counts[] = { 1, 2, 4 };
@@ -60,22 +62,10 @@ static const unsigned loop_counts[] = { 1, 2, 4 };
 /* Input frames of one loop: RING cycles x 3 SENSOR frames. */
 static struct gyr_can_frame ring[MAX_LOOPS][RING][GYR_LOOP_CHANNELS];
 
-/* The baseline's per-channel continuous observer. */
-struct base_channel {
-	double a[3][3]; /* model A */
-	double b[3];    /* model b (current input) */
-	double l[3];    /* k1, k2, k3 */
-	double p1, p2, i_limit;
-	double x[3];
-};
-
 struct inst {
 	struct gyr_loop lp;          /* gyrod's cycle */
 	struct gyr_loop_output out;
-	struct gyr_loop blp;         /* the baseline's decode state */
-	struct base_channel bc[GYR_LOOP_CHANNELS];
-	struct gyr_can_frame bframes[GYR_LOOP_MAX_FRAMES];
-	uint64_t btick;
+	struct base_loop base;       /* the baseline (baseline.h) */
 };
 
 static struct inst insts[MAX_LOOPS];
@@ -116,30 +106,6 @@ static void make_inputs(void)
 			}
 }
 
-static void base_init(struct base_channel *c, const struct gyr_design_spec *spec,
-		      double i_limit)
-{
-	struct gyr_gains g;
-	struct gyr_mat a, b, cm;
-	char why[200];
-
-	if (gyr_design_gains(spec, &g, why, sizeof why) != GYR_OK)
-		die(why);
-	gyr_design_model(&spec->model, &a, &b, &cm);
-	for (unsigned r = 0; r < 3; r++) {
-		for (unsigned q = 0; q < 3; q++)
-			c->a[r][q] = a.a[r][q];
-		c->b[r] = b.a[r][0];
-		c->x[r] = 0.0;
-	}
-	c->l[0] = g.k1;
-	c->l[1] = g.k2;
-	c->l[2] = g.k3;
-	c->p1 = g.p1;
-	c->p2 = g.p2;
-	c->i_limit = i_limit;
-}
-
 /* Loop l from zero (both variants). */
 static void inst_init(unsigned l)
 {
@@ -150,10 +116,8 @@ static void inst_init(unsigned l)
 	gyr_loop_config_default(&cfg);
 	memset(in, 0, sizeof *in);
 	if (gyr_loop_init(&in->lp, &cfg, why, sizeof why) != GYR_OK ||
-	    gyr_loop_init(&in->blp, &cfg, why, sizeof why) != GYR_OK)
+	    base_loop_init(&in->base, &cfg, why, sizeof why) != 0)
 		die(why);
-	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
-		base_init(&in->bc[j], &cfg.spec[j], cfg.i_limit_A);
 }
 
 static void setup(void)
@@ -178,102 +142,10 @@ static void cycle_zoh(struct inst *in, unsigned l, uint64_t k)
 
 /* ---- the baseline: the same cycle with the observer integrated by RK4 ---- */
 
-static void base_deriv(const struct base_channel *c, const double x[3], double y, double i,
-		       double dx[3])
-{
-	double e = y - x[0];
-
-	for (unsigned r = 0; r < 3; r++)
-		dx[r] = c->a[r][0] * x[0] + c->a[r][1] * x[1] + c->a[r][2] * x[2] + c->b[r] * i +
-			c->l[r] * e;
-}
-
-/* Advance over h with the measurement y (or, has_y false, the model alone)
- * and the current i held. */
-static void base_advance(struct base_channel *c, double y, bool has_y, double i, double h)
-{
-	double dt = h / (double)BASE_SUBSTEPS;
-	double k1[3], k2[3], k3[3], k4[3], t[3];
-	double l_save[3] = { c->l[0], c->l[1], c->l[2] };
-
-	if (!has_y)
-		c->l[0] = c->l[1] = c->l[2] = 0.0;
-	for (unsigned s = 0; s < BASE_SUBSTEPS; s++) {
-		base_deriv(c, c->x, y, i, k1);
-		for (unsigned r = 0; r < 3; r++)
-			t[r] = c->x[r] + 0.5 * dt * k1[r];
-		base_deriv(c, t, y, i, k2);
-		for (unsigned r = 0; r < 3; r++)
-			t[r] = c->x[r] + 0.5 * dt * k2[r];
-		base_deriv(c, t, y, i, k3);
-		for (unsigned r = 0; r < 3; r++)
-			t[r] = c->x[r] + dt * k3[r];
-		base_deriv(c, t, y, i, k4);
-		for (unsigned r = 0; r < 3; r++)
-			c->x[r] += dt / 6.0 * (k1[r] + 2.0 * k2[r] + 2.0 * k3[r] + k4[r]);
-	}
-	c->l[0] = l_save[0];
-	c->l[1] = l_save[1];
-	c->l[2] = l_save[2];
-}
-
-static double base_command(const struct base_channel *c, bool *saturated)
-{
-	double i = c->p1 * c->x[0] + c->p2 * c->x[1];
-
-	*saturated = !(fabs(i) <= c->i_limit);
-	if (*saturated)
-		i = isnan(i) ? 0.0 : copysign(c->i_limit, i);
-	return i;
-}
-
 static void cycle_rk4(struct inst *in, unsigned l, uint64_t k)
 {
-	const struct gyr_can_frame *f = ring[l][k % RING];
-	const struct gyr_loop_config *cfg = &in->blp.cfg;
-	uint64_t now = k * 1000000u;
-	double h = 1.0 / cfg->rate_hz;
-	struct gyr_can_command cmd[GYR_LOOP_CHANNELS];
-	struct gyr_can_vec3 rate, accel;
-	struct gyr_can_status st;
-	uint8_t ctr = (uint8_t)(in->btick & 0xFFu);
-	unsigned n = 0;
-
-	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
-		gyr_loop_rx(&in->blp, &f[j], now);
-	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
-		struct gyr_loop_channel *ch = &in->blp.ch[j];
-		struct base_channel *c = &in->bc[j];
-		bool fresh = ch->have_sample, sat;
-		double i = base_command(c, &sat);
-
-		accel.v[(j + 2) % 3] = c->x[2];
-		base_advance(c, ch->gamma_rad, fresh, i, h);
-		ch->have_sample = false;
-		cmd[j].stator_current_A = i;
-		cmd[j].correction_current_A = 0.0;
-		cmd[j].flags = (uint8_t)(GYR_CAN_CMD_VALID | (sat ? GYR_CAN_CMD_SATURATED : 0) |
-					 (fresh ? 0 : GYR_CAN_CMD_DEGRADED));
-		cmd[j].counter = ctr;
-		rate.v[j] = cfg->k_d[j] * ch->tr_current_A / cfg->H_nom[j];
-		st.ch_flags[j] = (uint8_t)(fresh ? 0u : GYR_CAN_CH_STALE);
-	}
-	rate.counter = accel.counter = (uint8_t)(ctr & 0x0Fu);
-	st.state = GYR_CAN_STATE_RUN;
-	st.overruns = 0;
-	st.rx_errors = 0;
-	st.counter = ctr;
-	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
-		if (gyr_can_encode_command(&cfg->ids, j, &cmd[j], &in->bframes[n]) >= 0)
-			n++;
-	if (gyr_can_encode_rate(&cfg->ids, &rate, &in->bframes[n]) >= 0)
-		n++;
-	if (gyr_can_encode_accel(&cfg->ids, &accel, &in->bframes[n]) >= 0)
-		n++;
-	if (gyr_can_encode_status(&cfg->ids, &st, &in->bframes[n]) >= 0)
-		n++;
-	in->btick++;
-	sink = (uint8_t)(sink ^ in->bframes[0].data[0] ^ (uint8_t)n);
+	base_loop_cycle(&in->base, ring[l][k % RING], GYR_LOOP_CHANNELS, k * 1000000u);
+	sink = (uint8_t)(sink ^ in->base.frames[0].data[0] ^ (uint8_t)in->base.n_frames);
 }
 
 /* ---- the observer update alone (one channel) ---- */
@@ -289,7 +161,7 @@ static void obs_setup(void)
 	struct gyr_loop *lp = &insts[0].lp;
 
 	gyr_observer_init(&obs_zoh, &lp->ch[0].obs.d, 1.0);
-	obs_rk4 = insts[0].bc[0];
+	obs_rk4 = insts[0].base.bc[0];
 	dec_lp = *lp;
 	for (unsigned k = 0; k < RING; k++)
 		obs_y[k] = 8e-3 * sin(2.0 * 3.14159265358979323846 * 5.0 * (double)k * 1e-3);
@@ -306,9 +178,8 @@ static void obs_step_zoh(uint64_t k)
 static void obs_step_rk4(uint64_t k)
 {
 	bool sat;
-	double i = base_command(&obs_rk4, &sat);
 
-	base_advance(&obs_rk4, obs_y[k % RING], true, i, 1e-3);
+	base_observer_step(&obs_rk4, obs_y[k % RING], 1e-3, &sat);
 	sink = (uint8_t)(sink ^ (sat ? 1 : 0));
 }
 
@@ -369,7 +240,7 @@ static void agreement(uint64_t n, double rel[3])
 		cycle_zoh(in, 0, tick_of[0]++);
 		cycle_rk4(in, 0, tick_of[MAX_LOOPS]++);
 		for (unsigned r = 0; r < 3; r++) {
-			double a = in->lp.ch[0].obs.x[r], b = in->bc[0].x[r];
+			double a = in->lp.ch[0].obs.x[r], b = in->base.bc[0].x[r];
 			dmax[r] = fmax(dmax[r], fabs(a - b));
 			xmax[r] = fmax(xmax[r], fabs(a));
 		}
@@ -455,8 +326,8 @@ static void cmd_time(int runs, double run_ms, int cpu)
 	for (unsigned i = 0; i < ns; i++)
 		print_series(&s[i], runs, i ? ",\n" : "");
 	printf("\n  ],\"baseline_agreement\":{\"cycles\":3000,\"rel_err_x1\":%.3g,"
-	       "\"rel_err_x2\":%.3g,\"rel_err_x3\":%.3g},\"sink\":%u}\n",
-	       rel[0], rel[1], rel[2], (unsigned)sink);
+	       "\"rel_err_x2\":%.3g,\"rel_err_x3\":%.3g,\"max\":%.3g},\"sink\":%u}\n",
+	       rel[0], rel[1], rel[2], BASE_AGREE_MAX, (unsigned)sink);
 }
 
 /* Under callgrind: zero the counters, run, dump with a label; the driver

@@ -171,7 +171,14 @@ def compute_section(out, env_name):
     sec["baseline"] = ("same decode and encode; each observer advanced by classical RK4, "
                        "%s sub-steps of the continuous 3-state model per period, instead of "
                        "the precomputed ZOH update" % (cyc or {}).get("baseline_substeps", "?"))
-    sec["baseline_agreement"] = (cyc or {}).get("baseline_agreement")
+    ag = (cyc or {}).get("baseline_agreement")
+    sec["baseline_agreement"] = ag
+    # A ratio against a baseline that computes something else is no ratio:
+    # INVALID in its place (the bound is the bench's BASE_AGREE_MAX).
+    sec["baseline_valid"] = baseline_valid(ag)
+    if not sec["baseline_valid"]:
+        for k in sec["baseline_ratio"]:
+            sec["baseline_ratio"][k] = "INVALID"
     glabel = next((l for l in sorted(dumps) if l.startswith("gyrod:1:")), None)
     if glabel:
         n = float(glabel.split(":")[2])
@@ -181,6 +188,14 @@ def compute_section(out, env_name):
             {"function": fn, "ir_per_cycle": round(c / n, 1), "share": round(c / tot, 4)}
             for fn, c in cost.most_common(8)]
     return sec
+
+
+def baseline_valid(ag):
+    """The baseline agrees with gyrod's observer within its stated bound."""
+    if not ag or "max" not in ag:
+        return False
+    errs = [ag.get(k) for k in ("rel_err_x1", "rel_err_x2", "rel_err_x3")]
+    return all(isinstance(e, (int, float)) and 0 <= e <= ag["max"] for e in errs)
 
 
 def scale_section(comp):
@@ -301,6 +316,8 @@ def tag(env):
 
 
 def f(x, fmt="%.1f", none="-"):
+    if isinstance(x, str):
+        return x
     return none if x is None else fmt % x
 
 
@@ -328,8 +345,11 @@ def table(rep):
         f(r["observer_only_ir"], "%.1f"), T))
     ag = c.get("baseline_agreement")
     if ag:
-        L.append("   baseline agrees with gyrod's observer to %.1e (x1), %.1e (x2), %.1e (x3) "
-                 "relative" % (ag["rel_err_x1"], ag["rel_err_x2"], ag["rel_err_x3"]))
+        L.append("   baseline %s gyrod's observer: %.1e (x1), %.1e (x2), %.1e (x3) relative, "
+                 "bound %s" % ("agrees with" if c.get("baseline_valid") else
+                               "DISAGREES with (ratios INVALID)",
+                               ag["rel_err_x1"], ag["rel_err_x2"], ag["rel_err_x3"],
+                               f(ag.get("max"), "%.0e")))
     if c.get("top_functions_gyrod_cycle"):
         L.append("   where gyrod's cycle goes (callgrind self Ir): " + ", ".join(
             "%s %.0f%%" % (t["function"], 100 * t["share"]) for t in c["top_functions_gyrod_cycle"][:6]))

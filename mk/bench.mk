@@ -10,15 +10,27 @@
 # run in the guest, default 10), BENCH_NO_GUEST=1 (native parts only),
 # BENCH_CG_CYCLES (cycles per callgrind measurement, default 10000).
 
-BENCH_CORE_BIN := $(BUILD)/bench/cycle $(BUILD)/bench/busload
+BENCH_CORE_BIN := $(BUILD)/bench/busload
 BENCH_IO_BIN   := $(BUILD)/bench/canlat $(BUILD)/bench/canreply
-BENCH_BIN      := $(BENCH_CORE_BIN) $(BENCH_IO_BIN)
+BENCH_BIN      := $(BUILD)/bench/cycle $(BENCH_CORE_BIN) $(BENCH_IO_BIN)
 
 .PHONY: bench bench-bin bench-tools
 
 $(BENCH_CORE_BIN): $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(CORE_LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS)
+
+# The cycle bench and its RK4 baseline (bench/baseline.c); the baseline is
+# also linked into the unit test that keeps it honest (test_baseline).
+$(BUILD)/bench/cycle: $(BUILD)/obj/bench/cycle.o $(BUILD)/obj/bench/baseline.o $(CORE_LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS)
+
+$(BUILD)/obj/tests/unit/test_baseline.o: CPPFLAGS += -Ibench
+$(BUILD)/tests/test_baseline: $(BUILD)/obj/tests/unit/test_baseline.o $(BUILD)/obj/bench/baseline.o \
+		$(CORE_LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) -lcmocka
 
 $(BENCH_IO_BIN): $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(IO_LIB) $(CORE_LIB)
 	@mkdir -p $(dir $@)
