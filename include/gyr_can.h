@@ -266,6 +266,8 @@ struct gyr_can_signal {
     const char *comment;  /* DBC CM_ text (no double quotes) */
     const char *const *value_names; /* NULL, or names of raw 0, 1, ...
                                        (NULL-terminated), DBC VAL_ */
+    int64_t raw_min, raw_max;   /* raw limits: round((min|max - offset) / scale),
+                                   the bit field's range for counters */
 };
 
 struct gyr_can_message_desc {

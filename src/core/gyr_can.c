@@ -20,25 +20,31 @@
 
 /* One sequence counter of bits n at start bit b. */
 #define SIG_COUNTER(name, b, n, text) \
-    { name, (b), (n), false, true, 1.0, 0.0, 0.0, (double)((1u << (n)) - 1u), "", text, NULL }
+    { name, (b), (n), false, true, 1.0, 0.0, 0.0, (double)((1u << (n)) - 1u), "", text, NULL, \
+      0, (int64_t)((1u << (n)) - 1u) }
+
+/* Raw limits of a signed / unsigned field of n bits (the table's min and
+ * max are these times the scale; test_can checks every signal). */
+#define RAW_S(n) -((int64_t)1 << ((n) - 1)), ((int64_t)1 << ((n) - 1)) - 1
+#define RAW_U(n) 0, ((int64_t)1 << (n)) - 1
 
 /* SENSOR_j layout at bit offset b (0 for SENSOR_j, 64*j inside SENSOR_FD);
  * sfx is the FD name suffix, ch the comment suffix. */
 #define SIGS_SENSOR(sfx, b, ch) \
     { "tr_current" sfx, (b) + 0, 32, true, false, 1e-9, 0.0, -2.147483648, 2.147483647, "A", \
-      "Torque-rebalance current of the gyro" ch, NULL }, \
+      "Torque-rebalance current of the gyro" ch, NULL, RAW_S(32) }, \
     { "gamma" sfx, (b) + 32, 24, true, false, 1e-7, 0.0, -0.8388608, 0.8388607, "rad", \
-      "Rotor hunting angle from the stator phase signal" ch, NULL }, \
+      "Rotor hunting angle from the stator phase signal" ch, NULL, RAW_S(24) }, \
     SIG_COUNTER("counter" sfx, (b) + 56, 8, "Sequence counter, +1 per frame, wraps mod 256" ch)
 
 /* COMMAND_j layout at bit offset b. */
 #define SIGS_COMMAND(sfx, b, ch) \
     { "stator_current" sfx, (b) + 0, 24, true, false, 1e-6, 0.0, -8.388608, 8.388607, "A", \
-      "Motor control (stator) current I" ch, NULL }, \
+      "Motor control (stator) current I" ch, NULL, RAW_S(24) }, \
     { "correction_current" sfx, (b) + 24, 24, true, false, 1e-9, 0.0, -0.008388608, 0.008388607, \
-      "A", "Current in the extra winding of the torque sensor" ch, NULL }, \
+      "A", "Current in the extra winding of the torque sensor" ch, NULL, RAW_S(24) }, \
     { "flags" sfx, (b) + 48, 8, false, false, 1.0, 0.0, 0.0, 255.0, "", \
-      "bit0 channel valid/active, bit1 saturated, bit2 degraded" ch, NULL }, \
+      "bit0 channel valid/active, bit1 saturated, bit2 degraded" ch, NULL, RAW_U(8) }, \
     SIG_COUNTER("counter" sfx, (b) + 56, 8, "Sequence counter, +1 per frame, wraps mod 256" ch)
 
 static const struct gyr_can_signal sig_sync[] = {
@@ -58,20 +64,20 @@ static const struct gyr_can_signal sig_command_fd[] = {
  * max = (2^19 - 1) * scale (checked by the unit test). */
 static const struct gyr_can_signal sig_rate[] = {
     { "w_xi", 0, 20, true, false, 1e-5, 0.0, -5.24288, 5.24287, "rad/s",
-      "Corrected angular rate about the xi axis", NULL },
+      "Corrected angular rate about the xi axis", NULL, RAW_S(20) },
     { "w_eta", 20, 20, true, false, 1e-5, 0.0, -5.24288, 5.24287, "rad/s",
-      "Corrected angular rate about the eta axis", NULL },
+      "Corrected angular rate about the eta axis", NULL, RAW_S(20) },
     { "w_zeta", 40, 20, true, false, 1e-5, 0.0, -5.24288, 5.24287, "rad/s",
-      "Corrected angular rate about the zeta axis", NULL },
+      "Corrected angular rate about the zeta axis", NULL, RAW_S(20) },
     SIG_COUNTER("counter", 60, 4, "Sequence counter, +1 per frame, wraps mod 16"),
 };
 static const struct gyr_can_signal sig_accel[] = {
     { "dw_xi", 0, 20, true, false, 1e-3, 0.0, -524.288, 524.287, "rad/s^2",
-      "Angular acceleration about the xi axis", NULL },
+      "Angular acceleration about the xi axis", NULL, RAW_S(20) },
     { "dw_eta", 20, 20, true, false, 1e-3, 0.0, -524.288, 524.287, "rad/s^2",
-      "Angular acceleration about the eta axis", NULL },
+      "Angular acceleration about the eta axis", NULL, RAW_S(20) },
     { "dw_zeta", 40, 20, true, false, 1e-3, 0.0, -524.288, 524.287, "rad/s^2",
-      "Angular acceleration about the zeta axis", NULL },
+      "Angular acceleration about the zeta axis", NULL, RAW_S(20) },
     SIG_COUNTER("counter", 60, 4, "Sequence counter, +1 per frame, wraps mod 16"),
 };
 
@@ -82,14 +88,14 @@ static const char *const state_names[] = { "init", "run", "degraded", "fault", N
                       "bit6 safe output: loop timing untrusted (zero current)"
 static const struct gyr_can_signal sig_status[] = {
     { "state", 0, 8, false, false, 1.0, 0.0, 0.0, 3.0, "",
-      "gyrod state: 0 init, 1 run, 2 degraded, 3 fault", state_names },
-    { "ch0_flags", 8, 8, false, false, 1.0, 0.0, 0.0, 255.0, "", "Channel 0 faults" CH_FLAGS_TEXT, NULL },
-    { "ch1_flags", 16, 8, false, false, 1.0, 0.0, 0.0, 255.0, "", "Channel 1 faults" CH_FLAGS_TEXT, NULL },
-    { "ch2_flags", 24, 8, false, false, 1.0, 0.0, 0.0, 255.0, "", "Channel 2 faults" CH_FLAGS_TEXT, NULL },
+      "gyrod state: 0 init, 1 run, 2 degraded, 3 fault", state_names, 0, 3 },
+    { "ch0_flags", 8, 8, false, false, 1.0, 0.0, 0.0, 255.0, "", "Channel 0 faults" CH_FLAGS_TEXT, NULL, RAW_U(8) },
+    { "ch1_flags", 16, 8, false, false, 1.0, 0.0, 0.0, 255.0, "", "Channel 1 faults" CH_FLAGS_TEXT, NULL, RAW_U(8) },
+    { "ch2_flags", 24, 8, false, false, 1.0, 0.0, 0.0, 255.0, "", "Channel 2 faults" CH_FLAGS_TEXT, NULL, RAW_U(8) },
     { "overruns", 32, 16, false, false, 1.0, 0.0, 0.0, 65535.0, "",
-      "Control period overruns since start, saturating at 65535", NULL },
+      "Control period overruns since start, saturating at 65535", NULL, RAW_U(16) },
     { "rx_errors", 48, 8, false, false, 1.0, 0.0, 0.0, 255.0, "",
-      "Rejected or erroneous received frames since start, saturating at 255", NULL },
+      "Rejected or erroneous received frames since start, saturating at 255", NULL, RAW_U(8) },
     SIG_COUNTER("counter", 56, 8, "Sequence counter, +1 per frame, wraps mod 256"),
 };
 
@@ -149,15 +155,32 @@ const struct gyr_can_message_desc *gyr_can_message(size_t i)
     return i < N_MESSAGES ? &messages[i] : NULL;
 }
 
+/* Index of kind's first entry in messages[] (the table's order; test_can
+ * checks gyr_can_message_find(kind, channel) for every entry). */
+static size_t first_index(enum gyr_can_kind kind)
+{
+    switch (kind) {
+    case GYR_CAN_SYNC:       return 0;
+    case GYR_CAN_SENSOR:     return 1;
+    case GYR_CAN_SENSOR_FD:  return 4;
+    case GYR_CAN_COMMAND:    return 5;
+    case GYR_CAN_COMMAND_FD: return 8;
+    case GYR_CAN_RATE:       return 9;
+    case GYR_CAN_ACCEL:      return 10;
+    case GYR_CAN_STATUS:     return 11;
+    case GYR_CAN_UNKNOWN:    return N_MESSAGES;
+    }
+    return N_MESSAGES;
+}
+
 const struct gyr_can_message_desc *gyr_can_message_find(enum gyr_can_kind kind, unsigned channel)
 {
     bool per_channel = kind == GYR_CAN_SENSOR || kind == GYR_CAN_COMMAND;
     if (kind == GYR_CAN_UNKNOWN || (per_channel && channel >= GYR_CAN_CHANNELS))
         return NULL;
-    for (size_t i = 0; i < N_MESSAGES; i++) {
-        if (messages[i].kind == kind && (!per_channel || messages[i].channel == channel))
-            return &messages[i];
-    }
+    size_t i = first_index(kind) + (per_channel ? channel : 0u);
+    if (i < N_MESSAGES && messages[i].kind == kind && messages[i].channel == (per_channel ? channel : 0u))
+        return &messages[i];
     return NULL;
 }
 
@@ -238,38 +261,36 @@ const char *gyr_can_strerror(int err)
 
 /* ---- raw <-> physical ----------------------------------------------------------- */
 
-/* Raw range of the bit field, narrowed to the signal's [min, max]. */
-static void raw_limits(const struct gyr_can_signal *s, int64_t *lo, int64_t *hi)
+/* round() (half away from zero) of q, for |q| < 2^52: trunc by the
+ * conversion, exact fraction, then the half step.  Inline: the codec's
+ * hot path (libm's round is a call per signal). */
+static int64_t round_small(double q)
 {
-    int64_t blo, bhi;
-    if (s->is_signed) {
-        blo = -((int64_t)1 << (s->bit_len - 1u));
-        bhi = ((int64_t)1 << (s->bit_len - 1u)) - 1;
-    } else {
-        blo = 0;
-        bhi = ((int64_t)1 << s->bit_len) - 1;
-    }
-    *lo = blo;
-    *hi = bhi;
-    if (s->wraps)
-        return;
-    double qlo = round((s->min - s->offset) / s->scale);
-    double qhi = round((s->max - s->offset) / s->scale);
-    if (qlo > (double)blo && qlo <= (double)bhi)
-        *lo = (int64_t)qlo;
-    if (qhi < (double)bhi && qhi >= (double)blo)
-        *hi = (int64_t)qhi;
+    int64_t t = (int64_t)q;
+    double frac = q - (double)t;   /* exact: |q| < 2^52 */
+
+    if (frac >= 0.5)
+        t++;
+    else if (frac <= -0.5)
+        t--;
+    return t;
 }
 
-/* Physical -> raw; returns 1 if v was saturated or NaN, else 0. */
+/* Physical -> raw; returns 1 if v was saturated or NaN, else 0.  The limits
+ * are the table's raw_min/raw_max (test_can derives them from min/max). */
 static int raw_from_phys(const struct gyr_can_signal *s, double v, int64_t *raw)
 {
-    int64_t lo, hi;
-    raw_limits(s, &lo, &hi);
+    int64_t lo = s->raw_min, hi = s->raw_max;
+
     if (s->wraps) {
         if (!isfinite(v)) {
             *raw = 0;
             return 1;
+        }
+        if (fabs(v) < 0x1p52) {
+            /* two's complement: mod 2^bits of the rounded value */
+            *raw = (int64_t)((uint64_t)round_small(v) & (((uint64_t)1 << s->bit_len) - 1u));
+            return 0;
         }
         double m = fmod(round(v), ldexp(1.0, s->bit_len));
         if (m < 0.0)
@@ -281,36 +302,82 @@ static int raw_from_phys(const struct gyr_can_signal *s, double v, int64_t *raw)
         *raw = 0 < lo ? lo : (0 > hi ? hi : 0);
         return 1;
     }
-    double r = round((v - s->offset) / s->scale);
-    if (r < (double)lo) {
+    double q = (v - s->offset) / s->scale;
+    /* round(q) < lo  <=>  q <= lo - 0.5, round(q) > hi  <=>  q >= hi + 0.5
+     * (half away from zero; lo <= 0 <= hi; exact for |limits| < 2^52) */
+    if (q <= (double)lo - 0.5) {
         *raw = lo;
         return 1;
     }
-    if (r > (double)hi) {
+    if (q >= (double)hi + 0.5) {
         *raw = hi;
         return 1;
     }
-    *raw = (int64_t)r;
+    *raw = round_small(q);
     return 0;
 }
 
-static void put_bits(uint8_t *data, unsigned start, unsigned len, int64_t raw)
+/* The payload as little-endian 64-bit words: every signal lies inside one
+ * word (start_bit % 64 + bit_len <= 64, checked by test_can), so a signal
+ * is one shift and one mask.  Byte by byte: the same on any host. */
+#define MAX_WORDS (GYR_CAN_FD_LEN / 8u)
+
+/* Whole words as 8 explicit bytes: compilers merge them into one load or
+ * store on a little-endian host. */
+static uint64_t load_le64(const uint8_t *p)
 {
-    uint64_t u = (uint64_t)raw;
-    for (unsigned i = 0; i < len; i++) {
-        unsigned bit = start + i;
-        if ((u >> i) & 1u)
-            data[bit / 8u] = (uint8_t)((unsigned)data[bit / 8u] | (1u << (bit % 8u)));
-    }
+    return (uint64_t)p[0] | (uint64_t)p[1] << 8 | (uint64_t)p[2] << 16 | (uint64_t)p[3] << 24 |
+           (uint64_t)p[4] << 32 | (uint64_t)p[5] << 40 | (uint64_t)p[6] << 48 |
+           (uint64_t)p[7] << 56;
 }
 
-static int64_t get_bits(const uint8_t *data, unsigned start, unsigned len, bool is_signed)
+static void store_le64(uint8_t *p, uint64_t u)
 {
-    uint64_t u = 0;
-    for (unsigned i = 0; i < len; i++) {
-        unsigned bit = start + i;
-        u |= (uint64_t)(((unsigned)data[bit / 8u] >> (bit % 8u)) & 1u) << i;
-    }
+    p[0] = (uint8_t)u;
+    p[1] = (uint8_t)(u >> 8);
+    p[2] = (uint8_t)(u >> 16);
+    p[3] = (uint8_t)(u >> 24);
+    p[4] = (uint8_t)(u >> 32);
+    p[5] = (uint8_t)(u >> 40);
+    p[6] = (uint8_t)(u >> 48);
+    p[7] = (uint8_t)(u >> 56);
+}
+
+static void words_load(const uint8_t *data, unsigned len, uint64_t *w)
+{
+    unsigned b = 0;
+
+    for (unsigned k = 0; k < MAX_WORDS; k++)
+        w[k] = 0;
+    if (len > 8u * MAX_WORDS)
+        len = 8u * MAX_WORDS;
+    for (; b + 8u <= len; b += 8u)
+        w[b / 8u] = load_le64(&data[b]);
+    for (; b < len; b++)
+        w[b / 8u] |= (uint64_t)data[b] << (8u * (b % 8u));
+}
+
+static void words_store(const uint64_t *w, unsigned len, uint8_t *data)
+{
+    unsigned b = 0;
+
+    if (len > 8u * MAX_WORDS)
+        len = 8u * MAX_WORDS;
+    for (; b + 8u <= len; b += 8u)
+        store_le64(&data[b], w[b / 8u]);
+    for (; b < len; b++)
+        data[b] = (uint8_t)(w[b / 8u] >> (8u * (b % 8u)));
+}
+
+static uint64_t field_mask(unsigned len)
+{
+    return len >= 64u ? ~(uint64_t)0 : ((uint64_t)1 << len) - 1u;
+}
+
+static int64_t get_bits(const uint64_t *w, unsigned start, unsigned len, bool is_signed)
+{
+    uint64_t u = (w[start / 64u] >> (start % 64u)) & field_mask(len);
+
     if (is_signed && ((u >> (len - 1u)) & 1u))
         return (int64_t)u - ((int64_t)1 << len);
     return (int64_t)u;
@@ -323,17 +390,19 @@ static int pack(const struct gyr_can_message_desc *m, const struct gyr_can_ids *
     uint32_t id = gyr_can_message_id(ids, m);
     if (id > GYR_CAN_MAX_ID)
         return GYR_CAN_EID_RANGE;
-    memset(out, 0, sizeof *out);
-    out->id = id;
-    out->len = m->len;
-    out->fd = m->fd;
+    uint64_t w[MAX_WORDS] = { 0 };
     int sat = 0;
     for (size_t i = 0; i < m->signal_count; i++) {
         const struct gyr_can_signal *s = &m->signals[i];
         int64_t raw;
         sat += raw_from_phys(s, phys[i], &raw);
-        put_bits(out->data, s->start_bit, s->bit_len, raw);
+        w[s->start_bit / 64u] |= ((uint64_t)raw & field_mask(s->bit_len)) << (s->start_bit % 64u);
     }
+    memset(out, 0, sizeof *out);
+    out->id = id;
+    out->len = m->len;
+    out->fd = m->fd;
+    words_store(w, m->len, out->data);
     return sat;
 }
 
@@ -480,13 +549,13 @@ int gyr_can_decode(const struct gyr_can_ids *ids, const struct gyr_can_frame *f,
 
     int64_t raw[MAX_SIGNALS] = { 0 };
     double phys[MAX_SIGNALS] = { 0.0 };
+    uint64_t w[MAX_WORDS];
     bool bad = false;
+    words_load(f->data, f->len, w);
     for (size_t i = 0; i < m->signal_count && i < MAX_SIGNALS; i++) {
         const struct gyr_can_signal *s = &m->signals[i];
-        int64_t lo, hi;
-        raw[i] = get_bits(f->data, s->start_bit, s->bit_len, s->is_signed);
-        raw_limits(s, &lo, &hi);
-        if (raw[i] < lo || raw[i] > hi)
+        raw[i] = get_bits(w, s->start_bit, s->bit_len, s->is_signed);
+        if (raw[i] < s->raw_min || raw[i] > s->raw_max)
             bad = true;
         phys[i] = (double)raw[i] * s->scale + s->offset;
     }

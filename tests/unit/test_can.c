@@ -271,6 +271,8 @@ static void test_table(void **state)
             const struct gyr_can_signal *s = &m->signals[k];
             assert_true(s->bit_len >= 1 && s->bit_len <= 32);
             assert_true(s->start_bit + s->bit_len <= 8u * m->len);
+            /* within one 64-bit word of the payload (the codec relies on it) */
+            assert_true(s->start_bit % 64u + s->bit_len <= 64u);
             for (unsigned b = s->start_bit; b < s->start_bit + s->bit_len; b++) {
                 assert_int_equal((unsigned)used[b / 8] & (1u << (b % 8)), 0); /* no overlap */
                 used[b / 8] = (uint8_t)((unsigned)used[b / 8] | (1u << (b % 8)));
@@ -285,6 +287,10 @@ static void test_table(void **state)
                 assert_near(s->max, 3.0, 0.0);
             else
                 assert_near((s->max - s->offset) / s->scale, hi, 1e-6);
+            /* the codec's raw limits are min and max in LSBs */
+            assert_int_equal(s->raw_min, llround((s->min - s->offset) / s->scale));
+            assert_int_equal(s->raw_max, llround((s->max - s->offset) / s->scale));
+            assert_true((double)s->raw_min >= lo && (double)s->raw_max <= hi);
         }
         /* the layouts are dense: every payload bit belongs to a signal */
         for (size_t b = 0; b < m->len; b++)
