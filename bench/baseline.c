@@ -124,19 +124,23 @@ void base_loop_cycle(struct base_loop *b, const struct gyr_can_frame *f, unsigne
 		rate.v[j] = cfg->k_d[j] * ch->rx_current_A / cfg->H_nom[j];
 		st.ch_flags[j] = (uint8_t)(fresh ? 0u : GYR_CAN_CH_STALE);
 	}
-	rate.counter = accel.counter = (uint8_t)(ctr & 0x0Fu);
+	/* the frames gyrod sends this tick, at their rates */
+	rate.counter = (uint8_t)((b->tick / b->lp.tx_every[GYR_LOOP_TX_RATE]) & 0x0Fu);
+	accel.counter = (uint8_t)((b->tick / b->lp.tx_every[GYR_LOOP_TX_ACCEL]) & 0x0Fu);
 	st.state = GYR_CAN_STATE_RUN;
 	st.overruns = 0;
 	st.rx_errors = 0;
-	st.counter = ctr;
-	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
-		if (gyr_can_encode_command(&cfg->ids, j, &cmd[j], &b->frames[k]) >= 0)
-			k++;
-	if (gyr_can_encode_rate(&cfg->ids, &rate, &b->frames[k]) >= 0)
+	st.counter = (uint8_t)((b->tick / b->lp.tx_every[GYR_LOOP_TX_STATUS]) & 0xFFu);
+	if (gyr_can_encode_command(&cfg->ids, cmd, &b->frames[k]) >= 0)
 		k++;
-	if (gyr_can_encode_accel(&cfg->ids, &accel, &b->frames[k]) >= 0)
+	if (gyr_loop_tx_due(b->lp.tx_every[GYR_LOOP_TX_RATE], b->tick) &&
+	    gyr_can_encode_rate(&cfg->ids, &rate, &b->frames[k]) >= 0)
 		k++;
-	if (gyr_can_encode_status(&cfg->ids, &st, &b->frames[k]) >= 0)
+	if (gyr_loop_tx_due(b->lp.tx_every[GYR_LOOP_TX_ACCEL], b->tick) &&
+	    gyr_can_encode_accel(&cfg->ids, &accel, &b->frames[k]) >= 0)
+		k++;
+	if (gyr_loop_tx_due(b->lp.tx_every[GYR_LOOP_TX_STATUS], b->tick) &&
+	    gyr_can_encode_status(&cfg->ids, &st, &b->frames[k]) >= 0)
 		k++;
 	b->n_frames = k;
 	b->tick++;

@@ -6,12 +6,12 @@
  * bench/canreply.c, on it.
  *
  * A transmit socket sends the stimulus (frames made with the codec); a
- * second socket, filtered to SENSOR_0 and COMMAND_0, sees the stimulus and
- * the reply as the bus carries them.  Latency = rx time of COMMAND_0 minus
+ * second socket, filtered to SENSOR_0 and COMMAND, sees the stimulus and
+ * the reply as the bus carries them.  Latency = rx time of COMMAND minus
  * rx time of the SENSOR_0 it answers.
  *
  *   --mode sync  per stimulus SENSOR_0..2 + SYNC (one sendmmsg), then wait
- *                for COMMAND_0 (gyrod --mode sync answers each SYNC): the
+ *                for COMMAND (gyrod --mode sync answers each SYNC): the
  *                reaction time.  Stimuli at --rate Hz, --count of them.
  *   --mode free  SENSOR_0..2 sets at random gaps (uniform 0.5..1.5 ms), no
  *                SYNC, for --duration s (gyrod --mode timer runs on its own
@@ -110,7 +110,7 @@ static int send_set(struct gyr_socketcan *tx, unsigned k, bool sync)
 }
 
 /* Drain what the listener holds; sensor0_ts/cmd_ts get the rx times of the
- * last SENSOR_0 and the first COMMAND_0 after it (-1 if none). */
+ * last SENSOR_0 and the first COMMAND after it (-1 if none). */
 struct seen {
 	int64_t sensor0_ts, cmd_ts;
 	unsigned sensors, superseded;
@@ -132,7 +132,7 @@ static void drain(struct gyr_socketcan *ls, struct seen *sn, bool free_mode)
 				sn->superseded++;
 			sn->sensor0_ts = ts;
 			sn->sensors++;
-		} else if (f.id == GYR_CAN_ID_COMMAND0 && sn->sensor0_ts >= 0) {
+		} else if (f.id == GYR_CAN_ID_COMMAND && sn->sensor0_ts >= 0) {
 			if (free_mode) {
 				add_sample(ts - sn->sensor0_ts);
 				sn->sensor0_ts = -1;
@@ -226,7 +226,7 @@ static void usage(void)
 int main(int argc, char **argv)
 {
 	struct opts o = { "vcan0", "run", "sync", 1000, 500.0, 3.0, 50.0, 0 };
-	uint32_t lids[2] = { GYR_CAN_ID_SENSOR0, GYR_CAN_ID_COMMAND0 };
+	uint32_t lids[2] = { GYR_CAN_ID_SENSOR0, GYR_CAN_ID_COMMAND };
 	struct gyr_socketcan tx, ls;
 	unsigned sent, lost = 0, superseded = 0;
 	char why[256];

@@ -2,7 +2,7 @@
  * bench/canreply.c - the minimal receive-and-reply program that
  * bench/canlat.c measures beside gyrod: it waits on a CAN_RAW socket with
  * the same adapter calls gyrod uses (poll, recvmmsg, sendmmsg) and answers
- * every trigger frame at once with one COMMAND_0 frame (zero current, the
+ * every trigger frame at once with one COMMAND frame (zero current, the
  * trigger's counter).  No observer, no schedule: the floor that a process
  * reacting to a frame reaches on that kernel.
  *
@@ -91,15 +91,15 @@ int main(int argc, char **argv)
 		n = gyr_socketcan_recv_many(&s, in, 16);
 		for (int i = 0; i < n; i++) {
 			struct gyr_can_msg m;
-			struct gyr_can_command c = { 0 };
+			struct gyr_can_command c[GYR_CAN_CHANNELS] = { { 0 } };
 
 			if (gyr_can_decode(NULL, &in[i], &m) != 0) {
 				other++;
 				continue;
 			}
-			c.counter = m.kind == GYR_CAN_SYNC ? m.u.sync_counter : m.u.sensor.counter;
-			c.flags = GYR_CAN_CMD_VALID;
-			if (gyr_can_encode_command(NULL, 0, &c, &out[n_out]) >= 0)
+			c[0].counter = m.kind == GYR_CAN_SYNC ? m.u.sync_counter : m.u.sensor.counter;
+			c[0].flags = GYR_CAN_CMD_VALID;
+			if (gyr_can_encode_command(NULL, c, &out[n_out]) >= 0)
 				n_out++;
 		}
 		if (n_out)

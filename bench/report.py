@@ -279,30 +279,22 @@ def bus_section(out):
            "scenarios": [], "missing": [] if b else ["native/busload.json"]}
     if not b:
         return sec
-    sc = b["scenarios"]
-    sec["scenarios"] = sc
-    classic = next(s for s in sc if s["name"] == "classic")
-    gains = []
-    for s in sc:
-        if s["name"] != "fd":
-            continue
-        unp = next(u for u in sc if u["name"] == "fd_unpacked" and u["data_bps"] == s["data_bps"])
-        gains.append({"data_bps": s["data_bps"],
-                      "fd_option_vs_classic": classic["time_us"] / s["time_us"],
-                      "packing_vs_unpacked_fd": unp["time_us"] / s["time_us"]})
-    sec["gains"] = gains
+    sec["scenarios"] = b["scenarios"]
+    sec["protocol_version"] = b.get("protocol_version")
+    sec["warn_above"], sec["refuse_above"] = b.get("warn_above"), b.get("refuse_above")
     return sec
 
 
 # ---------------------------------------------------------------- table
 
 BUS_SHORT = {
-    "classic": "classic, timer mode",
-    "classic_sync": "classic, sync mode (+SYNC)",
-    "fd": "FD, gyrod --fd (packed)",
-    "fd_sync": "FD, gyrod --fd, sync (+SYNC)",
-    "fd_unpacked": "FD, one frame per channel",
-    "fd_all": "what-if: --fd, outputs FD too",
+    "classic": "classic, default (timer)",
+    "classic_circuit": "classic, circuit comp.",
+    "classic_sync": "classic, sync (+SYNC)",
+    "classic_every_cycle": "what-if: all every period",
+    "fd": "FD, gyrod --fd",
+    "fd_circuit": "FD, circuit comp.",
+    "fd_sync": "FD, sync (+SYNC)",
 }
 ENV_TAG = {"native": "[native]", "guest": "[guest TCG]", "computed": "[computed]"}
 
@@ -399,18 +391,18 @@ def table(rep):
     L.append("")
 
     b = rep["bus_load"]
-    L.append("4. CAN bus load per cycle, nominal 1 Mbit/s   [%s]" % b["env"])
+    L.append("4. CAN bus load at 1 kHz, worst case, every frame on the bus (protocol %s), "
+             "nominal 1 Mbit/s   [%s]" % (b.get("protocol_version"), b["env"]))
     T = tag(b["env"])
-    L.append("   %-30s %5s %6s %9s %7s %8s %8s" % ("", "data", "bits", "us/cycle", "@1kHz",
-                                                "max Hz", "max@50%"))
+    L.append("   %-30s %5s %9s %10s %7s %8s" % ("", "data", "bits/cyc", "us/cycle", "load",
+                                             "verdict"))
     for sc in b["scenarios"]:
-        L.append("   %-30s %5s %6d %9.1f %6.0f%% %8.0f %8.0f  %s" % (
-            BUS_SHORT.get(sc["name"], sc["name"]), "%gM" % (sc["data_bps"] / 1e6), sc["bits"],
-            sc["time_us"], 100 * sc["load_at_1kHz"], sc["max_rate_hz"], sc["max_rate_hz_50pct"],
-            T))
-    for g in b.get("gains", []):
-        L.append("   FD at %gM data: --fd vs classic %.2f x, packing vs one frame per channel %.2f x  %s" % (
-            g["data_bps"] / 1e6, g["fd_option_vs_classic"], g["packing_vs_unpacked_fd"], T))
+        L.append("   %-30s %5s %9.1f %10.1f %6.1f%% %8s  %s" % (
+            BUS_SHORT.get(sc["name"], sc["name"]), "%gM" % (sc["data_bps"] / 1e6),
+            sc["bits_per_cycle"], sc["time_us_per_cycle"], 100 * sc["load"], sc["verdict"], T))
+    if b.get("warn_above") is not None:
+        L.append("   gyrod warns above %.0f%%, refuses above %.0f%% (gyr_loop_bus_load, as "
+                 "--check-config)" % (100 * b["warn_above"], 100 * b["refuse_above"]))
     L.append("")
 
     sc = rep["scale"]

@@ -45,21 +45,31 @@ extern "C" {
 #define GYR_CAN_CLASSIC_LEN 8u      /* payload of every classic data message */
 #define GYR_CAN_FD_LEN      24u     /* payload of SENSOR_FD / COMMAND_FD */
 
-/* Default identifiers (gyr_can_ids_default()). Channel j adds j. */
+/* Protocol version: the DBC's VERSION string ("gyrod-can-2") and its
+ * ProtocolVersion attribute.  2: COMMAND packs the three channels' stator
+ * currents into one classic frame, CORRECTION carries the correction
+ * currents, RATE's LSB is 2.5e-6 rad/s; RATE, ACCEL, STATUS and
+ * CORRECTION go out at their own rates (docs/can-protocol.md). */
+#define GYR_CAN_PROTOCOL_VERSION_N 2  /* bare, for the DBC text */
+#define GYR_CAN_PROTOCOL_VERSION 2u
+
+/* Default identifiers (gyr_can_ids_default()). SENSOR_j: channel j adds j. */
 #define GYR_CAN_ID_SYNC       0x080u
 #define GYR_CAN_ID_SENSOR0    0x100u
 #define GYR_CAN_ID_SENSOR_FD  0x108u
-#define GYR_CAN_ID_COMMAND0   0x110u
+#define GYR_CAN_ID_COMMAND    0x110u
+#define GYR_CAN_ID_CORRECTION 0x111u
 #define GYR_CAN_ID_COMMAND_FD 0x118u
 #define GYR_CAN_ID_RATE       0x120u
 #define GYR_CAN_ID_ACCEL      0x121u
 #define GYR_CAN_ID_STATUS     0x122u
 
 /* Counter moduli for gyr_can_seq_check(). */
-#define GYR_CAN_SEQ_MOD_U8 256u     /* SYNC, SENSOR, COMMAND, STATUS */
-#define GYR_CAN_SEQ_MOD_U4 16u      /* RATE, ACCEL */
+#define GYR_CAN_SEQ_MOD_U8 256u     /* SYNC, SENSOR, COMMAND_FD, STATUS */
+#define GYR_CAN_SEQ_MOD_U4 16u      /* COMMAND, CORRECTION, RATE, ACCEL */
 
-/* COMMAND flags (struct gyr_can_command.flags). Bits 3..7 reserved, 0. */
+/* COMMAND flags (struct gyr_can_command.flags): 3 bits per channel in
+ * COMMAND; in COMMAND_FD bits 3..7 are reserved, 0. */
 #define GYR_CAN_CMD_VALID     0x01u /* channel valid / active */
 #define GYR_CAN_CMD_SATURATED 0x02u /* command was limited */
 #define GYR_CAN_CMD_DEGRADED  0x04u /* channel runs in degraded mode */
@@ -109,18 +119,19 @@ struct gyr_can_ids {
     uint32_t sync;
     uint32_t sensor[GYR_CAN_CHANNELS];
     uint32_t sensor_fd;
-    uint32_t command[GYR_CAN_CHANNELS];
+    uint32_t command;
+    uint32_t correction;
     uint32_t command_fd;
     uint32_t rate;
     uint32_t accel;
     uint32_t status;
 };
 
-/* Fill *ids with the default identifiers (0x080, 0x100+j, 0x108, 0x110+j,
- * 0x118, 0x120, 0x121, 0x122).  NULL is ignored. */
+/* Fill *ids with the default identifiers (0x080, 0x100+j, 0x108, 0x110,
+ * 0x111, 0x118, 0x120, 0x121, 0x122).  NULL is ignored. */
 void gyr_can_ids_default(struct gyr_can_ids *ids);
 
-/* 0 if every id is <= 0x7FF and all 12 ids are distinct;
+/* 0 if every id is <= 0x7FF and all 11 ids are distinct;
  * GYR_CAN_EINVAL (NULL), GYR_CAN_EID_RANGE, or GYR_CAN_EID_DUP. */
 int gyr_can_ids_validate(const struct gyr_can_ids *ids);
 
@@ -133,16 +144,22 @@ struct gyr_can_sensor {
     uint8_t counter;       /* sequence counter, mod 256 */
 };
 
-/* COMMAND_j (GYROD -> SENSORBLOCK). */
+/* One channel's command (GYROD -> SENSORBLOCK).  COMMAND (classic, the
+ * three channels in one frame): stator 4e-5 A, -2.62144..2.6214, flags 3
+ * bits, one counter mod 16 (channel 0's; the correction is not in it: it
+ * goes in CORRECTION).  COMMAND_FD: stator 1e-6 A, -8.388608..8.388607,
+ * correction 1e-9 A, -0.008388608..0.008388607, counter mod 256 each. */
 struct gyr_can_command {
-    double stator_current_A;     /* motor control current I, 1e-6 A, -8.388608..8.388607 */
-    double correction_current_A; /* torque-sensor extra winding, 1e-9 A, -0.008388608..0.008388607 */
+    double stator_current_A;     /* motor control current I */
+    double correction_current_A; /* torque-sensor extra winding (COMMAND_FD only) */
     uint8_t flags;               /* GYR_CAN_CMD_* */
-    uint8_t counter;             /* sequence counter, mod 256 */
+    uint8_t counter;             /* sequence counter */
 };
 
-/* RATE: v[] = w_xi, w_eta, w_zeta in rad/s (1e-5, -5.24288..5.24287).
+/* RATE: v[] = w_xi, w_eta, w_zeta in rad/s (2.5e-6, -1.31072..1.3107175).
  * ACCEL: v[] = dw_xi, dw_eta, dw_zeta in rad/s^2 (1e-3, -524.288..524.287).
+ * CORRECTION: v[j] = channel j's correction current in A (1e-8,
+ * -0.00524288..0.00524287).
  * counter: 4 bits on the wire; encode stores counter mod 16. */
 struct gyr_can_vec3 {
     double v[3];
@@ -165,12 +182,13 @@ enum gyr_can_kind {
     GYR_CAN_SENSOR_FD,
     GYR_CAN_COMMAND,
     GYR_CAN_COMMAND_FD,
+    GYR_CAN_CORRECTION,
     GYR_CAN_RATE,
     GYR_CAN_ACCEL,
     GYR_CAN_STATUS
 };
 
-/* Decoded message.  channel: 0..2 for SENSOR / COMMAND, 0 otherwise.
+/* Decoded message.  channel: 0..2 for SENSOR, 0 otherwise.
  * The union member in use follows kind. */
 struct gyr_can_msg {
     enum gyr_can_kind kind;
@@ -179,8 +197,10 @@ struct gyr_can_msg {
         uint8_t sync_counter;                          /* GYR_CAN_SYNC */
         struct gyr_can_sensor sensor;                  /* GYR_CAN_SENSOR */
         struct gyr_can_sensor sensor_fd[GYR_CAN_CHANNELS];   /* GYR_CAN_SENSOR_FD */
-        struct gyr_can_command command;                /* GYR_CAN_COMMAND */
-        struct gyr_can_command command_fd[GYR_CAN_CHANNELS]; /* GYR_CAN_COMMAND_FD */
+        /* GYR_CAN_COMMAND (correction_current_A 0: not carried) and
+         * GYR_CAN_COMMAND_FD */
+        struct gyr_can_command commands[GYR_CAN_CHANNELS];
+        struct gyr_can_vec3 correction;                /* GYR_CAN_CORRECTION */
         struct gyr_can_vec3 rate;                      /* GYR_CAN_RATE */
         struct gyr_can_vec3 accel;                     /* GYR_CAN_ACCEL */
         struct gyr_can_status status;                  /* GYR_CAN_STATUS */
@@ -201,8 +221,14 @@ int gyr_can_encode_sensor(const struct gyr_can_ids *ids, unsigned ch,
 int gyr_can_encode_sensor_fd(const struct gyr_can_ids *ids,
                              const struct gyr_can_sensor s[GYR_CAN_CHANNELS],
                              struct gyr_can_frame *out);
-int gyr_can_encode_command(const struct gyr_can_ids *ids, unsigned ch,
-                           const struct gyr_can_command *c, struct gyr_can_frame *out);
+/* c[0..2] = channels 0..2 in one classic frame: stator currents and flags
+ * (correction_current_A is not carried: gyr_can_encode_correction), the
+ * counter is c[0].counter mod 16. */
+int gyr_can_encode_command(const struct gyr_can_ids *ids,
+                           const struct gyr_can_command c[GYR_CAN_CHANNELS],
+                           struct gyr_can_frame *out);
+int gyr_can_encode_correction(const struct gyr_can_ids *ids, const struct gyr_can_vec3 *ic,
+                              struct gyr_can_frame *out);
 int gyr_can_encode_command_fd(const struct gyr_can_ids *ids,
                               const struct gyr_can_command c[GYR_CAN_CHANNELS],
                               struct gyr_can_frame *out);
@@ -273,7 +299,7 @@ struct gyr_can_signal {
 struct gyr_can_message_desc {
     const char *name;          /* DBC message name, e.g. "SENSOR_1" */
     enum gyr_can_kind kind;
-    uint8_t channel;           /* 0..2 for SENSOR / COMMAND, else 0 */
+    uint8_t channel;           /* 0..2 for SENSOR, else 0 */
     uint32_t default_id;
     uint8_t len;               /* payload bytes */
     bool fd;                   /* CAN FD frame */
@@ -284,12 +310,12 @@ struct gyr_can_message_desc {
     const struct gyr_can_signal *signals;
 };
 
-/* Number of messages in the table (12: SYNC, SENSOR_0..2, SENSOR_FD,
- * COMMAND_0..2, COMMAND_FD, RATE, ACCEL, STATUS, in that order). */
+/* Number of messages in the table (11: SYNC, SENSOR_0..2, SENSOR_FD,
+ * COMMAND, CORRECTION, COMMAND_FD, RATE, ACCEL, STATUS, in that order). */
 size_t gyr_can_message_count(void);
 /* Message i (0 .. count-1), or NULL. */
 const struct gyr_can_message_desc *gyr_can_message(size_t i);
-/* The table entry for kind/channel (channel ignored unless SENSOR/COMMAND),
+/* The table entry for kind/channel (channel ignored unless SENSOR),
  * or NULL (GYR_CAN_UNKNOWN, channel > 2). */
 const struct gyr_can_message_desc *gyr_can_message_find(enum gyr_can_kind kind,
                                                         unsigned channel);
@@ -310,6 +336,22 @@ const char *gyr_can_strerror(int err);
  * truncation).  buf may be NULL when cap is 0.  Output does not depend on
  * the locale. */
 size_t gyr_can_dbc_write(char *buf, size_t cap);
+/* The same with the identifiers ids (NULL = defaults: gyr_can_dbc_write). */
+size_t gyr_can_dbc_write_ids(const struct gyr_can_ids *ids, char *buf, size_t cap);
+
+/* The held currents a decoded message sets: COMMAND sets stator_A[j],
+ * COMMAND_FD stator_A[j] and correction_A[j], CORRECTION correction_A[j],
+ * for every channel.  Returns the number of arrays set (0 for any other
+ * kind, or NULL arguments). */
+unsigned gyr_can_msg_currents(const struct gyr_can_msg *m, double stator_A[GYR_CAN_CHANNELS],
+                              double correction_A[GYR_CAN_CHANNELS]);
+
+/* Worst-case time on the bus of one frame of message m, s: classic frames
+ * gyr_can_frame_bits_worst(len) / nominal_bps, FD frames
+ * gyr_can_fd_frame_time_s(len, nominal_bps, data_bps).  Negative on bad
+ * arguments (m NULL, a rate not > 0 where needed). */
+double gyr_can_message_time_s(const struct gyr_can_message_desc *m, double nominal_bps,
+                              double data_bps);
 
 /* ---- bus load helpers ------------------------------------------------------ */
 

@@ -57,9 +57,10 @@ enum gyr_config_key {
 	GYR_CK_CONTROL_FORM, GYR_CK_W0, GYR_CK_H_NOM, GYR_CK_K_D,
 	/* [can] */
 	GYR_CK_INTERFACE, GYR_CK_FD, GYR_CK_ID_SYNC, GYR_CK_ID_SENSOR0, GYR_CK_ID_SENSOR1,
-	GYR_CK_ID_SENSOR2, GYR_CK_ID_SENSOR_FD, GYR_CK_ID_COMMAND0, GYR_CK_ID_COMMAND1,
-	GYR_CK_ID_COMMAND2, GYR_CK_ID_COMMAND_FD, GYR_CK_ID_RATE, GYR_CK_ID_ACCEL,
-	GYR_CK_ID_STATUS,
+	GYR_CK_ID_SENSOR2, GYR_CK_ID_SENSOR_FD, GYR_CK_ID_COMMAND, GYR_CK_ID_CORRECTION,
+	GYR_CK_ID_COMMAND_FD, GYR_CK_ID_RATE, GYR_CK_ID_ACCEL,
+	GYR_CK_ID_STATUS, GYR_CK_BITRATE, GYR_CK_DATA_BITRATE, GYR_CK_TX_CORRECTION_HZ,
+	GYR_CK_TX_RATE_HZ, GYR_CK_TX_ACCEL_HZ, GYR_CK_TX_STATUS_HZ,
 	/* [lcm] */
 	GYR_CK_LCM_URL, GYR_CK_LCM_DECIMATE, GYR_CK_LCM_SPLIT, GYR_CK_LCM_SLOTS, GYR_CK_LCM_BATCH,
 	/* [rt] */
@@ -79,6 +80,8 @@ struct gyr_config {
 	enum gyr_config_mode mode;
 	double sync_timeout_s;        /* sync mode: give up after this long without SYNC */
 	char iface[GYR_CONFIG_IFACE_MAX];
+	double can_bitrate;           /* the bus's (arbitration) bit rate, bit/s */
+	double can_data_bitrate;      /* CAN FD's data-phase bit rate, bit/s */
 	char lcm_url[GYR_CONFIG_URL_MAX]; /* "" = do not publish ("none" in the file) */
 	unsigned lcm_decimate;        /* GYROD_CYCLE every N cycles, >= 1 */
 	unsigned lcm_split;           /* per-type channels every N cycles, 0 = never */
@@ -117,13 +120,19 @@ int gyr_config_set(struct gyr_config *c, const char *section, const char *key,
 		   const char *value, unsigned line, struct gyr_config_error *err);
 
 /* Derive what was left implicit (stale_after_s = 1.5 periods, hold_max_s
- * at least that), check what spans keys (hold >= stale, distinct CAN ids)
+ * at least that), check what spans keys (hold >= stale, distinct CAN ids,
+ * the worst-case bus load at most GYR_LOOP_BUS_MAX of the bit rate:
+ * gyr_config_bus_load)
  * and design every channel at the rate (gyr_loop_prepare's rules: a
  * design unstable, without margin, or too slow for the period is refused).
  * The error's line is the offending key's, or the channel's section
  * header.  d (may be NULL) receives the discrete designs.  0 or -1. */
 int gyr_config_finish(struct gyr_config *c, struct gyr_discrete d[GYR_LOOP_CHANNELS],
 		      struct gyr_config_error *err);
+
+/* The configured traffic's worst-case bus load (gyr_loop_bus_load at the
+ * configured bit rates and mode).  0 or GYR_EINVAL. */
+int gyr_config_bus_load(const struct gyr_config *c, struct gyr_loop_bus *b);
 
 /* Name of a key ("rate_hz") and of its section ("loop", "channel"). */
 const char *gyr_config_key_name(enum gyr_config_key k);

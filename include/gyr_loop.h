@@ -90,6 +90,25 @@
 #define GYR_LOOP_CHANNELS 3u
 #define GYR_LOOP_MAX_FRAMES 6u
 
+/* The messages gyrod sends at their own rates (CANopen event timers, on the
+ * loop's tick grid): each every gyr_loop_tx_every(rate_hz, tx_hz[m]) ticks,
+ * on the ticks that are multiples of it.  COMMAND (or COMMAND_FD) goes out
+ * every tick; CORRECTION only in circuit compensation on a classic bus (in
+ * FD mode COMMAND_FD carries the correction every tick). */
+enum gyr_loop_tx {
+	GYR_LOOP_TX_CORRECTION,
+	GYR_LOOP_TX_RATE,
+	GYR_LOOP_TX_ACCEL,
+	GYR_LOOP_TX_STATUS,
+	GYR_LOOP_TX_N
+};
+/* Defaults, Hz: what a vehicle's navigation needs, and a bus that fits
+ * (docs/can-protocol.md, "Bus load"). */
+#define GYR_LOOP_TX_CORRECTION_HZ 100.0
+#define GYR_LOOP_TX_RATE_HZ       100.0
+#define GYR_LOOP_TX_ACCEL_HZ      100.0
+#define GYR_LOOP_TX_STATUS_HZ     50.0
+
 struct gyr_loop_config {
 	struct gyr_design_spec spec[GYR_LOOP_CHANNELS]; /* per-channel design */
 	double rate_hz;        /* loop rate, Hz */
@@ -107,6 +126,8 @@ struct gyr_loop_config {
 	double k_d[GYR_LOOP_CHANNELS];    /* torque-sensor gain, cN*cm/A */
 	struct gyr_can_ids ids;
 	bool fd;               /* commands in one COMMAND_FD frame */
+	double tx_hz[GYR_LOOP_TX_N]; /* each message's rate, Hz, > 0 (the loop's
+	                          rate and above: every tick) */
 	/* Rate compensation (gyr_comp.h): comp.mode is the comp_mode none /
 	 * algorithmic / circuit; comp.gyro[j].H_nom and .k_d are taken from
 	 * H_nom[j] and k_d[j] above. */
@@ -193,6 +214,7 @@ struct gyr_loop {
 	uint32_t stride_n;      /* steps in the window (<= GYR_LOOP_SUPER_WINDOW) */
 	bool safe;              /* the timing supervisor holds zero current */
 	bool trust_from_log;    /* replay: channels' trust from untrusted_log */
+	unsigned tx_every[GYR_LOOP_TX_N]; /* gyr_loop_tx_every of each message */
 };
 
 struct gyr_loop_output {
@@ -253,7 +275,49 @@ void gyr_loop_step_n(struct gyr_loop *lp, uint64_t now_ns, uint32_t periods,
 /* The same, one period after the last (sync mode, tests). */
 void gyr_loop_step(struct gyr_loop *lp, uint64_t now_ns, struct gyr_loop_output *out);
 
-/* Frames that say "zero current" on every channel (for a clean stop). */
+/* Frames that say "zero current" on every channel (for a clean stop): at
+ * most 2 (COMMAND and, in circuit mode, CORRECTION; or COMMAND_FD). */
+#define GYR_LOOP_ZERO_FRAMES 2u
 unsigned gyr_loop_zero_commands(const struct gyr_loop *lp, struct gyr_can_frame *frames);
+
+/* Ticks between two frames of a message sent at tx_hz by a loop at rate_hz:
+ * floor(rate_hz / tx_hz), at least 1 (never slower than asked; the rate
+ * achieved is rate_hz / every).  1 on bad arguments. */
+unsigned gyr_loop_tx_every(double rate_hz, double tx_hz);
+/* Whether a message sent every `every` ticks goes out on tick `tick`: tick
+ * is a multiple of every (every 0 counts as 1).  Its sequence counter on
+ * that tick is tick / every (mod 2^bits): +1 per frame. */
+bool gyr_loop_tx_due(unsigned every, uint64_t tick);
+
+/* ---- bus load: every frame on the bus, worst-case stuffing ---------------- */
+
+#define GYR_LOOP_BUS_WARN 0.60  /* gyrod warns above this share of the bus */
+#define GYR_LOOP_BUS_MAX  0.90  /* and refuses to start above this */
+#define GYR_LOOP_BUS_ROWS 10u
+
+struct gyr_loop_bus_row {
+	const char *name;       /* the DBC message name */
+	double frames_per_s;
+	double frame_s;         /* worst-case time of one frame, s */
+	double load;            /* frames_per_s * frame_s: share of the bus */
+};
+
+struct gyr_loop_bus {
+	struct gyr_loop_bus_row row[GYR_LOOP_BUS_ROWS];
+	unsigned n;
+	double load;            /* the sum: share of the bus (1 = full) */
+	double bits_per_cycle;  /* classic: worst-case bits per loop period
+	                           (at the nominal rate; FD data bits counted at
+	                           nominal_bps / data_bps) */
+};
+
+/* The configured traffic, frame by frame: the sensor block's SENSOR_j (or
+ * SENSOR_FD) each period, SYNC each period in sync mode, gyrod's COMMAND
+ * (or COMMAND_FD) each period and CORRECTION, RATE, ACCEL, STATUS at
+ * their rates, each frame at its worst case (gyr_can_message_time_s).
+ * nominal_bps: the bus (arbitration) bit rate; data_bps: FD's data phase.
+ * 0, or GYR_EINVAL (NULL, rates not > 0). */
+int gyr_loop_bus_load(const struct gyr_loop_config *cfg, bool sync, double nominal_bps,
+		      double data_bps, struct gyr_loop_bus *b);
 
 #endif

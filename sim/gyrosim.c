@@ -129,7 +129,8 @@ struct tick_truth {
 
 struct counters {
 	uint64_t rx_frames;        /* data frames received */
-	uint64_t cmd_frames;       /* COMMAND_j / COMMAND_FD frames accepted */
+	uint64_t cmd_frames;       /* COMMAND / COMMAND_FD frames accepted */
+	uint64_t corr_frames;      /* CORRECTION frames accepted */
 	uint64_t cmd_late;         /* lockstep: command frames left over from an
 	                              earlier tick, discarded before a SYNC */
 	uint64_t cmd_repeat;       /* counter equal to the last accepted one */
@@ -179,6 +180,8 @@ struct sim {
 	/* commands received since the last SYNC (lockstep) / tick (realtime) */
 	struct gyr_can_command rx_cmd[NCH];
 	bool got[NCH];
+	double rx_icorr[NCH];           /* classic: the last CORRECTION, held */
+	bool got_icorr;
 	bool accept_cmds;               /* false: drain before a SYNC (late) */
 	bool have_last[NCH];
 	uint8_t last_counter[NCH];
@@ -693,19 +696,9 @@ static void handle_frame(struct sim *s, const struct gyr_can_frame *f)
 	}
 	switch (m.kind) {
 	case GYR_CAN_COMMAND:
-		if (s->opt.fd || m.channel >= NCH) {
-			s->n.rx_wrong_kind++;
-			return;
-		}
-		if (!s->accept_cmds) {
-			s->n.cmd_late++;
-			return;
-		}
-		s->n.cmd_frames++;
-		take_command(s, m.channel, &m.u.command);
-		break;
 	case GYR_CAN_COMMAND_FD:
-		if (!s->opt.fd) {
+		/* classic: COMMAND; FD: COMMAND_FD; the three channels in one */
+		if (s->opt.fd != (m.kind == GYR_CAN_COMMAND_FD)) {
 			s->n.rx_wrong_kind++;
 			return;
 		}
@@ -715,7 +708,21 @@ static void handle_frame(struct sim *s, const struct gyr_can_frame *f)
 		}
 		s->n.cmd_frames++;
 		for (unsigned j = 0; j < NCH; j++)
-			take_command(s, j, &m.u.command_fd[j]);
+			take_command(s, j, &m.u.commands[j]);
+		break;
+	case GYR_CAN_CORRECTION:
+		if (s->opt.fd) {
+			s->n.rx_wrong_kind++;
+			return;
+		}
+		if (!s->accept_cmds) {
+			s->n.cmd_late++;
+			return;
+		}
+		s->n.corr_frames++;
+		for (unsigned j = 0; j < NCH; j++)
+			s->rx_icorr[j] = m.u.correction.v[j];
+		s->got_icorr = true;
 		break;
 	case GYR_CAN_UNKNOWN:
 	case GYR_CAN_SYNC:
@@ -806,10 +813,16 @@ static unsigned apply_commands(struct sim *s)
 		if (!s->got[j])
 			continue;
 		s->in.I_ctl[j] = s->rx_cmd[j].stator_current_A;
-		s->in.i_corr[j] = s->rx_cmd[j].correction_current_A;
+		if (s->opt.fd)
+			s->in.i_corr[j] = s->rx_cmd[j].correction_current_A;
 		s->got[j] = false;
 		fresh++;
 	}
+	/* classic: the correction comes in CORRECTION, at its own rate, held */
+	if (s->got_icorr && !s->opt.fd)
+		for (unsigned j = 0; j < NCH; j++)
+			s->in.i_corr[j] = s->rx_icorr[j];
+	s->got_icorr = false;
 	return fresh;
 }
 
@@ -1278,6 +1291,7 @@ static void write_summary(const struct sim *s, FILE *f)
 	json_vec(f, "final_gamma_rad", final_gamma);
 	json_u64(f, "rx_frames", n->rx_frames);
 	json_u64(f, "command_frames", n->cmd_frames);
+	json_u64(f, "correction_frames", n->corr_frames);
 	json_u64(f, "command_repeats", n->cmd_repeat);
 	json_u64(f, "commands_not_valid", n->cmd_not_valid);
 	json_u64(f, "rx_decode_errors", rx_decode_errors(s));
@@ -1431,10 +1445,10 @@ static void setup(struct sim *s, int argc, char **argv)
 	if (rc < 0)
 		die("sigaction: %s", strerror(-rc));
 
-	for (unsigned j = 0; j < NCH; j++)
-		filt[j] = s->ids.command[j];
-	filt[NCH] = s->ids.command_fd;
-	rc = gyr_socketcan_open(&s->can, s->opt.iface, filt, NCH + 1,
+	filt[0] = s->ids.command;
+	filt[1] = s->ids.correction;
+	filt[2] = s->ids.command_fd;
+	rc = gyr_socketcan_open(&s->can, s->opt.iface, filt, 3,
 				s->opt.fd || sim_faults_need_fd(&s->faults), why, sizeof why);
 	if (rc < 0)
 		die("cannot open CAN interface %s: %s", s->opt.iface, why);

@@ -4,7 +4,8 @@
  *   gyroctl gains    [design options] [--rate HZ]
  *   gyroctl simulate --scenario paper [--csv FILE] [--plot DIR] [--rate HZ] [--delay N]
  *                    [design options] [--M TORQUE] [--duration S]
- *   gyroctl dbc      (the DBC text of the CAN protocol, from the codec's table)
+ *   gyroctl dbc [--config FILE]  (the DBC text of the CAN protocol, from the
+ *                    codec's table; with FILE's identifiers)
  *   gyroctl log2csv LOG CHANNEL [--out FILE]   (one channel of an LCM log as CSV)
  *   gyroctl evaluate [--scenario NAME|all] [--json] [--seed N] [--draws N]
  *                    [--no-noise] [--duration S] [--track-tau S]
@@ -25,9 +26,11 @@
 #include <lcm/eventlog.h>
 
 #include "gyr_can.h"
+#include "gyr_config.h"
 #include "gyr_design.h"
 #include "gyr_design_json.h"
 #include "gyr_eval.h"
+#include "gyr_file.h"
 #include "gyr_lcmcsv.h"
 #include "gyr_sim.h"
 
@@ -47,7 +50,7 @@ static void usage(FILE *f)
 	      "  1..N periods after the last (a loop that falls behind), the observer\n"
 	      "  coasting the periods skipped; --step-one: it steps one period whatever\n"
 	      "  passed (gyrod before time-true steps)\n"
-	      "       gyroctl dbc\n"
+	      "       gyroctl dbc [--config FILE]   (FILE's [can] identifiers)\n"
 	      "       gyroctl log2csv LOG CHANNEL [--out FILE]\n"
 	      "       gyroctl evaluate [--scenario NAME|all] [--json] [--seed N] [--draws N]\n"
 	      "                        [--no-noise] [--duration S] [--track-tau S]\n"
@@ -322,17 +325,43 @@ static int cmd_simulate(int argc, char **argv)
 	return 0;
 }
 
+/* dbc [--config FILE]: the DBC with the file's [can] identifiers. */
 static int cmd_dbc(int argc, char **argv)
 {
 	static char buf[65536];
+	static struct gyr_config cfg;
+	struct gyr_config_error err;
+	const struct gyr_can_ids *ids = NULL;
 	size_t n;
 
-	(void)argv;
-	if (argc != 0) {
-		fprintf(stderr, "gyroctl: dbc takes no options\n");
+	if (argc == 2 && !strcmp(argv[0], "--config")) {
+		char why[300];
+		size_t len = 0;
+		char *text = gyr_file_read(argv[1], 1u << 20, &len, why, sizeof why);
+		int rc;
+
+		if (!text) {
+			fprintf(stderr, "gyroctl: %s\n", why);
+			return 1;
+		}
+		gyr_config_default(&cfg);
+		rc = gyr_config_parse(&cfg, text, len, &err);
+		free(text);
+		if (rc) {
+			fprintf(stderr, "gyroctl: %s:%u: %s\n", argv[1], err.line, err.reason);
+			return 1;
+		}
+		if (gyr_can_ids_validate(&cfg.loop.ids) != 0) {
+			fprintf(stderr, "gyroctl: %s: CAN identifiers duplicate or above 0x7FF\n",
+				argv[1]);
+			return 1;
+		}
+		ids = &cfg.loop.ids;
+	} else if (argc != 0) {
+		fprintf(stderr, "gyroctl: dbc takes only --config FILE\n");
 		return 2;
 	}
-	n = gyr_can_dbc_write(buf, sizeof buf);
+	n = gyr_can_dbc_write_ids(ids, buf, sizeof buf);
 	if (n >= sizeof buf) {
 		fprintf(stderr, "gyroctl: DBC text too long (%zu)\n", n);
 		return 1;

@@ -40,6 +40,7 @@
 
 #include "gyr_clock.h"
 #include "gyr_config.h"
+#include "gyr_file.h"
 #include "gyr_design_json.h"
 #include "gyr_lcm.h"
 #include "gyr_loop.h"
@@ -382,36 +383,6 @@ static int parse_args(int argc, char **argv, struct options *o)
 	return 0;
 }
 
-/* The whole file into a malloc'd buffer (start-up and reload only). */
-static char *read_file(const char *path, size_t *len, char *why, size_t why_len)
-{
-	FILE *f = fopen(path, "rb");
-	char *buf;
-	size_t n;
-
-	if (!f) {
-		snprintf(why, why_len, "%s: %s", path, strerror(errno));
-		return NULL;
-	}
-	buf = malloc(CONFIG_MAX_BYTES + 1);
-	if (!buf) {
-		fclose(f);
-		snprintf(why, why_len, "%s: out of memory", path);
-		return NULL;
-	}
-	n = fread(buf, 1, CONFIG_MAX_BYTES + 1, f);
-	if (ferror(f) || n > CONFIG_MAX_BYTES) {
-		snprintf(why, why_len, "%s: %s", path,
-			 ferror(f) ? "read error" : "larger than 1 MiB");
-		fclose(f);
-		free(buf);
-		return NULL;
-	}
-	fclose(f);
-	*len = n;
-	return buf;
-}
-
 /* Defaults, then the file (if any), then the command line; then the
  * cross-checks and the designs.  0, or -1 with "FILE:LINE: reason" in why. */
 static int load_config(const char *path, const struct options *o, struct gyr_config *c,
@@ -422,7 +393,7 @@ static int load_config(const char *path, const struct options *o, struct gyr_con
 	gyr_config_default(c);
 	if (path) {
 		size_t len = 0;
-		char *text = read_file(path, &len, why, why_len);
+		char *text = gyr_file_read(path, CONFIG_MAX_BYTES, &len, why, why_len);
 		int rc;
 
 		if (!text)
@@ -452,6 +423,44 @@ static int load_config(const char *path, const struct options *o, struct gyr_con
 	return 0;
 }
 
+/* The worst-case bus load of the configuration, as JSON members of "can". */
+static void print_bus_json(FILE *f, const struct gyr_config *c)
+{
+	struct gyr_loop_bus b;
+
+	if (gyr_config_bus_load(c, &b) != GYR_OK) {
+		fprintf(f, "\"bus\":null");
+		return;
+	}
+	fprintf(f, "\"bus\":{\"bitrate\":%.10g,\"data_bitrate\":%.10g,\"load\":%.6f,"
+		   "\"bits_per_cycle\":%.2f,\"warn_above\":%.2f,\"refuse_above\":%.2f,\"frames\":[",
+		c->can_bitrate, c->can_data_bitrate, b.load, b.bits_per_cycle, GYR_LOOP_BUS_WARN,
+		GYR_LOOP_BUS_MAX);
+	for (unsigned i = 0; i < b.n; i++)
+		fprintf(f, "%s{\"name\":\"%s\",\"per_s\":%.10g,\"frame_us\":%.4f,\"load\":%.6f}",
+			i ? "," : "", b.row[i].name, b.row[i].frames_per_s, b.row[i].frame_s * 1e6,
+			b.row[i].load);
+	fprintf(f, "]}");
+}
+
+/* One line on stderr: the bus load at start (and with --check-config), a
+ * warning above GYR_LOOP_BUS_WARN (gyr_config_finish refused above
+ * GYR_LOOP_BUS_MAX). */
+static void print_bus_line(const struct gyr_config *c)
+{
+	struct gyr_loop_bus b;
+
+	if (gyr_config_bus_load(c, &b) != GYR_OK)
+		return;
+	fprintf(stderr, "gyrod: %sworst-case bus load %.1f%% of %g bit/s%s (%.0f bits per %g Hz "
+			"cycle)%s\n",
+		b.load > GYR_LOOP_BUS_WARN ? "warning: " : "", 100.0 * b.load, c->can_bitrate,
+		c->loop.fd ? " (CAN FD)" : "", b.bits_per_cycle, c->loop.rate_hz,
+		b.load > GYR_LOOP_BUS_WARN ? ": above 60%, frames will be late or lost under "
+					     "other traffic"
+					   : "");
+}
+
 /* --check-config: the effective settings, the gains and poles per channel
  * (as `gyroctl gains --rate`), and the sampled loop's check at the rate. */
 static void print_check(FILE *f, const char *path, const struct gyr_config *c,
@@ -469,11 +478,13 @@ static void print_check(FILE *f, const char *path, const struct gyr_config *c,
 		l->stuck_after_s, c->sync_timeout_s);
 	fprintf(f,
 		"\"can\":{\"interface\":\"%s\",\"fd\":%s,\"ids\":{\"sync\":%u,\"sensor\":[%u,%u,%u],"
-		"\"sensor_fd\":%u,\"command\":[%u,%u,%u],\"command_fd\":%u,\"rate\":%u,"
-		"\"accel\":%u,\"status\":%u}},",
+		"\"sensor_fd\":%u,\"command\":%u,\"correction\":%u,\"command_fd\":%u,\"rate\":%u,"
+		"\"accel\":%u,\"status\":%u},",
 		c->iface, l->fd ? "true" : "false", l->ids.sync, l->ids.sensor[0], l->ids.sensor[1],
-		l->ids.sensor[2], l->ids.sensor_fd, l->ids.command[0], l->ids.command[1],
-		l->ids.command[2], l->ids.command_fd, l->ids.rate, l->ids.accel, l->ids.status);
+		l->ids.sensor[2], l->ids.sensor_fd, l->ids.command, l->ids.correction,
+		l->ids.command_fd, l->ids.rate, l->ids.accel, l->ids.status);
+	print_bus_json(f, c);
+	fprintf(f, "},");
 	fprintf(f, "\"lcm\":{\"url\":\"%s\",\"decimate\":%u,\"split\":%u,\"slots\":%u,"
 		   "\"batch\":%u},",
 		c->lcm_url[0] ? c->lcm_url : "none", c->lcm_decimate, c->lcm_split, c->lcm_slots,
@@ -950,7 +961,7 @@ static void run(void)
 
 static void stop_outputs(void)
 {
-	struct gyr_can_frame frames[GYR_LOOP_CHANNELS];
+	struct gyr_can_frame frames[GYR_LOOP_ZERO_FRAMES];
 	unsigned n = gyr_loop_zero_commands(&G.loop, frames);
 
 	send_frames(frames, n);
@@ -1076,12 +1087,15 @@ int main(int argc, char **argv)
 			return 1;
 		}
 		print_check(stdout, G.opt.check, &G.cfg, d);
+		print_bus_line(&G.cfg);
 		return 0;
 	}
 	if (load_config(G.opt.config, &G.opt, &G.cfg, d, why, sizeof why)) {
 		fprintf(stderr, "gyrod: %s\n", why);
 		return 1;
 	}
+	if (!G.opt.replay)
+		print_bus_line(&G.cfg);
 	gyr_hist_reset(&G.lateness);
 	gyr_hist_reset(&G.exec);
 	if (G.opt.replay) {

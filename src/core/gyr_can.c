@@ -37,7 +37,7 @@
       "Rotor hunting angle from the stator phase signal" ch, NULL, RAW_S(24) }, \
     SIG_COUNTER("counter" sfx, (b) + 56, 8, "Sequence counter, +1 per frame, wraps mod 256" ch)
 
-/* COMMAND_j layout at bit offset b. */
+/* COMMAND_FD's per-channel layout at bit offset b (64*j). */
 #define SIGS_COMMAND(sfx, b, ch) \
     { "stator_current" sfx, (b) + 0, 24, true, false, 1e-6, 0.0, -8.388608, 8.388607, "A", \
       "Motor control (stator) current I" ch, NULL, RAW_S(24) }, \
@@ -55,19 +55,43 @@ static const struct gyr_can_signal sig_sensor_fd[] = {
     SIGS_SENSOR("_0", 0, ", channel 0"), SIGS_SENSOR("_1", 64, ", channel 1"),
     SIGS_SENSOR("_2", 128, ", channel 2"),
 };
-static const struct gyr_can_signal sig_command[] = { SIGS_COMMAND("", 0, "") };
+/* COMMAND (classic): the three stator currents at 17 bits each, their
+ * flags at 3 bits each, one counter.  LSB 4e-5 A: a tenth of the command's
+ * noise at rest with the sensor block's noise (3.9e-4 A RMS, docs/can-protocol.md). */
+#define SIG_STATOR(j) \
+    { "stator_current_" #j, 17 * (j), 17, true, false, 4e-5, 0.0, -2.62144, 2.6214, "A", \
+      "Motor control (stator) current I, channel " #j, NULL, RAW_S(17) }
+#define SIG_CMD_FLAGS(j) \
+    { "flags_" #j, 51 + 3 * (j), 3, false, false, 1.0, 0.0, 0.0, 7.0, "", \
+      "bit0 channel valid/active, bit1 saturated, bit2 degraded, channel " #j, NULL, RAW_U(3) }
+static const struct gyr_can_signal sig_command[] = {
+    SIG_STATOR(0), SIG_STATOR(1), SIG_STATOR(2),
+    SIG_CMD_FLAGS(0), SIG_CMD_FLAGS(1), SIG_CMD_FLAGS(2),
+    SIG_COUNTER("counter", 60, 4, "Sequence counter, +1 per frame, wraps mod 16"),
+};
+/* CORRECTION (classic): the three correction currents, LSB 1e-8 A, a tenth
+ * of their noise at rest in circuit mode (1.05e-7 A RMS). */
+#define SIG_ICORR(j) \
+    { "correction_current_" #j, 20 * (j), 20, true, false, 1e-8, 0.0, -0.00524288, 0.00524287, \
+      "A", "Current in the extra winding of the torque sensor, channel " #j, NULL, RAW_S(20) }
+static const struct gyr_can_signal sig_correction[] = {
+    SIG_ICORR(0), SIG_ICORR(1), SIG_ICORR(2),
+    SIG_COUNTER("counter", 60, 4, "Sequence counter, +1 per frame, wraps mod 16"),
+};
 static const struct gyr_can_signal sig_command_fd[] = {
     SIGS_COMMAND("_0", 0, ", channel 0"), SIGS_COMMAND("_1", 64, ", channel 1"),
     SIGS_COMMAND("_2", 128, ", channel 2"),
 };
 /* int20 limits written as exact decimals: min = -2^19 * scale,
- * max = (2^19 - 1) * scale (checked by the unit test). */
+ * max = (2^19 - 1) * scale (checked by the unit test).  RATE's LSB,
+ * 2.5e-6 rad/s, is under a tenth of the at-rest error it reports
+ * (2.7e-5 rad/s RMS). */
 static const struct gyr_can_signal sig_rate[] = {
-    { "w_xi", 0, 20, true, false, 1e-5, 0.0, -5.24288, 5.24287, "rad/s",
+    { "w_xi", 0, 20, true, false, 2.5e-6, 0.0, -1.31072, 1.3107175, "rad/s",
       "Corrected angular rate about the xi axis", NULL, RAW_S(20) },
-    { "w_eta", 20, 20, true, false, 1e-5, 0.0, -5.24288, 5.24287, "rad/s",
+    { "w_eta", 20, 20, true, false, 2.5e-6, 0.0, -1.31072, 1.3107175, "rad/s",
       "Corrected angular rate about the eta axis", NULL, RAW_S(20) },
-    { "w_zeta", 40, 20, true, false, 1e-5, 0.0, -5.24288, 5.24287, "rad/s",
+    { "w_zeta", 40, 20, true, false, 2.5e-6, 0.0, -1.31072, 1.3107175, "rad/s",
       "Corrected angular rate about the zeta axis", NULL, RAW_S(20) },
     SIG_COUNTER("counter", 60, 4, "Sequence counter, +1 per frame, wraps mod 16"),
 };
@@ -107,9 +131,6 @@ _Static_assert(NSIG(sig_status) <= MAX_SIGNALS, "MAX_SIGNALS too small");
 #define MSG_SENSOR(j) \
     { "SENSOR_" #j, GYR_CAN_SENSOR, j, GYR_CAN_ID_SENSOR0 + (j), 8, false, NODES_SENSOR, NODES_GYROD, \
       "Measurements of gyro/motor pair " #j, NSIG(sig_sensor), sig_sensor }
-#define MSG_COMMAND(j) \
-    { "COMMAND_" #j, GYR_CAN_COMMAND, j, GYR_CAN_ID_COMMAND0 + (j), 8, false, NODES_GYROD, NODES_SENSOR, \
-      "Currents commanded for gyro/motor pair " #j, NSIG(sig_command), sig_command }
 
 static const struct gyr_can_message_desc messages[] = {
     { "SYNC", GYR_CAN_SYNC, 0, GYR_CAN_ID_SYNC, 1, false, NODES_SENSOR, NODES_GYROD,
@@ -119,7 +140,12 @@ static const struct gyr_can_message_desc messages[] = {
     { "SENSOR_FD", GYR_CAN_SENSOR_FD, 0, GYR_CAN_ID_SENSOR_FD, GYR_CAN_FD_LEN, true, NODES_SENSOR,
       NODES_GYROD, "CAN FD option: SENSOR_0..2 in one frame at byte offsets 0, 8, 16",
       NSIG(sig_sensor_fd), sig_sensor_fd },
-    MSG_COMMAND(0), MSG_COMMAND(1), MSG_COMMAND(2),
+    { "COMMAND", GYR_CAN_COMMAND, 0, GYR_CAN_ID_COMMAND, 8, false, NODES_GYROD, NODES_SENSOR,
+      "Stator currents and flags commanded for the three gyro/motor pairs, every control period",
+      NSIG(sig_command), sig_command },
+    { "CORRECTION", GYR_CAN_CORRECTION, 0, GYR_CAN_ID_CORRECTION, 8, false, NODES_GYROD,
+      NODES_SENSOR, "Correction currents of the three torque sensors (circuit compensation), "
+      "at its own rate; the sensor block holds them", NSIG(sig_correction), sig_correction },
     { "COMMAND_FD", GYR_CAN_COMMAND_FD, 0, GYR_CAN_ID_COMMAND_FD, GYR_CAN_FD_LEN, true, NODES_GYROD,
       NODES_SENSOR, "CAN FD option: COMMAND_0..2 in one frame at byte offsets 0, 8, 16",
       NSIG(sig_command_fd), sig_command_fd },
@@ -136,7 +162,8 @@ static const struct gyr_can_ids default_ids = {
     .sync = GYR_CAN_ID_SYNC,
     .sensor = { GYR_CAN_ID_SENSOR0, GYR_CAN_ID_SENSOR0 + 1u, GYR_CAN_ID_SENSOR0 + 2u },
     .sensor_fd = GYR_CAN_ID_SENSOR_FD,
-    .command = { GYR_CAN_ID_COMMAND0, GYR_CAN_ID_COMMAND0 + 1u, GYR_CAN_ID_COMMAND0 + 2u },
+    .command = GYR_CAN_ID_COMMAND,
+    .correction = GYR_CAN_ID_CORRECTION,
     .command_fd = GYR_CAN_ID_COMMAND_FD,
     .rate = GYR_CAN_ID_RATE,
     .accel = GYR_CAN_ID_ACCEL,
@@ -164,10 +191,11 @@ static size_t first_index(enum gyr_can_kind kind)
     case GYR_CAN_SENSOR:     return 1;
     case GYR_CAN_SENSOR_FD:  return 4;
     case GYR_CAN_COMMAND:    return 5;
-    case GYR_CAN_COMMAND_FD: return 8;
-    case GYR_CAN_RATE:       return 9;
-    case GYR_CAN_ACCEL:      return 10;
-    case GYR_CAN_STATUS:     return 11;
+    case GYR_CAN_CORRECTION: return 6;
+    case GYR_CAN_COMMAND_FD: return 7;
+    case GYR_CAN_RATE:       return 8;
+    case GYR_CAN_ACCEL:      return 9;
+    case GYR_CAN_STATUS:     return 10;
     case GYR_CAN_UNKNOWN:    return N_MESSAGES;
     }
     return N_MESSAGES;
@@ -175,7 +203,7 @@ static size_t first_index(enum gyr_can_kind kind)
 
 const struct gyr_can_message_desc *gyr_can_message_find(enum gyr_can_kind kind, unsigned channel)
 {
-    bool per_channel = kind == GYR_CAN_SENSOR || kind == GYR_CAN_COMMAND;
+    bool per_channel = kind == GYR_CAN_SENSOR;
     if (kind == GYR_CAN_UNKNOWN || (per_channel && channel >= GYR_CAN_CHANNELS))
         return NULL;
     size_t i = first_index(kind) + (per_channel ? channel : 0u);
@@ -195,7 +223,8 @@ uint32_t gyr_can_message_id(const struct gyr_can_ids *ids, const struct gyr_can_
     case GYR_CAN_SYNC:       return ids->sync;
     case GYR_CAN_SENSOR:     return ids->sensor[ch];
     case GYR_CAN_SENSOR_FD:  return ids->sensor_fd;
-    case GYR_CAN_COMMAND:    return ids->command[ch];
+    case GYR_CAN_COMMAND:    return ids->command;
+    case GYR_CAN_CORRECTION: return ids->correction;
     case GYR_CAN_COMMAND_FD: return ids->command_fd;
     case GYR_CAN_RATE:       return ids->rate;
     case GYR_CAN_ACCEL:      return ids->accel;
@@ -237,6 +266,7 @@ const char *gyr_can_kind_name(enum gyr_can_kind kind)
     case GYR_CAN_SENSOR_FD:  return "SENSOR_FD";
     case GYR_CAN_COMMAND:    return "COMMAND";
     case GYR_CAN_COMMAND_FD: return "COMMAND_FD";
+    case GYR_CAN_CORRECTION: return "CORRECTION";
     case GYR_CAN_RATE:       return "RATE";
     case GYR_CAN_ACCEL:      return "ACCEL";
     case GYR_CAN_STATUS:     return "STATUS";
@@ -453,14 +483,19 @@ int gyr_can_encode_sensor_fd(const struct gyr_can_ids *ids,
     return pack(gyr_can_message_find(GYR_CAN_SENSOR_FD, 0), ids, phys, out);
 }
 
-int gyr_can_encode_command(const struct gyr_can_ids *ids, unsigned ch,
-                           const struct gyr_can_command *c, struct gyr_can_frame *out)
+int gyr_can_encode_command(const struct gyr_can_ids *ids,
+                           const struct gyr_can_command c[GYR_CAN_CHANNELS],
+                           struct gyr_can_frame *out)
 {
-    if (c == NULL || out == NULL || ch >= GYR_CAN_CHANNELS)
+    if (c == NULL || out == NULL)
         return GYR_CAN_EINVAL;
-    double phys[4];
-    command_to_phys(c, phys);
-    return pack(gyr_can_message_find(GYR_CAN_COMMAND, ch), ids, phys, out);
+    double phys[2 * GYR_CAN_CHANNELS + 1];
+    for (unsigned j = 0; j < GYR_CAN_CHANNELS; j++) {
+        phys[j] = c[j].stator_current_A;
+        phys[GYR_CAN_CHANNELS + j] = (double)c[j].flags;
+    }
+    phys[2 * GYR_CAN_CHANNELS] = (double)c[0].counter;
+    return pack(gyr_can_message_find(GYR_CAN_COMMAND, 0), ids, phys, out);
 }
 
 int gyr_can_encode_command_fd(const struct gyr_can_ids *ids,
@@ -482,6 +517,12 @@ static int encode_vec3(const struct gyr_can_ids *ids, enum gyr_can_kind kind,
         return GYR_CAN_EINVAL;
     double phys[4] = { v->v[0], v->v[1], v->v[2], (double)v->counter };
     return pack(gyr_can_message_find(kind, 0), ids, phys, out);
+}
+
+int gyr_can_encode_correction(const struct gyr_can_ids *ids, const struct gyr_can_vec3 *ic,
+                              struct gyr_can_frame *out)
+{
+    return encode_vec3(ids, GYR_CAN_CORRECTION, ic, out);
 }
 
 int gyr_can_encode_rate(const struct gyr_can_ids *ids, const struct gyr_can_vec3 *r,
@@ -572,15 +613,23 @@ int gyr_can_decode(const struct gyr_can_ids *ids, const struct gyr_can_frame *f,
             phys_to_sensor(&phys[3u * j], &raw[3u * j], &out->u.sensor_fd[j]);
         break;
     case GYR_CAN_COMMAND:
-        phys_to_command(phys, raw, &out->u.command);
+        for (unsigned j = 0; j < GYR_CAN_CHANNELS; j++) {
+            out->u.commands[j].stator_current_A = phys[j];
+            out->u.commands[j].correction_current_A = 0.0;
+            out->u.commands[j].flags = (uint8_t)raw[GYR_CAN_CHANNELS + j];
+            out->u.commands[j].counter = (uint8_t)raw[2u * GYR_CAN_CHANNELS];
+        }
         break;
     case GYR_CAN_COMMAND_FD:
         for (unsigned j = 0; j < GYR_CAN_CHANNELS; j++)
-            phys_to_command(&phys[4u * j], &raw[4u * j], &out->u.command_fd[j]);
+            phys_to_command(&phys[4u * j], &raw[4u * j], &out->u.commands[j]);
         break;
+    case GYR_CAN_CORRECTION:
     case GYR_CAN_RATE:
     case GYR_CAN_ACCEL: {
-        struct gyr_can_vec3 *v = m->kind == GYR_CAN_RATE ? &out->u.rate : &out->u.accel;
+        struct gyr_can_vec3 *v = m->kind == GYR_CAN_RATE   ? &out->u.rate
+                                 : m->kind == GYR_CAN_ACCEL ? &out->u.accel
+                                                            : &out->u.correction;
         for (unsigned k = 0; k < 3u; k++)
             v->v[k] = phys[k];
         v->counter = (uint8_t)raw[3];
@@ -669,6 +718,53 @@ double gyr_can_fd_frame_time_s(unsigned len, double nominal_bps, double data_bps
     return (double)b.nominal_bits / nominal_bps + (double)b.data_bits / data_bps;
 }
 
+/* ---- held currents, frame times ------------------------------------------------------ */
+
+unsigned gyr_can_msg_currents(const struct gyr_can_msg *m, double stator_A[GYR_CAN_CHANNELS],
+                              double correction_A[GYR_CAN_CHANNELS])
+{
+    unsigned n = 0;
+
+    if (m == NULL || stator_A == NULL || correction_A == NULL)
+        return 0;
+    for (unsigned j = 0; j < GYR_CAN_CHANNELS; j++) {
+        switch (m->kind) {
+        case GYR_CAN_COMMAND:
+            stator_A[j] = m->u.commands[j].stator_current_A;
+            n = 1;
+            break;
+        case GYR_CAN_COMMAND_FD:
+            stator_A[j] = m->u.commands[j].stator_current_A;
+            correction_A[j] = m->u.commands[j].correction_current_A;
+            n = 2;
+            break;
+        case GYR_CAN_CORRECTION:
+            correction_A[j] = m->u.correction.v[j];
+            n = 1;
+            break;
+        case GYR_CAN_UNKNOWN:
+        case GYR_CAN_SYNC:
+        case GYR_CAN_SENSOR:
+        case GYR_CAN_SENSOR_FD:
+        case GYR_CAN_RATE:
+        case GYR_CAN_ACCEL:
+        case GYR_CAN_STATUS:
+            return 0;
+        }
+    }
+    return n;
+}
+
+double gyr_can_message_time_s(const struct gyr_can_message_desc *m, double nominal_bps,
+                              double data_bps)
+{
+    if (m == NULL || !(nominal_bps > 0.0) || !isfinite(nominal_bps))
+        return -1.0;
+    if (m->fd)
+        return gyr_can_fd_frame_time_s(m->len, nominal_bps, data_bps);
+    return (double)gyr_can_frame_bits_worst(m->len) / nominal_bps;
+}
+
 /* ---- DBC writer ------------------------------------------------------------------ */
 
 struct wr {
@@ -746,11 +842,19 @@ static const char *const node_comments[][2] = {
     "\"reserved\",\"reserved\",\"StandardCAN_FD\",\"ExtendedCAN_FD\""
 #define VFRAME_STANDARD_FD 14u
 
+#define STR_(x) #x
+#define STR(x) STR_(x)
+
 size_t gyr_can_dbc_write(char *buf, size_t cap)
+{
+    return gyr_can_dbc_write_ids(NULL, buf, cap);
+}
+
+size_t gyr_can_dbc_write_ids(const struct gyr_can_ids *ids, char *buf, size_t cap)
 {
     struct wr w = { buf, buf != NULL ? cap : 0u, 0 };
 
-    w_str(&w, "VERSION \"gyrod-can-1\"\n\n\nNS_ :\n");
+    w_str(&w, "VERSION \"gyrod-can-" STR(GYR_CAN_PROTOCOL_VERSION_N) "\"\n\n\nNS_ :\n");
     for (size_t i = 0; i < NSIG(ns_symbols); i++) {
         w_str(&w, "\t");
         w_str(&w, ns_symbols[i]);
@@ -766,7 +870,7 @@ size_t gyr_can_dbc_write(char *buf, size_t cap)
     for (size_t i = 0; i < N_MESSAGES; i++) {
         const struct gyr_can_message_desc *m = &messages[i];
         w_str(&w, "\nBO_ ");
-        w_uint(&w, m->default_id);
+        w_uint(&w, gyr_can_message_id(ids, m));
         w_str(&w, " ");
         w_str(&w, m->name);
         w_str(&w, ": ");
@@ -810,13 +914,13 @@ size_t gyr_can_dbc_write(char *buf, size_t cap)
     for (size_t i = 0; i < N_MESSAGES; i++) {
         const struct gyr_can_message_desc *m = &messages[i];
         w_str(&w, "CM_ BO_ ");
-        w_uint(&w, m->default_id);
+        w_uint(&w, gyr_can_message_id(ids, m));
         w_str(&w, " ");
         w_quoted(&w, m->comment);
         w_str(&w, ";\n");
         for (size_t k = 0; k < m->signal_count; k++) {
             w_str(&w, "CM_ SG_ ");
-            w_uint(&w, m->default_id);
+            w_uint(&w, gyr_can_message_id(ids, m));
             w_str(&w, " ");
             w_str(&w, m->signals[k].name);
             w_str(&w, " ");
@@ -828,15 +932,18 @@ size_t gyr_can_dbc_write(char *buf, size_t cap)
     w_str(&w, "BA_DEF_ BO_  \"VFrameFormat\" ENUM  " VFRAME_CHOICES ";\n");
     w_str(&w, "BA_DEF_ BO_  \"CANFD_BRS\" ENUM  \"0\",\"1\";\n");
     w_str(&w, "BA_DEF_  \"BusType\" STRING ;\n");
+    w_str(&w, "BA_DEF_  \"ProtocolVersion\" INT 0 255;\n");
     w_str(&w, "BA_DEF_DEF_  \"VFrameFormat\" \"StandardCAN\";\n");
     w_str(&w, "BA_DEF_DEF_  \"CANFD_BRS\" \"1\";\n");
     w_str(&w, "BA_DEF_DEF_  \"BusType\" \"CAN\";\n");
+    w_str(&w, "BA_DEF_DEF_  \"ProtocolVersion\" 0;\n");
     w_str(&w, "BA_ \"BusType\" \"CAN FD\";\n");
+    w_str(&w, "BA_ \"ProtocolVersion\" " STR(GYR_CAN_PROTOCOL_VERSION_N) ";\n");
     for (size_t i = 0; i < N_MESSAGES; i++) {
         if (!messages[i].fd)
             continue;
         w_str(&w, "BA_ \"VFrameFormat\" BO_ ");
-        w_uint(&w, messages[i].default_id);
+        w_uint(&w, gyr_can_message_id(ids, &messages[i]));
         w_str(&w, " ");
         w_uint(&w, VFRAME_STANDARD_FD);
         w_str(&w, ";\n");
@@ -848,7 +955,7 @@ size_t gyr_can_dbc_write(char *buf, size_t cap)
             if (names == NULL)
                 continue;
             w_str(&w, "VAL_ ");
-            w_uint(&w, m->default_id);
+            w_uint(&w, gyr_can_message_id(ids, m));
             w_str(&w, " ");
             w_str(&w, m->signals[k].name);
             for (unsigned long v = 0; names[v] != NULL; v++) {

@@ -70,13 +70,18 @@ static const struct keydef keys[GYR_CK_COUNT] = {
 	[GYR_CK_ID_SENSOR1] = { "id_sensor1", S_CAN, T_ID, 0, 0x7FF, false, "" },
 	[GYR_CK_ID_SENSOR2] = { "id_sensor2", S_CAN, T_ID, 0, 0x7FF, false, "" },
 	[GYR_CK_ID_SENSOR_FD] = { "id_sensor_fd", S_CAN, T_ID, 0, 0x7FF, false, "" },
-	[GYR_CK_ID_COMMAND0] = { "id_command0", S_CAN, T_ID, 0, 0x7FF, false, "" },
-	[GYR_CK_ID_COMMAND1] = { "id_command1", S_CAN, T_ID, 0, 0x7FF, false, "" },
-	[GYR_CK_ID_COMMAND2] = { "id_command2", S_CAN, T_ID, 0, 0x7FF, false, "" },
+	[GYR_CK_ID_COMMAND] = { "id_command", S_CAN, T_ID, 0, 0x7FF, false, "" },
+	[GYR_CK_ID_CORRECTION] = { "id_correction", S_CAN, T_ID, 0, 0x7FF, false, "" },
 	[GYR_CK_ID_COMMAND_FD] = { "id_command_fd", S_CAN, T_ID, 0, 0x7FF, false, "" },
 	[GYR_CK_ID_RATE] = { "id_rate", S_CAN, T_ID, 0, 0x7FF, false, "" },
 	[GYR_CK_ID_ACCEL] = { "id_accel", S_CAN, T_ID, 0, 0x7FF, false, "" },
 	[GYR_CK_ID_STATUS] = { "id_status", S_CAN, T_ID, 0, 0x7FF, false, "" },
+	[GYR_CK_BITRATE] = { "bitrate", S_CAN, T_REAL, 1e4, 1e6, false, "bit/s" },
+	[GYR_CK_DATA_BITRATE] = { "data_bitrate", S_CAN, T_REAL, 1e4, 8e6, false, "bit/s" },
+	[GYR_CK_TX_CORRECTION_HZ] = { "tx_correction_hz", S_CAN, T_REAL, 0.0, 100000.0, true, "Hz" },
+	[GYR_CK_TX_RATE_HZ] = { "tx_rate_hz", S_CAN, T_REAL, 0.0, 100000.0, true, "Hz" },
+	[GYR_CK_TX_ACCEL_HZ] = { "tx_accel_hz", S_CAN, T_REAL, 0.0, 100000.0, true, "Hz" },
+	[GYR_CK_TX_STATUS_HZ] = { "tx_status_hz", S_CAN, T_REAL, 0.0, 100000.0, true, "Hz" },
 	[GYR_CK_LCM_URL] = { "url", S_LCM, T_URL, 0, 0, false, "" },
 	[GYR_CK_LCM_DECIMATE] = { "decimate", S_LCM, T_UINT, 1, 1e6, false, "" },
 	[GYR_CK_LCM_SPLIT] = { "split", S_LCM, T_UINT, 0, 1e6, false, "" },
@@ -125,6 +130,8 @@ void gyr_config_default(struct gyr_config *c)
 	c->loop.stale_after_s = 1.5 / c->loop.rate_hz;
 	c->mode = GYR_CONFIG_MODE_TIMER;
 	c->sync_timeout_s = 10.0;
+	c->can_bitrate = 1e6;
+	c->can_data_bitrate = 2e6;
 	snprintf(c->iface, sizeof c->iface, "vcan0");
 	snprintf(c->lcm_url, sizeof c->lcm_url, "udpm://239.255.76.67:7667?ttl=0");
 	c->lcm_decimate = 1;
@@ -220,12 +227,18 @@ static double *real_field(struct gyr_config *c, enum gyr_config_key k, unsigned 
 	case GYR_CK_H_NOM: return &c->loop.H_nom[ch];
 	case GYR_CK_K_D: return &c->loop.k_d[ch];
 	case GYR_CK_COMP_TRACK_TAU_S: return &c->loop.comp.track_tau_s;
+	case GYR_CK_BITRATE: return &c->can_bitrate;
+	case GYR_CK_DATA_BITRATE: return &c->can_data_bitrate;
+	case GYR_CK_TX_CORRECTION_HZ: return &c->loop.tx_hz[GYR_LOOP_TX_CORRECTION];
+	case GYR_CK_TX_RATE_HZ: return &c->loop.tx_hz[GYR_LOOP_TX_RATE];
+	case GYR_CK_TX_ACCEL_HZ: return &c->loop.tx_hz[GYR_LOOP_TX_ACCEL];
+	case GYR_CK_TX_STATUS_HZ: return &c->loop.tx_hz[GYR_LOOP_TX_STATUS];
 	case GYR_CK_COMP_MODE: case GYR_CK_COMP_FRICTION:
 	case GYR_CK_MODE: case GYR_CK_OBSERVER_FORM: case GYR_CK_CONTROL_FORM:
 	case GYR_CK_SUPERVISE:
 	case GYR_CK_INTERFACE: case GYR_CK_FD: case GYR_CK_ID_SYNC: case GYR_CK_ID_SENSOR0:
 	case GYR_CK_ID_SENSOR1: case GYR_CK_ID_SENSOR2: case GYR_CK_ID_SENSOR_FD:
-	case GYR_CK_ID_COMMAND0: case GYR_CK_ID_COMMAND1: case GYR_CK_ID_COMMAND2:
+	case GYR_CK_ID_COMMAND: case GYR_CK_ID_CORRECTION:
 	case GYR_CK_ID_COMMAND_FD: case GYR_CK_ID_RATE: case GYR_CK_ID_ACCEL:
 	case GYR_CK_ID_STATUS: case GYR_CK_LCM_URL: case GYR_CK_LCM_DECIMATE:
 	case GYR_CK_LCM_SPLIT: case GYR_CK_LCM_SLOTS: case GYR_CK_LCM_BATCH: case GYR_CK_RT_PRIORITY:
@@ -243,9 +256,8 @@ static uint32_t *id_field(struct gyr_can_ids *ids, enum gyr_config_key k)
 	case GYR_CK_ID_SENSOR1: return &ids->sensor[1];
 	case GYR_CK_ID_SENSOR2: return &ids->sensor[2];
 	case GYR_CK_ID_SENSOR_FD: return &ids->sensor_fd;
-	case GYR_CK_ID_COMMAND0: return &ids->command[0];
-	case GYR_CK_ID_COMMAND1: return &ids->command[1];
-	case GYR_CK_ID_COMMAND2: return &ids->command[2];
+	case GYR_CK_ID_COMMAND: return &ids->command;
+	case GYR_CK_ID_CORRECTION: return &ids->correction;
 	case GYR_CK_ID_COMMAND_FD: return &ids->command_fd;
 	case GYR_CK_ID_RATE: return &ids->rate;
 	case GYR_CK_ID_ACCEL: return &ids->accel;
@@ -259,7 +271,9 @@ static uint32_t *id_field(struct gyr_can_ids *ids, enum gyr_config_key k)
 	case GYR_CK_FD: case GYR_CK_LCM_URL: case GYR_CK_LCM_DECIMATE: case GYR_CK_LCM_SPLIT:
 	case GYR_CK_LCM_SLOTS: case GYR_CK_LCM_BATCH: case GYR_CK_RT_PRIORITY: case GYR_CK_RT_CPU:
 	case GYR_CK_RT_MLOCK: case GYR_CK_COMP_MODE: case GYR_CK_COMP_FRICTION:
-	case GYR_CK_COMP_TRACK_TAU_S: case GYR_CK_COUNT:
+	case GYR_CK_COMP_TRACK_TAU_S: case GYR_CK_BITRATE: case GYR_CK_DATA_BITRATE:
+	case GYR_CK_TX_CORRECTION_HZ: case GYR_CK_TX_RATE_HZ: case GYR_CK_TX_ACCEL_HZ:
+	case GYR_CK_TX_STATUS_HZ: case GYR_CK_COUNT:
 		break;
 	}
 	return NULL;
@@ -628,7 +642,9 @@ int gyr_config_finish(struct gyr_config *c, struct gyr_discrete d[GYR_LOOP_CHANN
 		      struct gyr_config_error *err)
 {
 	struct gyr_discrete dd[GYR_LOOP_CHANNELS];
-	const uint32_t *id[12];
+	enum { N_IDS = GYR_CK_ID_STATUS - GYR_CK_ID_SYNC + 1 };
+	const uint32_t *id[N_IDS];
+	struct gyr_loop_bus bus;
 	char why[200];
 	int rc;
 
@@ -643,10 +659,10 @@ int gyr_config_finish(struct gyr_config *c, struct gyr_discrete d[GYR_LOOP_CHANN
 			    "hold_max_s (%g s) must not be shorter than stale_after_s (%g s)",
 			    c->loop.hold_max_s, c->loop.stale_after_s);
 	/* Distinct ids: the later of two equal ones is the error. */
-	for (unsigned i = 0; i < 12; i++)
+	for (unsigned i = 0; i < N_IDS; i++)
 		id[i] = id_field(&c->loop.ids, (enum gyr_config_key)(GYR_CK_ID_SYNC + i));
-	for (unsigned i = 0; i < 12; i++)
-		for (unsigned j = i + 1; j < 12; j++) {
+	for (unsigned i = 0; i < N_IDS; i++)
+		for (unsigned j = i + 1; j < N_IDS; j++) {
 			enum gyr_config_key ki = (enum gyr_config_key)(GYR_CK_ID_SYNC + i);
 			enum gyr_config_key kj = (enum gyr_config_key)(GYR_CK_ID_SYNC + j);
 			unsigned li = key_line(c, ki), lj = key_line(c, kj);
@@ -709,7 +725,27 @@ int gyr_config_finish(struct gyr_config *c, struct gyr_discrete d[GYR_LOOP_CHANN
 	rc = gyr_loop_prepare(&c->loop, dd, why, sizeof why);
 	if (rc != GYR_OK)
 		return fail(err, 0, "%s", why);
+	/* The bus: every frame at its worst case must leave room (gyrod warns
+	 * above GYR_LOOP_BUS_WARN; this refuses). */
+	if (gyr_config_bus_load(c, &bus) != GYR_OK)
+		return fail(err, key_line(c, GYR_CK_BITRATE), "bus load: bad bit rates");
+	if (bus.load > GYR_LOOP_BUS_MAX)
+		return fail(err, first_line(key_line(c, GYR_CK_BITRATE), key_line(c, GYR_CK_RATE_HZ)),
+			    "worst-case bus load %.1f%% of %g bit/s%s at %g Hz is above %.0f%%: "
+			    "lower rate_hz or the [can] tx_*_hz rates, use fd, or a faster bus",
+			    100.0 * bus.load, c->can_bitrate, c->loop.fd ? " (CAN FD)" : "",
+			    c->loop.rate_hz, 100.0 * GYR_LOOP_BUS_MAX);
 	if (d)
 		memcpy(d, dd, sizeof dd);
 	return 0;
+}
+
+int gyr_config_bus_load(const struct gyr_config *c, struct gyr_loop_bus *b)
+{
+	if (c == NULL)
+		return GYR_EINVAL;
+	return gyr_loop_bus_load(&c->loop, c->mode == GYR_CONFIG_MODE_SYNC, c->can_bitrate,
+				 c->can_data_bitrate, b) == 0
+		       ? GYR_OK
+		       : GYR_EINVAL;
 }

@@ -297,13 +297,11 @@ static int run_once(const struct setup *su, enum gyr_comp_mode mode, bool contro
 		for (unsigned i = 0; i < out.n_frames; i++) {
 			struct gyr_can_msg msg;
 
-			if (gyr_can_decode(NULL, &out.frames[i], &msg) == 0 &&
-			    msg.kind == GYR_CAN_COMMAND && msg.channel < 3) {
-				in.I_ctl[msg.channel] =
-					control ? msg.u.command.stator_current_A : 0.0;
-				in.i_corr[msg.channel] = msg.u.command.correction_current_A;
-			}
+			if (gyr_can_decode(NULL, &out.frames[i], &msg) == 0)
+				gyr_can_msg_currents(&msg, in.I_ctl, in.i_corr);
 		}
+		if (!control)
+			in.I_ctl[0] = in.I_ctl[1] = in.I_ctl[2] = 0.0;
 		for (unsigned j = 0; j < 3; j++)
 			r->gd_peak[j] = fmax(r->gd_peak[j], fabs(tr.gammadot[j]));
 		if (k >= lc.comp.settle_ticks && win_n < lc.comp.window_ticks) {

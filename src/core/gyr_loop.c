@@ -25,7 +25,33 @@ void gyr_loop_config_default(struct gyr_loop_config *cfg)
 	cfg->restart_x3_tau_s = 1.0;
 	gyr_can_ids_default(&cfg->ids);
 	cfg->fd = false;
+	cfg->tx_hz[GYR_LOOP_TX_CORRECTION] = GYR_LOOP_TX_CORRECTION_HZ;
+	cfg->tx_hz[GYR_LOOP_TX_RATE] = GYR_LOOP_TX_RATE_HZ;
+	cfg->tx_hz[GYR_LOOP_TX_ACCEL] = GYR_LOOP_TX_ACCEL_HZ;
+	cfg->tx_hz[GYR_LOOP_TX_STATUS] = GYR_LOOP_TX_STATUS_HZ;
 	gyr_comp_config_default(&cfg->comp);
+}
+
+unsigned gyr_loop_tx_every(double rate_hz, double tx_hz)
+{
+	double q = rate_hz / tx_hz;
+
+	if (!(rate_hz > 0.0) || !(tx_hz > 0.0) || !isfinite(q) || q < 1.0)
+		return 1u;
+	/* the 1e-9 keeps an exact ratio (1000 / 100) from flooring below */
+	q = floor(q * (1.0 + 1e-9));
+	return q >= (double)UINT32_MAX ? UINT32_MAX : (unsigned)q;
+}
+
+bool gyr_loop_tx_due(unsigned every, uint64_t tick)
+{
+	return every <= 1u || tick % every == 0u;
+}
+
+static void tx_every_set(struct gyr_loop *lp)
+{
+	for (unsigned m = 0; m < GYR_LOOP_TX_N; m++)
+		lp->tx_every[m] = gyr_loop_tx_every(lp->cfg.rate_hz, lp->cfg.tx_hz[m]);
 }
 
 /* The compensation's calibration with the loop's own H_nom and k_d. */
@@ -100,6 +126,25 @@ int gyr_loop_prepare(const struct gyr_loop_config *cfg, struct gyr_discrete d[GY
 			snprintf(why, why_len, "CAN identifiers duplicate or above 0x7FF");
 		return GYR_EINVAL;
 	}
+	for (unsigned m = 0; m < GYR_LOOP_TX_N; m++)
+		if (!(cfg->tx_hz[m] > 0.0) || !isfinite(cfg->tx_hz[m])) {
+			if (why)
+				snprintf(why, why_len, "CAN output rates must be > 0 Hz");
+			return GYR_EINVAL;
+		}
+	if (!cfg->fd) {
+		/* the classic COMMAND's stator field saturates there */
+		double imax = gyr_can_message_find(GYR_CAN_COMMAND, 0)->signals[0].max;
+
+		if (cfg->i_limit_A > imax) {
+			if (why)
+				snprintf(why, why_len,
+					 "i_limit_A %g A is above the classic COMMAND's stator "
+					 "range, %g A (COMMAND_FD carries up to 8.388607 A)",
+					 cfg->i_limit_A, imax);
+			return GYR_EINVAL;
+		}
+	}
 	{
 		struct gyr_comp_config cc;
 
@@ -145,6 +190,7 @@ int gyr_loop_init(struct gyr_loop *lp, const struct gyr_loop_config *cfg, char *
 		return rc;
 	*lp = zero;
 	lp->cfg = *cfg;
+	tx_every_set(lp);
 	lp->stride_max = gyr_loop_stride_max(cfg, d);
 	comp_config(cfg, &cc);
 	gyr_comp_init(&lp->comp, &cc);
@@ -157,6 +203,7 @@ void gyr_loop_swap_design(struct gyr_loop *lp, const struct gyr_loop_config *cfg
 			  const struct gyr_discrete d[GYR_LOOP_CHANNELS], unsigned stride_max_)
 {
 	lp->cfg = *cfg;
+	tx_every_set(lp);
 	lp->stride_max = stride_max_;
 	/* New calibration and mode; the friction estimate is kept. */
 	comp_config(cfg, &lp->comp.cfg);
@@ -342,6 +389,7 @@ int gyr_loop_rx(struct gyr_loop *lp, const struct gyr_can_frame *f, uint64_t now
 	case GYR_CAN_UNKNOWN:
 	case GYR_CAN_COMMAND:
 	case GYR_CAN_COMMAND_FD:
+	case GYR_CAN_CORRECTION:
 	case GYR_CAN_RATE:
 	case GYR_CAN_ACCEL:
 	case GYR_CAN_STATUS:
@@ -521,12 +569,20 @@ void gyr_loop_step_n(struct gyr_loop *lp, uint64_t now_ns, uint32_t periods,
 {
 	const struct gyr_can_ids *ids = &lp->cfg.ids;
 	struct gyr_can_command cmd[GYR_LOOP_CHANNELS];
-	struct gyr_can_vec3 rate, accel;
+	struct gyr_can_vec3 rate, accel, icorr;
 	struct gyr_can_status st;
 	struct gyr_comp_in cin;
-	uint64_t clamped;
-	uint8_t ctr = (uint8_t)(lp->n.ticks & 0xFFu);
+	uint64_t clamped, tick = lp->n.ticks;
+	uint8_t ctr = (uint8_t)(tick & 0xFFu);
 	bool degraded = false, init = false;
+	bool due[GYR_LOOP_TX_N];
+
+	for (unsigned m = 0; m < GYR_LOOP_TX_N; m++)
+		due[m] = gyr_loop_tx_due(lp->tx_every[m], tick);
+	/* CORRECTION only carries something in circuit mode; in FD mode
+	 * COMMAND_FD carries the correction every tick */
+	due[GYR_LOOP_TX_CORRECTION] = lp->cfg.fd || (lp->cfg.comp.mode == GYR_COMP_CIRCUIT &&
+						     due[GYR_LOOP_TX_CORRECTION]);
 
 	if (periods < 1u)
 		periods = 1u;
@@ -554,8 +610,12 @@ void gyr_loop_step_n(struct gyr_loop *lp, uint64_t now_ns, uint32_t periods,
 	gyr_comp_step(&lp->comp, &cin, &out->comp);
 	lp->n.icorr_clamped += lp->comp.icorr_clamped - clamped;
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
-		out->correction[j] = cin.valid[j] ? out->comp.icorr_A[j] : 0.0;
-		lp->icorr_last[j] = out->correction[j];
+		/* The sensor block holds the correction it was last sent: it is
+		 * what the winding carries (and what the compensation is told). */
+		if (due[GYR_LOOP_TX_CORRECTION])
+			lp->icorr_last[j] = cin.valid[j] ? out->comp.icorr_A[j] : 0.0;
+		out->correction[j] = lp->icorr_last[j];
+		icorr.v[j] = lp->icorr_last[j];
 		cmd[j].stator_current_A = out->current[j];
 		cmd[j].correction_current_A = out->correction[j];
 		cmd[j].flags = (uint8_t)(((out->ch_flags[j] & GYR_CAN_CH_NO_DATA) ? 0
@@ -576,7 +636,9 @@ void gyr_loop_step_n(struct gyr_loop *lp, uint64_t now_ns, uint32_t periods,
 		out->rate_uncorrected[a] = out->comp.rate_raw[a];
 		out->accel[a] = accel.v[a];
 	}
-	rate.counter = accel.counter = (uint8_t)(ctr & 0x0Fu);
+	rate.counter = (uint8_t)((tick / lp->tx_every[GYR_LOOP_TX_RATE]) & 0x0Fu);
+	accel.counter = (uint8_t)((tick / lp->tx_every[GYR_LOOP_TX_ACCEL]) & 0x0Fu);
+	icorr.counter = (uint8_t)((tick / lp->tx_every[GYR_LOOP_TX_CORRECTION]) & 0x0Fu);
 	out->state = (lp->safe && lp->cfg.supervise)
 			     ? GYR_CAN_STATE_FAULT
 			     : init ? GYR_CAN_STATE_INIT
@@ -586,18 +648,24 @@ void gyr_loop_step_n(struct gyr_loop *lp, uint64_t now_ns, uint32_t periods,
 		st.ch_flags[j] = out->ch_flags[j];
 	st.overruns = lp->overruns;
 	st.rx_errors = lp->rx_errors;
-	st.counter = ctr;
+	st.counter = (uint8_t)((tick / lp->tx_every[GYR_LOOP_TX_STATUS]) & 0xFFu);
 
+	/* CORRECTION before COMMAND: a lockstep sensor block, which steps on
+	 * the COMMAND, has the correction of the same tick by then. */
 	if (lp->cfg.fd) {
 		push(lp, out, gyr_can_encode_command_fd(ids, cmd, &out->frames[out->n_frames]));
 	} else {
-		for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+		if (due[GYR_LOOP_TX_CORRECTION])
 			push(lp, out,
-			     gyr_can_encode_command(ids, j, &cmd[j], &out->frames[out->n_frames]));
+			     gyr_can_encode_correction(ids, &icorr, &out->frames[out->n_frames]));
+		push(lp, out, gyr_can_encode_command(ids, cmd, &out->frames[out->n_frames]));
 	}
-	push(lp, out, gyr_can_encode_rate(ids, &rate, &out->frames[out->n_frames]));
-	push(lp, out, gyr_can_encode_accel(ids, &accel, &out->frames[out->n_frames]));
-	push(lp, out, gyr_can_encode_status(ids, &st, &out->frames[out->n_frames]));
+	if (due[GYR_LOOP_TX_RATE])
+		push(lp, out, gyr_can_encode_rate(ids, &rate, &out->frames[out->n_frames]));
+	if (due[GYR_LOOP_TX_ACCEL])
+		push(lp, out, gyr_can_encode_accel(ids, &accel, &out->frames[out->n_frames]));
+	if (due[GYR_LOOP_TX_STATUS])
+		push(lp, out, gyr_can_encode_status(ids, &st, &out->frames[out->n_frames]));
 	lp->sync_seen = false;
 	lp->n.ticks++;
 }
@@ -617,9 +685,70 @@ unsigned gyr_loop_zero_commands(const struct gyr_loop *lp, struct gyr_can_frame 
 		if (gyr_can_encode_command_fd(&lp->cfg.ids, cmd, &frames[0]) >= 0)
 			n = 1;
 	} else {
-		for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
-			if (gyr_can_encode_command(&lp->cfg.ids, j, &cmd[j], &frames[n]) >= 0)
-				n++;
+		struct gyr_can_vec3 icorr = { { 0.0, 0.0, 0.0 },
+					      (uint8_t)((lp->n.ticks /
+							 lp->tx_every[GYR_LOOP_TX_CORRECTION]) &
+							0x0Fu) };
+
+		if (lp->cfg.comp.mode == GYR_COMP_CIRCUIT &&
+		    gyr_can_encode_correction(&lp->cfg.ids, &icorr, &frames[n]) >= 0)
+			n++;
+		if (gyr_can_encode_command(&lp->cfg.ids, cmd, &frames[n]) >= 0)
+			n++;
 	}
 	return n;
+}
+
+/* One source of frames on the bus. */
+struct bus_src {
+	enum gyr_can_kind kind;
+	unsigned ch;
+	double per_s;
+};
+
+int gyr_loop_bus_load(const struct gyr_loop_config *cfg, bool sync, double nominal_bps,
+		      double data_bps, struct gyr_loop_bus *b)
+{
+	struct bus_src r[GYR_LOOP_BUS_ROWS];
+	unsigned n = 0;
+	double hz;
+
+	if (cfg == NULL || b == NULL || !(nominal_bps > 0.0) || !isfinite(nominal_bps) ||
+	    !(cfg->rate_hz > 0.0) || (cfg->fd && !(data_bps > 0.0 && isfinite(data_bps))))
+		return GYR_EINVAL;
+	hz = cfg->rate_hz;
+	if (sync)
+		r[n++] = (struct bus_src){ GYR_CAN_SYNC, 0, hz };
+	if (cfg->fd) {
+		r[n++] = (struct bus_src){ GYR_CAN_SENSOR_FD, 0, hz };
+		r[n++] = (struct bus_src){ GYR_CAN_COMMAND_FD, 0, hz };
+	} else {
+		for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+			r[n++] = (struct bus_src){ GYR_CAN_SENSOR, j, hz };
+		r[n++] = (struct bus_src){ GYR_CAN_COMMAND, 0, hz };
+		if (cfg->comp.mode == GYR_COMP_CIRCUIT)
+			r[n++] = (struct bus_src){
+				GYR_CAN_CORRECTION, 0,
+				hz / gyr_loop_tx_every(hz, cfg->tx_hz[GYR_LOOP_TX_CORRECTION]) };
+	}
+	r[n++] = (struct bus_src){ GYR_CAN_RATE, 0,
+				     hz / gyr_loop_tx_every(hz, cfg->tx_hz[GYR_LOOP_TX_RATE]) };
+	r[n++] = (struct bus_src){ GYR_CAN_ACCEL, 0,
+				     hz / gyr_loop_tx_every(hz, cfg->tx_hz[GYR_LOOP_TX_ACCEL]) };
+	r[n++] = (struct bus_src){ GYR_CAN_STATUS, 0,
+				     hz / gyr_loop_tx_every(hz, cfg->tx_hz[GYR_LOOP_TX_STATUS]) };
+	b->n = n;
+	b->load = 0.0;
+	for (unsigned i = 0; i < n; i++) {
+		const struct gyr_can_message_desc *m = gyr_can_message_find(r[i].kind, r[i].ch);
+		struct gyr_loop_bus_row *row = &b->row[i];
+
+		row->name = m->name;
+		row->frames_per_s = r[i].per_s;
+		row->frame_s = gyr_can_message_time_s(m, nominal_bps, data_bps);
+		row->load = row->frames_per_s * row->frame_s;
+		b->load += row->load;
+	}
+	b->bits_per_cycle = b->load * nominal_bps / hz;
+	return 0;
 }

@@ -12,6 +12,7 @@
  */
 #include <math.h>
 #include <setjmp.h>
+#include <stdbool.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -28,6 +29,17 @@
 static struct gyr_loop lp;
 static struct gyr_loop_output out;
 static struct base_loop base;
+static unsigned rates_compared; /* ticks where both sent RATE */
+static double rate_diff;        /* the largest difference of their rates */
+
+/* The RATE frame of a tick's frames, decoded; false when there is none. */
+static bool rate_of(const struct gyr_can_frame *f, unsigned n, struct gyr_can_msg *m)
+{
+	for (unsigned i = 0; i < n; i++)
+		if (f[i].id == GYR_CAN_ID_RATE)
+			return gyr_can_decode(NULL, &f[i], m) == 0;
+	return false;
+}
 
 /* Channel j's sample at cycle k: hunting-like, two sines. */
 static void frames_at(uint64_t k, struct gyr_can_frame f[GYR_LOOP_CHANNELS])
@@ -58,6 +70,8 @@ static void run(bool starve, double rel[3], double xmax[3])
 	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
 	assert_int_equal(base_loop_init(&base, &cfg, why, sizeof why), 0);
 	xmax[0] = xmax[1] = xmax[2] = 0.0;
+	rates_compared = 0;
+	rate_diff = 0.0;
 	for (uint64_t k = 0; k < CYCLES; k++) {
 		struct gyr_can_frame f[GYR_LOOP_CHANNELS];
 		uint64_t now = k * 1000000u;
@@ -67,6 +81,18 @@ static void run(bool starve, double rel[3], double xmax[3])
 			gyr_loop_rx(&lp, &f[j], now);
 		gyr_loop_step(&lp, now, &out);
 		base_loop_cycle(&base, f, starve ? 0u : GYR_LOOP_CHANNELS, now);
+		{
+			struct gyr_can_msg g, b;
+			bool hg = rate_of(out.frames, out.n_frames, &g);
+
+			/* both send RATE on the same ticks */
+			assert_int_equal(hg, rate_of(base.frames, base.n_frames, &b));
+			if (hg) {
+				rates_compared++;
+				for (unsigned a = 0; a < 3; a++)
+					rate_diff = fmax(rate_diff, fabs(g.u.rate.v[a] - b.u.rate.v[a]));
+			}
+		}
 		for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
 			for (unsigned r = 0; r < 3; r++) {
 				double a = lp.ch[j].obs.x[r], b = base.bc[j].x[r];
@@ -94,25 +120,13 @@ static void test_agrees(void **state)
 static void test_same_rates(void **state)
 {
 	double rel[3], xmax[3];
-	struct gyr_can_msg g, b;
 
 	(void)state;
 	run(false, rel, xmax);
-	/* the last cycle's RATE frame: k_d i / H_nom on both sides */
-	for (unsigned i = 0; i < out.n_frames; i++) {
-		if (out.frames[i].id != GYR_CAN_ID_RATE)
-			continue;
-		for (unsigned k = 0; k < base.n_frames; k++) {
-			if (base.frames[k].id != GYR_CAN_ID_RATE)
-				continue;
-			assert_int_equal(gyr_can_decode(NULL, &out.frames[i], &g), 0);
-			assert_int_equal(gyr_can_decode(NULL, &base.frames[k], &b), 0);
-			for (unsigned a = 0; a < 3; a++)
-				assert_true(fabs(g.u.rate.v[a] - b.u.rate.v[a]) < 1e-12);
-			return;
-		}
-	}
-	fail_msg("no RATE frame on one side");
+	/* RATE at its default 100 Hz: every 10th of the 3000 ticks, the same
+	 * k_d i / H_nom on both sides */
+	assert_int_equal(rates_compared, CYCLES / 10u);
+	assert_true(rate_diff < 1e-12);
 }
 
 static void test_starved_disagrees(void **state)

@@ -76,6 +76,14 @@ static int enc_phys(enum gyr_can_kind kind, unsigned ch, const double *p, struct
         return kind == GYR_CAN_SENSOR ? gyr_can_encode_sensor(NULL, ch, &s[0], f)
                                       : gyr_can_encode_sensor_fd(NULL, s, f);
     case GYR_CAN_COMMAND:
+        /* stator_current_0..2, flags_0..2, counter */
+        for (unsigned j = 0; j < 3; j++) {
+            c[j].stator_current_A = p[j];
+            c[j].correction_current_A = 0.0;
+            c[j].flags = (uint8_t)p[3 + j];
+            c[j].counter = (uint8_t)p[6];
+        }
+        return gyr_can_encode_command(NULL, c, f);
     case GYR_CAN_COMMAND_FD:
         for (unsigned j = 0; j < 3; j++) {
             c[j].stator_current_A = p[4 * j + 0];
@@ -83,16 +91,17 @@ static int enc_phys(enum gyr_can_kind kind, unsigned ch, const double *p, struct
             c[j].flags = (uint8_t)p[4 * j + 2];
             c[j].counter = (uint8_t)p[4 * j + 3];
         }
-        return kind == GYR_CAN_COMMAND ? gyr_can_encode_command(NULL, ch, &c[0], f)
-                                       : gyr_can_encode_command_fd(NULL, c, f);
+        return gyr_can_encode_command_fd(NULL, c, f);
+    case GYR_CAN_CORRECTION:
     case GYR_CAN_RATE:
     case GYR_CAN_ACCEL:
         v.v[0] = p[0];
         v.v[1] = p[1];
         v.v[2] = p[2];
         v.counter = (uint8_t)p[3];
-        return kind == GYR_CAN_RATE ? gyr_can_encode_rate(NULL, &v, f)
-                                    : gyr_can_encode_accel(NULL, &v, f);
+        return kind == GYR_CAN_RATE    ? gyr_can_encode_rate(NULL, &v, f)
+               : kind == GYR_CAN_ACCEL ? gyr_can_encode_accel(NULL, &v, f)
+                                       : gyr_can_encode_correction(NULL, &v, f);
     case GYR_CAN_STATUS:
         st.state = (uint8_t)p[0];
         st.ch_flags[0] = (uint8_t)p[1];
@@ -125,19 +134,27 @@ static void dec_phys(const struct gyr_can_msg *m, double *p)
         }
         break;
     case GYR_CAN_COMMAND:
+        for (unsigned j = 0; j < 3u; j++) {
+            p[j] = m->u.commands[j].stator_current_A;
+            p[3 + j] = m->u.commands[j].flags;
+            p[6] = m->u.commands[j].counter;
+        }
+        break;
     case GYR_CAN_COMMAND_FD:
-        for (unsigned j = 0; j < (m->kind == GYR_CAN_COMMAND ? 1u : 3u); j++) {
-            const struct gyr_can_command *c = m->kind == GYR_CAN_COMMAND ? &m->u.command
-                                                                         : &m->u.command_fd[j];
+        for (unsigned j = 0; j < 3u; j++) {
+            const struct gyr_can_command *c = &m->u.commands[j];
             p[4 * j + 0] = c->stator_current_A;
             p[4 * j + 1] = c->correction_current_A;
             p[4 * j + 2] = c->flags;
             p[4 * j + 3] = c->counter;
         }
         break;
+    case GYR_CAN_CORRECTION:
     case GYR_CAN_RATE:
     case GYR_CAN_ACCEL: {
-        const struct gyr_can_vec3 *v = m->kind == GYR_CAN_RATE ? &m->u.rate : &m->u.accel;
+        const struct gyr_can_vec3 *v = m->kind == GYR_CAN_RATE    ? &m->u.rate
+                                       : m->kind == GYR_CAN_ACCEL ? &m->u.accel
+                                                                  : &m->u.correction;
         p[0] = v->v[0];
         p[1] = v->v[1];
         p[2] = v->v[2];
@@ -171,9 +188,8 @@ static void test_ids_default(void **state)
     assert_int_equal(ids.sensor[1], 0x101);
     assert_int_equal(ids.sensor[2], 0x102);
     assert_int_equal(ids.sensor_fd, 0x108);
-    assert_int_equal(ids.command[0], 0x110);
-    assert_int_equal(ids.command[1], 0x111);
-    assert_int_equal(ids.command[2], 0x112);
+    assert_int_equal(ids.command, 0x110);
+    assert_int_equal(ids.correction, 0x111);
     assert_int_equal(ids.command_fd, 0x118);
     assert_int_equal(ids.rate, 0x120);
     assert_int_equal(ids.accel, 0x121);
@@ -205,7 +221,7 @@ static void test_ids_validate(void **state)
     assert_int_equal(gyr_can_ids_validate(&ids), GYR_CAN_EID_RANGE);
 
     gyr_can_ids_default(&ids);
-    ids.command[2] = 0xFFFFFFFFu;
+    ids.correction = 0xFFFFFFFFu;
     assert_int_equal(gyr_can_ids_validate(&ids), GYR_CAN_EID_RANGE);
 
     gyr_can_ids_default(&ids);
@@ -245,15 +261,15 @@ static void test_table(void **state)
 {
     (void)state;
     static const char *const names[] = {
-        "SYNC", "SENSOR_0", "SENSOR_1", "SENSOR_2", "SENSOR_FD", "COMMAND_0", "COMMAND_1",
-        "COMMAND_2", "COMMAND_FD", "RATE", "ACCEL", "STATUS",
+        "SYNC", "SENSOR_0", "SENSOR_1", "SENSOR_2", "SENSOR_FD", "COMMAND", "CORRECTION",
+        "COMMAND_FD", "RATE", "ACCEL", "STATUS",
     };
     static const uint32_t ids[] = {
-        0x080, 0x100, 0x101, 0x102, 0x108, 0x110, 0x111, 0x112, 0x118, 0x120, 0x121, 0x122,
+        0x080, 0x100, 0x101, 0x102, 0x108, 0x110, 0x111, 0x118, 0x120, 0x121, 0x122,
     };
-    static const uint8_t lens[] = { 1, 8, 8, 8, 24, 8, 8, 8, 24, 8, 8, 8 };
-    assert_int_equal(gyr_can_message_count(), 12);
-    assert_null(gyr_can_message(12));
+    static const uint8_t lens[] = { 1, 8, 8, 8, 24, 8, 8, 24, 8, 8, 8 };
+    assert_int_equal(gyr_can_message_count(), 11);
+    assert_null(gyr_can_message(11));
     for (size_t i = 0; i < gyr_can_message_count(); i++) {
         const struct gyr_can_message_desc *m = gyr_can_message(i);
         assert_non_null(m);
@@ -361,20 +377,99 @@ static void test_vector_command(void **state)
     (void)state;
     struct gyr_can_frame f;
     struct gyr_can_msg m;
-    /* stator 1.5 A / 1e-6 = 1500000 = 0x16E360 -> 60 E3 16
-     * correction -1e-6 A / 1e-9 = -1000; 2^24 - 1000 = 0xFFFC18 -> 18 FC FF
-     * flags 0x05 (valid | degraded), counter 0xFF */
-    const struct gyr_can_command c = { 1.5, -1e-6, GYR_CAN_CMD_VALID | GYR_CAN_CMD_DEGRADED, 0xFF };
-    static const uint8_t exp[] = { 0x60, 0xE3, 0x16, 0x18, 0xFC, 0xFF, 0x05, 0xFF };
-    assert_int_equal(gyr_can_encode_command(NULL, 2, &c, &f), 0);
-    assert_frame(&f, 0x112, 8, false, exp);
+    /* The three channels in one frame, by hand from the layout:
+     * stator_0  1.5 A / 4e-5 = 37500 = 0x0927C      bits 0..16
+     * stator_1  -1e-3 A / 4e-5 = -25 -> 2^17 - 25 = 0x1FFE7   bits 17..33
+     * stator_2  -2.62144 A = -2^16 LSB -> 0x10000   bits 34..50
+     * flags 5, 1, 0 at bits 51..53, 54..56, 57..59; counter 0x1A -> 0xA, bits 60..63
+     * word = 0xA << 60 | 1 << 54 | 5 << 51 | 0x10000 << 34 | 0x1FFE7 << 17 | 0x0927C
+     *      = 0xA06C0003FFCE927C -> bytes 7C 92 CE FF 03 00 6C A0 */
+    const struct gyr_can_command c[3] = {
+        { 1.5, 0.0, GYR_CAN_CMD_VALID | GYR_CAN_CMD_DEGRADED, 0x1A },
+        { -1e-3, 0.0, GYR_CAN_CMD_VALID, 0x1A },
+        { -2.62144, 0.0, 0, 0x1A },
+    };
+    static const uint8_t exp[] = { 0x7C, 0x92, 0xCE, 0xFF, 0x03, 0x00, 0x6C, 0xA0 };
+    assert_int_equal(gyr_can_encode_command(NULL, c, &f), 0);
+    assert_frame(&f, 0x110, 8, false, exp);
     assert_int_equal(gyr_can_decode(NULL, &f, &m), 0);
     assert_int_equal(m.kind, GYR_CAN_COMMAND);
-    assert_int_equal(m.channel, 2);
-    assert_near(m.u.command.stator_current_A, 1.5, 0.5e-6);
-    assert_near(m.u.command.correction_current_A, -1e-6, 0.5e-9);
-    assert_int_equal(m.u.command.flags, 0x05);
-    assert_int_equal(m.u.command.counter, 0xFF);
+    assert_int_equal(m.channel, 0);
+    assert_near(m.u.commands[0].stator_current_A, 1.5, 0.5 * 4e-5);
+    assert_near(m.u.commands[1].stator_current_A, -1e-3, 0.5 * 4e-5);
+    assert_near(m.u.commands[2].stator_current_A, -2.62144, 1e-12);
+    assert_int_equal(m.u.commands[0].flags, 0x05);
+    assert_int_equal(m.u.commands[1].flags, 0x01);
+    assert_int_equal(m.u.commands[2].flags, 0x00);
+    for (unsigned j = 0; j < 3; j++) {
+        assert_int_equal(m.u.commands[j].counter, 0xA);
+        assert_near(m.u.commands[j].correction_current_A, 0.0, 0.0);
+    }
+    /* flags are 3 bits: bit 3 of a flags byte cannot be sent (saturates to 7) */
+    struct gyr_can_command c8[3] = { { 0.0, 0.0, 0x08, 0 }, { 0.0, 0.0, 0, 0 }, { 0.0, 0.0, 0, 0 } };
+    assert_int_equal(gyr_can_encode_command(NULL, c8, &f), 1);
+    assert_int_equal(gyr_can_decode(NULL, &f, &m), 0);
+    assert_int_equal(m.u.commands[0].flags, 7);
+}
+
+static void test_vector_correction(void **state)
+{
+    (void)state;
+    struct gyr_can_frame f;
+    struct gyr_can_msg m;
+    double st[3] = { 9.0, 9.0, 9.0 }, ic[3] = { 9.0, 9.0, 9.0 };
+    /* correction_0 1e-6 A / 1e-8 = 100 = 0x00064      bits 0..19
+     * correction_1 -5.24288e-3 A = -2^19 LSB -> 0x80000  bits 20..39
+     * correction_2 5.24287e-3 A = 2^19 - 1 -> 0x7FFFF    bits 40..59
+     * counter 3 at bits 60..63
+     * word = 0x37FFFF8000000064 -> bytes 64 00 00 00 80 FF FF 37 */
+    const struct gyr_can_vec3 v = { { 1e-6, -5.24288e-3, 5.24287e-3 }, 3 };
+    static const uint8_t exp[] = { 0x64, 0x00, 0x00, 0x00, 0x80, 0xFF, 0xFF, 0x37 };
+    assert_int_equal(gyr_can_encode_correction(NULL, &v, &f), 0);
+    assert_frame(&f, 0x111, 8, false, exp);
+    assert_int_equal(gyr_can_decode(NULL, &f, &m), 0);
+    assert_int_equal(m.kind, GYR_CAN_CORRECTION);
+    assert_near(m.u.correction.v[0], 1e-6, 0.5e-8);
+    assert_near(m.u.correction.v[1], -5.24288e-3, 1e-15);
+    assert_near(m.u.correction.v[2], 5.24287e-3, 1e-15);
+    assert_int_equal(m.u.correction.counter, 3);
+    /* the held currents it sets: the corrections only */
+    assert_int_equal(gyr_can_msg_currents(&m, st, ic), 1);
+    assert_near(ic[0], 1e-6, 0.5e-8);
+    assert_near(ic[2], 5.24287e-3, 1e-15);
+    assert_near(st[0], 9.0, 0.0);
+    /* 10 mA saturates at 5.24287 mA and is counted */
+    const struct gyr_can_vec3 big = { { 0.010, -0.010, 0.0 }, 0 };
+    assert_int_equal(gyr_can_encode_correction(NULL, &big, &f), 2);
+}
+
+static void test_msg_currents(void **state)
+{
+    (void)state;
+    struct gyr_can_frame f;
+    struct gyr_can_msg m;
+    double st[3] = { 9.0, 9.0, 9.0 }, ic[3] = { 9.0, 9.0, 9.0 };
+    const struct gyr_can_command c[3] = {
+        { 1.0, 1e-3, 1, 0 }, { -1.0, -1e-3, 1, 0 }, { 0.5, 2e-3, 1, 0 },
+    };
+
+    /* COMMAND: the stators, the corrections untouched (they come in CORRECTION) */
+    assert_int_equal(gyr_can_encode_command(NULL, c, &f), 0);
+    assert_int_equal(gyr_can_decode(NULL, &f, &m), 0);
+    assert_int_equal(gyr_can_msg_currents(&m, st, ic), 1);
+    assert_near(st[1], -1.0, 0.5 * 4e-5);
+    assert_near(ic[1], 9.0, 0.0);
+    /* COMMAND_FD: both */
+    assert_int_equal(gyr_can_encode_command_fd(NULL, c, &f), 0);
+    assert_int_equal(gyr_can_decode(NULL, &f, &m), 0);
+    assert_int_equal(gyr_can_msg_currents(&m, st, ic), 2);
+    assert_near(st[2], 0.5, 0.5e-6);
+    assert_near(ic[2], 2e-3, 0.5e-9);
+    /* anything else sets nothing */
+    assert_int_equal(gyr_can_encode_sync(NULL, 1, &f), 0);
+    assert_int_equal(gyr_can_decode(NULL, &f, &m), 0);
+    assert_int_equal(gyr_can_msg_currents(&m, st, ic), 0);
+    assert_int_equal(gyr_can_msg_currents(NULL, st, ic), 0);
 }
 
 static void test_vector_rate(void **state)
@@ -382,25 +477,25 @@ static void test_vector_rate(void **state)
     (void)state;
     struct gyr_can_frame f;
     struct gyr_can_msg m;
-    /* w_xi 1e-5 -> raw 1 = 0x00001 (bits 0..19)
-     * w_eta -1e-5 -> raw -1 = 0xFFFFF (bits 20..39)
-     * w_zeta 0.74565 -> raw 74565 = 0x12345 (bits 40..59)
+    /* w_xi 2.5e-6 -> raw 1 = 0x00001 (bits 0..19)
+     * w_eta -2.5e-6 -> raw -1 = 0xFFFFF (bits 20..39)
+     * w_zeta 0.1864125 -> raw 74565 = 0x12345 (bits 40..59)
      * counter 0xA (bits 60..63)
      * 64-bit word: A 12345 FFFFF 00001 = 0xA12345FFFFF00001
      * little-endian bytes: 01 00 F0 FF FF 45 23 A1 */
-    const struct gyr_can_vec3 r = { { 1e-5, -1e-5, 0.74565 }, 0xA };
+    const struct gyr_can_vec3 r = { { 2.5e-6, -2.5e-6, 0.1864125 }, 0xA };
     static const uint8_t exp[] = { 0x01, 0x00, 0xF0, 0xFF, 0xFF, 0x45, 0x23, 0xA1 };
     assert_int_equal(gyr_can_encode_rate(NULL, &r, &f), 0);
     assert_frame(&f, 0x120, 8, false, exp);
     assert_int_equal(gyr_can_decode(NULL, &f, &m), 0);
     assert_int_equal(m.kind, GYR_CAN_RATE);
-    assert_near(m.u.rate.v[0], 1e-5, 0.5e-5);
-    assert_near(m.u.rate.v[1], -1e-5, 0.5e-5);
-    assert_near(m.u.rate.v[2], 0.74565, 0.5e-5);
+    assert_near(m.u.rate.v[0], 2.5e-6, 0.5 * 2.5e-6);
+    assert_near(m.u.rate.v[1], -2.5e-6, 0.5 * 2.5e-6);
+    assert_near(m.u.rate.v[2], 0.1864125, 0.5 * 2.5e-6);
     assert_int_equal(m.u.rate.counter, 0xA);
 
     /* the counter field wraps (only field that does): 0x1A -> 0xA, not saturation */
-    const struct gyr_can_vec3 r2 = { { 1e-5, -1e-5, 0.74565 }, 0x1A };
+    const struct gyr_can_vec3 r2 = { { 2.5e-6, -2.5e-6, 0.1864125 }, 0x1A };
     assert_int_equal(gyr_can_encode_rate(NULL, &r2, &f), 0);
     assert_frame(&f, 0x120, 8, false, exp);
 }
@@ -472,7 +567,9 @@ static void test_vector_fd(void **state)
     assert_near(m.u.sensor_fd[1].gamma_rad, -1e-7, 1e-16);
     assert_int_equal(m.u.sensor_fd[2].counter, 3);
 
-    /* COMMAND_FD: ch0 zero; ch1 as test_vector_command;
+    /* COMMAND_FD: ch0 zero; ch1 stator 1.5 A / 1e-6 = 0x16E360 -> 60 E3 16,
+     * correction -1e-6 A / 1e-9 = -1000 -> 0xFFFC18 -> 18 FC FF, flags 05,
+     * counter FF;
      * ch2 stator min -8.388608 -> 0x800000 -> 00 00 80, correction max 0.008388607
      * -> 0x7FFFFF -> FF FF 7F, flags 01, counter 10 */
     const struct gyr_can_command c[3] = {
@@ -487,11 +584,11 @@ static void test_vector_fd(void **state)
     assert_frame(&f, 0x118, 24, true, expc);
     assert_int_equal(gyr_can_decode(NULL, &f, &m), 0);
     assert_int_equal(m.kind, GYR_CAN_COMMAND_FD);
-    assert_near(m.u.command_fd[1].stator_current_A, 1.5, 0.5e-6);
-    assert_near(m.u.command_fd[2].stator_current_A, -8.388608, 1e-12);
-    assert_near(m.u.command_fd[2].correction_current_A, 0.008388607, 1e-15);
-    assert_int_equal(m.u.command_fd[2].flags, 0x01);
-    assert_int_equal(m.u.command_fd[2].counter, 0x10);
+    assert_near(m.u.commands[1].stator_current_A, 1.5, 0.5e-6);
+    assert_near(m.u.commands[2].stator_current_A, -8.388608, 1e-12);
+    assert_near(m.u.commands[2].correction_current_A, 0.008388607, 1e-15);
+    assert_int_equal(m.u.commands[2].flags, 0x01);
+    assert_int_equal(m.u.commands[2].counter, 0x10);
 }
 
 /* ---- round trips over the whole table ---------------------------------------------- */
@@ -574,30 +671,35 @@ static void test_saturation(void **state)
     /* int20: w_xi +6 -> 0x7FFFF, w_eta -6 -> 0x80000, w_zeta max + 0.4 LSB rounds
      * to max without saturation.  word = 0x7FFFF<<40 | 0x80000<<20 | 0x7FFFF
      * = 0x07FFFF800007FFFF -> FF FF 07 00 80 FF FF 07 */
-    struct gyr_can_vec3 v = { { 6.0, -6.0, 5.24287 + 0.4e-5 }, 0 };
+    struct gyr_can_vec3 v = { { 6.0, -6.0, 1.3107175 + 0.4 * 2.5e-6 }, 0 };
     static const uint8_t exp20[] = { 0xFF, 0xFF, 0x07, 0x00, 0x80, 0xFF, 0xFF, 0x07 };
     assert_int_equal(gyr_can_encode_rate(NULL, &v, &f), 2);
     assert_frame(&f, 0x120, 8, false, exp20);
     assert_int_equal(gyr_can_decode(NULL, &f, &m), 0);
-    assert_true(m.u.rate.v[0] > 5.24);
-    assert_true(m.u.rate.v[1] < -5.24);
-    assert_true(m.u.rate.v[2] > 5.24);
+    assert_true(m.u.rate.v[0] > 1.31);
+    assert_true(m.u.rate.v[1] < -1.31);
+    assert_true(m.u.rate.v[2] > 1.31);
 
-    v.v[0] = 5.24287 + 0.6e-5; /* rounds past max: saturated */
-    v.v[1] = -5.24288 - 0.4e-5; /* rounds to min: not saturated */
-    v.v[2] = -5.24288 - 0.6e-5; /* saturated */
+    v.v[0] = 1.3107175 + 0.6 * 2.5e-6; /* rounds past max: saturated */
+    v.v[1] = -1.31072 - 0.4 * 2.5e-6; /* rounds to min: not saturated */
+    v.v[2] = -1.31072 - 0.6 * 2.5e-6; /* saturated */
     assert_int_equal(gyr_can_encode_rate(NULL, &v, &f), 2);
     assert_int_equal(gyr_can_decode(NULL, &f, &m), 0);
-    assert_near(m.u.rate.v[0], 5.24287, 1e-12);
-    assert_near(m.u.rate.v[1], -5.24288, 1e-12);
-    assert_near(m.u.rate.v[2], -5.24288, 1e-12);
+    assert_near(m.u.rate.v[0], 1.3107175, 1e-12);
+    assert_near(m.u.rate.v[1], -1.31072, 1e-12);
+    assert_near(m.u.rate.v[2], -1.31072, 1e-12);
 
-    /* correction current: 10 mA beyond 8.388 mA, stator -100 A */
-    struct gyr_can_command c = { -100.0, 0.010, 0, 0 };
-    assert_int_equal(gyr_can_encode_command(NULL, 1, &c, &f), 2);
+    /* COMMAND_FD's correction: 10 mA beyond 8.388 mA, stator -100 A;
+     * COMMAND's stator: -100 A to -2.62144 A, +3 A to 2.6214 A */
+    struct gyr_can_command c[3] = { { -100.0, 0.010, 0, 0 }, { 3.0, 0, 0, 0 }, { 0, 0, 0, 0 } };
+    assert_int_equal(gyr_can_encode_command_fd(NULL, c, &f), 2);
     assert_int_equal(gyr_can_decode(NULL, &f, &m), 0);
-    assert_near(m.u.command.stator_current_A, -8.388608, 1e-12);
-    assert_near(m.u.command.correction_current_A, 0.008388607, 1e-15);
+    assert_near(m.u.commands[0].stator_current_A, -8.388608, 1e-12);
+    assert_near(m.u.commands[0].correction_current_A, 0.008388607, 1e-15);
+    assert_int_equal(gyr_can_encode_command(NULL, c, &f), 2);
+    assert_int_equal(gyr_can_decode(NULL, &f, &m), 0);
+    assert_near(m.u.commands[0].stator_current_A, -2.62144, 1e-12);
+    assert_near(m.u.commands[1].stator_current_A, 2.6214, 1e-12);
 
     /* accel */
     struct gyr_can_vec3 a = { { 600.0, -600.0, 1.0 }, 15 };
@@ -628,14 +730,15 @@ static void test_nonfinite(void **state)
     assert_int_equal(gyr_can_encode_sensor(NULL, 0, &s, &f), 2);
     assert_frame(&f, 0x100, 8, false, exp2);
 
-    struct gyr_can_command c = { NAN, -NAN, 0, 0 };
-    assert_int_equal(gyr_can_encode_command(NULL, 0, &c, &f), 2);
+    struct gyr_can_command c[3] = { { NAN, -NAN, 0, 0 }, { NAN, 0, 0, 0 }, { 0, 0, 0, 0 } };
+    assert_int_equal(gyr_can_encode_command_fd(NULL, c, &f), 3);
+    assert_int_equal(gyr_can_encode_command(NULL, c, &f), 2);
     struct gyr_can_vec3 v = { { NAN, INFINITY, -INFINITY }, 0 };
     assert_int_equal(gyr_can_encode_rate(NULL, &v, &f), 3);
     assert_int_equal(gyr_can_decode(NULL, &f, &m), 0);
     assert_near(m.u.rate.v[0], 0.0, 0.0);
-    assert_near(m.u.rate.v[1], 5.24287, 1e-12);
-    assert_near(m.u.rate.v[2], -5.24288, 1e-12);
+    assert_near(m.u.rate.v[1], 1.3107175, 1e-12);
+    assert_near(m.u.rate.v[2], -1.31072, 1e-12);
 }
 
 static void test_encode_bad_args(void **state)
@@ -643,10 +746,10 @@ static void test_encode_bad_args(void **state)
     (void)state;
     struct gyr_can_frame f;
     const struct gyr_can_sensor s = { 0.0, 0.0, 0 };
-    const struct gyr_can_command c = { 0.0, 0.0, 0, 0 };
     const struct gyr_can_sensor s3[3] = { { 0.0, 0.0, 0 }, { 0.0, 0.0, 0 }, { 0.0, 0.0, 0 } };
     assert_int_equal(gyr_can_encode_sensor(NULL, 3, &s, &f), GYR_CAN_EINVAL);
-    assert_int_equal(gyr_can_encode_command(NULL, 3, &c, &f), GYR_CAN_EINVAL);
+    assert_int_equal(gyr_can_encode_command(NULL, NULL, &f), GYR_CAN_EINVAL);
+    assert_int_equal(gyr_can_encode_correction(NULL, NULL, &f), GYR_CAN_EINVAL);
     assert_int_equal(gyr_can_encode_sensor(NULL, 0, NULL, &f), GYR_CAN_EINVAL);
     assert_int_equal(gyr_can_encode_sensor(NULL, 0, &s, NULL), GYR_CAN_EINVAL);
     assert_int_equal(gyr_can_encode_sensor_fd(NULL, NULL, &f), GYR_CAN_EINVAL);
@@ -842,16 +945,24 @@ static void test_dbc_content(void **state)
         " SG_ counter : 56|8@1+ (1,0) [0|255] \"\" GYROD\n",
         "\nBO_ 264 SENSOR_FD: 24 SENSORBLOCK\n",
         " SG_ gamma_2 : 160|24@1- (1e-07,0) [-0.8388608|0.8388607] \"rad\" GYROD\n",
-        "\nBO_ 274 COMMAND_2: 8 GYROD\n"
-        " SG_ stator_current : 0|24@1- (1e-06,0) [-8.388608|8.388607] \"A\" SENSORBLOCK\n"
-        " SG_ correction_current : 24|24@1- (1e-09,0) [-0.008388608|0.008388607] \"A\" SENSORBLOCK\n"
-        " SG_ flags : 48|8@1+ (1,0) [0|255] \"\" SENSORBLOCK\n",
+        "\nBO_ 272 COMMAND: 8 GYROD\n"
+        " SG_ stator_current_0 : 0|17@1- (4e-05,0) [-2.62144|2.6214] \"A\" SENSORBLOCK\n"
+        " SG_ stator_current_1 : 17|17@1- (4e-05,0) [-2.62144|2.6214] \"A\" SENSORBLOCK\n"
+        " SG_ stator_current_2 : 34|17@1- (4e-05,0) [-2.62144|2.6214] \"A\" SENSORBLOCK\n"
+        " SG_ flags_0 : 51|3@1+ (1,0) [0|7] \"\" SENSORBLOCK\n"
+        " SG_ flags_1 : 54|3@1+ (1,0) [0|7] \"\" SENSORBLOCK\n"
+        " SG_ flags_2 : 57|3@1+ (1,0) [0|7] \"\" SENSORBLOCK\n"
+        " SG_ counter : 60|4@1+ (1,0) [0|15] \"\" SENSORBLOCK\n",
+        "\nBO_ 273 CORRECTION: 8 GYROD\n"
+        " SG_ correction_current_0 : 0|20@1- (1e-08,0) [-0.00524288|0.00524287] \"A\" SENSORBLOCK\n",
+        " SG_ stator_current_0 : 0|24@1- (1e-06,0) [-8.388608|8.388607] \"A\" SENSORBLOCK\n"
+        " SG_ correction_current_0 : 24|24@1- (1e-09,0) [-0.008388608|0.008388607] \"A\" SENSORBLOCK\n",
         "\nBO_ 280 COMMAND_FD: 24 GYROD\n",
         " SG_ counter_2 : 184|8@1+ (1,0) [0|255] \"\" SENSORBLOCK\n",
         "\nBO_ 288 RATE: 8 GYROD\n"
-        " SG_ w_xi : 0|20@1- (1e-05,0) [-5.24288|5.24287] \"rad/s\" VEHICLE\n"
-        " SG_ w_eta : 20|20@1- (1e-05,0) [-5.24288|5.24287] \"rad/s\" VEHICLE\n"
-        " SG_ w_zeta : 40|20@1- (1e-05,0) [-5.24288|5.24287] \"rad/s\" VEHICLE\n"
+        " SG_ w_xi : 0|20@1- (2.5e-06,0) [-1.31072|1.3107175] \"rad/s\" VEHICLE\n"
+        " SG_ w_eta : 20|20@1- (2.5e-06,0) [-1.31072|1.3107175] \"rad/s\" VEHICLE\n"
+        " SG_ w_zeta : 40|20@1- (2.5e-06,0) [-1.31072|1.3107175] \"rad/s\" VEHICLE\n"
         " SG_ counter : 60|4@1+ (1,0) [0|15] \"\" VEHICLE\n",
         " SG_ dw_zeta : 40|20@1- (0.001,0) [-524.288|524.287] \"rad/s^2\" VEHICLE\n",
         "\nBO_ 290 STATUS: 8 GYROD\n SG_ state : 0|8@1+ (1,0) [0|3] \"\" VEHICLE\n",
@@ -859,6 +970,8 @@ static void test_dbc_content(void **state)
         "\nBA_DEF_ BO_  \"VFrameFormat\" ENUM  \"StandardCAN\",",
         "\nBA_ \"VFrameFormat\" BO_ 264 14;\nBA_ \"VFrameFormat\" BO_ 280 14;\n",
         "\nVAL_ 290 state 0 \"init\" 1 \"run\" 2 \"degraded\" 3 \"fault\" ;\n",
+        "\nBA_DEF_  \"ProtocolVersion\" INT 0 255;\n",
+        "\nBA_ \"ProtocolVersion\" 2;\n",
     };
     for (size_t i = 0; i < sizeof lines / sizeof lines[0]; i++) {
         if (strstr(dbc_buf, lines[i]) == NULL) {
@@ -866,12 +979,29 @@ static void test_dbc_content(void **state)
             fail();
         }
     }
-    assert_true(strncmp(dbc_buf, "VERSION \"", 9) == 0);
-    /* exactly 12 messages, 2 of them FD */
+    assert_true(strncmp(dbc_buf, "VERSION \"gyrod-can-2\"\n", 22) == 0);
+    /* exactly 11 messages, 2 of them FD */
     size_t bo = 0;
     for (const char *p = dbc_buf; (p = strstr(p, "\nBO_ ")) != NULL; p++)
         bo++;
-    assert_int_equal(bo, 12);
+    assert_int_equal(bo, 11);
+
+    /* with other ids: every BO_, CM_ BO_ and BA_ line follows them */
+    struct gyr_can_ids ids;
+    static char other[sizeof dbc_buf];
+    gyr_can_ids_default(&ids);
+    ids.command = 0x210;
+    ids.command_fd = 0x218;
+    assert_true(gyr_can_dbc_write_ids(&ids, other, sizeof other) < sizeof other);
+    assert_non_null(strstr(other, "\nBO_ 528 COMMAND: 8 GYROD\n"));
+    assert_non_null(strstr(other, "\nBA_ \"VFrameFormat\" BO_ 536 14;\n"));
+    assert_non_null(strstr(other, "\nCM_ BO_ 528 \""));
+    assert_null(strstr(other, "BO_ 272 "));
+    assert_null(strstr(other, "BO_ 280 "));
+    /* NULL ids are the defaults */
+    assert_int_equal(gyr_can_dbc_write_ids(NULL, other, sizeof other),
+                     gyr_can_dbc_write(dbc_buf, sizeof dbc_buf));
+    assert_string_equal(other, dbc_buf);
 }
 
 static void test_dbc_matches_file(void **state)
@@ -924,14 +1054,16 @@ static void test_write_vectors(void **state)
         { GYR_CAN_SENSOR, 2, { 2.147483647, -0.8388608, 1 } },
         { GYR_CAN_SENSOR, 0, { 0.0123456789, -0.31415926, 128 } },
         { GYR_CAN_SENSOR_FD, 0, { 1e-3, 0.1, 1, -1.5e-3, -0.2, 2, 2.147483647, -0.8388608, 3 } },
-        { GYR_CAN_COMMAND, 0, { 1.5, -1e-6, 5, 255 } },
-        { GYR_CAN_COMMAND, 1, { -8.388608, 0.008388607, 7, 0 } },
-        { GYR_CAN_COMMAND, 2, { 8.388607, -0.008388608, 0, 17 } },
+        { GYR_CAN_COMMAND, 0, { 1.5, -1e-3, -2.62144, 5, 1, 0, 10 } },
+        { GYR_CAN_COMMAND, 0, { 2.6214, 0.0, -0.12345, 7, 2, 4, 15 } },
+        { GYR_CAN_COMMAND, 0, { -4e-5, 4e-5, 1.0, 0, 0, 1, 0 } },
+        { GYR_CAN_CORRECTION, 0, { 1e-6, -5.24288e-3, 5.24287e-3, 3 } },
+        { GYR_CAN_CORRECTION, 0, { -1e-8, 0.0, 1.23456e-4, 15 } },
         { GYR_CAN_COMMAND_FD, 0,
           { 0.0, 0.0, 0, 0, 1.5, -1e-6, 5, 255, -8.388608, 0.008388607, 1, 16 } },
-        { GYR_CAN_RATE, 0, { 1e-5, -1e-5, 0.74565, 10 } },
-        { GYR_CAN_RATE, 0, { 5.24287, -5.24288, -1.23456, 15 } },
-        { GYR_CAN_RATE, 0, { -0.00001, 3.14159, -5.24287, 0 } },
+        { GYR_CAN_RATE, 0, { 2.5e-6, -2.5e-6, 0.1864125, 10 } },
+        { GYR_CAN_RATE, 0, { 1.3107175, -1.31072, -1.23456, 15 } },
+        { GYR_CAN_RATE, 0, { -0.0000025, 0.314159, -1.3107175, 0 } },
         { GYR_CAN_ACCEL, 0, { -524.288, 524.287, 0.0, 0 } },
         { GYR_CAN_ACCEL, 0, { 12.345, -0.001, 100.5, 9 } },
         { GYR_CAN_STATUS, 0, { 2, 0x01, 0x12, 0x1F, 0x1234, 0x56, 7 } },
@@ -973,6 +1105,8 @@ int main(void)
         cmocka_unit_test(test_vector_sync),
         cmocka_unit_test(test_vector_sensor),
         cmocka_unit_test(test_vector_command),
+        cmocka_unit_test(test_vector_correction),
+        cmocka_unit_test(test_msg_currents),
         cmocka_unit_test(test_vector_rate),
         cmocka_unit_test(test_vector_accel),
         cmocka_unit_test(test_vector_status),

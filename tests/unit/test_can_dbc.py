@@ -39,6 +39,11 @@ def _command(sfx="", base=0):
             ("counter" + sfx, base + 56, 8, False, 1, None)]
 
 
+def _packed(prefix, width, scale, unit):
+    """The three channels' signal at width bits each from bit 0."""
+    return [(prefix + "_%d" % j, width * j, width, True, scale, unit) for j in range(3)]
+
+
 def _vec3(prefix, scale, unit):
     return [(prefix + "xi", 0, 20, True, scale, unit),
             (prefix + "eta", 20, 20, True, scale, unit),
@@ -54,7 +59,17 @@ SPEC = {
                   _sensor("_0", 0) + _sensor("_1", 64) + _sensor("_2", 128)),
     "COMMAND_FD": (0x118, 24, True, "GYROD", "SENSORBLOCK",
                    _command("_0", 0) + _command("_1", 64) + _command("_2", 128)),
-    "RATE": (0x120, 8, False, "GYROD", "VEHICLE", _vec3("w_", 1e-5, "rad/s")),
+    # protocol 2: the three stator currents in one classic frame (17 bits,
+    # 4e-5 A), their 3-bit flags at 51, 54, 57, one 4-bit counter at 60
+    "COMMAND": (0x110, 8, False, "GYROD", "SENSORBLOCK",
+                _packed("stator_current", 17, 4e-5, "A") +
+                [("flags_%d" % j, 51 + 3 * j, 3, False, 1, None) for j in range(3)] +
+                [("counter", 60, 4, False, 1, None)]),
+    # the three correction currents (20 bits, 1e-8 A), counter at 60
+    "CORRECTION": (0x111, 8, False, "GYROD", "SENSORBLOCK",
+                   _packed("correction_current", 20, 1e-8, "A") +
+                   [("counter", 60, 4, False, 1, None)]),
+    "RATE": (0x120, 8, False, "GYROD", "VEHICLE", _vec3("w_", 2.5e-6, "rad/s")),
     "ACCEL": (0x121, 8, False, "GYROD", "VEHICLE", _vec3("dw_", 1e-3, "rad/s^2")),
     "STATUS": (0x122, 8, False, "GYROD", "VEHICLE",
                [("state", 0, 8, False, 1, None),
@@ -67,7 +82,6 @@ SPEC = {
 }
 for _j in range(3):
     SPEC["SENSOR_%d" % _j] = (0x100 + _j, 8, False, "SENSORBLOCK", "GYROD", _sensor())
-    SPEC["COMMAND_%d" % _j] = (0x110 + _j, 8, False, "GYROD", "SENSORBLOCK", _command())
 
 
 def _raw_range(length, signed):
@@ -110,6 +124,10 @@ class TestGyrodDbc(unittest.TestCase):
                         hi = 3
                     self.assertAlmostEqual(s.minimum, lo * scale, delta=scale * 1e-6)
                     self.assertAlmostEqual(s.maximum, hi * scale, delta=scale * 1e-6)
+
+    def test_protocol_version(self):
+        self.assertEqual(self.db.version, "gyrod-can-2")
+        self.assertEqual(self.db.dbc.attributes["ProtocolVersion"].value, 2)
 
     def test_state_choices(self):
         s = self.db.get_message_by_name("STATUS").get_signal_by_name("state")

@@ -85,13 +85,18 @@ static const char full[] =
 	"id_sensor1 = 0x201\n"
 	"id_sensor2 = 0x202\n"
 	"id_sensor_fd = 0x208\n"
-	"id_command0 = 0x210\n"
-	"id_command1 = 0x211\n"
-	"id_command2 = 0x212\n"
+	"id_command = 0x210\n"
+	"id_correction = 0x211\n"
 	"id_command_fd = 0x218\n"
 	"id_rate = 0x220\n"
 	"id_accel = 0x221\n"
 	"id_status = 546\n"
+	"bitrate = 500000\n"
+	"data_bitrate = 4000000\n"
+	"tx_correction_hz = 250\n"
+	"tx_rate_hz = 250\n"
+	"tx_accel_hz = 125\n"
+	"tx_status_hz = 10\n"
 	"[lcm]\n"
 	"url = udpm://239.255.76.67:7667?ttl=1\n"
 	"decimate = 2\n"
@@ -148,10 +153,15 @@ static void test_full_file(void **state)
 	assert_int_equal(l->ids.sensor[1], 0x201);
 	assert_int_equal(l->ids.sensor[2], 0x202);
 	assert_int_equal(l->ids.sensor_fd, 0x208);
-	assert_int_equal(l->ids.command[0], 0x210);
-	assert_int_equal(l->ids.command[1], 0x211);
-	assert_int_equal(l->ids.command[2], 0x212);
+	assert_int_equal(l->ids.command, 0x210);
+	assert_int_equal(l->ids.correction, 0x211);
 	assert_int_equal(l->ids.command_fd, 0x218);
+	assert_close(c.can_bitrate, 500000.0);
+	assert_close(c.can_data_bitrate, 4000000.0);
+	assert_close(l->tx_hz[GYR_LOOP_TX_CORRECTION], 250.0);
+	assert_close(l->tx_hz[GYR_LOOP_TX_RATE], 250.0);
+	assert_close(l->tx_hz[GYR_LOOP_TX_ACCEL], 125.0);
+	assert_close(l->tx_hz[GYR_LOOP_TX_STATUS], 10.0);
 	assert_int_equal(l->ids.rate, 0x220);
 	assert_int_equal(l->ids.accel, 0x221);
 	assert_int_equal(l->ids.status, 546);
@@ -292,6 +302,8 @@ static void test_overrides(void **state)
 	gyr_config_default(&c);
 	assert_int_equal(gyr_config_parse(&c, text, strlen(text), &e), 0);
 	assert_int_equal(gyr_config_set(&c, "loop", "rate_hz", "2000", 0, &e), 0);
+	/* 2 kHz fits the bus only as CAN FD (classic: 111 %, test_bus_load) */
+	assert_int_equal(gyr_config_set(&c, "can", "fd", "true", 0, &e), 0);
 	assert_int_equal(gyr_config_set(&c, "channel", "w0", "60", 0, &e), 0);
 	assert_int_equal(gyr_config_finish(&c, NULL, &e), 0);
 	assert_close(c.loop.rate_hz, 2000.0);
@@ -437,6 +449,61 @@ static void test_cross_errors(void **state)
 		     6, "channel.1: design rejected at 50 Hz: sampled loop at h = 0.02 s lacks margin");
 }
 
+/* The worst-case bus load, against frame lengths worked out by hand from
+ * the CAN frame format (ISO 11898-1), and the refusal above 90 %.
+ * Classic base frame with 8 data bytes: SOF 1 + id 11 + RTR 1 + IDE 1 + r0 1
+ * + DLC 4 + data 64 + CRC 15 = 98 bits that are stuffed, at worst one stuff
+ * bit per 4 after the first: floor(97 / 4) = 24; then CRC delimiter 1, ACK 2,
+ * EOF 7, intermission 3: 98 + 24 + 13 = 135 bits.  SYNC (1 byte): 42 + 10
+ * + 13 = 65.  CAN FD, 24 bytes, bit-rate switch: 34 bits at the nominal
+ * rate (SOF..BRS 17 + 4 stuff, CRC delimiter..IFS 13) and 278 at the data
+ * rate (ESI + DLC 5, data 192, stuff count 4, CRC 21, fixed stuff 7,
+ * dynamic stuff floor(197 / 4) = 49). */
+static void test_bus_load(void **state)
+{
+	struct gyr_config c;
+	struct gyr_config_error e;
+	struct gyr_loop_bus b;
+	/* 1 Mbit/s: one bit is 1 us; 1 kHz: 1000 frames/s per message */
+	const double f8 = 135e-6, sync = 65e-6, fd24 = 34e-6 + 278 / 2e6;
+	/* RATE 100 Hz, ACCEL 100 Hz, STATUS 50 Hz */
+	const double outputs = (100.0 + 100.0 + 50.0) * f8;
+
+	(void)state;
+	assert_int_equal(load("", &c, &e), 0);
+	assert_int_equal(gyr_config_bus_load(&c, &b), GYR_OK);
+	/* 3 SENSOR + COMMAND every period: 4 x 135 us per ms = 54 %, + outputs */
+	assert_true(fabs(b.load - (1000.0 * 4.0 * f8 + outputs)) < 1e-12);
+	assert_true(fabs(b.load - 0.57375) < 1e-12);
+	assert_true(fabs(b.bits_per_cycle - 573.75) < 1e-9);
+	assert_int_equal(b.n, 7);
+	assert_true(b.load <= GYR_LOOP_BUS_WARN);
+	/* circuit compensation: CORRECTION at 100 Hz */
+	assert_int_equal(load("[comp]\nmode = circuit\n", &c, &e), 0);
+	assert_int_equal(gyr_config_bus_load(&c, &b), GYR_OK);
+	assert_true(fabs(b.load - (1000.0 * 4.0 * f8 + outputs + 100.0 * f8)) < 1e-12);
+	assert_true(b.load <= 0.60);
+	/* sync mode: a SYNC frame every period, above the warning, accepted */
+	assert_int_equal(load("[loop]\nmode = sync\n", &c, &e), 0);
+	assert_int_equal(gyr_config_bus_load(&c, &b), GYR_OK);
+	assert_true(fabs(b.load - (1000.0 * (4.0 * f8 + sync) + outputs)) < 1e-12);
+	assert_true(b.load > GYR_LOOP_BUS_WARN);
+	/* CAN FD at 1 / 2 Mbit/s: SENSOR_FD + COMMAND_FD, the outputs classic */
+	assert_int_equal(load("[can]\nfd = true\n[comp]\nmode = circuit\n", &c, &e), 0);
+	assert_int_equal(gyr_config_bus_load(&c, &b), GYR_OK);
+	assert_true(fabs(b.load - (1000.0 * 2.0 * fd24 + outputs)) < 1e-12);
+	assert_true(b.load <= 0.40);
+	/* refused above 90 %: at the bit rate's line, else the loop rate's */
+	expect_error("[loop]\nrate_hz = 2000\n", 2, "worst-case bus load 111.4% of 1e+06 bit/s");
+	expect_error("[can]\nbitrate = 500000\n", 2, "worst-case bus load 114.8% of 500000 bit/s");
+	/* every output every period no longer fits a classic 1 Mbit/s bus */
+	expect_error("[can]\ntx_rate_hz = 1000\ntx_accel_hz = 1000\ntx_status_hz = 1000\n", 0,
+		     "above 90%");
+	/* the classic COMMAND's stator field ends at 2.6214 A */
+	expect_error("[loop]\ni_limit_A = 3\n", 0, "above the classic COMMAND's stator range");
+	assert_int_equal(load("[loop]\ni_limit_A = 3\n[can]\nfd = true\n", &c, &e), 0);
+}
+
 /* A hold given explicitly that is shorter than the derived stale time. */
 static void test_hold_vs_derived_stale(void **state)
 {
@@ -458,6 +525,7 @@ int main(void)
 		cmocka_unit_test(test_cross_errors),
 		cmocka_unit_test(test_hold_vs_derived_stale),
 		cmocka_unit_test(test_comp_section),
+		cmocka_unit_test(test_bus_load),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

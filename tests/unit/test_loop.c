@@ -26,12 +26,20 @@ static struct gyr_loop lp;
 static struct gyr_loop_output out;
 static unsigned lp_periods_pending; /* strided_peak: periods since the last step */
 
+/* The defaults, with STATUS on every tick: these tests read each tick's
+ * STATUS frame (test_tx_schedule checks the default rates). */
+static void config_status_every_tick(struct gyr_loop_config *cfg)
+{
+	gyr_loop_config_default(cfg);
+	cfg->tx_hz[GYR_LOOP_TX_STATUS] = cfg->rate_hz;
+}
+
 static void init_loop(void)
 {
 	struct gyr_loop_config cfg;
 	char why[200];
 
-	gyr_loop_config_default(&cfg);
+	config_status_every_tick(&cfg);
 	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
 }
 
@@ -50,8 +58,8 @@ static double command_of(unsigned ch)
 
 	for (unsigned i = 0; i < out.n_frames; i++) {
 		if (gyr_can_decode(NULL, &out.frames[i], &m) == 0 && m.kind == GYR_CAN_COMMAND &&
-		    m.channel == ch)
-			return m.u.command.stator_current_A;
+		    ch < 3)
+			return m.u.commands[ch].stator_current_A;
 	}
 	fail_msg("no command frame for channel %u", ch);
 	return NAN;
@@ -465,7 +473,7 @@ static void run_block(const struct gyr_plant_params *p, const struct gyr_profile
 	unsigned n = (unsigned)lround(duration * 1000.0);
 
 	memset(r, 0, sizeof *r);
-	gyr_loop_config_default(&cfg);
+	config_status_every_tick(&cfg);
 	cfg.comp = *comp;
 	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
 	assert_int_equal(gyr_plant_state_init(&st, 0.0), GYR_PLANT_OK);
@@ -488,15 +496,15 @@ static void run_block(const struct gyr_plant_params *p, const struct gyr_profile
 		for (unsigned i = 0; i < out.n_frames; i++) {
 			struct gyr_can_msg msg;
 
-			if (gyr_can_decode(NULL, &out.frames[i], &msg) == 0 &&
-			    msg.kind == GYR_CAN_COMMAND) {
-				unsigned j = msg.channel;
-				in.I_ctl[j] = msg.u.command.stator_current_A;
-				in.i_corr[j] = msg.u.command.correction_current_A;
-				r->icorr_frame_diff = fmax(r->icorr_frame_diff,
-							   fabs(in.i_corr[j] - out.correction[j]));
-				r->max_icorr = fmax(r->max_icorr, fabs(in.i_corr[j]));
-			}
+			if (gyr_can_decode(NULL, &out.frames[i], &msg) == 0)
+				gyr_can_msg_currents(&msg, in.I_ctl, in.i_corr);
+		}
+		/* the held correction (CORRECTION at its rate) is what the loop
+		 * says it applies */
+		for (unsigned j = 0; j < 3; j++) {
+			r->icorr_frame_diff =
+				fmax(r->icorr_frame_diff, fabs(in.i_corr[j] - out.correction[j]));
+			r->max_icorr = fmax(r->max_icorr, fabs(in.i_corr[j]));
 		}
 		if (st.t >= from)
 			for (unsigned a = 0; a < 3; a++) {
@@ -621,7 +629,8 @@ static void test_comp_circuit_corrects_in_the_plant(void **state)
 		assert_true(ra.err[a] < 1e-6); /* the algorithm has corrected */
 	}
 	assert_true(r.max_icorr > 5e-5);          /* ~ H_nom theta w / k_d */
-	assert_true(r.icorr_frame_diff <= 5e-10); /* the COMMAND frame carries it */
+	/* the CORRECTION frame carries it, to half its 1e-8 A LSB (protocol 2) */
+	assert_true(r.icorr_frame_diff <= 5e-9);
 }
 
 
@@ -649,7 +658,7 @@ static double strided_peak(unsigned max_stride, bool time_true, bool supervise)
 	unsigned k = 0, ctr = 0;
 	char why[200];
 
-	gyr_loop_config_default(&cfg);
+	config_status_every_tick(&cfg);
 	cfg.supervise = supervise;
 	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
 	while (k < 2000) {
@@ -828,7 +837,7 @@ static void test_restart_keeps_x3(void **state)
 		double x3;
 
 		(void)state;
-		gyr_loop_config_default(&cfg);
+		config_status_every_tick(&cfg);
 		cfg.restart_x3_tau_s = variant ? 0.0 : 0.5;
 		assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
 		for (k = 0; k < 400; k++, t += MS) {
@@ -878,6 +887,143 @@ static void test_step_periods_follow_the_clock(void **state)
 	assert_true(s.step_ns == t0 + 7 * P);
 }
 
+/* ---- outputs at their own rates (CANopen event timers on the tick grid) ---- */
+
+struct tx_count {
+	unsigned n[GYR_CAN_STATUS + 1];   /* frames per kind */
+	int last_ctr[GYR_CAN_STATUS + 1]; /* the last counter seen per kind */
+	bool ctr_by_one;                  /* every counter was the last + 1 */
+	bool held;                        /* out.correction == the last CORRECTION */
+	double icorr[3];                  /* the last CORRECTION, decoded */
+	unsigned first_tick[GYR_CAN_STATUS + 1];
+};
+
+/* ticks ticks of a loop at cfg, a hunting-like input on every channel */
+static void run_tx(const struct gyr_loop_config *cfg, unsigned ticks, struct tx_count *c)
+{
+	char why[200];
+
+	memset(c, 0, sizeof *c);
+	c->ctr_by_one = c->held = true;
+	for (unsigned k = 0; k <= GYR_CAN_STATUS; k++)
+		c->last_ctr[k] = -1;
+	assert_int_equal(gyr_loop_init(&lp, cfg, why, sizeof why), GYR_OK);
+	for (unsigned k = 0; k < ticks; k++) {
+		uint64_t now = (uint64_t)k * MS;
+
+		for (unsigned j = 0; j < 3; j++) {
+			struct gyr_can_sensor s = { 1e-4 * (double)j, 2e-3 * sin(0.03 * k + j),
+						    (uint8_t)k };
+			struct gyr_can_frame f;
+
+			assert_true(gyr_can_encode_sensor(NULL, j, &s, &f) >= 0);
+			assert_int_equal(gyr_loop_rx(&lp, &f, now), 0);
+		}
+		gyr_loop_step(&lp, now, &out);
+		for (unsigned i = 0; i < out.n_frames; i++) {
+			struct gyr_can_msg m;
+			int ctr;
+
+			assert_int_equal(gyr_can_decode(NULL, &out.frames[i], &m), 0);
+			switch (m.kind) {
+			case GYR_CAN_COMMAND: case GYR_CAN_COMMAND_FD:
+				ctr = m.u.commands[0].counter; break;
+			case GYR_CAN_CORRECTION:
+				ctr = m.u.correction.counter;
+				memcpy(c->icorr, m.u.correction.v, sizeof c->icorr);
+				break;
+			case GYR_CAN_RATE: ctr = m.u.rate.counter; break;
+			case GYR_CAN_ACCEL: ctr = m.u.accel.counter; break;
+			case GYR_CAN_STATUS: ctr = m.u.status.counter; break;
+			case GYR_CAN_UNKNOWN: case GYR_CAN_SYNC: case GYR_CAN_SENSOR:
+			case GYR_CAN_SENSOR_FD: default:
+				fail_msg("gyrod sent a %s", gyr_can_kind_name(m.kind));
+				return;
+			}
+			if (c->n[m.kind] == 0)
+				c->first_tick[m.kind] = k;
+			if (c->last_ctr[m.kind] >= 0) {
+				int mod = m.kind == GYR_CAN_STATUS || m.kind == GYR_CAN_COMMAND_FD ? 256 : 16;
+				if (ctr != (c->last_ctr[m.kind] + 1) % mod)
+					c->ctr_by_one = false;
+			}
+			c->last_ctr[m.kind] = ctr;
+			c->n[m.kind]++;
+		}
+		if (cfg->comp.mode == GYR_COMP_CIRCUIT && !cfg->fd)
+			for (unsigned j = 0; j < 3; j++)
+				if (fabs(out.correction[j] - c->icorr[j]) > 5e-9)
+					c->held = false;
+	}
+}
+
+static void test_tx_schedule(void **state)
+{
+	struct gyr_loop_config cfg;
+	struct tx_count c, c2;
+	struct gyr_can_frame first[GYR_LOOP_MAX_FRAMES];
+	unsigned n_first;
+
+	(void)state;
+	/* every = floor(rate / tx_hz), at least 1: never slower than asked */
+	assert_int_equal(gyr_loop_tx_every(1000.0, 100.0), 10);
+	assert_int_equal(gyr_loop_tx_every(1000.0, 300.0), 3);  /* 333 Hz */
+	assert_int_equal(gyr_loop_tx_every(500.0, 200.0), 2);   /* 250 Hz */
+	assert_int_equal(gyr_loop_tx_every(1000.0, 1000.0), 1);
+	assert_int_equal(gyr_loop_tx_every(1000.0, 5000.0), 1);
+	assert_int_equal(gyr_loop_tx_every(1000.0, 0.0), 1);
+	assert_int_equal(gyr_loop_tx_every(1000.0, NAN), 1);
+	assert_true(gyr_loop_tx_due(10, 0) && gyr_loop_tx_due(10, 20) && !gyr_loop_tx_due(10, 5));
+	assert_true(gyr_loop_tx_due(0, 7) && gyr_loop_tx_due(1, 7));
+
+	/* the defaults at 1 kHz over 1 s: COMMAND every tick, RATE and ACCEL
+	 * at 100 Hz, STATUS at 50 Hz, no CORRECTION without the circuit path;
+	 * the first of each on tick 0, each counter +1 per frame */
+	gyr_loop_config_default(&cfg);
+	run_tx(&cfg, 1000, &c);
+	assert_int_equal(c.n[GYR_CAN_COMMAND], 1000);
+	assert_int_equal(c.n[GYR_CAN_RATE], 100);
+	assert_int_equal(c.n[GYR_CAN_ACCEL], 100);
+	assert_int_equal(c.n[GYR_CAN_STATUS], 50);
+	assert_int_equal(c.n[GYR_CAN_CORRECTION], 0);
+	assert_int_equal(c.n[GYR_CAN_COMMAND_FD], 0);
+	assert_int_equal(c.first_tick[GYR_CAN_RATE], 0);
+	assert_int_equal(c.first_tick[GYR_CAN_STATUS], 0);
+	assert_true(c.ctr_by_one);
+	/* pure: the same config and input give the same frames */
+	run_tx(&cfg, 1, &c);
+	n_first = out.n_frames;
+	memcpy(first, out.frames, sizeof first);
+	run_tx(&cfg, 1, &c2);
+	assert_int_equal(out.n_frames, n_first);
+	assert_memory_equal(out.frames, first, n_first * sizeof first[0]);
+
+	/* circuit path: CORRECTION at 100 Hz, held in between (what the loop
+	 * reports as applied is what the frame said) */
+	cfg.comp.mode = GYR_COMP_CIRCUIT;
+	cfg.tx_hz[GYR_LOOP_TX_RATE] = 250.0;
+	cfg.tx_hz[GYR_LOOP_TX_STATUS] = 1000.0;
+	run_tx(&cfg, 1000, &c);
+	assert_int_equal(c.n[GYR_CAN_CORRECTION], 100);
+	assert_int_equal(c.n[GYR_CAN_RATE], 250);
+	assert_int_equal(c.n[GYR_CAN_STATUS], 1000);
+	assert_true(c.ctr_by_one);
+	assert_true(c.held);
+	/* FD: COMMAND_FD every tick carries the correction; no CORRECTION */
+	cfg.fd = true;
+	run_tx(&cfg, 200, &c);
+	assert_int_equal(c.n[GYR_CAN_COMMAND_FD], 200);
+	assert_int_equal(c.n[GYR_CAN_COMMAND], 0);
+	assert_int_equal(c.n[GYR_CAN_CORRECTION], 0);
+	assert_true(c.ctr_by_one);
+	/* a stop: COMMAND (+ CORRECTION in circuit mode) at zero current */
+	cfg.fd = false;
+	run_tx(&cfg, 1, &c);
+	assert_int_equal(gyr_loop_zero_commands(&lp, first), 2);
+	assert_int_equal(first[0].id, GYR_CAN_ID_CORRECTION);
+	assert_int_equal(first[1].id, GYR_CAN_ID_COMMAND);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -897,6 +1043,7 @@ int main(void)
 		cmocka_unit_test(test_babbling_sensor_is_gated),
 		cmocka_unit_test(test_restart_keeps_x3),
 		cmocka_unit_test(test_step_periods_follow_the_clock),
+		cmocka_unit_test(test_tx_schedule),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }
