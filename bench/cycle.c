@@ -19,6 +19,13 @@
  *   cycle count [--cycles N]      under callgrind: one dump per measurement,
  *                                 named by CALLGRIND_DUMP_STATS_AT(label)
  *
+ * The codec alone, against cantools' generated C code (cantools
+ * generate_c_source on can/gyrod.dbc, generated into $(BUILD)/gen/cantools
+ * at build time, never committed): the same frames each way, the three
+ * SENSOR frames unpacked, decoded and range-checked, then COMMAND, RATE,
+ * ACCEL and STATUS encoded and packed.  gyrod's codec rounds, saturates and
+ * counts; the generated encoders only cast.
+ *
  * Numbers are reported, never checked.
  */
 #include <errno.h>
@@ -51,6 +58,7 @@
 #include "gyr_observer.h"
 
 #include "baseline.h"
+#include "cantools/gyrod.h"
 
 #define RING 256u          /* cycles of pre-encoded input; counters wrap with it */
 #define MAX_LOOPS 4u
@@ -185,9 +193,9 @@ static void obs_step_rk4(uint64_t k)
 
 /* ---- measurements ---- */
 
-enum variant { V_ZOH, V_RK4, V_OBS_ZOH, V_OBS_RK4, V_DECODE };
+enum variant { V_ZOH, V_RK4, V_OBS_ZOH, V_OBS_RK4, V_DECODE, V_CODEC, V_CANTOOLS };
 static const char *const variant_name[] = { "gyrod", "baseline_rk4", "observer_zoh",
-					    "observer_rk4", "decode3" };
+					    "observer_rk4", "decode3", "codec", "cantools" };
 
 static void decode3(uint64_t k)
 {
@@ -197,6 +205,93 @@ static void decode3(uint64_t k)
 		gyr_loop_rx(&dec_lp, &f[j], k * 1000000u);
 	dec_lp.ch[0].have_sample = false;
 	sink = (uint8_t)(sink ^ dec_lp.ch[0].counter);
+}
+
+/* ---- the codec alone, gyrod's and cantools' (the same frames) ---- */
+
+static struct gyr_can_frame codec_out[4];
+static uint8_t ct_out[4][8];
+
+static void codec3(uint64_t k)
+{
+	const struct gyr_can_frame *f = ring[0][k % RING];
+	struct gyr_can_command cmd[GYR_LOOP_CHANNELS];
+	struct gyr_can_vec3 rate, accel;
+	struct gyr_can_status st = { GYR_CAN_STATE_RUN, { 0, 0, 0 }, 0, 0, (uint8_t)k };
+	struct gyr_can_msg m;
+	unsigned bad = 0;
+
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
+		bad += gyr_can_decode(NULL, &f[j], &m) != 0;
+		cmd[j].stator_current_A = 100.0 * m.u.sensor.gamma_rad;
+		cmd[j].correction_current_A = 0.0;
+		cmd[j].flags = GYR_CAN_CMD_VALID;
+		cmd[j].counter = (uint8_t)k;
+		rate.v[j] = 3.77 * m.u.sensor.tr_current_A;
+		accel.v[j] = 1e3 * m.u.sensor.gamma_rad;
+		st.ch_flags[j] = m.u.sensor.counter;
+	}
+	rate.counter = accel.counter = (uint8_t)k;
+	st.rx_errors = bad;
+	bad += gyr_can_encode_command(NULL, cmd, &codec_out[0]) != 0;
+	bad += gyr_can_encode_rate(NULL, &rate, &codec_out[1]) != 0;
+	bad += gyr_can_encode_accel(NULL, &accel, &codec_out[2]) != 0;
+	bad += gyr_can_encode_status(NULL, &st, &codec_out[3]) != 0;
+	sink = (uint8_t)(sink ^ codec_out[0].data[0] ^ codec_out[1].data[7] ^ (uint8_t)bad);
+}
+
+/* One SENSOR_j through the generated code: unpack, decode, range check. */
+#define CT_SENSOR(j)                                                                     \
+	do {                                                                             \
+		struct gyrod_sensor_##j##_t s;                                           \
+		bad += gyrod_sensor_##j##_unpack(&s, f[j].data, 8) != 0;                 \
+		bad += !gyrod_sensor_##j##_tr_current_is_in_range(s.tr_current);         \
+		bad += !gyrod_sensor_##j##_gamma_is_in_range(s.gamma);                   \
+		bad += !gyrod_sensor_##j##_counter_is_in_range(s.counter);               \
+		tr[j] = gyrod_sensor_##j##_tr_current_decode(s.tr_current);              \
+		ga[j] = gyrod_sensor_##j##_gamma_decode(s.gamma);                        \
+		ctr[j] = (uint8_t)gyrod_sensor_##j##_counter_decode(s.counter);          \
+	} while (0)
+
+static void cantools3(uint64_t k)
+{
+	const struct gyr_can_frame *f = ring[0][k % RING];
+	double tr[3], ga[3];
+	uint8_t ctr[3];
+	unsigned bad = 0;
+	struct gyrod_command_t c;
+	struct gyrod_rate_t r;
+	struct gyrod_accel_t a;
+	struct gyrod_status_t st;
+
+	CT_SENSOR(0);
+	CT_SENSOR(1);
+	CT_SENSOR(2);
+	c.stator_current_0 = gyrod_command_stator_current_0_encode(100.0 * ga[0]);
+	c.stator_current_1 = gyrod_command_stator_current_1_encode(100.0 * ga[1]);
+	c.stator_current_2 = gyrod_command_stator_current_2_encode(100.0 * ga[2]);
+	c.flags_0 = c.flags_1 = c.flags_2 = GYR_CAN_CMD_VALID;
+	c.counter = (uint8_t)(k & 0x0Fu);
+	r.w_xi = gyrod_rate_w_xi_encode(3.77 * tr[0]);
+	r.w_eta = gyrod_rate_w_eta_encode(3.77 * tr[1]);
+	r.w_zeta = gyrod_rate_w_zeta_encode(3.77 * tr[2]);
+	r.counter = (uint8_t)(k & 0x0Fu);
+	a.dw_xi = gyrod_accel_dw_xi_encode(1e3 * ga[0]);
+	a.dw_eta = gyrod_accel_dw_eta_encode(1e3 * ga[1]);
+	a.dw_zeta = gyrod_accel_dw_zeta_encode(1e3 * ga[2]);
+	a.counter = (uint8_t)(k & 0x0Fu);
+	st.state = GYR_CAN_STATE_RUN;
+	st.ch0_flags = ctr[0];
+	st.ch1_flags = ctr[1];
+	st.ch2_flags = ctr[2];
+	st.overruns = 0;
+	st.rx_errors = (uint8_t)bad;
+	st.counter = (uint8_t)k;
+	bad += gyrod_command_pack(ct_out[0], &c, 8) != 8;
+	bad += gyrod_rate_pack(ct_out[1], &r, 8) != 8;
+	bad += gyrod_accel_pack(ct_out[2], &a, 8) != 8;
+	bad += gyrod_status_pack(ct_out[3], &st, 8) != 8;
+	sink = (uint8_t)(sink ^ ct_out[0][0] ^ ct_out[1][7] ^ (uint8_t)bad);
 }
 
 static uint64_t tick_of[MAX_LOOPS * 2]; /* running cycle index per (variant, loop) */
@@ -222,6 +317,12 @@ static void run(enum variant v, unsigned nl, uint64_t n)
 			break;
 		case V_DECODE:
 			decode3(c);
+			break;
+		case V_CODEC:
+			codec3(c);
+			break;
+		case V_CANTOOLS:
+			cantools3(c);
 			break;
 		}
 	}
@@ -287,7 +388,7 @@ static void print_series(const struct series *s, int runs, const char *sep)
 
 static void cmd_time(int runs, double run_ms, int cpu)
 {
-	struct series s[2 * N_SCALES + 3];
+	struct series s[2 * N_SCALES + 5];
 	unsigned ns = 0;
 	double rel[3];
 
@@ -306,6 +407,8 @@ static void cmd_time(int runs, double run_ms, int cpu)
 	s[ns++] = (struct series){ .v = V_OBS_ZOH, .nl = 1 };
 	s[ns++] = (struct series){ .v = V_OBS_RK4, .nl = 1 };
 	s[ns++] = (struct series){ .v = V_DECODE, .nl = 1 };
+	s[ns++] = (struct series){ .v = V_CODEC, .nl = 1 };
+	s[ns++] = (struct series){ .v = V_CANTOOLS, .nl = 1 };
 	/* Calibrate: cycles for about run_ms per run (after a warm-up). */
 	for (unsigned i = 0; i < ns; i++) {
 		double est;
@@ -346,7 +449,7 @@ static void cmd_count(uint64_t n)
 			CALLGRIND_DUMP_STATS_AT(label);
 		}
 	}
-	for (int v = V_OBS_ZOH; v <= V_DECODE; v++) {
+	for (int v = V_OBS_ZOH; v <= V_CANTOOLS; v++) {
 		run((enum variant)v, 1, 500);
 		snprintf(label, sizeof label, "%s:1:%llu", variant_name[v], (unsigned long long)n);
 		CALLGRIND_ZERO_STATS;

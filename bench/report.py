@@ -168,6 +168,16 @@ def compute_section(out, env_name):
         "observer_only_ns": ratio("observer_rk4:1", "observer_zoh:1", "ns_median"),
         "observer_only_ir": ratio("observer_rk4:1", "observer_zoh:1", "ir_per_cycle"),
     }
+    # gyrod's codec against cantools' generated C code, the same frames
+    # (not a baseline of the observer: no agreement to check; cantools'
+    # encoders only cast, gyrod's round, saturate and count)
+    sec["codec_vs_cantools"] = {
+        "ns": ratio("codec:1", "cantools:1", "ns_median"),
+        "ir": ratio("codec:1", "cantools:1", "ir_per_cycle"),
+    }
+    g = sec["series"].get("gyrod:1", {})
+    sec["cycle_target_ns"] = 500.0
+    sec["cycle_within_target"] = (g["ns_median"] <= 500.0) if "ns_median" in g else None
     sec["baseline"] = ("same decode and encode; each observer advanced by classical RK4, "
                        "%s sub-steps of the continuous 3-state model per period, instead of "
                        "the precomputed ZOH update" % (cyc or {}).get("baseline_substeps", "?"))
@@ -245,7 +255,7 @@ def timing_section(out, env_name):
 def latency_section(out, env_name):
     g = os.path.join(out, "guest")
     sec = {"env": env_name, "missing": [],
-           "what": "rx timestamp (SO_TIMESTAMPNS, one listener socket) of COMMAND_0 minus "
+           "what": "rx timestamp (SO_TIMESTAMPNS, one listener socket) of COMMAND minus "
                    "that of the SENSOR_0 it answers"}
     for mode, gfile, rfile, what in (
             ("sync", "lat_gyrod_sync.json", "lat_reply_sync.json",
@@ -325,6 +335,8 @@ def table(rep):
     for key, name in (("gyrod:1", "gyrod (ZOH observer)"),
                       ("baseline_rk4:1", "baseline (RK4 x10 observer)"),
                       ("decode3:1", "  part: decode 3 SENSOR frames"),
+                      ("codec:1", "  part: codec, 3 SENSOR + 4 out"),
+                      ("cantools:1", "  cantools C code, same frames"),
                       ("observer_zoh:1", "  part: 1 observer, ZOH"),
                       ("observer_rk4:1", "  part: 1 observer, RK4 x10")):
         e = s.get(key, {})
@@ -335,6 +347,14 @@ def table(rep):
     L.append("   baseline / gyrod: %s x (ns), %s x (Ir); observer alone: %s x (ns), %s x (Ir)  %s" % (
         f(r["ns"], "%.2f"), f(r["ir"], "%.2f"), f(r["observer_only_ns"], "%.1f"),
         f(r["observer_only_ir"], "%.1f"), T))
+    cv = c.get("codec_vs_cantools") or {}
+    L.append("   gyrod's codec / cantools-generated code: %s x (ns), %s x (Ir); cantools "
+             "neither rounds, saturates nor counts  %s" % (
+                 f(cv.get("ns"), "%.2f"), f(cv.get("ir"), "%.2f"), T))
+    if c.get("cycle_within_target") is not None:
+        L.append("   whole cycle %s ns: %s the %.0f ns target  %s" % (
+            f(s.get("gyrod:1", {}).get("ns_median")),
+            "within" if c["cycle_within_target"] else "ABOVE", c["cycle_target_ns"], T))
     ag = c.get("baseline_agreement")
     if ag:
         L.append("   baseline %s gyrod's observer: %.1e (x1), %.1e (x2), %.1e (x3) relative, "
@@ -371,7 +391,7 @@ def table(rep):
     L.append("")
 
     la = rep["latency"]
-    L.append("3. SENSOR_0 -> COMMAND_0 latency (kernel rx timestamps), us   [%s]" % la["env"])
+    L.append("3. SENSOR_0 -> COMMAND latency (kernel rx timestamps), us   [%s]" % la["env"])
     T = tag(la["env"])
     L.append("   %-26s %8s %8s %8s %8s %8s %8s" % ("", "p50", "p90", "p99", "p99.9", "max", "samples"))
     for mode in ("sync", "timer"):

@@ -20,9 +20,22 @@ $(BENCH_CORE_BIN): $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(CORE_LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS)
 
-# The cycle bench and its RK4 baseline (bench/baseline.c); the baseline is
-# also linked into the unit test that keeps it honest (test_baseline).
-$(BUILD)/bench/cycle: $(BUILD)/obj/bench/cycle.o $(BUILD)/obj/bench/baseline.o $(CORE_LIB)
+# The cycle bench, its RK4 baseline (bench/baseline.c) and cantools' C code
+# for can/gyrod.dbc (generated here, at build time, never committed; the
+# generated code builds without the project's warning set, which it does
+# not meet).  The baseline is also linked into the unit test that keeps it
+# honest (test_baseline).
+CANTOOLS_GEN := $(BUILD)/gen/cantools
+$(CANTOOLS_GEN)/gyrod.c: can/gyrod.dbc
+	@mkdir -p $(dir $@)
+	python3 -m cantools generate_c_source $< -o $(CANTOOLS_GEN) >/dev/null
+$(CANTOOLS_GEN)/gyrod.h: $(CANTOOLS_GEN)/gyrod.c
+$(BUILD)/obj/gen/cantools/gyrod.o: $(CANTOOLS_GEN)/gyrod.c $(CANTOOLS_GEN)/gyrod.h
+	@mkdir -p $(dir $@)
+	$(CC) -O2 -g -std=c11 -I$(CANTOOLS_GEN) -c $< -o $@
+$(BUILD)/obj/bench/cycle.o: $(CANTOOLS_GEN)/gyrod.h
+$(BUILD)/bench/cycle: $(BUILD)/obj/bench/cycle.o $(BUILD)/obj/bench/baseline.o \
+		$(BUILD)/obj/gen/cantools/gyrod.o $(CORE_LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS)
 
