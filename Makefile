@@ -95,6 +95,7 @@ $(BUILD)/tests/%: $(BUILD)/obj/tests/unit/%.o $(CORE_LIB)
 unit: $(UNIT_BIN) $(PROGS)
 	@scripts/run-unit-tests.sh $(UNIT_RUN)
 	@python3 tests/unit/test_can_dbc.py
+	@python3 tests/unit/test_candump_busload.py
 	@python3 tests/unit/test_design_output.py $(BUILD)
 
 SPY_PROBE := $(BUILD)/tests/java/SpyProbe.class

@@ -7,7 +7,13 @@
 #      recorded by lcm-logger (GYROD_CYCLE every cycle, the per-type
 #      channels at 10 Hz, the truth at 100 Hz) and candump;
 #   3. the log exported with gyroctl log2csv, replayed with gyrod --replay,
-#      plotted, and summarised in OUT/summary.json.
+#      plotted, and summarised in OUT/summary.json;
+#   4. the bus: candump's frames counted at their worst case
+#      (scripts/candump-busload.py), can-utils' canbusload on vcan0 during
+#      the run, and gyrod --check-config's computed budget, side by side in
+#      OUT/busload.json.
+# GYR_DEMO_FD=1: CAN FD (gyrod --fd, gyrosim --fd); GYR_DEMO_GYROD_ARGS:
+# more gyrod options (e.g. --set comp.mode=circuit).
 # usage: scripts/demo.sh BUILD OUT [DURATION_S]
 set -euo pipefail
 BUILD=${1:-build}
@@ -15,9 +21,14 @@ OUT=${2:-out/demo}
 DUR=${3:-${GYR_DEMO_DURATION:-10}}
 RATE=${GYR_DEMO_RATE:-1000}
 PY=${GYR_PYTHON:-/usr/bin/python3}
+FD=()
+[ "${GYR_DEMO_FD:-0}" = 1 ] && FD=(--fd)
+# shellcheck disable=SC2206 # word-split on purpose
+GARGS=(${GYR_DEMO_GYROD_ARGS:-})
 URL="udpm://239.255.76.67:7667?ttl=0&recv_buf_size=8388608"
 mkdir -p "$OUT"
-rm -f "$OUT"/*.lcm "$OUT"/*.csv "$OUT"/*.json "$OUT"/*.png "$OUT"/candump.log
+rm -f "$OUT"/*.lcm "$OUT"/*.csv "$OUT"/*.json "$OUT"/*.png "$OUT"/candump.log \
+	"$OUT"/canbusload.txt
 # The run writes to local memory (the guest's tmpfs) and the results are
 # moved to OUT afterwards: in the QEMU guest OUT is a 9p share, and file
 # writes through it during the run would steal the loop's CPU.
@@ -34,7 +45,7 @@ trap 'cleanup; rm -rf "$RUN"' EXIT
 echo "demo: open loop (gyrosim alone, 1.5 s)" >&2
 "$BUILD/gyrosim" --iface vcan0 --mode realtime --rate "$RATE" --duration 1.5 \
 	--scenario paper --truth "$RUN/openloop_truth.csv" --summary "$RUN/openloop_gyrosim.json" \
-	--no-lcm >/dev/null
+	--no-lcm "${FD[@]}" >/dev/null
 
 echo "demo: closed loop (gyrod + gyrosim, ${DUR} s at ${RATE} Hz)" >&2
 # SCHED_FIFO where permitted: gyrod 80, the plant 70, the logger 60; the
@@ -42,16 +53,20 @@ echo "demo: closed loop (gyrod + gyrosim, ${DUR} s at ${RATE} Hz)" >&2
 rt() { if chrt -f "$1" true 2>/dev/null; then echo chrt -f "$1"; fi; }
 $(rt 60) lcm-logger -f --lcm-url="$URL" "$RUN/demo.lcm" >/dev/null 2>"$RUN/lcm-logger.err" &
 pids+=($!)
-candump -L vcan0 >"$RUN/candump.log" &
+candump -L -r 4194304 vcan0 >"$RUN/candump.log" &
+pids+=($!)
+# canbusload's own worst-case figure, one line a second (bit rate: gyrod's
+# default [can] bitrate)
+stdbuf -oL canbusload vcan0@1000000 >"$RUN/canbusload.txt" 2>&1 &
 pids+=($!)
 sleep 0.5
 "$BUILD/gyrod" --iface vcan0 --mode timer --rate "$RATE" --rt-prio 80 --mlock \
-	--lcm-url "$URL" --summary "$RUN/gyrod.json" >/dev/null &
+	--lcm-url "$URL" --summary "$RUN/gyrod.json" "${FD[@]}" "${GARGS[@]}" >/dev/null &
 gyrod_pid=$!
 sleep 0.2
 $(rt 70) "$BUILD/gyrosim" --iface vcan0 --mode realtime --rate "$RATE" --duration "$DUR" \
 	--scenario paper --truth "$RUN/truth.csv" --summary "$RUN/gyrosim.json" \
-	--lcm-url "$URL" --lcm-decimate 10 >/dev/null
+	--lcm-url "$URL" --lcm-decimate 10 "${FD[@]}" >/dev/null
 # gyrod outlives the plant (it stops on SIGTERM, sending zero currents first)
 kill -TERM "$gyrod_pid"
 wait "$gyrod_pid"
@@ -66,5 +81,11 @@ for ch in GYROD_CYCLE GYROD_RAW GYROD_OBSERVER GYROD_COMMAND GYROD_RATE GYROD_TI
 	"$BUILD/gyroctl" log2csv "$OUT/demo.lcm" "$ch" --out "$OUT/$ch.csv" 2>>"$OUT/log2csv.err"
 done
 "$BUILD/gyrod" --replay "$OUT/demo.lcm" --replay-out "$OUT/replay.lcm" --rate "$RATE" \
+	"${FD[@]}" "${GARGS[@]}" \
 	>"$OUT/replay.json"
 "$PY" scripts/demo-report.py "$OUT"
+# the computed budget of the same configuration, then the measured figures
+"$BUILD/gyrod" --check-config etc/gyrod.ini --rate "$RATE" "${FD[@]}" "${GARGS[@]}" \
+	>"$OUT/check.json"
+"$PY" scripts/candump-busload.py "$OUT/candump.log" --budget "$OUT/check.json" \
+	--canbusload "$OUT/canbusload.txt" --json "$OUT/busload.json"
