@@ -566,6 +566,13 @@ static const char *needs_restart(const struct gyr_config *a, const struct gyr_co
 		return "[can] fd";
 	if (memcmp(&a->loop.ids, &b->loop.ids, sizeof a->loop.ids))
 		return "[can] identifiers";
+	/* a new schedule would make the outputs' counters jump */
+	for (unsigned m = 0; m < GYR_LOOP_TX_N; m++)
+		if (differ(a->loop.tx_hz[m], b->loop.tx_hz[m]))
+			return "[can] tx_*_hz";
+	if (differ(a->can_bitrate, b->can_bitrate) ||
+	    differ(a->can_data_bitrate, b->can_data_bitrate))
+		return "[can] bitrate";
 	if (strcmp(a->lcm_url, b->lcm_url) || a->lcm_decimate != b->lcm_decimate ||
 	    a->lcm_split != b->lcm_split || a->lcm_slots != b->lcm_slots ||
 	    a->lcm_batch != b->lcm_batch)

@@ -57,7 +57,8 @@ static const struct gyr_can_signal sig_sensor_fd[] = {
 };
 /* COMMAND (classic): the three stator currents at 17 bits each, their
  * flags at 3 bits each, one counter.  LSB 4e-5 A: a tenth of the command's
- * noise at rest with the sensor block's noise (3.9e-4 A RMS, docs/can-protocol.md). */
+ * noise at rest with the sensor block's noise (4.0e-4 A RMS, test_loop's
+ * test_lsb_below_noise, docs/can-protocol.md). */
 #define SIG_STATOR(j) \
     { "stator_current_" #j, 17 * (j), 17, true, false, 4e-5, 0.0, -2.62144, 2.6214, "A", \
       "Motor control (stator) current I, channel " #j, NULL, RAW_S(17) }
@@ -70,7 +71,7 @@ static const struct gyr_can_signal sig_command[] = {
     SIG_COUNTER("counter", 60, 4, "Sequence counter, +1 per frame, wraps mod 16"),
 };
 /* CORRECTION (classic): the three correction currents, LSB 1e-8 A, a tenth
- * of their noise at rest in circuit mode (1.05e-7 A RMS). */
+ * of their noise at rest in circuit mode (1.1e-7 A RMS). */
 #define SIG_ICORR(j) \
     { "correction_current_" #j, 20 * (j), 20, true, false, 1e-8, 0.0, -0.00524288, 0.00524287, \
       "A", "Current in the extra winding of the torque sensor, channel " #j, NULL, RAW_S(20) }
@@ -723,36 +724,33 @@ double gyr_can_fd_frame_time_s(unsigned len, double nominal_bps, double data_bps
 unsigned gyr_can_msg_currents(const struct gyr_can_msg *m, double stator_A[GYR_CAN_CHANNELS],
                               double correction_A[GYR_CAN_CHANNELS])
 {
-    unsigned n = 0;
-
     if (m == NULL || stator_A == NULL || correction_A == NULL)
         return 0;
-    for (unsigned j = 0; j < GYR_CAN_CHANNELS; j++) {
-        switch (m->kind) {
-        case GYR_CAN_COMMAND:
+    switch (m->kind) {
+    case GYR_CAN_COMMAND:
+        for (unsigned j = 0; j < GYR_CAN_CHANNELS; j++)
             stator_A[j] = m->u.commands[j].stator_current_A;
-            n = 1;
-            break;
-        case GYR_CAN_COMMAND_FD:
+        return 1;
+    case GYR_CAN_COMMAND_FD:
+        for (unsigned j = 0; j < GYR_CAN_CHANNELS; j++) {
             stator_A[j] = m->u.commands[j].stator_current_A;
             correction_A[j] = m->u.commands[j].correction_current_A;
-            n = 2;
-            break;
-        case GYR_CAN_CORRECTION:
-            correction_A[j] = m->u.correction.v[j];
-            n = 1;
-            break;
-        case GYR_CAN_UNKNOWN:
-        case GYR_CAN_SYNC:
-        case GYR_CAN_SENSOR:
-        case GYR_CAN_SENSOR_FD:
-        case GYR_CAN_RATE:
-        case GYR_CAN_ACCEL:
-        case GYR_CAN_STATUS:
-            return 0;
         }
+        return 2;
+    case GYR_CAN_CORRECTION:
+        for (unsigned j = 0; j < GYR_CAN_CHANNELS; j++)
+            correction_A[j] = m->u.correction.v[j];
+        return 1;
+    case GYR_CAN_UNKNOWN:
+    case GYR_CAN_SYNC:
+    case GYR_CAN_SENSOR:
+    case GYR_CAN_SENSOR_FD:
+    case GYR_CAN_RATE:
+    case GYR_CAN_ACCEL:
+    case GYR_CAN_STATUS:
+        break;
     }
-    return n;
+    return 0;
 }
 
 double gyr_can_message_time_s(const struct gyr_can_message_desc *m, double nominal_bps,

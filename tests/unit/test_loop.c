@@ -43,13 +43,19 @@ static void init_loop(void)
 	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
 }
 
-static void send_sensor(unsigned ch, double gamma, uint8_t ctr, uint64_t now)
+/* Channel ch's SENSOR frame (current i, angle gamma) into the loop at now. */
+static void send_sample(unsigned ch, double i, double gamma, uint8_t ctr, uint64_t now)
 {
-	struct gyr_can_sensor s = { .tr_current_A = 0.0, .gamma_rad = gamma, .counter = ctr };
+	struct gyr_can_sensor s = { .tr_current_A = i, .gamma_rad = gamma, .counter = ctr };
 	struct gyr_can_frame f;
 
 	assert_true(gyr_can_encode_sensor(NULL, ch, &s, &f) >= 0);
 	assert_int_equal(gyr_loop_rx(&lp, &f, now), 0);
+}
+
+static void send_sensor(unsigned ch, double gamma, uint8_t ctr, uint64_t now)
+{
+	send_sample(ch, 0.0, gamma, ctr, now);
 }
 
 static double command_of(unsigned ch)
@@ -485,13 +491,8 @@ static void run_block(const struct gyr_plant_params *p, const struct gyr_profile
 		st.t = (double)k * 1e-3;
 		assert_int_equal(gyr_plant_measure(p, &st, NULL, NULL, &m), GYR_PLANT_OK);
 		assert_int_equal(gyr_plant_truth(p, &st, prof, &tr), GYR_PLANT_OK);
-		for (unsigned j = 0; j < 3; j++) {
-			struct gyr_can_sensor s = { m.i[j], m.gamma[j], (uint8_t)k };
-			struct gyr_can_frame f;
-
-			assert_true(gyr_can_encode_sensor(NULL, j, &s, &f) >= 0);
-			assert_int_equal(gyr_loop_rx(&lp, &f, now), 0);
-		}
+		for (unsigned j = 0; j < 3; j++)
+			send_sample(j, m.i[j], m.gamma[j], (uint8_t)k, now);
 		gyr_loop_step(&lp, now, &out);
 		for (unsigned i = 0; i < out.n_frames; i++) {
 			struct gyr_can_msg msg;
@@ -911,14 +912,8 @@ static void run_tx(const struct gyr_loop_config *cfg, unsigned ticks, struct tx_
 	for (unsigned k = 0; k < ticks; k++) {
 		uint64_t now = (uint64_t)k * MS;
 
-		for (unsigned j = 0; j < 3; j++) {
-			struct gyr_can_sensor s = { 1e-4 * (double)j, 2e-3 * sin(0.03 * k + j),
-						    (uint8_t)k };
-			struct gyr_can_frame f;
-
-			assert_true(gyr_can_encode_sensor(NULL, j, &s, &f) >= 0);
-			assert_int_equal(gyr_loop_rx(&lp, &f, now), 0);
-		}
+		for (unsigned j = 0; j < 3; j++)
+			send_sample(j, 1e-4 * (double)j, 2e-3 * sin(0.03 * k + j), (uint8_t)k, now);
 		gyr_loop_step(&lp, now, &out);
 		for (unsigned i = 0; i < out.n_frames; i++) {
 			struct gyr_can_msg m;
@@ -1024,6 +1019,49 @@ static void test_tx_schedule(void **state)
 	assert_int_equal(first[1].id, GYR_CAN_ID_COMMAND);
 }
 
+/* The protocol's LSBs against the noise they carry (docs/can-protocol.md,
+ * "Resolutions"): at rest, with gyrosim's --noise sensor (rebalance
+ * current std 2e-6 A, hunting angle std 2e-5 rad, seeded), the command's
+ * and the correction's standard deviation over 15 s after 5 s of settling
+ * is at least 9.5 x the COMMAND (4e-5 A) and CORRECTION (1e-8 A) LSBs. */
+static void test_lsb_below_noise(void **state)
+{
+	struct gyr_loop_config cfg;
+	struct gyr_plant_rng rng;
+	double si = 0, sii = 0, sc = 0, scc = 0;
+	unsigned n = 0;
+	char why[200];
+
+	(void)state;
+	gyr_loop_config_default(&cfg);
+	cfg.comp.mode = GYR_COMP_CIRCUIT;
+	cfg.tx_hz[GYR_LOOP_TX_CORRECTION] = cfg.rate_hz; /* every value, for its noise */
+	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
+	gyr_plant_rng_seed(&rng, 1);
+	for (unsigned k = 0; k < 20000; k++) {
+		uint64_t now = (uint64_t)k * MS;
+
+		for (unsigned j = 0; j < 3; j++) {
+			double i = 2e-6 * gyr_plant_rng_normal(&rng);
+
+			send_sample(j, i, 2e-5 * gyr_plant_rng_normal(&rng), (uint8_t)k, now);
+		}
+		gyr_loop_step(&lp, now, &out);
+		if (k >= 5000) {
+			si += out.current[0];
+			sii += out.current[0] * out.current[0];
+			sc += out.correction[0];
+			scc += out.correction[0] * out.correction[0];
+			n++;
+		}
+	}
+	double sd_i = sqrt(sii / n - (si / n) * (si / n));
+	double sd_c = sqrt(scc / n - (sc / n) * (sc / n));
+	print_message("command noise %.3g A, correction noise %.3g A\n", sd_i, sd_c);
+	assert_true(sd_i >= 9.5 * 4e-5);
+	assert_true(sd_c >= 9.5 * 1e-8);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -1044,6 +1082,7 @@ int main(void)
 		cmocka_unit_test(test_restart_keeps_x3),
 		cmocka_unit_test(test_step_periods_follow_the_clock),
 		cmocka_unit_test(test_tx_schedule),
+		cmocka_unit_test(test_lsb_below_noise),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -44,7 +44,7 @@ def main(log, truth):
     unmatched = sum(1 for g in gammas if round(g * 1e7) not in sent)
     # candump itself drops frames when the emulated guest is busy: what it caught
     # must decode and match; a hundred frames of each is plenty for that
-    ok = bad == 0 and n > 100 and unmatched == 0 and counts["COMMAND_0"] > 100
+    ok = bad == 0 and n > 100 and unmatched == 0 and counts["COMMAND"] > 100
     print("result: candump vs DBC (cantools): %s; undecodable %d; SENSOR_0 gamma of %d "
           "frames not among gyrosim's measurements: %d: %s" % (dict(counts), bad, n, unmatched,
                                                              "ok" if ok else "FAIL"))

@@ -39,7 +39,10 @@ run() {
 	shift
 	t0=$(date +%s%N)
 	# shellcheck disable=SC2086 # GARGS: extra gyrod options, word-split
-	"$BUILD/gyrod" --iface "$IF" --mode sync --rate 1000 --sync-timeout 5 --no-lcm ${GARGS:-} \
+	# STATUS on every cycle (tx_status_hz = the rate): the stall run reads
+	# each cycle's STATUS flags from candump
+	"$BUILD/gyrod" --iface "$IF" --mode sync --rate 1000 --sync-timeout 5 --no-lcm \
+		--set can.tx_status_hz=1000 ${GARGS:-} \
 		--summary "$OUT/$name.gyrod.json" >/dev/null 2>"$OUT/$name.gyrod.err" &
 	gpid=$!
 	for i in $(seq 100); do # its socket is open once it says so (bounded: 10 s)
