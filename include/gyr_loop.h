@@ -206,7 +206,10 @@ struct gyr_loop {
 	uint32_t overruns;      /* set by the scheduler, reported in STATUS */
 	uint32_t rx_errors;     /* set by the adapter (error frames), in STATUS */
 	struct gyr_comp comp;   /* compensation state (friction window) */
-	double icorr_last[GYR_LOOP_CHANNELS]; /* correction current sent last cycle, A */
+	double icorr_last[GYR_LOOP_CHANNELS]; /* correction current the winding carries
+	                                         (the last one sent), A */
+	double icorr_want[GYR_LOOP_CHANNELS]; /* the one the compensation wanted last
+	                                         cycle (= icorr_last when sent every cycle) */
 	unsigned stride_max;    /* largest stride every channel's design keeps its
 	                           margin at (1..GYR_DESIGN_MAX_STRIDE) */
 	uint8_t stride_win[GYR_LOOP_SUPER_WINDOW]; /* periods of the last steps */

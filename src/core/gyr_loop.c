@@ -576,6 +576,7 @@ void gyr_loop_step_n(struct gyr_loop *lp, uint64_t now_ns, uint32_t periods,
 	uint8_t ctr = (uint8_t)(tick & 0xFFu);
 	bool degraded = false, init = false;
 	bool due[GYR_LOOP_TX_N];
+	double stale_A[GYR_LOOP_CHANNELS];
 
 	for (unsigned m = 0; m < GYR_LOOP_TX_N; m++)
 		due[m] = gyr_loop_tx_due(lp->tx_every[m], tick);
@@ -606,14 +607,20 @@ void gyr_loop_step_n(struct gyr_loop *lp, uint64_t now_ns, uint32_t periods,
 	/* Gyro j senses input axis j; motor j spins about axis (j+2) mod 3, so
 	 * its X3 (less the bearing friction) is that axis' angular acceleration:
 	 * the compensation combines the three channels (gyr_comp.h). */
+	/* What the held correction left uncancelled over the last period: the
+	 * current the compensation wanted then less the one the winding
+	 * carried (0 when CORRECTION goes every period, and in FD mode). */
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+		stale_A[j] = lp->icorr_want[j] - lp->icorr_last[j];
 	clamped = lp->comp.icorr_clamped;
 	gyr_comp_step(&lp->comp, &cin, &out->comp);
 	lp->n.icorr_clamped += lp->comp.icorr_clamped - clamped;
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
 		/* The sensor block holds the correction it was last sent: it is
 		 * what the winding carries (and what the compensation is told). */
+		lp->icorr_want[j] = cin.valid[j] ? out->comp.icorr_A[j] : 0.0;
 		if (due[GYR_LOOP_TX_CORRECTION])
-			lp->icorr_last[j] = cin.valid[j] ? out->comp.icorr_A[j] : 0.0;
+			lp->icorr_last[j] = lp->icorr_want[j];
 		out->correction[j] = lp->icorr_last[j];
 		icorr.v[j] = lp->icorr_last[j];
 		cmd[j].stator_current_A = out->current[j];
@@ -630,7 +637,11 @@ void gyr_loop_step_n(struct gyr_loop *lp, uint64_t now_ns, uint32_t periods,
 		out->cmd_flags[j] = cmd[j].flags;
 	}
 	for (unsigned a = 0; a < 3; a++) {
+		/* gyro a's rate, less the error torque the held correction left
+		 * (k_d (want - held) / H_nom; exactly 0 when nothing is held) */
 		rate.v[a] = out->comp.rate[a];
+		if (stale_A[a] < 0.0 || stale_A[a] > 0.0)
+			rate.v[a] -= lp->cfg.k_d[a] * stale_A[a] / lp->cfg.H_nom[a];
 		accel.v[a] = out->comp.accel[a];
 		out->rate[a] = rate.v[a];
 		out->rate_uncorrected[a] = out->comp.rate_raw[a];

@@ -468,6 +468,9 @@ struct block_run {
 	double max_icorr;
 };
 
+/* CORRECTION's rate in run_block (0: the default) */
+static double block_tx_correction_hz;
+
 static void run_block(const struct gyr_plant_params *p, const struct gyr_profile *prof,
 		      const struct gyr_comp_config *comp, double duration, double from,
 		      struct block_run *r)
@@ -481,6 +484,8 @@ static void run_block(const struct gyr_plant_params *p, const struct gyr_profile
 	memset(r, 0, sizeof *r);
 	config_status_every_tick(&cfg);
 	cfg.comp = *comp;
+	if (block_tx_correction_hz > 0.0)
+		cfg.tx_hz[GYR_LOOP_TX_CORRECTION] = block_tx_correction_hz;
 	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
 	assert_int_equal(gyr_plant_state_init(&st, 0.0), GYR_PLANT_OK);
 	for (unsigned k = 0; k <= n; k++) {
@@ -579,6 +584,42 @@ static void test_comp_removes_output_axis_term(void **state)
 	/* the measured axis itself and the others stay exact to the codec */
 	assert_true(r.err[1] < 2e-5 && r.err[2] < 2e-5);
 	assert_int_equal((int)lp.n.icorr_clamped, 0);
+}
+
+/* The circuit path with CORRECTION at its default 100 Hz (held 10 periods)
+ * against CORRECTION every period, through test_comp_e_out_step's step
+ * (w_eta 0 -> 1 rad/s over 0.5 s from t = 1 s): the error torque the held
+ * value leaves, k_d (wanted - held), is known to the loop and taken out of
+ * the published rate, so both runs stay within test_comp_e_out_step's
+ * bound on the measured axis, and the other axes exact to the codec as
+ * there.  (Without that the held run's error on axis 0, 3.1e-5 rad/s,
+ * exceeds the bound.) */
+static void test_comp_circuit_held_correction(void **state)
+{
+	struct gyr_plant_params p;
+	struct gyr_profile prof;
+	struct gyr_comp_config comp;
+	struct block_run every, held;
+	double T = 0.05, h = 1e-3, ddw = 3.141592653589793 * 3.141592653589793 / 8.0;
+	double l1 = l1_norm_lag(4.0 / T, 8.0 / (T * T), 8.0 / (T * T * T));
+	double bound = GYR_PLANT_DEFAULT_J_O / GYR_PLANT_DEFAULT_H * (l1 + 2.0 * h) * ddw;
+
+	(void)state;
+	assert_int_equal(gyr_plant_params_default(&p), GYR_PLANT_OK);
+	assert_int_equal(gyr_profile_init(&prof, NULL), GYR_PLANT_OK);
+	assert_int_equal(gyr_profile_add_step(&prof, 1, 1.0, 0.5, 2.0), GYR_PLANT_OK);
+	gyr_comp_config_default(&comp);
+	comp.mode = GYR_COMP_CIRCUIT;
+	block_tx_correction_hz = 1000.0;
+	run_block(&p, &prof, &comp, 3.0, 0.3, &every);
+	block_tx_correction_hz = 0.0;
+	run_block(&p, &prof, &comp, 3.0, 0.3, &held);
+	print_message("      circuit e_out: every period %.3e, held 10 periods %.3e, bound %.3e "
+		      "rad/s\n", every.err[0], held.err[0], bound);
+	assert_true(every.err[0] < bound);
+	assert_true(held.err[0] < bound);
+	assert_true(every.err[1] < 2e-5 && every.err[2] < 2e-5);
+	assert_true(held.err[1] < 2e-5 && held.err[2] < 2e-5);
 }
 
 static void test_comp_friction_window_converges(void **state)
@@ -1082,6 +1123,7 @@ int main(void)
 		cmocka_unit_test(test_restart_keeps_x3),
 		cmocka_unit_test(test_step_periods_follow_the_clock),
 		cmocka_unit_test(test_tx_schedule),
+		cmocka_unit_test(test_comp_circuit_held_correction),
 		cmocka_unit_test(test_lsb_below_noise),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
