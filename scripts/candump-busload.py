@@ -28,7 +28,14 @@ The load is the sum over identifiers of frames/s x frame time.  --budget
 reads gyrod --check-config's JSON (its can.bus) and prints both side by side;
 --canbusload reads can-utils' canbusload output (one line per second for the
 interface) and adds its median over the same steady seconds.
+
+The budget is for gyrod's configured loop rate.  A run that did not keep
+that rate (an emulated guest that falls behind sends fewer frames) carries
+other traffic: the ratio measured / budget is then printed as INVALID, and
+the comparison that stays valid is per gyrod cycle (one COMMAND or
+COMMAND_FD frame): the measured bus time per cycle against the budget's.
 """
+RATE_TOLERANCE = 0.02  # the run kept the configured rate to 2 %
 import argparse
 import collections
 import json
@@ -136,18 +143,40 @@ def main():
         100 * out["load"], a.bitrate,
         " (FD data %g bit/s)" % a.data_bitrate if any(e["fd"] for e in out["ids"]) else ""))
     if a.budget:
-        b = json.load(open(a.budget))["can"]["bus"]
+        chk = json.load(open(a.budget))
+        b, rate = chk["can"]["bus"], chk["loop"]["rate_hz"]
+        ids = chk["can"]["ids"]
+        cmd = ids["command_fd"] if chk["can"]["fd"] else ids["command"]
+        cycles = sum(e["frames_per_s"] for e in out["ids"] if int(e["id"], 16) == cmd)
+        kept = cycles > 0 and abs(cycles - rate) <= RATE_TOLERANCE * rate
         out["budget"] = b["load"]
-        print("computed budget (gyrod --check-config): %.1f%%; candump / budget = %.3f" % (
-            100 * b["load"], out["load"] / b["load"]))
+        out["cycles_per_s"] = cycles
+        out["ratio"] = out["load"] / b["load"] if kept else "INVALID"
+        print("computed budget (gyrod --check-config): %.1f%% at %g Hz; candump / budget = %s" % (
+            100 * b["load"], rate,
+            "%.3f" % out["ratio"] if kept else
+            "INVALID (the run made %.0f gyrod cycles/s, not %g)" % (cycles, rate)))
+        if cycles > 0:
+            per = out["load"] / cycles * 1e6
+            out["us_per_cycle"] = per
+            out["budget_us_per_cycle"] = b["load"] / rate * 1e6
+            print("per gyrod cycle (one command frame): measured %.1f us of bus, budget %.1f us: "
+                  "%.3f" % (per, out["budget_us_per_cycle"], per / out["budget_us_per_cycle"]))
     if a.canbusload:
         cb = canbusload_median(a.canbusload, a.skip)
         out["canbusload"] = cb
         if cb:
+            # canbusload counts what its socket receives: can-utils 2020.11
+            # opens it without CAN FD frames, so it sees none of them
+            same = abs(cb["frames_per_s"] - out["frames_per_s"]) <= 0.05 * out["frames_per_s"]
+            out["canbusload_ratio"] = out["load"] / cb["load"] if same else "INVALID"
             print("canbusload (median of %d s): %.0f frames/s, %.0f bits/s = %.1f%% of %d bit/s "
-                  "(it prints %d%%)" % (cb["seconds"], cb["frames_per_s"], cb["bits_per_s"],
-                                       100 * cb["load"], cb["bitrate"],
-                                       cb["load_percent_printed"]))
+                  "(it prints %d%%); candump-derived / canbusload = %s" % (
+                      cb["seconds"], cb["frames_per_s"], cb["bits_per_s"], 100 * cb["load"],
+                      cb["bitrate"], cb["load_percent_printed"],
+                      "%.3f" % out["canbusload_ratio"] if same else
+                      "INVALID (canbusload saw %.0f of candump's %.0f frames/s)" % (
+                          cb["frames_per_s"], out["frames_per_s"])))
         else:
             print("canbusload: no steady seconds in %s" % a.canbusload)
     if a.json:

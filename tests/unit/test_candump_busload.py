@@ -57,6 +57,30 @@ class TestCandumpBusload(unittest.TestCase):
             self.assertEqual(by_id["0x108"]["bits"], 34 + 278)
             self.assertTrue(by_id["0x108"]["fd"])
 
+    def test_budget_ratio_only_at_the_configured_rate(self):
+        """A run at half the configured rate: the ratio is INVALID, the per-cycle
+        comparison stays (2 x 135 us per cycle against a budget of 270 us)."""
+        budget = {"loop": {"rate_hz": 1000.0},
+                  "can": {"fd": False, "ids": {"command": 0x110, "command_fd": 0x118},
+                          "bus": {"load": 0.27}}}
+        for period, want in ((1e-3, 1.0), (2e-3, "INVALID")):
+            with tempfile.TemporaryDirectory() as d:
+                log, bj, out = (os.path.join(d, n) for n in ("c.log", "b.json", "o.json"))
+                json.dump(budget, open(bj, "w"))
+                with open(log, "w") as f:
+                    for k in range(int(4.0 / period)):
+                        t = 1000.0 + k * period
+                        f.write("(%.6f) vcan0 100#0102030405060708\n" % t)
+                        f.write("(%.6f) vcan0 110#0102030405060708\n" % (t + 1e-4))
+                subprocess.run([sys.executable, SCRIPT, log, "--budget", bj, "--json", out],
+                               check=True, stdout=subprocess.DEVNULL)
+                r = json.load(open(out))
+                if want == "INVALID":
+                    self.assertEqual(r["ratio"], "INVALID")
+                else:
+                    self.assertAlmostEqual(r["ratio"], want, delta=0.01)
+                self.assertAlmostEqual(r["us_per_cycle"], 270.0, delta=1.0)
+
 
 if __name__ == "__main__":
     unittest.main(verbosity=1)
