@@ -131,6 +131,14 @@ void base_loop_cycle(struct base_loop *b, const struct gyr_can_frame *f, unsigne
 	st.overruns = 0;
 	st.rx_errors = 0;
 	st.counter = (uint8_t)((b->tick / b->lp.tx_every[GYR_LOOP_TX_STATUS]) & 0xFFu);
+	if (gyr_loop_tx_due(b->lp.tx_every[GYR_LOOP_TX_CORRECTION], b->tick)) {
+		struct gyr_can_vec3 ic = { { 0.0, 0.0, 0.0 },
+					   (uint8_t)((b->tick / b->lp.tx_every[GYR_LOOP_TX_CORRECTION]) &
+						     0x0Fu) };
+
+		if (gyr_can_encode_correction(&cfg->ids, &ic, &b->frames[k]) >= 0)
+			k++;
+	}
 	if (gyr_can_encode_command(&cfg->ids, cmd, &b->frames[k]) >= 0)
 		k++;
 	if (gyr_loop_tx_due(b->lp.tx_every[GYR_LOOP_TX_RATE], b->tick) &&

@@ -7,7 +7,7 @@
  *
  * Every frame on the bus: the sensor block's SENSOR_0..2 (or SENSOR_FD)
  * each period, SYNC in sync mode, gyrod's COMMAND (or COMMAND_FD) each
- * period, CORRECTION (circuit compensation, classic), RATE, ACCEL and
+ * period, CORRECTION (classic; zeros outside circuit compensation), RATE, ACCEL and
  * STATUS at their configured rates.  Scenarios: the default configuration
  * at 1 kHz, with the circuit path, in sync mode, and the what-if of every
  * output every period (protocol 1's schedule), on classic CAN and on CAN
@@ -89,7 +89,7 @@ int main(int argc, char **argv)
 	       GYR_LOOP_BUS_MAX);
 	scenario("classic", "classic CAN, default configuration (timer mode)", false, false,
 		 false, false, nominal, nominal, &sep);
-	scenario("classic_circuit", "classic CAN, circuit compensation (+CORRECTION)", false,
+	scenario("classic_circuit", "classic CAN, circuit compensation", false,
 		 true, false, false, nominal, nominal, &sep);
 	scenario("classic_sync", "classic CAN, sync mode (+SYNC)", false, false, true, false,
 		 nominal, nominal, &sep);

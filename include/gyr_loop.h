@@ -93,8 +93,9 @@
 /* The messages gyrod sends at their own rates (CANopen event timers, on the
  * loop's tick grid): each every gyr_loop_tx_every(rate_hz, tx_hz[m]) ticks,
  * on the ticks that are multiples of it.  COMMAND (or COMMAND_FD) goes out
- * every tick; CORRECTION only in circuit compensation on a classic bus (in
- * FD mode COMMAND_FD carries the correction every tick). */
+ * every tick; CORRECTION on a classic bus in every mode (zeros outside
+ * circuit compensation; in FD mode COMMAND_FD carries the correction every
+ * tick). */
 enum gyr_loop_tx {
 	GYR_LOOP_TX_CORRECTION,
 	GYR_LOOP_TX_RATE,
@@ -279,7 +280,7 @@ void gyr_loop_step_n(struct gyr_loop *lp, uint64_t now_ns, uint32_t periods,
 void gyr_loop_step(struct gyr_loop *lp, uint64_t now_ns, struct gyr_loop_output *out);
 
 /* Frames that say "zero current" on every channel (for a clean stop): at
- * most 2 (COMMAND and, in circuit mode, CORRECTION; or COMMAND_FD). */
+ * most 2 (CORRECTION and COMMAND; or COMMAND_FD). */
 #define GYR_LOOP_ZERO_FRAMES 2u
 unsigned gyr_loop_zero_commands(const struct gyr_loop *lp, struct gyr_can_frame *frames);
 
@@ -316,8 +317,8 @@ struct gyr_loop_bus {
 
 /* The configured traffic, frame by frame: the sensor block's SENSOR_j (or
  * SENSOR_FD) each period, SYNC each period in sync mode, gyrod's COMMAND
- * (or COMMAND_FD) each period and CORRECTION, RATE, ACCEL, STATUS at
- * their rates, each frame at its worst case (gyr_can_message_time_s).
+ * (or COMMAND_FD) each period and CORRECTION (classic), RATE, ACCEL,
+ * STATUS at their rates, each frame at its worst case (gyr_can_message_time_s).
  * nominal_bps: the bus (arbitration) bit rate; data_bps: FD's data phase.
  * 0, or GYR_EINVAL (NULL, rates not > 0). */
 int gyr_loop_bus_load(const struct gyr_loop_config *cfg, bool sync, double nominal_bps,

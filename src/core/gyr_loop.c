@@ -580,10 +580,12 @@ void gyr_loop_step_n(struct gyr_loop *lp, uint64_t now_ns, uint32_t periods,
 
 	for (unsigned m = 0; m < GYR_LOOP_TX_N; m++)
 		due[m] = gyr_loop_tx_due(lp->tx_every[m], tick);
-	/* CORRECTION only carries something in circuit mode; in FD mode
-	 * COMMAND_FD carries the correction every tick */
-	due[GYR_LOOP_TX_CORRECTION] = lp->cfg.fd || (lp->cfg.comp.mode == GYR_COMP_CIRCUIT &&
-						     due[GYR_LOOP_TX_CORRECTION]);
+	/* In FD mode COMMAND_FD carries the correction every tick.  On a
+	 * classic bus CORRECTION goes at its rate in every mode (zeros outside
+	 * circuit compensation): what the sensor block holds is re-asserted,
+	 * after a mode change, a restart or a stray frame on its id. */
+	if (lp->cfg.fd)
+		due[GYR_LOOP_TX_CORRECTION] = true;
 
 	if (periods < 1u)
 		periods = 1u;
@@ -701,8 +703,7 @@ unsigned gyr_loop_zero_commands(const struct gyr_loop *lp, struct gyr_can_frame 
 							 lp->tx_every[GYR_LOOP_TX_CORRECTION]) &
 							0x0Fu) };
 
-		if (lp->cfg.comp.mode == GYR_COMP_CIRCUIT &&
-		    gyr_can_encode_correction(&lp->cfg.ids, &icorr, &frames[n]) >= 0)
+		if (gyr_can_encode_correction(&lp->cfg.ids, &icorr, &frames[n]) >= 0)
 			n++;
 		if (gyr_can_encode_command(&lp->cfg.ids, cmd, &frames[n]) >= 0)
 			n++;
@@ -737,10 +738,9 @@ int gyr_loop_bus_load(const struct gyr_loop_config *cfg, bool sync, double nomin
 		for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
 			r[n++] = (struct bus_src){ GYR_CAN_SENSOR, j, hz };
 		r[n++] = (struct bus_src){ GYR_CAN_COMMAND, 0, hz };
-		if (cfg->comp.mode == GYR_COMP_CIRCUIT)
-			r[n++] = (struct bus_src){
-				GYR_CAN_CORRECTION, 0,
-				hz / gyr_loop_tx_every(hz, cfg->tx_hz[GYR_LOOP_TX_CORRECTION]) };
+		r[n++] = (struct bus_src){
+			GYR_CAN_CORRECTION, 0,
+			hz / gyr_loop_tx_every(hz, cfg->tx_hz[GYR_LOOP_TX_CORRECTION]) };
 	}
 	r[n++] = (struct bus_src){ GYR_CAN_RATE, 0,
 				     hz / gyr_loop_tx_every(hz, cfg->tx_hz[GYR_LOOP_TX_RATE]) };

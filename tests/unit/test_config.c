@@ -302,7 +302,7 @@ static void test_overrides(void **state)
 	gyr_config_default(&c);
 	assert_int_equal(gyr_config_parse(&c, text, strlen(text), &e), 0);
 	assert_int_equal(gyr_config_set(&c, "loop", "rate_hz", "2000", 0, &e), 0);
-	/* 2 kHz fits the bus only as CAN FD (classic: 111 %, test_bus_load) */
+	/* 2 kHz fits the bus only as CAN FD (classic: 112.7 %, test_bus_load) */
 	assert_int_equal(gyr_config_set(&c, "can", "fd", "true", 0, &e), 0);
 	assert_int_equal(gyr_config_set(&c, "channel", "w0", "60", 0, &e), 0);
 	assert_int_equal(gyr_config_finish(&c, NULL, &e), 0);
@@ -466,36 +466,37 @@ static void test_bus_load(void **state)
 	struct gyr_loop_bus b;
 	/* 1 Mbit/s: one bit is 1 us; 1 kHz: 1000 frames/s per message */
 	const double f8 = 135e-6, sync = 65e-6, fd24 = 34e-6 + 278 / 2e6;
-	/* RATE 100 Hz, ACCEL 100 Hz, STATUS 50 Hz */
-	const double outputs = (100.0 + 100.0 + 50.0) * f8;
+	/* CORRECTION 100 Hz (every mode), RATE 100 Hz, ACCEL 100 Hz, STATUS 50 Hz */
+	const double outputs = (100.0 + 100.0 + 100.0 + 50.0) * f8;
 
 	(void)state;
 	assert_int_equal(load("", &c, &e), 0);
 	assert_int_equal(gyr_config_bus_load(&c, &b), GYR_OK);
 	/* 3 SENSOR + COMMAND every period: 4 x 135 us per ms = 54 %, + outputs */
 	assert_true(fabs(b.load - (1000.0 * 4.0 * f8 + outputs)) < 1e-12);
-	assert_true(fabs(b.load - 0.57375) < 1e-12);
-	assert_true(fabs(b.bits_per_cycle - 573.75) < 1e-9);
-	assert_int_equal(b.n, 7);
+	assert_true(fabs(b.load - 0.58725) < 1e-12);
+	assert_true(fabs(b.bits_per_cycle - 587.25) < 1e-9);
+	assert_int_equal(b.n, 8);
 	assert_true(b.load <= GYR_LOOP_BUS_WARN);
-	/* circuit compensation: CORRECTION at 100 Hz */
+	/* circuit compensation: the same frames (CORRECTION carries currents) */
 	assert_int_equal(load("[comp]\nmode = circuit\n", &c, &e), 0);
 	assert_int_equal(gyr_config_bus_load(&c, &b), GYR_OK);
-	assert_true(fabs(b.load - (1000.0 * 4.0 * f8 + outputs + 100.0 * f8)) < 1e-12);
+	assert_true(fabs(b.load - (1000.0 * 4.0 * f8 + outputs)) < 1e-12);
 	assert_true(b.load <= 0.60);
 	/* sync mode: a SYNC frame every period, above the warning, accepted */
 	assert_int_equal(load("[loop]\nmode = sync\n", &c, &e), 0);
 	assert_int_equal(gyr_config_bus_load(&c, &b), GYR_OK);
 	assert_true(fabs(b.load - (1000.0 * (4.0 * f8 + sync) + outputs)) < 1e-12);
 	assert_true(b.load > GYR_LOOP_BUS_WARN);
-	/* CAN FD at 1 / 2 Mbit/s: SENSOR_FD + COMMAND_FD, the outputs classic */
+	/* CAN FD at 1 / 2 Mbit/s: SENSOR_FD + COMMAND_FD (the correction in
+	 * it), RATE, ACCEL, STATUS classic */
 	assert_int_equal(load("[can]\nfd = true\n[comp]\nmode = circuit\n", &c, &e), 0);
 	assert_int_equal(gyr_config_bus_load(&c, &b), GYR_OK);
-	assert_true(fabs(b.load - (1000.0 * 2.0 * fd24 + outputs)) < 1e-12);
+	assert_true(fabs(b.load - (1000.0 * 2.0 * fd24 + outputs - 100.0 * f8)) < 1e-12);
 	assert_true(b.load <= 0.40);
 	/* refused above 90 %: at the bit rate's line, else the loop rate's */
-	expect_error("[loop]\nrate_hz = 2000\n", 2, "worst-case bus load 111.4% of 1e+06 bit/s");
-	expect_error("[can]\nbitrate = 500000\n", 2, "worst-case bus load 114.8% of 500000 bit/s");
+	expect_error("[loop]\nrate_hz = 2000\n", 2, "worst-case bus load 112.7% of 1e+06 bit/s");
+	expect_error("[can]\nbitrate = 625000\n", 2, "worst-case bus load 94.0% of 625000 bit/s");
 	/* every output every period no longer fits a classic 1 Mbit/s bus */
 	expect_error("[can]\ntx_rate_hz = 1000\ntx_accel_hz = 1000\ntx_status_hz = 1000\n", 0,
 		     "above 90%");

@@ -1012,16 +1012,16 @@ static void test_tx_schedule(void **state)
 	assert_true(gyr_loop_tx_due(10, 0) && gyr_loop_tx_due(10, 20) && !gyr_loop_tx_due(10, 5));
 	assert_true(gyr_loop_tx_due(0, 7) && gyr_loop_tx_due(1, 7));
 
-	/* the defaults at 1 kHz over 1 s: COMMAND every tick, RATE and ACCEL
-	 * at 100 Hz, STATUS at 50 Hz, no CORRECTION without the circuit path;
-	 * the first of each on tick 0, each counter +1 per frame */
+	/* the defaults at 1 kHz over 1 s: COMMAND every tick, RATE, ACCEL and
+	 * CORRECTION (zeros without the circuit path) at 100 Hz, STATUS at
+	 * 50 Hz; the first of each on tick 0, each counter +1 per frame */
 	gyr_loop_config_default(&cfg);
 	run_tx(&cfg, 1000, &c);
 	assert_int_equal(c.n[GYR_CAN_COMMAND], 1000);
 	assert_int_equal(c.n[GYR_CAN_RATE], 100);
 	assert_int_equal(c.n[GYR_CAN_ACCEL], 100);
 	assert_int_equal(c.n[GYR_CAN_STATUS], 50);
-	assert_int_equal(c.n[GYR_CAN_CORRECTION], 0);
+	assert_int_equal(c.n[GYR_CAN_CORRECTION], 100);
 	assert_int_equal(c.n[GYR_CAN_COMMAND_FD], 0);
 	assert_int_equal(c.first_tick[GYR_CAN_RATE], 0);
 	assert_int_equal(c.first_tick[GYR_CAN_STATUS], 0);
@@ -1052,7 +1052,7 @@ static void test_tx_schedule(void **state)
 	assert_int_equal(c.n[GYR_CAN_COMMAND], 0);
 	assert_int_equal(c.n[GYR_CAN_CORRECTION], 0);
 	assert_true(c.ctr_by_one);
-	/* a stop: COMMAND (+ CORRECTION in circuit mode) at zero current */
+	/* a stop: CORRECTION and COMMAND at zero current */
 	cfg.fd = false;
 	run_tx(&cfg, 1, &c);
 	assert_int_equal(gyr_loop_zero_commands(&lp, first), 2);
