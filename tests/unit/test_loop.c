@@ -559,20 +559,27 @@ static double l1_norm_lag(double a2, double a1, double a0)
  * [(s^2 + a2 s + a1)/P] w'': at most ||impulse response||_1 max|w''|, plus
  * the sampled loop's delay (the estimate at t_k uses gamma up to t_k-1 and
  * a held current: 2h max|w''|).  max|w''| = pi^2/8 (1 rad/s over 2 s). */
+/* The default plant and the step above; returns the bound, *l1 its L1 norm. */
+static double e_out_step(struct gyr_plant_params *p, struct gyr_profile *prof, double *l1)
+{
+	double T = 0.05, h = 1e-3, ddw = 3.141592653589793 * 3.141592653589793 / 8.0;
+
+	*l1 = l1_norm_lag(4.0 / T, 8.0 / (T * T), 8.0 / (T * T * T));
+	assert_int_equal(gyr_plant_params_default(p), GYR_PLANT_OK);
+	assert_int_equal(gyr_profile_init(prof, NULL), GYR_PLANT_OK);
+	assert_int_equal(gyr_profile_add_step(prof, 1, 1.0, 0.5, 2.0), GYR_PLANT_OK);
+	return GYR_PLANT_DEFAULT_J_O / GYR_PLANT_DEFAULT_H * (*l1 + 2.0 * h) * ddw;
+}
+
 static void test_comp_removes_output_axis_term(void **state)
 {
 	struct gyr_plant_params p;
 	struct gyr_profile prof;
 	struct gyr_comp_config comp;
 	struct block_run r;
-	double T = 0.05, h = 1e-3, ddw = 3.141592653589793 * 3.141592653589793 / 8.0;
-	double l1 = l1_norm_lag(4.0 / T, 8.0 / (T * T), 8.0 / (T * T * T));
-	double bound = GYR_PLANT_DEFAULT_J_O / GYR_PLANT_DEFAULT_H * (l1 + 2.0 * h) * ddw;
+	double l1, bound = e_out_step(&p, &prof, &l1);
 
 	(void)state;
-	assert_int_equal(gyr_plant_params_default(&p), GYR_PLANT_OK);
-	assert_int_equal(gyr_profile_init(&prof, NULL), GYR_PLANT_OK);
-	assert_int_equal(gyr_profile_add_step(&prof, 1, 1.0, 0.5, 2.0), GYR_PLANT_OK);
 	gyr_comp_config_default(&comp);
 	comp.mode = GYR_COMP_ALGORITHMIC;
 	run_block(&p, &prof, &comp, 3.0, 0.3, &r);
@@ -600,14 +607,9 @@ static void test_comp_circuit_held_correction(void **state)
 	struct gyr_profile prof;
 	struct gyr_comp_config comp;
 	struct block_run every, held;
-	double T = 0.05, h = 1e-3, ddw = 3.141592653589793 * 3.141592653589793 / 8.0;
-	double l1 = l1_norm_lag(4.0 / T, 8.0 / (T * T), 8.0 / (T * T * T));
-	double bound = GYR_PLANT_DEFAULT_J_O / GYR_PLANT_DEFAULT_H * (l1 + 2.0 * h) * ddw;
+	double l1, bound = e_out_step(&p, &prof, &l1);
 
 	(void)state;
-	assert_int_equal(gyr_plant_params_default(&p), GYR_PLANT_OK);
-	assert_int_equal(gyr_profile_init(&prof, NULL), GYR_PLANT_OK);
-	assert_int_equal(gyr_profile_add_step(&prof, 1, 1.0, 0.5, 2.0), GYR_PLANT_OK);
 	gyr_comp_config_default(&comp);
 	comp.mode = GYR_COMP_CIRCUIT;
 	block_tx_correction_hz = 1000.0;
