@@ -219,6 +219,7 @@ struct gyr_loop {
 	bool safe;              /* the timing supervisor holds zero current */
 	bool trust_from_log;    /* replay: channels' trust from untrusted_log */
 	unsigned tx_every[GYR_LOOP_TX_N]; /* gyr_loop_tx_every of each message */
+	int64_t stale_us, hold_us; /* stale_after_s, hold_max_s in whole us */
 };
 
 struct gyr_loop_output {

@@ -213,12 +213,9 @@ const struct gyr_can_message_desc *gyr_can_message_find(enum gyr_can_kind kind, 
     return NULL;
 }
 
-uint32_t gyr_can_message_id(const struct gyr_can_ids *ids, const struct gyr_can_message_desc *m)
+/* m's identifier under ids (not NULL); inlined into the decoder's search. */
+static inline uint32_t msg_id(const struct gyr_can_ids *ids, const struct gyr_can_message_desc *m)
 {
-    if (m == NULL)
-        return 0;
-    if (ids == NULL)
-        ids = &default_ids;
     unsigned ch = m->channel < GYR_CAN_CHANNELS ? m->channel : 0u;
     switch (m->kind) {
     case GYR_CAN_SYNC:       return ids->sync;
@@ -233,6 +230,13 @@ uint32_t gyr_can_message_id(const struct gyr_can_ids *ids, const struct gyr_can_
     case GYR_CAN_UNKNOWN:    return 0;
     }
     return 0;
+}
+
+uint32_t gyr_can_message_id(const struct gyr_can_ids *ids, const struct gyr_can_message_desc *m)
+{
+    if (m == NULL)
+        return 0;
+    return msg_id(ids != NULL ? ids : &default_ids, m);
 }
 
 void gyr_can_ids_default(struct gyr_can_ids *ids)
@@ -577,8 +581,10 @@ int gyr_can_decode(const struct gyr_can_ids *ids, const struct gyr_can_frame *f,
     out->kind = GYR_CAN_UNKNOWN;
 
     const struct gyr_can_message_desc *m = NULL;
+    if (ids == NULL)
+        ids = &default_ids;
     for (size_t i = 0; i < N_MESSAGES && m == NULL; i++)
-        if (gyr_can_message_id(ids, &messages[i]) == f->id)
+        if (msg_id(ids, &messages[i]) == f->id)
             m = &messages[i];
     if (m == NULL)
         return GYR_CAN_EUNKNOWN_ID;

@@ -48,10 +48,14 @@ bool gyr_loop_tx_due(unsigned every, uint64_t tick)
 	return every <= 1u || tick % every == 0u;
 }
 
-static void tx_every_set(struct gyr_loop *lp)
+/* What follows from lp->cfg and the cycle only reads: the outputs'
+ * schedule, the stale and hold limits in whole us (as ages are judged). */
+static void derive(struct gyr_loop *lp)
 {
 	for (unsigned m = 0; m < GYR_LOOP_TX_N; m++)
 		lp->tx_every[m] = gyr_loop_tx_every(lp->cfg.rate_hz, lp->cfg.tx_hz[m]);
+	lp->stale_us = llround(lp->cfg.stale_after_s * 1e6);
+	lp->hold_us = llround(lp->cfg.hold_max_s * 1e6);
 }
 
 /* The compensation's calibration with the loop's own H_nom and k_d. */
@@ -190,7 +194,7 @@ int gyr_loop_init(struct gyr_loop *lp, const struct gyr_loop_config *cfg, char *
 		return rc;
 	*lp = zero;
 	lp->cfg = *cfg;
-	tx_every_set(lp);
+	derive(lp);
 	lp->stride_max = gyr_loop_stride_max(cfg, d);
 	comp_config(cfg, &cc);
 	gyr_comp_init(&lp->comp, &cc);
@@ -203,7 +207,7 @@ void gyr_loop_swap_design(struct gyr_loop *lp, const struct gyr_loop_config *cfg
 			  const struct gyr_discrete d[GYR_LOOP_CHANNELS], unsigned stride_max_)
 {
 	lp->cfg = *cfg;
-	tx_every_set(lp);
+	derive(lp);
 	lp->stride_max = stride_max_;
 	/* New calibration and mode; the friction estimate is kept. */
 	comp_config(cfg, &lp->comp.cfg);
@@ -438,8 +442,8 @@ static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns, uint32
 	 * keeps (GYROD_RAW age_us): a replay of the log reaches the same
 	 * decisions, however the live clock's nanoseconds fell. */
 	int64_t age_us = c->ever ? (int64_t)((now_ns - c->last_rx_ns) / 1000u) : -1;
-	bool within_stale = c->ever && age_us <= llround(lp->cfg.stale_after_s * 1e6);
-	bool within_hold = c->ever && age_us <= llround(lp->cfg.hold_max_s * 1e6);
+	bool within_stale = c->ever && age_us <= lp->stale_us;
+	bool within_hold = c->ever && age_us <= lp->hold_us;
 	uint8_t flags = c->rejected ? GYR_CAN_CH_REJECTED : 0;
 
 	out->gamma_meas[j] = NAN;
