@@ -108,6 +108,7 @@ unit: export GYR_REPLAY_LOG = $(abspath $(BUILD))/tests/replay_fixture.lcm
 unit: $(UNIT_BIN) $(PROGS)
 	@scripts/run-unit-tests.sh $(UNIT_RUN)
 	@python3 tests/unit/test_can_dbc.py
+	@python3 tests/unit/test_candump_busload.py
 	@python3 tests/unit/test_design_output.py $(BUILD)
 	@python3 tests/unit/test_outputs.py $(BUILD)
 

@@ -168,10 +168,27 @@ def compute_section(out, env_name):
         "observer_only_ns": ratio("observer_rk4:1", "observer_zoh:1", "ns_median"),
         "observer_only_ir": ratio("observer_rk4:1", "observer_zoh:1", "ir_per_cycle"),
     }
+    # gyrod's codec against cantools' generated C code, the same frames
+    # (not a baseline of the observer: no agreement to check; cantools'
+    # encoders only cast, gyrod's round, saturate and count)
+    sec["codec_vs_cantools"] = {
+        "ns": ratio("codec:1", "cantools:1", "ns_median"),
+        "ir": ratio("codec:1", "cantools:1", "ir_per_cycle"),
+    }
+    g = sec["series"].get("gyrod:1", {})
+    sec["cycle_target_ns"] = 500.0
+    sec["cycle_within_target"] = (g["ns_median"] <= 500.0) if "ns_median" in g else None
     sec["baseline"] = ("same decode and encode; each observer advanced by classical RK4, "
                        "%s sub-steps of the continuous 3-state model per period, instead of "
                        "the precomputed ZOH update" % (cyc or {}).get("baseline_substeps", "?"))
-    sec["baseline_agreement"] = (cyc or {}).get("baseline_agreement")
+    ag = (cyc or {}).get("baseline_agreement")
+    sec["baseline_agreement"] = ag
+    # A ratio against a baseline that computes something else is no ratio:
+    # INVALID in its place (the bound is the bench's BASE_AGREE_MAX).
+    sec["baseline_valid"] = baseline_valid(ag)
+    if not sec["baseline_valid"]:
+        for k in sec["baseline_ratio"]:
+            sec["baseline_ratio"][k] = "INVALID"
     glabel = next((l for l in sorted(dumps) if l.startswith("gyrod:1:")), None)
     if glabel:
         n = float(glabel.split(":")[2])
@@ -181,6 +198,14 @@ def compute_section(out, env_name):
             {"function": fn, "ir_per_cycle": round(c / n, 1), "share": round(c / tot, 4)}
             for fn, c in cost.most_common(8)]
     return sec
+
+
+def baseline_valid(ag):
+    """The baseline agrees with gyrod's observer within its stated bound."""
+    if not ag or "max" not in ag:
+        return False
+    errs = [ag.get(k) for k in ("rel_err_x1", "rel_err_x2", "rel_err_x3")]
+    return all(isinstance(e, (int, float)) and 0 <= e <= ag["max"] for e in errs)
 
 
 def scale_section(comp):
@@ -230,7 +255,7 @@ def timing_section(out, env_name):
 def latency_section(out, env_name):
     g = os.path.join(out, "guest")
     sec = {"env": env_name, "missing": [],
-           "what": "rx timestamp (SO_TIMESTAMPNS, one listener socket) of COMMAND_0 minus "
+           "what": "rx timestamp (SO_TIMESTAMPNS, one listener socket) of COMMAND minus "
                    "that of the SENSOR_0 it answers"}
     for mode, gfile, rfile, what in (
             ("sync", "lat_gyrod_sync.json", "lat_reply_sync.json",
@@ -264,30 +289,22 @@ def bus_section(out):
            "scenarios": [], "missing": [] if b else ["native/busload.json"]}
     if not b:
         return sec
-    sc = b["scenarios"]
-    sec["scenarios"] = sc
-    classic = next(s for s in sc if s["name"] == "classic")
-    gains = []
-    for s in sc:
-        if s["name"] != "fd":
-            continue
-        unp = next(u for u in sc if u["name"] == "fd_unpacked" and u["data_bps"] == s["data_bps"])
-        gains.append({"data_bps": s["data_bps"],
-                      "fd_option_vs_classic": classic["time_us"] / s["time_us"],
-                      "packing_vs_unpacked_fd": unp["time_us"] / s["time_us"]})
-    sec["gains"] = gains
+    sec["scenarios"] = b["scenarios"]
+    sec["protocol_version"] = b.get("protocol_version")
+    sec["warn_above"], sec["refuse_above"] = b.get("warn_above"), b.get("refuse_above")
     return sec
 
 
 # ---------------------------------------------------------------- table
 
 BUS_SHORT = {
-    "classic": "classic, timer mode",
-    "classic_sync": "classic, sync mode (+SYNC)",
-    "fd": "FD, gyrod --fd (packed)",
-    "fd_sync": "FD, gyrod --fd, sync (+SYNC)",
-    "fd_unpacked": "FD, one frame per channel",
-    "fd_all": "what-if: --fd, outputs FD too",
+    "classic": "classic, default (timer)",
+    "classic_circuit": "classic, circuit comp.",
+    "classic_sync": "classic, sync (+SYNC)",
+    "classic_every_cycle": "what-if: all every period",
+    "fd": "FD, gyrod --fd",
+    "fd_circuit": "FD, circuit comp.",
+    "fd_sync": "FD, sync (+SYNC)",
 }
 ENV_TAG = {"native": "[native]", "guest": "[guest TCG]", "computed": "[computed]"}
 
@@ -301,6 +318,8 @@ def tag(env):
 
 
 def f(x, fmt="%.1f", none="-"):
+    if isinstance(x, str):
+        return x
     return none if x is None else fmt % x
 
 
@@ -316,6 +335,8 @@ def table(rep):
     for key, name in (("gyrod:1", "gyrod (ZOH observer)"),
                       ("baseline_rk4:1", "baseline (RK4 x10 observer)"),
                       ("decode3:1", "  part: decode 3 SENSOR frames"),
+                      ("codec:1", "  part: codec, 3 SENSOR + 4 out"),
+                      ("cantools:1", "  cantools C code, same frames"),
                       ("observer_zoh:1", "  part: 1 observer, ZOH"),
                       ("observer_rk4:1", "  part: 1 observer, RK4 x10")):
         e = s.get(key, {})
@@ -326,10 +347,21 @@ def table(rep):
     L.append("   baseline / gyrod: %s x (ns), %s x (Ir); observer alone: %s x (ns), %s x (Ir)  %s" % (
         f(r["ns"], "%.2f"), f(r["ir"], "%.2f"), f(r["observer_only_ns"], "%.1f"),
         f(r["observer_only_ir"], "%.1f"), T))
+    cv = c.get("codec_vs_cantools") or {}
+    L.append("   gyrod's codec / cantools-generated code: %s x (ns), %s x (Ir); cantools "
+             "neither rounds, saturates nor counts  %s" % (
+                 f(cv.get("ns"), "%.2f"), f(cv.get("ir"), "%.2f"), T))
+    if c.get("cycle_within_target") is not None:
+        L.append("   whole cycle %s ns: %s the %.0f ns target  %s" % (
+            f(s.get("gyrod:1", {}).get("ns_median")),
+            "within" if c["cycle_within_target"] else "ABOVE", c["cycle_target_ns"], T))
     ag = c.get("baseline_agreement")
     if ag:
-        L.append("   baseline agrees with gyrod's observer to %.1e (x1), %.1e (x2), %.1e (x3) "
-                 "relative" % (ag["rel_err_x1"], ag["rel_err_x2"], ag["rel_err_x3"]))
+        L.append("   baseline %s gyrod's observer: %.1e (x1), %.1e (x2), %.1e (x3) relative, "
+                 "bound %s" % ("agrees with" if c.get("baseline_valid") else
+                               "DISAGREES with (ratios INVALID)",
+                               ag["rel_err_x1"], ag["rel_err_x2"], ag["rel_err_x3"],
+                               f(ag.get("max"), "%.0e")))
     if c.get("top_functions_gyrod_cycle"):
         L.append("   where gyrod's cycle goes (callgrind self Ir): " + ", ".join(
             "%s %.0f%%" % (t["function"], 100 * t["share"]) for t in c["top_functions_gyrod_cycle"][:6]))
@@ -359,7 +391,7 @@ def table(rep):
     L.append("")
 
     la = rep["latency"]
-    L.append("3. SENSOR_0 -> COMMAND_0 latency (kernel rx timestamps), us   [%s]" % la["env"])
+    L.append("3. SENSOR_0 -> COMMAND latency (kernel rx timestamps), us   [%s]" % la["env"])
     T = tag(la["env"])
     L.append("   %-26s %8s %8s %8s %8s %8s %8s" % ("", "p50", "p90", "p99", "p99.9", "max", "samples"))
     for mode in ("sync", "timer"):
@@ -379,18 +411,18 @@ def table(rep):
     L.append("")
 
     b = rep["bus_load"]
-    L.append("4. CAN bus load per cycle, nominal 1 Mbit/s   [%s]" % b["env"])
+    L.append("4. CAN bus load at 1 kHz, worst case, every frame on the bus (protocol %s), "
+             "nominal 1 Mbit/s   [%s]" % (b.get("protocol_version"), b["env"]))
     T = tag(b["env"])
-    L.append("   %-30s %5s %6s %9s %7s %8s %8s" % ("", "data", "bits", "us/cycle", "@1kHz",
-                                                "max Hz", "max@50%"))
+    L.append("   %-30s %5s %9s %10s %7s %8s" % ("", "data", "bits/cyc", "us/cycle", "load",
+                                             "verdict"))
     for sc in b["scenarios"]:
-        L.append("   %-30s %5s %6d %9.1f %6.0f%% %8.0f %8.0f  %s" % (
-            BUS_SHORT.get(sc["name"], sc["name"]), "%gM" % (sc["data_bps"] / 1e6), sc["bits"],
-            sc["time_us"], 100 * sc["load_at_1kHz"], sc["max_rate_hz"], sc["max_rate_hz_50pct"],
-            T))
-    for g in b.get("gains", []):
-        L.append("   FD at %gM data: --fd vs classic %.2f x, packing vs one frame per channel %.2f x  %s" % (
-            g["data_bps"] / 1e6, g["fd_option_vs_classic"], g["packing_vs_unpacked_fd"], T))
+        L.append("   %-30s %5s %9.1f %10.1f %6.1f%% %8s  %s" % (
+            BUS_SHORT.get(sc["name"], sc["name"]), "%gM" % (sc["data_bps"] / 1e6),
+            sc["bits_per_cycle"], sc["time_us_per_cycle"], 100 * sc["load"], sc["verdict"], T))
+    if b.get("warn_above") is not None:
+        L.append("   gyrod warns above %.0f%%, refuses above %.0f%% (gyr_loop_bus_load, as "
+                 "--check-config)" % (100 * b["warn_above"], 100 * b["refuse_above"]))
     L.append("")
 
     sc = rep["scale"]

@@ -40,6 +40,7 @@
 
 #include "gyr_clock.h"
 #include "gyr_config.h"
+#include "gyr_file.h"
 #include "gyr_design_json.h"
 #include "gyr_json.h"
 #include "gyr_lcm.h"
@@ -398,36 +399,6 @@ static int parse_args(int argc, char **argv, struct options *o)
 	return 0;
 }
 
-/* The whole file into a malloc'd buffer (start-up and reload only). */
-static char *read_file(const char *path, size_t *len, char *why, size_t why_len)
-{
-	FILE *f = fopen(path, "rb");
-	char *buf;
-	size_t n;
-
-	if (!f) {
-		snprintf(why, why_len, "%s: %s", path, strerror(errno));
-		return NULL;
-	}
-	buf = malloc(CONFIG_MAX_BYTES + 1);
-	if (!buf) {
-		fclose(f);
-		snprintf(why, why_len, "%s: out of memory", path);
-		return NULL;
-	}
-	n = fread(buf, 1, CONFIG_MAX_BYTES + 1, f);
-	if (ferror(f) || n > CONFIG_MAX_BYTES) {
-		snprintf(why, why_len, "%s: %s", path,
-			 ferror(f) ? "read error" : "larger than 1 MiB");
-		fclose(f);
-		free(buf);
-		return NULL;
-	}
-	fclose(f);
-	*len = n;
-	return buf;
-}
-
 /* Defaults, then the file (if any), then the command line; then the
  * cross-checks and the designs.  0, or -1 with "FILE:LINE: reason" in why.
  * Warnings go to stderr as "FILE:LINE: warning: ...", and into warn (may
@@ -442,7 +413,7 @@ static int load_config(const char *path, const struct options *o, struct gyr_con
 	gyr_config_default(c);
 	if (path) {
 		size_t len = 0;
-		char *text = read_file(path, &len, why, why_len);
+		char *text = gyr_file_read(path, CONFIG_MAX_BYTES, &len, why, why_len);
 		int rc;
 
 		if (!text)
@@ -480,6 +451,53 @@ static int load_config(const char *path, const struct options *o, struct gyr_con
 	return 0;
 }
 
+/* The worst-case bus load of the configuration, as JSON members of "can". */
+static void print_bus_json(struct gyr_json *j, const struct gyr_config *c)
+{
+	struct gyr_loop_bus b;
+
+	if (gyr_config_bus_load(c, &b) != GYR_OK) {
+		gyr_json_null(j, "bus");
+		return;
+	}
+	gyr_json_obj(j, "bus");
+	gyr_json_num(j, "bitrate", c->can_bitrate);
+	gyr_json_num(j, "data_bitrate", c->can_data_bitrate);
+	gyr_json_numf(j, "load", "%.6f", b.load);
+	gyr_json_numf(j, "bits_per_cycle", "%.2f", b.bits_per_cycle);
+	gyr_json_numf(j, "warn_above", "%.2f", GYR_LOOP_BUS_WARN);
+	gyr_json_numf(j, "refuse_above", "%.2f", GYR_LOOP_BUS_MAX);
+	gyr_json_arr(j, "frames");
+	for (unsigned i = 0; i < b.n; i++) {
+		gyr_json_obj(j, NULL);
+		gyr_json_str(j, "name", b.row[i].name);
+		gyr_json_num(j, "per_s", b.row[i].frames_per_s);
+		gyr_json_numf(j, "frame_us", "%.4f", b.row[i].frame_s * 1e6);
+		gyr_json_numf(j, "load", "%.6f", b.row[i].load);
+		gyr_json_end(j);
+	}
+	gyr_json_end(j);
+	gyr_json_end(j);
+}
+
+/* One line on stderr: the bus load at start (and with --check-config), a
+ * warning above GYR_LOOP_BUS_WARN (gyr_config_finish refused above
+ * GYR_LOOP_BUS_MAX). */
+static void print_bus_line(const struct gyr_config *c)
+{
+	struct gyr_loop_bus b;
+
+	if (gyr_config_bus_load(c, &b) != GYR_OK)
+		return;
+	fprintf(stderr, "gyrod: %sworst-case bus load %.1f%% of %g bit/s%s (%.0f bits per %g Hz "
+			"cycle)%s\n",
+		b.load > GYR_LOOP_BUS_WARN ? "warning: " : "", 100.0 * b.load, c->can_bitrate,
+		c->loop.fd ? " (CAN FD)" : "", b.bits_per_cycle, c->loop.rate_hz,
+		b.load > GYR_LOOP_BUS_WARN ? ": above 60%, frames will be late or lost under "
+					     "other traffic"
+					   : "");
+}
+
 /* --check-config: the effective settings, the gains and poles per channel
  * (as `gyroctl gains --rate`), and the sampled loop's check at the rate.
  * 0, or -1 if writing failed. */
@@ -513,6 +531,9 @@ static int print_check(FILE *f, const char *path, const struct gyr_config *c,
 	gyr_json_num(&j, "hold_max_s", l->hold_max_s);
 	gyr_json_num(&j, "innovation_max_rad", l->innovation_max_rad);
 	gyr_json_num(&j, "stuck_after_s", l->stuck_after_s);
+	gyr_json_bool(&j, "supervise", l->supervise);
+	gyr_json_num(&j, "restart_x3_tau_s", l->restart_x3_tau_s);
+	gyr_json_num(&j, "gamma_rate_max_rad_s", l->gamma_rate_max_rad_s);
 	gyr_json_num(&j, "sync_timeout_s", c->sync_timeout_s);
 	gyr_json_end(&j);
 	gyr_json_obj(&j, "can");
@@ -525,15 +546,14 @@ static int print_check(FILE *f, const char *path, const struct gyr_config *c,
 		gyr_json_u64(&j, NULL, id->sensor[k]);
 	gyr_json_end(&j);
 	gyr_json_u64(&j, "sensor_fd", id->sensor_fd);
-	gyr_json_arr(&j, "command");
-	for (unsigned k = 0; k < GYR_LOOP_CHANNELS; k++)
-		gyr_json_u64(&j, NULL, id->command[k]);
-	gyr_json_end(&j);
+	gyr_json_u64(&j, "command", id->command);
+	gyr_json_u64(&j, "correction", id->correction);
 	gyr_json_u64(&j, "command_fd", id->command_fd);
 	gyr_json_u64(&j, "rate", id->rate);
 	gyr_json_u64(&j, "accel", id->accel);
 	gyr_json_u64(&j, "status", id->status);
 	gyr_json_end(&j);
+	print_bus_json(&j, c);
 	gyr_json_end(&j);
 	gyr_json_obj(&j, "lcm");
 	gyr_json_str(&j, "url", c->lcm_url[0] ? c->lcm_url : "none");
@@ -630,6 +650,13 @@ static const char *needs_restart(const struct gyr_config *a, const struct gyr_co
 		return "[can] fd";
 	if (memcmp(&a->loop.ids, &b->loop.ids, sizeof a->loop.ids))
 		return "[can] identifiers";
+	/* a new schedule would make the outputs' counters jump */
+	for (unsigned m = 0; m < GYR_LOOP_TX_N; m++)
+		if (differ(a->loop.tx_hz[m], b->loop.tx_hz[m]))
+			return "[can] tx_*_hz";
+	if (differ(a->can_bitrate, b->can_bitrate) ||
+	    differ(a->can_data_bitrate, b->can_data_bitrate))
+		return "[can] bitrate";
 	if (strcmp(a->lcm_url, b->lcm_url) || a->lcm_decimate != b->lcm_decimate ||
 	    a->lcm_split != b->lcm_split || a->lcm_slots != b->lcm_slots ||
 	    a->lcm_batch != b->lcm_batch)
@@ -1031,7 +1058,7 @@ static void run(void)
 
 static void stop_outputs(void)
 {
-	struct gyr_can_frame frames[GYR_LOOP_CHANNELS];
+	struct gyr_can_frame frames[GYR_LOOP_ZERO_FRAMES];
 	unsigned n = gyr_loop_zero_commands(&G.loop, frames);
 
 	send_frames(frames, n);
@@ -1195,12 +1222,17 @@ int main(int argc, char **argv)
 			fprintf(stderr, "%s\n", why);
 			return 1;
 		}
-		return print_check(stdout, G.opt.check, &G.cfg, d, &warn) == 0 ? 0 : 1;
+		if (print_check(stdout, G.opt.check, &G.cfg, d, &warn) != 0)
+			return 1;
+		print_bus_line(&G.cfg);
+		return 0;
 	}
 	if (load_config(G.opt.config, &G.opt, &G.cfg, d, NULL, why, sizeof why)) {
 		fprintf(stderr, "gyrod: %s\n", why);
 		return 1;
 	}
+	if (!G.opt.replay)
+		print_bus_line(&G.cfg);
 	gyr_hist_reset(&G.lateness);
 	gyr_hist_reset(&G.exec);
 	if (G.opt.replay) {

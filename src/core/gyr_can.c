@@ -20,25 +20,31 @@
 
 /* One sequence counter of bits n at start bit b. */
 #define SIG_COUNTER(name, b, n, text) \
-    { name, (b), (n), false, true, 1.0, 0.0, 0.0, (double)((1u << (n)) - 1u), "", text, NULL }
+    { name, (b), (n), false, true, 1.0, 0.0, 0.0, (double)((1u << (n)) - 1u), "", text, NULL, \
+      0, (int64_t)((1u << (n)) - 1u) }
+
+/* Raw limits of a signed / unsigned field of n bits (the table's min and
+ * max are these times the scale; test_can checks every signal). */
+#define RAW_S(n) -((int64_t)1 << ((n) - 1)), ((int64_t)1 << ((n) - 1)) - 1
+#define RAW_U(n) 0, ((int64_t)1 << (n)) - 1
 
 /* SENSOR_j layout at bit offset b (0 for SENSOR_j, 64*j inside SENSOR_FD);
  * sfx is the FD name suffix, ch the comment suffix. */
 #define SIGS_SENSOR(sfx, b, ch) \
     { "tr_current" sfx, (b) + 0, 32, true, false, 1e-9, 0.0, -2.147483648, 2.147483647, "A", \
-      "Torque-rebalance current of the gyro" ch, NULL }, \
+      "Torque-rebalance current of the gyro" ch, NULL, RAW_S(32) }, \
     { "gamma" sfx, (b) + 32, 24, true, false, 1e-7, 0.0, -0.8388608, 0.8388607, "rad", \
-      "Rotor hunting angle from the stator phase signal" ch, NULL }, \
+      "Rotor hunting angle from the stator phase signal" ch, NULL, RAW_S(24) }, \
     SIG_COUNTER("counter" sfx, (b) + 56, 8, "Sequence counter, +1 per frame, wraps mod 256" ch)
 
-/* COMMAND_j layout at bit offset b. */
+/* COMMAND_FD's per-channel layout at bit offset b (64*j). */
 #define SIGS_COMMAND(sfx, b, ch) \
     { "stator_current" sfx, (b) + 0, 24, true, false, 1e-6, 0.0, -8.388608, 8.388607, "A", \
-      "Motor control (stator) current I" ch, NULL }, \
+      "Motor control (stator) current I" ch, NULL, RAW_S(24) }, \
     { "correction_current" sfx, (b) + 24, 24, true, false, 1e-9, 0.0, -0.008388608, 0.008388607, \
-      "A", "Current in the extra winding of the torque sensor" ch, NULL }, \
+      "A", "Current in the extra winding of the torque sensor" ch, NULL, RAW_S(24) }, \
     { "flags" sfx, (b) + 48, 8, false, false, 1.0, 0.0, 0.0, 255.0, "", \
-      "bit0 channel valid/active, bit1 saturated, bit2 degraded" ch, NULL }, \
+      "bit0 channel valid/active, bit1 saturated, bit2 degraded" ch, NULL, RAW_U(8) }, \
     SIG_COUNTER("counter" sfx, (b) + 56, 8, "Sequence counter, +1 per frame, wraps mod 256" ch)
 
 static const struct gyr_can_signal sig_sync[] = {
@@ -49,29 +55,54 @@ static const struct gyr_can_signal sig_sensor_fd[] = {
     SIGS_SENSOR("_0", 0, ", channel 0"), SIGS_SENSOR("_1", 64, ", channel 1"),
     SIGS_SENSOR("_2", 128, ", channel 2"),
 };
-static const struct gyr_can_signal sig_command[] = { SIGS_COMMAND("", 0, "") };
+/* COMMAND (classic): the three stator currents at 17 bits each, their
+ * flags at 3 bits each, one counter.  LSB 4e-5 A: a tenth of the command's
+ * noise at rest with the sensor block's noise (4.0e-4 A RMS, test_loop's
+ * test_lsb_below_noise, docs/can-protocol.md). */
+#define SIG_STATOR(j) \
+    { "stator_current_" #j, 17 * (j), 17, true, false, 4e-5, 0.0, -2.62144, 2.6214, "A", \
+      "Motor control (stator) current I, channel " #j, NULL, RAW_S(17) }
+#define SIG_CMD_FLAGS(j) \
+    { "flags_" #j, 51 + 3 * (j), 3, false, false, 1.0, 0.0, 0.0, 7.0, "", \
+      "bit0 channel valid/active, bit1 saturated, bit2 degraded, channel " #j, NULL, RAW_U(3) }
+static const struct gyr_can_signal sig_command[] = {
+    SIG_STATOR(0), SIG_STATOR(1), SIG_STATOR(2),
+    SIG_CMD_FLAGS(0), SIG_CMD_FLAGS(1), SIG_CMD_FLAGS(2),
+    SIG_COUNTER("counter", 60, 4, "Sequence counter, +1 per frame, wraps mod 16"),
+};
+/* CORRECTION (classic): the three correction currents, LSB 1e-8 A, a tenth
+ * of their noise at rest in circuit mode (1.1e-7 A RMS). */
+#define SIG_ICORR(j) \
+    { "correction_current_" #j, 20 * (j), 20, true, false, 1e-8, 0.0, -0.00524288, 0.00524287, \
+      "A", "Current in the extra winding of the torque sensor, channel " #j, NULL, RAW_S(20) }
+static const struct gyr_can_signal sig_correction[] = {
+    SIG_ICORR(0), SIG_ICORR(1), SIG_ICORR(2),
+    SIG_COUNTER("counter", 60, 4, "Sequence counter, +1 per frame, wraps mod 16"),
+};
 static const struct gyr_can_signal sig_command_fd[] = {
     SIGS_COMMAND("_0", 0, ", channel 0"), SIGS_COMMAND("_1", 64, ", channel 1"),
     SIGS_COMMAND("_2", 128, ", channel 2"),
 };
 /* int20 limits written as exact decimals: min = -2^19 * scale,
- * max = (2^19 - 1) * scale (checked by the unit test). */
+ * max = (2^19 - 1) * scale (checked by the unit test).  RATE's LSB,
+ * 2.5e-6 rad/s, is under a tenth of the at-rest error it reports
+ * (2.7e-5 rad/s RMS). */
 static const struct gyr_can_signal sig_rate[] = {
-    { "w_xi", 0, 20, true, false, 1e-5, 0.0, -5.24288, 5.24287, "rad/s",
-      "Corrected angular rate about the xi axis", NULL },
-    { "w_eta", 20, 20, true, false, 1e-5, 0.0, -5.24288, 5.24287, "rad/s",
-      "Corrected angular rate about the eta axis", NULL },
-    { "w_zeta", 40, 20, true, false, 1e-5, 0.0, -5.24288, 5.24287, "rad/s",
-      "Corrected angular rate about the zeta axis", NULL },
+    { "w_xi", 0, 20, true, false, 2.5e-6, 0.0, -1.31072, 1.3107175, "rad/s",
+      "Corrected angular rate about the xi axis", NULL, RAW_S(20) },
+    { "w_eta", 20, 20, true, false, 2.5e-6, 0.0, -1.31072, 1.3107175, "rad/s",
+      "Corrected angular rate about the eta axis", NULL, RAW_S(20) },
+    { "w_zeta", 40, 20, true, false, 2.5e-6, 0.0, -1.31072, 1.3107175, "rad/s",
+      "Corrected angular rate about the zeta axis", NULL, RAW_S(20) },
     SIG_COUNTER("counter", 60, 4, "Sequence counter, +1 per frame, wraps mod 16"),
 };
 static const struct gyr_can_signal sig_accel[] = {
     { "dw_xi", 0, 20, true, false, 1e-3, 0.0, -524.288, 524.287, "rad/s^2",
-      "Angular acceleration about the xi axis", NULL },
+      "Angular acceleration about the xi axis", NULL, RAW_S(20) },
     { "dw_eta", 20, 20, true, false, 1e-3, 0.0, -524.288, 524.287, "rad/s^2",
-      "Angular acceleration about the eta axis", NULL },
+      "Angular acceleration about the eta axis", NULL, RAW_S(20) },
     { "dw_zeta", 40, 20, true, false, 1e-3, 0.0, -524.288, 524.287, "rad/s^2",
-      "Angular acceleration about the zeta axis", NULL },
+      "Angular acceleration about the zeta axis", NULL, RAW_S(20) },
     SIG_COUNTER("counter", 60, 4, "Sequence counter, +1 per frame, wraps mod 16"),
 };
 
@@ -82,14 +113,14 @@ static const char *const state_names[] = { "init", "run", "degraded", "fault", N
                       "bit6 safe output: loop timing untrusted (zero current)"
 static const struct gyr_can_signal sig_status[] = {
     { "state", 0, 8, false, false, 1.0, 0.0, 0.0, 3.0, "",
-      "gyrod state: 0 init, 1 run, 2 degraded, 3 fault", state_names },
-    { "ch0_flags", 8, 8, false, false, 1.0, 0.0, 0.0, 255.0, "", "Channel 0 faults" CH_FLAGS_TEXT, NULL },
-    { "ch1_flags", 16, 8, false, false, 1.0, 0.0, 0.0, 255.0, "", "Channel 1 faults" CH_FLAGS_TEXT, NULL },
-    { "ch2_flags", 24, 8, false, false, 1.0, 0.0, 0.0, 255.0, "", "Channel 2 faults" CH_FLAGS_TEXT, NULL },
+      "gyrod state: 0 init, 1 run, 2 degraded, 3 fault", state_names, 0, 3 },
+    { "ch0_flags", 8, 8, false, false, 1.0, 0.0, 0.0, 255.0, "", "Channel 0 faults" CH_FLAGS_TEXT, NULL, RAW_U(8) },
+    { "ch1_flags", 16, 8, false, false, 1.0, 0.0, 0.0, 255.0, "", "Channel 1 faults" CH_FLAGS_TEXT, NULL, RAW_U(8) },
+    { "ch2_flags", 24, 8, false, false, 1.0, 0.0, 0.0, 255.0, "", "Channel 2 faults" CH_FLAGS_TEXT, NULL, RAW_U(8) },
     { "overruns", 32, 16, false, false, 1.0, 0.0, 0.0, 65535.0, "",
-      "Control period overruns since start, saturating at 65535", NULL },
+      "Control period overruns since start, saturating at 65535", NULL, RAW_U(16) },
     { "rx_errors", 48, 8, false, false, 1.0, 0.0, 0.0, 255.0, "",
-      "Rejected or erroneous received frames since start, saturating at 255", NULL },
+      "Rejected or erroneous received frames since start, saturating at 255", NULL, RAW_U(8) },
     SIG_COUNTER("counter", 56, 8, "Sequence counter, +1 per frame, wraps mod 256"),
 };
 
@@ -101,9 +132,6 @@ _Static_assert(NSIG(sig_status) <= MAX_SIGNALS, "MAX_SIGNALS too small");
 #define MSG_SENSOR(j) \
     { "SENSOR_" #j, GYR_CAN_SENSOR, j, GYR_CAN_ID_SENSOR0 + (j), 8, false, NODES_SENSOR, NODES_GYROD, \
       "Measurements of gyro/motor pair " #j, NSIG(sig_sensor), sig_sensor }
-#define MSG_COMMAND(j) \
-    { "COMMAND_" #j, GYR_CAN_COMMAND, j, GYR_CAN_ID_COMMAND0 + (j), 8, false, NODES_GYROD, NODES_SENSOR, \
-      "Currents commanded for gyro/motor pair " #j, NSIG(sig_command), sig_command }
 
 static const struct gyr_can_message_desc messages[] = {
     { "SYNC", GYR_CAN_SYNC, 0, GYR_CAN_ID_SYNC, 1, false, NODES_SENSOR, NODES_GYROD,
@@ -113,7 +141,12 @@ static const struct gyr_can_message_desc messages[] = {
     { "SENSOR_FD", GYR_CAN_SENSOR_FD, 0, GYR_CAN_ID_SENSOR_FD, GYR_CAN_FD_LEN, true, NODES_SENSOR,
       NODES_GYROD, "CAN FD option: SENSOR_0..2 in one frame at byte offsets 0, 8, 16",
       NSIG(sig_sensor_fd), sig_sensor_fd },
-    MSG_COMMAND(0), MSG_COMMAND(1), MSG_COMMAND(2),
+    { "COMMAND", GYR_CAN_COMMAND, 0, GYR_CAN_ID_COMMAND, 8, false, NODES_GYROD, NODES_SENSOR,
+      "Stator currents and flags commanded for the three gyro/motor pairs, every control period",
+      NSIG(sig_command), sig_command },
+    { "CORRECTION", GYR_CAN_CORRECTION, 0, GYR_CAN_ID_CORRECTION, 8, false, NODES_GYROD,
+      NODES_SENSOR, "Correction currents of the three torque sensors (circuit compensation), "
+      "at its own rate; the sensor block holds them", NSIG(sig_correction), sig_correction },
     { "COMMAND_FD", GYR_CAN_COMMAND_FD, 0, GYR_CAN_ID_COMMAND_FD, GYR_CAN_FD_LEN, true, NODES_GYROD,
       NODES_SENSOR, "CAN FD option: COMMAND_0..2 in one frame at byte offsets 0, 8, 16",
       NSIG(sig_command_fd), sig_command_fd },
@@ -130,7 +163,8 @@ static const struct gyr_can_ids default_ids = {
     .sync = GYR_CAN_ID_SYNC,
     .sensor = { GYR_CAN_ID_SENSOR0, GYR_CAN_ID_SENSOR0 + 1u, GYR_CAN_ID_SENSOR0 + 2u },
     .sensor_fd = GYR_CAN_ID_SENSOR_FD,
-    .command = { GYR_CAN_ID_COMMAND0, GYR_CAN_ID_COMMAND0 + 1u, GYR_CAN_ID_COMMAND0 + 2u },
+    .command = GYR_CAN_ID_COMMAND,
+    .correction = GYR_CAN_ID_CORRECTION,
     .command_fd = GYR_CAN_ID_COMMAND_FD,
     .rate = GYR_CAN_ID_RATE,
     .accel = GYR_CAN_ID_ACCEL,
@@ -149,30 +183,46 @@ const struct gyr_can_message_desc *gyr_can_message(size_t i)
     return i < N_MESSAGES ? &messages[i] : NULL;
 }
 
+/* Index of kind's first entry in messages[] (the table's order; test_can
+ * checks gyr_can_message_find(kind, channel) for every entry). */
+static size_t first_index(enum gyr_can_kind kind)
+{
+    switch (kind) {
+    case GYR_CAN_SYNC:       return 0;
+    case GYR_CAN_SENSOR:     return 1;
+    case GYR_CAN_SENSOR_FD:  return 4;
+    case GYR_CAN_COMMAND:    return 5;
+    case GYR_CAN_CORRECTION: return 6;
+    case GYR_CAN_COMMAND_FD: return 7;
+    case GYR_CAN_RATE:       return 8;
+    case GYR_CAN_ACCEL:      return 9;
+    case GYR_CAN_STATUS:     return 10;
+    case GYR_CAN_UNKNOWN:    return N_MESSAGES;
+    }
+    return N_MESSAGES;
+}
+
 const struct gyr_can_message_desc *gyr_can_message_find(enum gyr_can_kind kind, unsigned channel)
 {
-    bool per_channel = kind == GYR_CAN_SENSOR || kind == GYR_CAN_COMMAND;
+    bool per_channel = kind == GYR_CAN_SENSOR;
     if (kind == GYR_CAN_UNKNOWN || (per_channel && channel >= GYR_CAN_CHANNELS))
         return NULL;
-    for (size_t i = 0; i < N_MESSAGES; i++) {
-        if (messages[i].kind == kind && (!per_channel || messages[i].channel == channel))
-            return &messages[i];
-    }
+    size_t i = first_index(kind) + (per_channel ? channel : 0u);
+    if (i < N_MESSAGES && messages[i].kind == kind && messages[i].channel == (per_channel ? channel : 0u))
+        return &messages[i];
     return NULL;
 }
 
-uint32_t gyr_can_message_id(const struct gyr_can_ids *ids, const struct gyr_can_message_desc *m)
+/* m's identifier under ids (not NULL); inlined into the decoder's search. */
+static inline uint32_t msg_id(const struct gyr_can_ids *ids, const struct gyr_can_message_desc *m)
 {
-    if (m == NULL)
-        return 0;
-    if (ids == NULL)
-        ids = &default_ids;
     unsigned ch = m->channel < GYR_CAN_CHANNELS ? m->channel : 0u;
     switch (m->kind) {
     case GYR_CAN_SYNC:       return ids->sync;
     case GYR_CAN_SENSOR:     return ids->sensor[ch];
     case GYR_CAN_SENSOR_FD:  return ids->sensor_fd;
-    case GYR_CAN_COMMAND:    return ids->command[ch];
+    case GYR_CAN_COMMAND:    return ids->command;
+    case GYR_CAN_CORRECTION: return ids->correction;
     case GYR_CAN_COMMAND_FD: return ids->command_fd;
     case GYR_CAN_RATE:       return ids->rate;
     case GYR_CAN_ACCEL:      return ids->accel;
@@ -180,6 +230,13 @@ uint32_t gyr_can_message_id(const struct gyr_can_ids *ids, const struct gyr_can_
     case GYR_CAN_UNKNOWN:    return 0;
     }
     return 0;
+}
+
+uint32_t gyr_can_message_id(const struct gyr_can_ids *ids, const struct gyr_can_message_desc *m)
+{
+    if (m == NULL)
+        return 0;
+    return msg_id(ids != NULL ? ids : &default_ids, m);
 }
 
 void gyr_can_ids_default(struct gyr_can_ids *ids)
@@ -214,6 +271,7 @@ const char *gyr_can_kind_name(enum gyr_can_kind kind)
     case GYR_CAN_SENSOR_FD:  return "SENSOR_FD";
     case GYR_CAN_COMMAND:    return "COMMAND";
     case GYR_CAN_COMMAND_FD: return "COMMAND_FD";
+    case GYR_CAN_CORRECTION: return "CORRECTION";
     case GYR_CAN_RATE:       return "RATE";
     case GYR_CAN_ACCEL:      return "ACCEL";
     case GYR_CAN_STATUS:     return "STATUS";
@@ -238,38 +296,36 @@ const char *gyr_can_strerror(int err)
 
 /* ---- raw <-> physical ----------------------------------------------------------- */
 
-/* Raw range of the bit field, narrowed to the signal's [min, max]. */
-static void raw_limits(const struct gyr_can_signal *s, int64_t *lo, int64_t *hi)
+/* round() (half away from zero) of q, for |q| < 2^52: trunc by the
+ * conversion, exact fraction, then the half step.  Inline: the codec's
+ * hot path (libm's round is a call per signal). */
+static int64_t round_small(double q)
 {
-    int64_t blo, bhi;
-    if (s->is_signed) {
-        blo = -((int64_t)1 << (s->bit_len - 1u));
-        bhi = ((int64_t)1 << (s->bit_len - 1u)) - 1;
-    } else {
-        blo = 0;
-        bhi = ((int64_t)1 << s->bit_len) - 1;
-    }
-    *lo = blo;
-    *hi = bhi;
-    if (s->wraps)
-        return;
-    double qlo = round((s->min - s->offset) / s->scale);
-    double qhi = round((s->max - s->offset) / s->scale);
-    if (qlo > (double)blo && qlo <= (double)bhi)
-        *lo = (int64_t)qlo;
-    if (qhi < (double)bhi && qhi >= (double)blo)
-        *hi = (int64_t)qhi;
+    int64_t t = (int64_t)q;
+    double frac = q - (double)t;   /* exact: |q| < 2^52 */
+
+    if (frac >= 0.5)
+        t++;
+    else if (frac <= -0.5)
+        t--;
+    return t;
 }
 
-/* Physical -> raw; returns 1 if v was saturated or NaN, else 0. */
+/* Physical -> raw; returns 1 if v was saturated or NaN, else 0.  The limits
+ * are the table's raw_min/raw_max (test_can derives them from min/max). */
 static int raw_from_phys(const struct gyr_can_signal *s, double v, int64_t *raw)
 {
-    int64_t lo, hi;
-    raw_limits(s, &lo, &hi);
+    int64_t lo = s->raw_min, hi = s->raw_max;
+
     if (s->wraps) {
         if (!isfinite(v)) {
             *raw = 0;
             return 1;
+        }
+        if (fabs(v) < 0x1p52) {
+            /* two's complement: mod 2^bits of the rounded value */
+            *raw = (int64_t)((uint64_t)round_small(v) & (((uint64_t)1 << s->bit_len) - 1u));
+            return 0;
         }
         double m = fmod(round(v), ldexp(1.0, s->bit_len));
         if (m < 0.0)
@@ -281,36 +337,82 @@ static int raw_from_phys(const struct gyr_can_signal *s, double v, int64_t *raw)
         *raw = 0 < lo ? lo : (0 > hi ? hi : 0);
         return 1;
     }
-    double r = round((v - s->offset) / s->scale);
-    if (r < (double)lo) {
+    double q = (v - s->offset) / s->scale;
+    /* round(q) < lo  <=>  q <= lo - 0.5, round(q) > hi  <=>  q >= hi + 0.5
+     * (half away from zero; lo <= 0 <= hi; exact for |limits| < 2^52) */
+    if (q <= (double)lo - 0.5) {
         *raw = lo;
         return 1;
     }
-    if (r > (double)hi) {
+    if (q >= (double)hi + 0.5) {
         *raw = hi;
         return 1;
     }
-    *raw = (int64_t)r;
+    *raw = round_small(q);
     return 0;
 }
 
-static void put_bits(uint8_t *data, unsigned start, unsigned len, int64_t raw)
+/* The payload as little-endian 64-bit words: every signal lies inside one
+ * word (start_bit % 64 + bit_len <= 64, checked by test_can), so a signal
+ * is one shift and one mask.  Byte by byte: the same on any host. */
+#define MAX_WORDS (GYR_CAN_FD_LEN / 8u)
+
+/* Whole words as 8 explicit bytes: compilers merge them into one load or
+ * store on a little-endian host. */
+static uint64_t load_le64(const uint8_t *p)
 {
-    uint64_t u = (uint64_t)raw;
-    for (unsigned i = 0; i < len; i++) {
-        unsigned bit = start + i;
-        if ((u >> i) & 1u)
-            data[bit / 8u] = (uint8_t)((unsigned)data[bit / 8u] | (1u << (bit % 8u)));
-    }
+    return (uint64_t)p[0] | (uint64_t)p[1] << 8 | (uint64_t)p[2] << 16 | (uint64_t)p[3] << 24 |
+           (uint64_t)p[4] << 32 | (uint64_t)p[5] << 40 | (uint64_t)p[6] << 48 |
+           (uint64_t)p[7] << 56;
 }
 
-static int64_t get_bits(const uint8_t *data, unsigned start, unsigned len, bool is_signed)
+static void store_le64(uint8_t *p, uint64_t u)
 {
-    uint64_t u = 0;
-    for (unsigned i = 0; i < len; i++) {
-        unsigned bit = start + i;
-        u |= (uint64_t)(((unsigned)data[bit / 8u] >> (bit % 8u)) & 1u) << i;
-    }
+    p[0] = (uint8_t)u;
+    p[1] = (uint8_t)(u >> 8);
+    p[2] = (uint8_t)(u >> 16);
+    p[3] = (uint8_t)(u >> 24);
+    p[4] = (uint8_t)(u >> 32);
+    p[5] = (uint8_t)(u >> 40);
+    p[6] = (uint8_t)(u >> 48);
+    p[7] = (uint8_t)(u >> 56);
+}
+
+static void words_load(const uint8_t *data, unsigned len, uint64_t *w)
+{
+    unsigned b = 0;
+
+    for (unsigned k = 0; k < MAX_WORDS; k++)
+        w[k] = 0;
+    if (len > 8u * MAX_WORDS)
+        len = 8u * MAX_WORDS;
+    for (; b + 8u <= len; b += 8u)
+        w[b / 8u] = load_le64(&data[b]);
+    for (; b < len; b++)
+        w[b / 8u] |= (uint64_t)data[b] << (8u * (b % 8u));
+}
+
+static void words_store(const uint64_t *w, unsigned len, uint8_t *data)
+{
+    unsigned b = 0;
+
+    if (len > 8u * MAX_WORDS)
+        len = 8u * MAX_WORDS;
+    for (; b + 8u <= len; b += 8u)
+        store_le64(&data[b], w[b / 8u]);
+    for (; b < len; b++)
+        data[b] = (uint8_t)(w[b / 8u] >> (8u * (b % 8u)));
+}
+
+static uint64_t field_mask(unsigned len)
+{
+    return len >= 64u ? ~(uint64_t)0 : ((uint64_t)1 << len) - 1u;
+}
+
+static int64_t get_bits(const uint64_t *w, unsigned start, unsigned len, bool is_signed)
+{
+    uint64_t u = (w[start / 64u] >> (start % 64u)) & field_mask(len);
+
     if (is_signed && ((u >> (len - 1u)) & 1u))
         return (int64_t)u - ((int64_t)1 << len);
     return (int64_t)u;
@@ -323,17 +425,19 @@ static int pack(const struct gyr_can_message_desc *m, const struct gyr_can_ids *
     uint32_t id = gyr_can_message_id(ids, m);
     if (id > GYR_CAN_MAX_ID)
         return GYR_CAN_EID_RANGE;
-    memset(out, 0, sizeof *out);
-    out->id = id;
-    out->len = m->len;
-    out->fd = m->fd;
+    uint64_t w[MAX_WORDS] = { 0 };
     int sat = 0;
     for (size_t i = 0; i < m->signal_count; i++) {
         const struct gyr_can_signal *s = &m->signals[i];
         int64_t raw;
         sat += raw_from_phys(s, phys[i], &raw);
-        put_bits(out->data, s->start_bit, s->bit_len, raw);
+        w[s->start_bit / 64u] |= ((uint64_t)raw & field_mask(s->bit_len)) << (s->start_bit % 64u);
     }
+    memset(out, 0, sizeof *out);
+    out->id = id;
+    out->len = m->len;
+    out->fd = m->fd;
+    words_store(w, m->len, out->data);
     return sat;
 }
 
@@ -384,14 +488,19 @@ int gyr_can_encode_sensor_fd(const struct gyr_can_ids *ids,
     return pack(gyr_can_message_find(GYR_CAN_SENSOR_FD, 0), ids, phys, out);
 }
 
-int gyr_can_encode_command(const struct gyr_can_ids *ids, unsigned ch,
-                           const struct gyr_can_command *c, struct gyr_can_frame *out)
+int gyr_can_encode_command(const struct gyr_can_ids *ids,
+                           const struct gyr_can_command c[GYR_CAN_CHANNELS],
+                           struct gyr_can_frame *out)
 {
-    if (c == NULL || out == NULL || ch >= GYR_CAN_CHANNELS)
+    if (c == NULL || out == NULL)
         return GYR_CAN_EINVAL;
-    double phys[4];
-    command_to_phys(c, phys);
-    return pack(gyr_can_message_find(GYR_CAN_COMMAND, ch), ids, phys, out);
+    double phys[2 * GYR_CAN_CHANNELS + 1];
+    for (unsigned j = 0; j < GYR_CAN_CHANNELS; j++) {
+        phys[j] = c[j].stator_current_A;
+        phys[GYR_CAN_CHANNELS + j] = (double)c[j].flags;
+    }
+    phys[2 * GYR_CAN_CHANNELS] = (double)c[0].counter;
+    return pack(gyr_can_message_find(GYR_CAN_COMMAND, 0), ids, phys, out);
 }
 
 int gyr_can_encode_command_fd(const struct gyr_can_ids *ids,
@@ -413,6 +522,12 @@ static int encode_vec3(const struct gyr_can_ids *ids, enum gyr_can_kind kind,
         return GYR_CAN_EINVAL;
     double phys[4] = { v->v[0], v->v[1], v->v[2], (double)v->counter };
     return pack(gyr_can_message_find(kind, 0), ids, phys, out);
+}
+
+int gyr_can_encode_correction(const struct gyr_can_ids *ids, const struct gyr_can_vec3 *ic,
+                              struct gyr_can_frame *out)
+{
+    return encode_vec3(ids, GYR_CAN_CORRECTION, ic, out);
 }
 
 int gyr_can_encode_rate(const struct gyr_can_ids *ids, const struct gyr_can_vec3 *r,
@@ -466,8 +581,10 @@ int gyr_can_decode(const struct gyr_can_ids *ids, const struct gyr_can_frame *f,
     out->kind = GYR_CAN_UNKNOWN;
 
     const struct gyr_can_message_desc *m = NULL;
+    if (ids == NULL)
+        ids = &default_ids;
     for (size_t i = 0; i < N_MESSAGES && m == NULL; i++)
-        if (gyr_can_message_id(ids, &messages[i]) == f->id)
+        if (msg_id(ids, &messages[i]) == f->id)
             m = &messages[i];
     if (m == NULL)
         return GYR_CAN_EUNKNOWN_ID;
@@ -480,13 +597,13 @@ int gyr_can_decode(const struct gyr_can_ids *ids, const struct gyr_can_frame *f,
 
     int64_t raw[MAX_SIGNALS] = { 0 };
     double phys[MAX_SIGNALS] = { 0.0 };
+    uint64_t w[MAX_WORDS];
     bool bad = false;
+    words_load(f->data, f->len, w);
     for (size_t i = 0; i < m->signal_count && i < MAX_SIGNALS; i++) {
         const struct gyr_can_signal *s = &m->signals[i];
-        int64_t lo, hi;
-        raw[i] = get_bits(f->data, s->start_bit, s->bit_len, s->is_signed);
-        raw_limits(s, &lo, &hi);
-        if (raw[i] < lo || raw[i] > hi)
+        raw[i] = get_bits(w, s->start_bit, s->bit_len, s->is_signed);
+        if (raw[i] < s->raw_min || raw[i] > s->raw_max)
             bad = true;
         phys[i] = (double)raw[i] * s->scale + s->offset;
     }
@@ -503,15 +620,23 @@ int gyr_can_decode(const struct gyr_can_ids *ids, const struct gyr_can_frame *f,
             phys_to_sensor(&phys[3u * j], &raw[3u * j], &out->u.sensor_fd[j]);
         break;
     case GYR_CAN_COMMAND:
-        phys_to_command(phys, raw, &out->u.command);
+        for (unsigned j = 0; j < GYR_CAN_CHANNELS; j++) {
+            out->u.commands[j].stator_current_A = phys[j];
+            out->u.commands[j].correction_current_A = 0.0;
+            out->u.commands[j].flags = (uint8_t)raw[GYR_CAN_CHANNELS + j];
+            out->u.commands[j].counter = (uint8_t)raw[2u * GYR_CAN_CHANNELS];
+        }
         break;
     case GYR_CAN_COMMAND_FD:
         for (unsigned j = 0; j < GYR_CAN_CHANNELS; j++)
-            phys_to_command(&phys[4u * j], &raw[4u * j], &out->u.command_fd[j]);
+            phys_to_command(&phys[4u * j], &raw[4u * j], &out->u.commands[j]);
         break;
+    case GYR_CAN_CORRECTION:
     case GYR_CAN_RATE:
     case GYR_CAN_ACCEL: {
-        struct gyr_can_vec3 *v = m->kind == GYR_CAN_RATE ? &out->u.rate : &out->u.accel;
+        struct gyr_can_vec3 *v = m->kind == GYR_CAN_RATE   ? &out->u.rate
+                                 : m->kind == GYR_CAN_ACCEL ? &out->u.accel
+                                                            : &out->u.correction;
         for (unsigned k = 0; k < 3u; k++)
             v->v[k] = phys[k];
         v->counter = (uint8_t)raw[3];
@@ -600,6 +725,50 @@ double gyr_can_fd_frame_time_s(unsigned len, double nominal_bps, double data_bps
     return (double)b.nominal_bits / nominal_bps + (double)b.data_bits / data_bps;
 }
 
+/* ---- held currents, frame times ------------------------------------------------------ */
+
+unsigned gyr_can_msg_currents(const struct gyr_can_msg *m, double stator_A[GYR_CAN_CHANNELS],
+                              double correction_A[GYR_CAN_CHANNELS])
+{
+    if (m == NULL || stator_A == NULL || correction_A == NULL)
+        return 0;
+    switch (m->kind) {
+    case GYR_CAN_COMMAND:
+        for (unsigned j = 0; j < GYR_CAN_CHANNELS; j++)
+            stator_A[j] = m->u.commands[j].stator_current_A;
+        return 1;
+    case GYR_CAN_COMMAND_FD:
+        for (unsigned j = 0; j < GYR_CAN_CHANNELS; j++) {
+            stator_A[j] = m->u.commands[j].stator_current_A;
+            correction_A[j] = m->u.commands[j].correction_current_A;
+        }
+        return 2;
+    case GYR_CAN_CORRECTION:
+        for (unsigned j = 0; j < GYR_CAN_CHANNELS; j++)
+            correction_A[j] = m->u.correction.v[j];
+        return 1;
+    case GYR_CAN_UNKNOWN:
+    case GYR_CAN_SYNC:
+    case GYR_CAN_SENSOR:
+    case GYR_CAN_SENSOR_FD:
+    case GYR_CAN_RATE:
+    case GYR_CAN_ACCEL:
+    case GYR_CAN_STATUS:
+        break;
+    }
+    return 0;
+}
+
+double gyr_can_message_time_s(const struct gyr_can_message_desc *m, double nominal_bps,
+                              double data_bps)
+{
+    if (m == NULL || !(nominal_bps > 0.0) || !isfinite(nominal_bps))
+        return -1.0;
+    if (m->fd)
+        return gyr_can_fd_frame_time_s(m->len, nominal_bps, data_bps);
+    return (double)gyr_can_frame_bits_worst(m->len) / nominal_bps;
+}
+
 /* ---- DBC writer ------------------------------------------------------------------ */
 
 struct wr {
@@ -677,11 +846,19 @@ static const char *const node_comments[][2] = {
     "\"reserved\",\"reserved\",\"StandardCAN_FD\",\"ExtendedCAN_FD\""
 #define VFRAME_STANDARD_FD 14u
 
+#define STR_(x) #x
+#define STR(x) STR_(x)
+
 size_t gyr_can_dbc_write(char *buf, size_t cap)
+{
+    return gyr_can_dbc_write_ids(NULL, buf, cap);
+}
+
+size_t gyr_can_dbc_write_ids(const struct gyr_can_ids *ids, char *buf, size_t cap)
 {
     struct wr w = { buf, buf != NULL ? cap : 0u, 0 };
 
-    w_str(&w, "VERSION \"gyrod-can-1\"\n\n\nNS_ :\n");
+    w_str(&w, "VERSION \"gyrod-can-" STR(GYR_CAN_PROTOCOL_VERSION_N) "\"\n\n\nNS_ :\n");
     for (size_t i = 0; i < NSIG(ns_symbols); i++) {
         w_str(&w, "\t");
         w_str(&w, ns_symbols[i]);
@@ -697,7 +874,7 @@ size_t gyr_can_dbc_write(char *buf, size_t cap)
     for (size_t i = 0; i < N_MESSAGES; i++) {
         const struct gyr_can_message_desc *m = &messages[i];
         w_str(&w, "\nBO_ ");
-        w_uint(&w, m->default_id);
+        w_uint(&w, gyr_can_message_id(ids, m));
         w_str(&w, " ");
         w_str(&w, m->name);
         w_str(&w, ": ");
@@ -741,13 +918,13 @@ size_t gyr_can_dbc_write(char *buf, size_t cap)
     for (size_t i = 0; i < N_MESSAGES; i++) {
         const struct gyr_can_message_desc *m = &messages[i];
         w_str(&w, "CM_ BO_ ");
-        w_uint(&w, m->default_id);
+        w_uint(&w, gyr_can_message_id(ids, m));
         w_str(&w, " ");
         w_quoted(&w, m->comment);
         w_str(&w, ";\n");
         for (size_t k = 0; k < m->signal_count; k++) {
             w_str(&w, "CM_ SG_ ");
-            w_uint(&w, m->default_id);
+            w_uint(&w, gyr_can_message_id(ids, m));
             w_str(&w, " ");
             w_str(&w, m->signals[k].name);
             w_str(&w, " ");
@@ -759,15 +936,18 @@ size_t gyr_can_dbc_write(char *buf, size_t cap)
     w_str(&w, "BA_DEF_ BO_  \"VFrameFormat\" ENUM  " VFRAME_CHOICES ";\n");
     w_str(&w, "BA_DEF_ BO_  \"CANFD_BRS\" ENUM  \"0\",\"1\";\n");
     w_str(&w, "BA_DEF_  \"BusType\" STRING ;\n");
+    w_str(&w, "BA_DEF_  \"ProtocolVersion\" INT 0 255;\n");
     w_str(&w, "BA_DEF_DEF_  \"VFrameFormat\" \"StandardCAN\";\n");
     w_str(&w, "BA_DEF_DEF_  \"CANFD_BRS\" \"1\";\n");
     w_str(&w, "BA_DEF_DEF_  \"BusType\" \"CAN\";\n");
+    w_str(&w, "BA_DEF_DEF_  \"ProtocolVersion\" 0;\n");
     w_str(&w, "BA_ \"BusType\" \"CAN FD\";\n");
+    w_str(&w, "BA_ \"ProtocolVersion\" " STR(GYR_CAN_PROTOCOL_VERSION_N) ";\n");
     for (size_t i = 0; i < N_MESSAGES; i++) {
         if (!messages[i].fd)
             continue;
         w_str(&w, "BA_ \"VFrameFormat\" BO_ ");
-        w_uint(&w, messages[i].default_id);
+        w_uint(&w, gyr_can_message_id(ids, &messages[i]));
         w_str(&w, " ");
         w_uint(&w, VFRAME_STANDARD_FD);
         w_str(&w, ";\n");
@@ -779,7 +959,7 @@ size_t gyr_can_dbc_write(char *buf, size_t cap)
             if (names == NULL)
                 continue;
             w_str(&w, "VAL_ ");
-            w_uint(&w, m->default_id);
+            w_uint(&w, gyr_can_message_id(ids, m));
             w_str(&w, " ");
             w_str(&w, m->signals[k].name);
             for (unsigned long v = 0; names[v] != NULL; v++) {

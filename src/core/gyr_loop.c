@@ -26,7 +26,37 @@ void gyr_loop_config_default(struct gyr_loop_config *cfg)
 	cfg->gamma_rate_max_rad_s = 2.0;
 	gyr_can_ids_default(&cfg->ids);
 	cfg->fd = false;
+	cfg->tx_hz[GYR_LOOP_TX_CORRECTION] = GYR_LOOP_TX_CORRECTION_HZ;
+	cfg->tx_hz[GYR_LOOP_TX_RATE] = GYR_LOOP_TX_RATE_HZ;
+	cfg->tx_hz[GYR_LOOP_TX_ACCEL] = GYR_LOOP_TX_ACCEL_HZ;
+	cfg->tx_hz[GYR_LOOP_TX_STATUS] = GYR_LOOP_TX_STATUS_HZ;
 	gyr_comp_config_default(&cfg->comp);
+}
+
+unsigned gyr_loop_tx_every(double rate_hz, double tx_hz)
+{
+	double q = rate_hz / tx_hz;
+
+	if (!(rate_hz > 0.0) || !(tx_hz > 0.0) || !isfinite(q) || q < 1.0)
+		return 1u;
+	/* the 1e-9 keeps an exact ratio (1000 / 100) from flooring below */
+	q = floor(q * (1.0 + 1e-9));
+	return q >= (double)UINT32_MAX ? UINT32_MAX : (unsigned)q;
+}
+
+bool gyr_loop_tx_due(unsigned every, uint64_t tick)
+{
+	return every <= 1u || tick % every == 0u;
+}
+
+/* What follows from lp->cfg and the cycle only reads: the outputs'
+ * schedule, the stale and hold limits in whole us (as ages are judged). */
+static void derive(struct gyr_loop *lp)
+{
+	for (unsigned m = 0; m < GYR_LOOP_TX_N; m++)
+		lp->tx_every[m] = gyr_loop_tx_every(lp->cfg.rate_hz, lp->cfg.tx_hz[m]);
+	lp->stale_us = llround(lp->cfg.stale_after_s * 1e6);
+	lp->hold_us = llround(lp->cfg.hold_max_s * 1e6);
 }
 
 /* The compensation's calibration with the loop's own H_nom and k_d. */
@@ -98,6 +128,25 @@ int gyr_loop_prepare(const struct gyr_loop_config *cfg, struct gyr_discrete d[GY
 			snprintf(why, why_len, "CAN identifiers duplicate or above 0x7FF");
 		return GYR_EINVAL;
 	}
+	for (unsigned m = 0; m < GYR_LOOP_TX_N; m++)
+		if (!(cfg->tx_hz[m] > 0.0) || !isfinite(cfg->tx_hz[m])) {
+			if (why)
+				snprintf(why, why_len, "CAN output rates must be > 0 Hz");
+			return GYR_EINVAL;
+		}
+	if (!cfg->fd) {
+		/* the classic COMMAND's stator field saturates there */
+		double imax = gyr_can_message_find(GYR_CAN_COMMAND, 0)->signals[0].max;
+
+		if (cfg->i_limit_A > imax) {
+			if (why)
+				snprintf(why, why_len,
+					 "i_limit_A %g A is above the classic COMMAND's stator "
+					 "range, %g A (COMMAND_FD carries up to 8.388607 A)",
+					 cfg->i_limit_A, imax);
+			return GYR_EINVAL;
+		}
+	}
 	{
 		struct gyr_comp_config cc;
 
@@ -143,6 +192,7 @@ int gyr_loop_init(struct gyr_loop *lp, const struct gyr_loop_config *cfg, char *
 		return rc;
 	*lp = zero;
 	lp->cfg = *cfg;
+	derive(lp);
 	rc = gyr_loop_strides(cfg, d, &lp->strides);
 	if (rc != GYR_OK) {
 		if (why)
@@ -161,6 +211,7 @@ void gyr_loop_swap_design(struct gyr_loop *lp, const struct gyr_loop_config *cfg
 			  const struct gyr_loop_strides *strides)
 {
 	lp->cfg = *cfg;
+	derive(lp);
 	lp->strides = *strides;
 	/* New calibration and mode; the friction estimate is kept. */
 	comp_config(cfg, &lp->comp.cfg);
@@ -388,6 +439,7 @@ int gyr_loop_rx(struct gyr_loop *lp, const struct gyr_can_frame *f, uint64_t now
 	case GYR_CAN_UNKNOWN:
 	case GYR_CAN_COMMAND:
 	case GYR_CAN_COMMAND_FD:
+	case GYR_CAN_CORRECTION:
 	case GYR_CAN_RATE:
 	case GYR_CAN_ACCEL:
 	case GYR_CAN_STATUS:
@@ -436,8 +488,8 @@ static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns, uint32
 	 * keeps (GYROD_RAW age_us): a replay of the log reaches the same
 	 * decisions, however the live clock's nanoseconds fell. */
 	int64_t age_us = c->ever ? (int64_t)((now_ns - c->last_rx_ns) / 1000u) : -1;
-	bool within_stale = c->ever && age_us <= llround(lp->cfg.stale_after_s * 1e6);
-	bool within_hold = c->ever && age_us <= llround(lp->cfg.hold_max_s * 1e6);
+	bool within_stale = c->ever && age_us <= lp->stale_us;
+	bool within_hold = c->ever && age_us <= lp->hold_us;
 	uint8_t flags = c->rejected ? GYR_CAN_CH_REJECTED : 0;
 
 	out->gamma_meas[j] = NAN;
@@ -591,12 +643,23 @@ void gyr_loop_step_n(struct gyr_loop *lp, uint64_t now_ns, uint32_t periods,
 {
 	const struct gyr_can_ids *ids = &lp->cfg.ids;
 	struct gyr_can_command cmd[GYR_LOOP_CHANNELS];
-	struct gyr_can_vec3 rate, accel;
+	struct gyr_can_vec3 rate, accel, icorr;
 	struct gyr_can_status st;
 	struct gyr_comp_in cin;
-	uint64_t clamped;
-	uint8_t ctr = (uint8_t)(lp->n.ticks & 0xFFu);
+	uint64_t clamped, tick = lp->n.ticks;
+	uint8_t ctr = (uint8_t)(tick & 0xFFu);
 	bool degraded = false, init = false;
+	bool due[GYR_LOOP_TX_N];
+	double stale_A[GYR_LOOP_CHANNELS];
+
+	for (unsigned m = 0; m < GYR_LOOP_TX_N; m++)
+		due[m] = gyr_loop_tx_due(lp->tx_every[m], tick);
+	/* In FD mode COMMAND_FD carries the correction every tick.  On a
+	 * classic bus CORRECTION goes at its rate in every mode (zeros outside
+	 * circuit compensation): what the sensor block holds is re-asserted,
+	 * after a mode change, a restart or a stray frame on its id. */
+	if (lp->cfg.fd)
+		due[GYR_LOOP_TX_CORRECTION] = true;
 
 	if (periods < 1u)
 		periods = 1u;
@@ -621,12 +684,22 @@ void gyr_loop_step_n(struct gyr_loop *lp, uint64_t now_ns, uint32_t periods,
 	/* Gyro j senses input axis j; motor j spins about axis (j+2) mod 3, so
 	 * its X3 (less the bearing friction) is that axis' angular acceleration:
 	 * the compensation combines the three channels (gyr_comp.h). */
+	/* What the held correction left uncancelled over the last period: the
+	 * current the compensation wanted then less the one the winding
+	 * carried (0 when CORRECTION goes every period, and in FD mode). */
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+		stale_A[j] = lp->icorr_want[j] - lp->icorr_last[j];
 	clamped = lp->comp.icorr_clamped;
 	gyr_comp_step(&lp->comp, &cin, &out->comp);
 	lp->n.icorr_clamped += lp->comp.icorr_clamped - clamped;
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
-		out->correction[j] = cin.valid[j] ? out->comp.icorr_A[j] : 0.0;
-		lp->icorr_last[j] = out->correction[j];
+		/* The sensor block holds the correction it was last sent: it is
+		 * what the winding carries (and what the compensation is told). */
+		lp->icorr_want[j] = cin.valid[j] ? out->comp.icorr_A[j] : 0.0;
+		if (due[GYR_LOOP_TX_CORRECTION])
+			lp->icorr_last[j] = lp->icorr_want[j];
+		out->correction[j] = lp->icorr_last[j];
+		icorr.v[j] = lp->icorr_last[j];
 		cmd[j].stator_current_A = out->current[j];
 		cmd[j].correction_current_A = out->correction[j];
 		cmd[j].flags = (uint8_t)(((out->ch_flags[j] & GYR_CAN_CH_NO_DATA) ? 0
@@ -641,13 +714,19 @@ void gyr_loop_step_n(struct gyr_loop *lp, uint64_t now_ns, uint32_t periods,
 		out->cmd_flags[j] = cmd[j].flags;
 	}
 	for (unsigned a = 0; a < 3; a++) {
+		/* gyro a's rate, less the error torque the held correction left
+		 * (k_d (want - held) / H_nom; exactly 0 when nothing is held) */
 		rate.v[a] = out->comp.rate[a];
+		if (stale_A[a] < 0.0 || stale_A[a] > 0.0)
+			rate.v[a] -= lp->cfg.k_d[a] * stale_A[a] / lp->cfg.H_nom[a];
 		accel.v[a] = out->comp.accel[a];
 		out->rate[a] = rate.v[a];
 		out->rate_uncorrected[a] = out->comp.rate_raw[a];
 		out->accel[a] = accel.v[a];
 	}
-	rate.counter = accel.counter = (uint8_t)(ctr & 0x0Fu);
+	rate.counter = (uint8_t)((tick / lp->tx_every[GYR_LOOP_TX_RATE]) & 0x0Fu);
+	accel.counter = (uint8_t)((tick / lp->tx_every[GYR_LOOP_TX_ACCEL]) & 0x0Fu);
+	icorr.counter = (uint8_t)((tick / lp->tx_every[GYR_LOOP_TX_CORRECTION]) & 0x0Fu);
 	out->state = (lp->safe && lp->cfg.supervise)
 			     ? GYR_CAN_STATE_FAULT
 			     : init ? GYR_CAN_STATE_INIT
@@ -657,18 +736,24 @@ void gyr_loop_step_n(struct gyr_loop *lp, uint64_t now_ns, uint32_t periods,
 		st.ch_flags[j] = out->ch_flags[j];
 	st.overruns = lp->overruns;
 	st.rx_errors = lp->rx_errors;
-	st.counter = ctr;
+	st.counter = (uint8_t)((tick / lp->tx_every[GYR_LOOP_TX_STATUS]) & 0xFFu);
 
+	/* CORRECTION before COMMAND: a lockstep sensor block, which steps on
+	 * the COMMAND, has the correction of the same tick by then. */
 	if (lp->cfg.fd) {
 		push(lp, out, gyr_can_encode_command_fd(ids, cmd, &out->frames[out->n_frames]));
 	} else {
-		for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+		if (due[GYR_LOOP_TX_CORRECTION])
 			push(lp, out,
-			     gyr_can_encode_command(ids, j, &cmd[j], &out->frames[out->n_frames]));
+			     gyr_can_encode_correction(ids, &icorr, &out->frames[out->n_frames]));
+		push(lp, out, gyr_can_encode_command(ids, cmd, &out->frames[out->n_frames]));
 	}
-	push(lp, out, gyr_can_encode_rate(ids, &rate, &out->frames[out->n_frames]));
-	push(lp, out, gyr_can_encode_accel(ids, &accel, &out->frames[out->n_frames]));
-	push(lp, out, gyr_can_encode_status(ids, &st, &out->frames[out->n_frames]));
+	if (due[GYR_LOOP_TX_RATE])
+		push(lp, out, gyr_can_encode_rate(ids, &rate, &out->frames[out->n_frames]));
+	if (due[GYR_LOOP_TX_ACCEL])
+		push(lp, out, gyr_can_encode_accel(ids, &accel, &out->frames[out->n_frames]));
+	if (due[GYR_LOOP_TX_STATUS])
+		push(lp, out, gyr_can_encode_status(ids, &st, &out->frames[out->n_frames]));
 	lp->sync_seen = false;
 	lp->n.ticks++;
 }
@@ -688,9 +773,68 @@ unsigned gyr_loop_zero_commands(const struct gyr_loop *lp, struct gyr_can_frame 
 		if (gyr_can_encode_command_fd(&lp->cfg.ids, cmd, &frames[0]) >= 0)
 			n = 1;
 	} else {
-		for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
-			if (gyr_can_encode_command(&lp->cfg.ids, j, &cmd[j], &frames[n]) >= 0)
-				n++;
+		struct gyr_can_vec3 icorr = { { 0.0, 0.0, 0.0 },
+					      (uint8_t)((lp->n.ticks /
+							 lp->tx_every[GYR_LOOP_TX_CORRECTION]) &
+							0x0Fu) };
+
+		if (gyr_can_encode_correction(&lp->cfg.ids, &icorr, &frames[n]) >= 0)
+			n++;
+		if (gyr_can_encode_command(&lp->cfg.ids, cmd, &frames[n]) >= 0)
+			n++;
 	}
 	return n;
+}
+
+/* One source of frames on the bus. */
+struct bus_src {
+	enum gyr_can_kind kind;
+	unsigned ch;
+	double per_s;
+};
+
+int gyr_loop_bus_load(const struct gyr_loop_config *cfg, bool sync, double nominal_bps,
+		      double data_bps, struct gyr_loop_bus *b)
+{
+	struct bus_src r[GYR_LOOP_BUS_ROWS];
+	unsigned n = 0;
+	double hz;
+
+	if (cfg == NULL || b == NULL || !(nominal_bps > 0.0) || !isfinite(nominal_bps) ||
+	    !(cfg->rate_hz > 0.0) || (cfg->fd && !(data_bps > 0.0 && isfinite(data_bps))))
+		return GYR_EINVAL;
+	hz = cfg->rate_hz;
+	if (sync)
+		r[n++] = (struct bus_src){ GYR_CAN_SYNC, 0, hz };
+	if (cfg->fd) {
+		r[n++] = (struct bus_src){ GYR_CAN_SENSOR_FD, 0, hz };
+		r[n++] = (struct bus_src){ GYR_CAN_COMMAND_FD, 0, hz };
+	} else {
+		for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+			r[n++] = (struct bus_src){ GYR_CAN_SENSOR, j, hz };
+		r[n++] = (struct bus_src){ GYR_CAN_COMMAND, 0, hz };
+		r[n++] = (struct bus_src){
+			GYR_CAN_CORRECTION, 0,
+			hz / gyr_loop_tx_every(hz, cfg->tx_hz[GYR_LOOP_TX_CORRECTION]) };
+	}
+	r[n++] = (struct bus_src){ GYR_CAN_RATE, 0,
+				     hz / gyr_loop_tx_every(hz, cfg->tx_hz[GYR_LOOP_TX_RATE]) };
+	r[n++] = (struct bus_src){ GYR_CAN_ACCEL, 0,
+				     hz / gyr_loop_tx_every(hz, cfg->tx_hz[GYR_LOOP_TX_ACCEL]) };
+	r[n++] = (struct bus_src){ GYR_CAN_STATUS, 0,
+				     hz / gyr_loop_tx_every(hz, cfg->tx_hz[GYR_LOOP_TX_STATUS]) };
+	b->n = n;
+	b->load = 0.0;
+	for (unsigned i = 0; i < n; i++) {
+		const struct gyr_can_message_desc *m = gyr_can_message_find(r[i].kind, r[i].ch);
+		struct gyr_loop_bus_row *row = &b->row[i];
+
+		row->name = m->name;
+		row->frames_per_s = r[i].per_s;
+		row->frame_s = gyr_can_message_time_s(m, nominal_bps, data_bps);
+		row->load = row->frames_per_s * row->frame_s;
+		b->load += row->load;
+	}
+	b->bits_per_cycle = b->load * nominal_bps / hz;
+	return 0;
 }

@@ -20,8 +20,8 @@
 static void test_kind_names(void **state)
 {
 	static const char *const names[] = { "UNKNOWN", "SYNC",       "SENSOR", "SENSOR_FD",
-					     "COMMAND", "COMMAND_FD", "RATE",   "ACCEL",
-					     "STATUS" };
+					     "COMMAND", "COMMAND_FD", "CORRECTION", "RATE",
+					     "ACCEL", "STATUS" };
 
 	(void)state;
 	for (unsigned k = 0; k < sizeof names / sizeof names[0]; k++)
@@ -39,7 +39,9 @@ static void test_lookups(void **state)
 	(void)state;
 	assert_null(gyr_can_message_find(GYR_CAN_UNKNOWN, 0));
 	assert_null(gyr_can_message_find(GYR_CAN_SENSOR, 3));
-	assert_null(gyr_can_message_find(GYR_CAN_COMMAND, 3));
+	/* one COMMAND for all three channels: the channel does not pick it */
+	assert_ptr_equal(gyr_can_message_find(GYR_CAN_COMMAND, 1),
+			 gyr_can_message_find(GYR_CAN_COMMAND, 0));
 	assert_null(gyr_can_message_find((enum gyr_can_kind)42, 0));
 	assert_null(gyr_can_message(gyr_can_message_count()));
 	assert_int_equal(gyr_can_message_id(NULL, NULL), 0);
@@ -49,7 +51,8 @@ static void test_lookups(void **state)
 	ids.rate = 0x303;
 	ids.accel = 0x304;
 	ids.status = 0x305;
-	ids.command[2] = 0x306;
+	ids.command = 0x306;
+	ids.correction = 0x307;
 	m = gyr_can_message_find(GYR_CAN_SENSOR_FD, 0);
 	assert_int_equal(gyr_can_message_id(&ids, m), 0x301);
 	m = gyr_can_message_find(GYR_CAN_COMMAND_FD, 0);
@@ -60,9 +63,12 @@ static void test_lookups(void **state)
 	assert_int_equal(gyr_can_message_id(&ids, m), 0x304);
 	m = gyr_can_message_find(GYR_CAN_STATUS, 0);
 	assert_int_equal(gyr_can_message_id(&ids, m), 0x305);
-	m = gyr_can_message_find(GYR_CAN_COMMAND, 2);
+	m = gyr_can_message_find(GYR_CAN_COMMAND, 0);
 	assert_int_equal(gyr_can_message_id(&ids, m), 0x306);
-	assert_int_equal(gyr_can_message_id(NULL, m), GYR_CAN_ID_SENSOR0 + 0x12);
+	assert_int_equal(gyr_can_message_id(NULL, m), GYR_CAN_ID_SENSOR0 + 0x10);
+	m = gyr_can_message_find(GYR_CAN_CORRECTION, 0);
+	assert_int_equal(gyr_can_message_id(&ids, m), 0x307);
+	assert_int_equal(gyr_can_message_id(NULL, m), GYR_CAN_ID_SENSOR0 + 0x11);
 }
 
 static void test_encoders_refuse(void **state)
@@ -78,9 +84,10 @@ static void test_encoders_refuse(void **state)
 	memset(s, 0, sizeof s);
 	memset(&v, 0, sizeof v);
 	memset(&st, 0, sizeof st);
-	assert_int_equal(gyr_can_encode_command(NULL, 0, NULL, &f), GYR_CAN_EINVAL);
-	assert_int_equal(gyr_can_encode_command(NULL, 0, &c[0], NULL), GYR_CAN_EINVAL);
-	assert_int_equal(gyr_can_encode_command(NULL, 3, &c[0], &f), GYR_CAN_EINVAL);
+	assert_int_equal(gyr_can_encode_command(NULL, NULL, &f), GYR_CAN_EINVAL);
+	assert_int_equal(gyr_can_encode_command(NULL, c, NULL), GYR_CAN_EINVAL);
+	assert_int_equal(gyr_can_encode_correction(NULL, NULL, &f), GYR_CAN_EINVAL);
+	assert_int_equal(gyr_can_encode_correction(NULL, &v, NULL), GYR_CAN_EINVAL);
 	assert_int_equal(gyr_can_encode_command_fd(NULL, NULL, &f), GYR_CAN_EINVAL);
 	assert_int_equal(gyr_can_encode_command_fd(NULL, c, NULL), GYR_CAN_EINVAL);
 	assert_int_equal(gyr_can_encode_sensor_fd(NULL, NULL, &f), GYR_CAN_EINVAL);

@@ -26,22 +26,36 @@ static struct gyr_loop lp;
 static struct gyr_loop_output out;
 static unsigned lp_periods_pending; /* strided_peak: periods since the last step */
 
+/* The defaults, with STATUS on every tick: these tests read each tick's
+ * STATUS frame (test_tx_schedule checks the default rates). */
+static void config_status_every_tick(struct gyr_loop_config *cfg)
+{
+	gyr_loop_config_default(cfg);
+	cfg->tx_hz[GYR_LOOP_TX_STATUS] = cfg->rate_hz;
+}
+
 static void init_loop(void)
 {
 	struct gyr_loop_config cfg;
 	char why[200];
 
-	gyr_loop_config_default(&cfg);
+	config_status_every_tick(&cfg);
 	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
 }
 
-static void send_sensor(unsigned ch, double gamma, uint8_t ctr, uint64_t now)
+/* Channel ch's SENSOR frame (current i, angle gamma) into the loop at now. */
+static void send_sample(unsigned ch, double i, double gamma, uint8_t ctr, uint64_t now)
 {
-	struct gyr_can_sensor s = { .tr_current_A = 0.0, .gamma_rad = gamma, .counter = ctr };
+	struct gyr_can_sensor s = { .tr_current_A = i, .gamma_rad = gamma, .counter = ctr };
 	struct gyr_can_frame f;
 
 	assert_true(gyr_can_encode_sensor(NULL, ch, &s, &f) >= 0);
 	assert_int_equal(gyr_loop_rx(&lp, &f, now), 0);
+}
+
+static void send_sensor(unsigned ch, double gamma, uint8_t ctr, uint64_t now)
+{
+	send_sample(ch, 0.0, gamma, ctr, now);
 }
 
 static double command_of(unsigned ch)
@@ -50,8 +64,8 @@ static double command_of(unsigned ch)
 
 	for (unsigned i = 0; i < out.n_frames; i++) {
 		if (gyr_can_decode(NULL, &out.frames[i], &m) == 0 && m.kind == GYR_CAN_COMMAND &&
-		    m.channel == ch)
-			return m.u.command.stator_current_A;
+		    ch < 3)
+			return m.u.commands[ch].stator_current_A;
 	}
 	fail_msg("no command frame for channel %u", ch);
 	return NAN;
@@ -459,6 +473,9 @@ struct block_run {
 	double max_icorr;
 };
 
+/* CORRECTION's rate in run_block (0: the default) */
+static double block_tx_correction_hz;
+
 static void run_block(const struct gyr_plant_params *p, const struct gyr_profile *prof,
 		      const struct gyr_comp_config *comp, double duration, double from,
 		      struct block_run *r)
@@ -470,8 +487,10 @@ static void run_block(const struct gyr_plant_params *p, const struct gyr_profile
 	unsigned n = (unsigned)lround(duration * 1000.0);
 
 	memset(r, 0, sizeof *r);
-	gyr_loop_config_default(&cfg);
+	config_status_every_tick(&cfg);
 	cfg.comp = *comp;
+	if (block_tx_correction_hz > 0.0)
+		cfg.tx_hz[GYR_LOOP_TX_CORRECTION] = block_tx_correction_hz;
 	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
 	assert_int_equal(gyr_plant_state_init(&st, 0.0), GYR_PLANT_OK);
 	for (unsigned k = 0; k <= n; k++) {
@@ -482,26 +501,21 @@ static void run_block(const struct gyr_plant_params *p, const struct gyr_profile
 		st.t = (double)k * 1e-3;
 		assert_int_equal(gyr_plant_measure(p, &st, NULL, NULL, &m), GYR_PLANT_OK);
 		assert_int_equal(gyr_plant_truth(p, &st, prof, &tr), GYR_PLANT_OK);
-		for (unsigned j = 0; j < 3; j++) {
-			struct gyr_can_sensor s = { m.i[j], m.gamma[j], (uint8_t)k };
-			struct gyr_can_frame f;
-
-			assert_true(gyr_can_encode_sensor(NULL, j, &s, &f) >= 0);
-			assert_int_equal(gyr_loop_rx(&lp, &f, now), 0);
-		}
+		for (unsigned j = 0; j < 3; j++)
+			send_sample(j, m.i[j], m.gamma[j], (uint8_t)k, now);
 		gyr_loop_step(&lp, now, &out);
 		for (unsigned i = 0; i < out.n_frames; i++) {
 			struct gyr_can_msg msg;
 
-			if (gyr_can_decode(NULL, &out.frames[i], &msg) == 0 &&
-			    msg.kind == GYR_CAN_COMMAND) {
-				unsigned j = msg.channel;
-				in.I_ctl[j] = msg.u.command.stator_current_A;
-				in.i_corr[j] = msg.u.command.correction_current_A;
-				r->icorr_frame_diff = fmax(r->icorr_frame_diff,
-							   fabs(in.i_corr[j] - out.correction[j]));
-				r->max_icorr = fmax(r->max_icorr, fabs(in.i_corr[j]));
-			}
+			if (gyr_can_decode(NULL, &out.frames[i], &msg) == 0)
+				gyr_can_msg_currents(&msg, in.I_ctl, in.i_corr);
+		}
+		/* the held correction (CORRECTION at its rate) is what the loop
+		 * says it applies */
+		for (unsigned j = 0; j < 3; j++) {
+			r->icorr_frame_diff =
+				fmax(r->icorr_frame_diff, fabs(in.i_corr[j] - out.correction[j]));
+			r->max_icorr = fmax(r->max_icorr, fabs(in.i_corr[j]));
 		}
 		if (st.t >= from)
 			for (unsigned a = 0; a < 3; a++) {
@@ -550,20 +564,27 @@ static double l1_norm_lag(double a2, double a1, double a0)
  * [(s^2 + a2 s + a1)/P] w'': at most ||impulse response||_1 max|w''|, plus
  * the sampled loop's delay (the estimate at t_k uses gamma up to t_k-1 and
  * a held current: 2h max|w''|).  max|w''| = pi^2/8 (1 rad/s over 2 s). */
+/* The default plant and the step above; returns the bound, *l1 its L1 norm. */
+static double e_out_step(struct gyr_plant_params *p, struct gyr_profile *prof, double *l1)
+{
+	double T = 0.05, h = 1e-3, ddw = 3.141592653589793 * 3.141592653589793 / 8.0;
+
+	*l1 = l1_norm_lag(4.0 / T, 8.0 / (T * T), 8.0 / (T * T * T));
+	assert_int_equal(gyr_plant_params_default(p), GYR_PLANT_OK);
+	assert_int_equal(gyr_profile_init(prof, NULL), GYR_PLANT_OK);
+	assert_int_equal(gyr_profile_add_step(prof, 1, 1.0, 0.5, 2.0), GYR_PLANT_OK);
+	return GYR_PLANT_DEFAULT_J_O / GYR_PLANT_DEFAULT_H * (*l1 + 2.0 * h) * ddw;
+}
+
 static void test_comp_removes_output_axis_term(void **state)
 {
 	struct gyr_plant_params p;
 	struct gyr_profile prof;
 	struct gyr_comp_config comp;
 	struct block_run r;
-	double T = 0.05, h = 1e-3, ddw = 3.141592653589793 * 3.141592653589793 / 8.0;
-	double l1 = l1_norm_lag(4.0 / T, 8.0 / (T * T), 8.0 / (T * T * T));
-	double bound = GYR_PLANT_DEFAULT_J_O / GYR_PLANT_DEFAULT_H * (l1 + 2.0 * h) * ddw;
+	double l1, bound = e_out_step(&p, &prof, &l1);
 
 	(void)state;
-	assert_int_equal(gyr_plant_params_default(&p), GYR_PLANT_OK);
-	assert_int_equal(gyr_profile_init(&prof, NULL), GYR_PLANT_OK);
-	assert_int_equal(gyr_profile_add_step(&prof, 1, 1.0, 0.5, 2.0), GYR_PLANT_OK);
 	gyr_comp_config_default(&comp);
 	comp.mode = GYR_COMP_ALGORITHMIC;
 	run_block(&p, &prof, &comp, 3.0, 0.3, &r);
@@ -575,6 +596,37 @@ static void test_comp_removes_output_axis_term(void **state)
 	/* the measured axis itself and the others stay exact to the codec */
 	assert_true(r.err[1] < 2e-5 && r.err[2] < 2e-5);
 	assert_int_equal((int)lp.n.icorr_clamped, 0);
+}
+
+/* The circuit path with CORRECTION at its default 100 Hz (held 10 periods)
+ * against CORRECTION every period, through test_comp_e_out_step's step
+ * (w_eta 0 -> 1 rad/s over 0.5 s from t = 1 s): the error torque the held
+ * value leaves, k_d (wanted - held), is known to the loop and taken out of
+ * the published rate, so both runs stay within test_comp_e_out_step's
+ * bound on the measured axis, and the other axes exact to the codec as
+ * there.  (Without that the held run's error on axis 0, 3.1e-5 rad/s,
+ * exceeds the bound.) */
+static void test_comp_circuit_held_correction(void **state)
+{
+	struct gyr_plant_params p;
+	struct gyr_profile prof;
+	struct gyr_comp_config comp;
+	struct block_run every, held;
+	double l1, bound = e_out_step(&p, &prof, &l1);
+
+	(void)state;
+	gyr_comp_config_default(&comp);
+	comp.mode = GYR_COMP_CIRCUIT;
+	block_tx_correction_hz = 1000.0;
+	run_block(&p, &prof, &comp, 3.0, 0.3, &every);
+	block_tx_correction_hz = 0.0;
+	run_block(&p, &prof, &comp, 3.0, 0.3, &held);
+	print_message("      circuit e_out: every period %.3e, held 10 periods %.3e, bound %.3e "
+		      "rad/s\n", every.err[0], held.err[0], bound);
+	assert_true(every.err[0] < bound);
+	assert_true(held.err[0] < bound);
+	assert_true(every.err[1] < 2e-5 && every.err[2] < 2e-5);
+	assert_true(held.err[1] < 2e-5 && held.err[2] < 2e-5);
 }
 
 static void test_comp_friction_window_converges(void **state)
@@ -626,7 +678,8 @@ static void test_comp_circuit_corrects_in_the_plant(void **state)
 		assert_true(ra.err[a] < 1e-6); /* the algorithm has corrected */
 	}
 	assert_true(r.max_icorr > 5e-5);          /* ~ H_nom theta w / k_d */
-	assert_true(r.icorr_frame_diff <= 5e-10); /* the COMMAND frame carries it */
+	/* the CORRECTION frame carries it, to half its 1e-8 A LSB (protocol 2) */
+	assert_true(r.icorr_frame_diff <= 5e-9);
 }
 
 
@@ -654,7 +707,7 @@ static double strided_peak(unsigned max_stride, bool time_true, bool supervise)
 	unsigned k = 0, ctr = 0;
 	char why[200];
 
-	gyr_loop_config_default(&cfg);
+	config_status_every_tick(&cfg);
 	cfg.supervise = supervise;
 	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
 	while (k < 2000) {
@@ -866,7 +919,7 @@ static void test_restart_after_outage(void **state)
 		double x3, back;
 
 		(void)state;
-		gyr_loop_config_default(&cfg);
+		config_status_every_tick(&cfg);
 		cfg.restart_x3_tau_s = variant == 2 ? 0.0 : 0.5;
 		assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
 		for (k = 0; k < 400; k++, t += MS) {
@@ -974,6 +1027,180 @@ static void test_step_periods_follow_the_clock(void **state)
 	assert_true(s.step_ns == t0 + 7 * P);
 }
 
+/* ---- outputs at their own rates (CANopen event timers on the tick grid) ---- */
+
+struct tx_count {
+	unsigned n[GYR_CAN_STATUS + 1];   /* frames per kind */
+	int last_ctr[GYR_CAN_STATUS + 1]; /* the last counter seen per kind */
+	bool ctr_by_one;                  /* every counter was the last + 1 */
+	bool held;                        /* out.correction == the last CORRECTION */
+	double icorr[3];                  /* the last CORRECTION, decoded */
+	unsigned first_tick[GYR_CAN_STATUS + 1];
+};
+
+/* ticks ticks of a loop at cfg, a hunting-like input on every channel */
+static void run_tx(const struct gyr_loop_config *cfg, unsigned ticks, struct tx_count *c)
+{
+	char why[200];
+
+	memset(c, 0, sizeof *c);
+	c->ctr_by_one = c->held = true;
+	for (unsigned k = 0; k <= GYR_CAN_STATUS; k++)
+		c->last_ctr[k] = -1;
+	assert_int_equal(gyr_loop_init(&lp, cfg, why, sizeof why), GYR_OK);
+	for (unsigned k = 0; k < ticks; k++) {
+		uint64_t now = (uint64_t)k * MS;
+
+		for (unsigned j = 0; j < 3; j++)
+			send_sample(j, 1e-4 * (double)j, 2e-3 * sin(0.03 * k + j), (uint8_t)k, now);
+		gyr_loop_step(&lp, now, &out);
+		for (unsigned i = 0; i < out.n_frames; i++) {
+			struct gyr_can_msg m;
+			int ctr;
+
+			assert_int_equal(gyr_can_decode(NULL, &out.frames[i], &m), 0);
+			switch (m.kind) {
+			case GYR_CAN_COMMAND: case GYR_CAN_COMMAND_FD:
+				ctr = m.u.commands[0].counter; break;
+			case GYR_CAN_CORRECTION:
+				ctr = m.u.correction.counter;
+				memcpy(c->icorr, m.u.correction.v, sizeof c->icorr);
+				break;
+			case GYR_CAN_RATE: ctr = m.u.rate.counter; break;
+			case GYR_CAN_ACCEL: ctr = m.u.accel.counter; break;
+			case GYR_CAN_STATUS: ctr = m.u.status.counter; break;
+			case GYR_CAN_UNKNOWN: case GYR_CAN_SYNC: case GYR_CAN_SENSOR:
+			case GYR_CAN_SENSOR_FD: default:
+				fail_msg("gyrod sent a %s", gyr_can_kind_name(m.kind));
+				return;
+			}
+			if (c->n[m.kind] == 0)
+				c->first_tick[m.kind] = k;
+			if (c->last_ctr[m.kind] >= 0) {
+				int mod = m.kind == GYR_CAN_STATUS || m.kind == GYR_CAN_COMMAND_FD ? 256 : 16;
+				if (ctr != (c->last_ctr[m.kind] + 1) % mod)
+					c->ctr_by_one = false;
+			}
+			c->last_ctr[m.kind] = ctr;
+			c->n[m.kind]++;
+		}
+		if (cfg->comp.mode == GYR_COMP_CIRCUIT && !cfg->fd)
+			for (unsigned j = 0; j < 3; j++)
+				if (fabs(out.correction[j] - c->icorr[j]) > 5e-9)
+					c->held = false;
+	}
+}
+
+static void test_tx_schedule(void **state)
+{
+	struct gyr_loop_config cfg;
+	struct tx_count c, c2;
+	struct gyr_can_frame first[GYR_LOOP_MAX_FRAMES];
+	unsigned n_first;
+
+	(void)state;
+	/* every = floor(rate / tx_hz), at least 1: never slower than asked */
+	assert_int_equal(gyr_loop_tx_every(1000.0, 100.0), 10);
+	assert_int_equal(gyr_loop_tx_every(1000.0, 300.0), 3);  /* 333 Hz */
+	assert_int_equal(gyr_loop_tx_every(500.0, 200.0), 2);   /* 250 Hz */
+	assert_int_equal(gyr_loop_tx_every(1000.0, 1000.0), 1);
+	assert_int_equal(gyr_loop_tx_every(1000.0, 5000.0), 1);
+	assert_int_equal(gyr_loop_tx_every(1000.0, 0.0), 1);
+	assert_int_equal(gyr_loop_tx_every(1000.0, NAN), 1);
+	assert_true(gyr_loop_tx_due(10, 0) && gyr_loop_tx_due(10, 20) && !gyr_loop_tx_due(10, 5));
+	assert_true(gyr_loop_tx_due(0, 7) && gyr_loop_tx_due(1, 7));
+
+	/* the defaults at 1 kHz over 1 s: COMMAND every tick, RATE, ACCEL and
+	 * CORRECTION (zeros without the circuit path) at 100 Hz, STATUS at
+	 * 50 Hz; the first of each on tick 0, each counter +1 per frame */
+	gyr_loop_config_default(&cfg);
+	run_tx(&cfg, 1000, &c);
+	assert_int_equal(c.n[GYR_CAN_COMMAND], 1000);
+	assert_int_equal(c.n[GYR_CAN_RATE], 100);
+	assert_int_equal(c.n[GYR_CAN_ACCEL], 100);
+	assert_int_equal(c.n[GYR_CAN_STATUS], 50);
+	assert_int_equal(c.n[GYR_CAN_CORRECTION], 100);
+	assert_int_equal(c.n[GYR_CAN_COMMAND_FD], 0);
+	assert_int_equal(c.first_tick[GYR_CAN_RATE], 0);
+	assert_int_equal(c.first_tick[GYR_CAN_STATUS], 0);
+	assert_true(c.ctr_by_one);
+	/* pure: the same config and input give the same frames */
+	run_tx(&cfg, 1, &c);
+	n_first = out.n_frames;
+	memcpy(first, out.frames, sizeof first);
+	run_tx(&cfg, 1, &c2);
+	assert_int_equal(out.n_frames, n_first);
+	assert_memory_equal(out.frames, first, n_first * sizeof first[0]);
+
+	/* circuit path: CORRECTION at 100 Hz, held in between (what the loop
+	 * reports as applied is what the frame said) */
+	cfg.comp.mode = GYR_COMP_CIRCUIT;
+	cfg.tx_hz[GYR_LOOP_TX_RATE] = 250.0;
+	cfg.tx_hz[GYR_LOOP_TX_STATUS] = 1000.0;
+	run_tx(&cfg, 1000, &c);
+	assert_int_equal(c.n[GYR_CAN_CORRECTION], 100);
+	assert_int_equal(c.n[GYR_CAN_RATE], 250);
+	assert_int_equal(c.n[GYR_CAN_STATUS], 1000);
+	assert_true(c.ctr_by_one);
+	assert_true(c.held);
+	/* FD: COMMAND_FD every tick carries the correction; no CORRECTION */
+	cfg.fd = true;
+	run_tx(&cfg, 200, &c);
+	assert_int_equal(c.n[GYR_CAN_COMMAND_FD], 200);
+	assert_int_equal(c.n[GYR_CAN_COMMAND], 0);
+	assert_int_equal(c.n[GYR_CAN_CORRECTION], 0);
+	assert_true(c.ctr_by_one);
+	/* a stop: CORRECTION and COMMAND at zero current */
+	cfg.fd = false;
+	run_tx(&cfg, 1, &c);
+	assert_int_equal(gyr_loop_zero_commands(&lp, first), 2);
+	assert_int_equal(first[0].id, GYR_CAN_ID_CORRECTION);
+	assert_int_equal(first[1].id, GYR_CAN_ID_COMMAND);
+}
+
+/* The protocol's LSBs against the noise they carry (docs/can-protocol.md,
+ * "Resolutions"): at rest, with gyrosim's --noise sensor (rebalance
+ * current std 2e-6 A, hunting angle std 2e-5 rad, seeded), the command's
+ * and the correction's standard deviation over 15 s after 5 s of settling
+ * is at least 9.5 x the COMMAND (4e-5 A) and CORRECTION (1e-8 A) LSBs. */
+static void test_lsb_below_noise(void **state)
+{
+	struct gyr_loop_config cfg;
+	struct gyr_plant_rng rng;
+	double si = 0, sii = 0, sc = 0, scc = 0;
+	unsigned n = 0;
+	char why[200];
+
+	(void)state;
+	gyr_loop_config_default(&cfg);
+	cfg.comp.mode = GYR_COMP_CIRCUIT;
+	cfg.tx_hz[GYR_LOOP_TX_CORRECTION] = cfg.rate_hz; /* every value, for its noise */
+	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
+	gyr_plant_rng_seed(&rng, 1);
+	for (unsigned k = 0; k < 20000; k++) {
+		uint64_t now = (uint64_t)k * MS;
+
+		for (unsigned j = 0; j < 3; j++) {
+			double i = 2e-6 * gyr_plant_rng_normal(&rng);
+
+			send_sample(j, i, 2e-5 * gyr_plant_rng_normal(&rng), (uint8_t)k, now);
+		}
+		gyr_loop_step(&lp, now, &out);
+		if (k >= 5000) {
+			si += out.current[0];
+			sii += out.current[0] * out.current[0];
+			sc += out.correction[0];
+			scc += out.correction[0] * out.correction[0];
+			n++;
+		}
+	}
+	double sd_i = sqrt(sii / n - (si / n) * (si / n));
+	double sd_c = sqrt(scc / n - (sc / n) * (sc / n));
+	print_message("command noise %.3g A, correction noise %.3g A\n", sd_i, sd_c);
+	assert_true(sd_i >= 9.5 * 4e-5);
+	assert_true(sd_c >= 9.5 * 1e-8);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -994,6 +1221,9 @@ int main(void)
 		cmocka_unit_test(test_restart_after_outage),
 		cmocka_unit_test(test_lost_frames_are_not_a_second_sender),
 		cmocka_unit_test(test_step_periods_follow_the_clock),
+		cmocka_unit_test(test_tx_schedule),
+		cmocka_unit_test(test_comp_circuit_held_correction),
+		cmocka_unit_test(test_lsb_below_noise),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -29,12 +29,13 @@ static void init(struct gyr_loop_config *c)
 	assert_int_equal(gyr_loop_init(&lp, c, why, sizeof why), GYR_OK);
 }
 
-/* A clean stop: zero stator and correction current, no flags, this tick's
- * counter, on each channel's COMMAND id, or in one COMMAND_FD frame. */
+/* A clean stop: zero correction current, then zero stator current, no
+ * flags, this tick's counter (mod 16 in the classic COMMAND), in the
+ * CORRECTION and COMMAND frames, or in one COMMAND_FD frame. */
 static void test_zero_commands(void **state)
 {
 	struct gyr_loop_config c;
-	struct gyr_can_frame f[GYR_LOOP_CHANNELS];
+	struct gyr_can_frame f[GYR_LOOP_ZERO_FRAMES];
 	struct gyr_can_msg m;
 
 	(void)state;
@@ -42,16 +43,18 @@ static void test_zero_commands(void **state)
 	init(&c);
 	for (unsigned k = 0; k < 5; k++)
 		gyr_loop_step(&lp, T0 + k * MS, &out);
-	assert_int_equal(gyr_loop_zero_commands(&lp, f), 3);
+	assert_int_equal(gyr_loop_zero_commands(&lp, f), 2);
+	assert_int_equal(gyr_can_decode(&c.ids, &f[0], &m), 0);
+	assert_int_equal(m.kind, GYR_CAN_CORRECTION);
+	for (unsigned j = 0; j < 3; j++)
+		assert_true(fabs(m.u.correction.v[j]) < 1e-300);
+	assert_int_equal(gyr_can_decode(&c.ids, &f[1], &m), 0);
+	assert_int_equal(m.kind, GYR_CAN_COMMAND);
 	for (unsigned j = 0; j < 3; j++) {
-		assert_int_equal(gyr_can_decode(&c.ids, &f[j], &m), 0);
-		assert_int_equal(m.kind, GYR_CAN_COMMAND);
-		assert_int_equal(m.channel, j);
-		assert_true(fabs(m.u.command.stator_current_A) < 1e-300);
-		assert_true(fabs(m.u.command.correction_current_A) < 1e-300);
-		assert_int_equal(m.u.command.flags, 0);
-		assert_int_equal(m.u.command.counter, (uint8_t)lp.n.ticks);
+		assert_true(fabs(m.u.commands[j].stator_current_A) < 1e-300);
+		assert_int_equal(m.u.commands[j].flags, 0);
 	}
+	assert_int_equal(m.u.commands[0].counter, (uint8_t)(lp.n.ticks & 0x0Fu));
 	c.fd = true;
 	init(&c);
 	gyr_loop_step(&lp, T0, &out);
@@ -62,7 +65,7 @@ static void test_zero_commands(void **state)
 	assert_int_equal(gyr_can_decode(&c.ids, &f[0], &m), 0);
 	assert_int_equal(m.kind, GYR_CAN_COMMAND_FD);
 	for (unsigned j = 0; j < 3; j++)
-		assert_true(fabs(m.u.command_fd[j].stator_current_A) < 1e-300);
+		assert_true(fabs(m.u.commands[j].stator_current_A) < 1e-300);
 }
 
 static void test_receive_kinds(void **state)
@@ -70,7 +73,7 @@ static void test_receive_kinds(void **state)
 	struct gyr_loop_config c;
 	struct gyr_can_frame f;
 	struct gyr_can_sensor s[3];
-	struct gyr_can_command cmd = { 0.1, 0.0, 0, 3 };
+	struct gyr_can_command cmd[3] = { { 0.1, 0.0, 0, 3 }, { 0.1, 0.0, 0, 3 }, { 0.1, 0.0, 0, 3 } };
 
 	(void)state;
 	gyr_loop_config_default(&c);
@@ -82,7 +85,7 @@ static void test_receive_kinds(void **state)
 	assert_int_equal(lp.sync_counter, 42);
 	assert_true(lp.sync_seen);
 	/* gyrod's own COMMAND on the bus: ignored, counted */
-	assert_int_equal(gyr_can_encode_command(&c.ids, 1, &cmd, &f), 0);
+	assert_int_equal(gyr_can_encode_command(&c.ids, cmd, &f), 0);
 	assert_int_equal(gyr_loop_rx(&lp, &f, T0), 0);
 	assert_int_equal(lp.n.rx_ignored, 1);
 	/* one SENSOR_FD frame: a sample waits on every channel */
