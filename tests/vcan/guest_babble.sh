@@ -1,10 +1,14 @@
 #!/usr/bin/env bash
 # A babbling node (issue 11): SocketCAN has no access control, so any node
 # may send on gyrod's sensor ids.  gyrod in timer mode at 1 kHz, gyrosim
-# real-time, 10 s of the paper's run; from 1 s to 7 s cangen sends random
-# frames (random id, length and payload) every 0.5 ms and random payloads
-# on each SENSOR id every 2 ms.  The babble starts once the loop runs, as a
-# node failing in flight would.  gyrod must gate the garbage, hold the
+# real-time, 10 s of the paper's run; from 1 s to 7 s a babbling node sends
+# random frames (random id, length and payload) every 0.5 ms
+# (tests/vcan/babble.py, seeded) and cangen random payloads on each SENSOR
+# id every 2 ms.  The babble starts once the loop runs, as a node failing in
+# flight would.  The random ids skip the sensor block's command ids
+# (COMMAND, CORRECTION, COMMAND_FD): the block obeys any frame there, and a
+# node writing the motors' commands is outside what gyrod can defend (its
+# garbage would kick the plant whatever gyrod does; docs/daemon.md).  gyrod must gate the garbage, hold the
 # untrusted channels at 0 A and recover when it stops.  Asserted: the
 # plant's peak gamma (gyrosim's truth) below the open loop's 0.01588 rad
 # over the whole run, the channels flagged untrusted while it lasted, and
@@ -31,14 +35,16 @@ $(rt 70) "$BUILD/gyrosim" --iface vcan0 --mode realtime --rate 1000 --duration 1
 	--truth "$OUT/truth.csv" --summary "$OUT/gyrosim.json" &
 spid=$!
 sleep 1
-cangen vcan0 -g 0.5 -I r -L r -D r &
+PYTHONUNBUFFERED=1 "$PY" tests/vcan/babble.py vcan0 0.5 6 --seed 1 --skip 0x110 0x111 0x118 \
+	>"$OUT/babble.log" &
 gens+=($!)
 for id in 100 101 102; do
 	cangen vcan0 -g 2 -I "$id" -L 8 -D r &
 	gens+=($!)
 done
-sleep 6
+sleep 6.2
 stop_gens
+cat "$OUT/babble.log"
 wait "$spid"
 kill -TERM "$gpid"
 wait "$gpid"
