@@ -37,12 +37,13 @@ spid=$!
 sleep 1
 PYTHONUNBUFFERED=1 "$PY" tests/vcan/babble.py vcan0 0.5 6 --seed 1 --skip 0x110 0x111 0x118 \
 	>"$OUT/babble.log" &
-gens+=($!)
+bpid=$!
+gens+=($bpid)
 for id in 100 101 102; do
 	cangen vcan0 -g 2 -I "$id" -L 8 -D r &
 	gens+=($!)
 done
-sleep 6.2
+wait "$bpid" # 6 s of babble, then it reports and exits
 stop_gens
 cat "$OUT/babble.log"
 wait "$spid"
