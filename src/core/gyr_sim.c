@@ -140,25 +140,31 @@ int gyr_sim_paper(const struct gyr_sim_config *cfg, gyr_sim_row_fn row, void *ct
 		if (rc != GYR_OK)
 			return rc;
 		gyr_observer_init(&obs, &d, cfg->i_limit);
-		if (cfg->skip_max > 1u) {
-			/* A loop that falls behind: each step a random 1..skip_max
-			 * periods after the last, the command held meanwhile; a row
-			 * every period, so the peaks are the plant's. */
+		/* One step a period; or, with skips, each step a random (or fixed)
+		 * 1..skip_max periods after the last (a loop that falls behind),
+		 * the command held meanwhile.  A row every period, so the peaks
+		 * are the plant's. */
+		{
 			uint64_t rng = cfg->seed;
-			unsigned long k = 0, cycles = 0, n = 1;
+			unsigned long k = 0, k_step = 0, steps = 0, n = 1;
+			const unsigned long nd = cfg->delay_ticks + 1u;
 
 			for (;;) {
 				if (n > 1u && cfg->time_true)
 					gyr_observer_coast(&obs, n - 1u, r.current);
 				r.current = gyr_observer_step(&obs, x[0], &o);
-				cycles++;
-				rng ^= rng >> 12;
-				rng ^= rng << 25;
-				rng ^= rng >> 27;
-				n = cfg->skip_fixed
-					    ? cfg->skip_max
-					    : 1u + (unsigned long)((rng * 2685821657736338717ull) >> 33) %
-							   cfg->skip_max;
+				k_step = k;
+				steps++;
+				if (cfg->skip_max > 1u) {
+					rng ^= rng >> 12;
+					rng ^= rng << 25;
+					rng ^= rng >> 27;
+					n = cfg->skip_fixed
+						    ? cfg->skip_max
+						    : 1u + (unsigned long)((rng * 2685821657736338717ull) >>
+									   33) %
+								   cfg->skip_max;
+				}
 				for (unsigned long q = 0; q < n; q++, k++) {
 					r.t = (double)k * h;
 					r.gamma_ol = ol[0];
@@ -175,8 +181,9 @@ int gyr_sim_paper(const struct gyr_sim_config *cfg, gyr_sim_row_fn row, void *ct
 						row(ctx, &r);
 					if (k == ticks)
 						goto done;
-					gyr_plant_motor_step_rk4(&cfg->plant, x, cfg->M, r.current, h,
-								 cfg->substeps);
+					late[k % nd] = r.current;
+					gyr_plant_motor_step_rk4(&cfg->plant, x, cfg->M, late[(k + 1u) % nd],
+								 h, cfg->substeps);
 					gyr_plant_motor_step_rk4(&cfg->plant, ol, cfg->M, 0.0, h,
 								 cfg->substeps);
 					for (unsigned long f = 0; f < nfine; f++)
@@ -184,34 +191,8 @@ int gyr_sim_paper(const struct gyr_sim_config *cfg, gyr_sim_row_fn row, void *ct
 				}
 			}
 done:
-			s.periods_per_cycle = (double)ticks / (double)cycles;
-		} else {
-			s.periods_per_cycle = 1.0;
-			for (unsigned long k = 0; k <= ticks; k++) {
-				r.t = (double)k * h;
-				r.current = gyr_observer_step(&obs, x[0], &o);
-				r.gamma_ol = ol[0];
-				r.gammadot_ol = ol[1];
-				r.gamma = x[0];
-				r.gammadot = x[1];
-				r.gamma_est = o.x[0];
-				r.gammadot_est = o.x[1];
-				r.x3_est = o.x[2];
-				peak_cont = fmax(peak_cont, fabs(z[0]));
-				max_diff = fmax(max_diff, fabs(x[0] - z[0]));
-				track(&tr, &s, &r);
-				if (row)
-					row(ctx, &r);
-				if (k == ticks)
-					break;
-				late[k % (cfg->delay_ticks + 1u)] = r.current;
-				gyr_plant_motor_step_rk4(&cfg->plant, x, cfg->M,
-							 late[(k + 1u) % (cfg->delay_ticks + 1u)], h,
-							 cfg->substeps);
-				gyr_plant_motor_step_rk4(&cfg->plant, ol, cfg->M, 0.0, h, cfg->substeps);
-				for (unsigned long f = 0; f < nfine; f++)
-					cl_rk4(&c, z, h / (double)nfine);
-			}
+			/* the mean stride between the steps taken */
+			s.periods_per_cycle = steps > 1u ? (double)k_step / (double)(steps - 1u) : 1.0;
 		}
 		s.sampling_error = peak_cont > 0.0 ? max_diff / peak_cont : 0.0;
 	} else {
