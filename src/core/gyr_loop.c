@@ -70,6 +70,24 @@ static void comp_config(const struct gyr_loop_config *cfg, struct gyr_comp_confi
 	}
 }
 
+/* Bit-equal doubles (no -Wfloat-equal, and NaN equals itself). */
+static bool same_bits(double a, double b)
+{
+	return memcmp(&a, &b, sizeof a) == 0;
+}
+
+/* Two channels with the same design (model, forms, T, w0) at the same
+ * period: their discrete designs, a function of those, are the same.  Field
+ * by field: the structs' padding is not part of the design. */
+static bool same_design(const struct gyr_design_spec *a, const struct gyr_discrete *da,
+			const struct gyr_design_spec *b, const struct gyr_discrete *db)
+{
+	return same_bits(a->model.J, b->model.J) && same_bits(a->model.n, b->model.n) &&
+	       same_bits(a->model.m, b->model.m) && same_bits(a->model.chi, b->model.chi) &&
+	       a->observer_form == b->observer_form && a->control_form == b->control_form &&
+	       same_bits(a->T, b->T) && same_bits(a->w0, b->w0) && same_bits(da->h, db->h);
+}
+
 int gyr_loop_strides(const struct gyr_loop_config *cfg, const struct gyr_discrete d[GYR_LOOP_CHANNELS],
 		     struct gyr_loop_strides *st)
 {
@@ -79,8 +97,7 @@ int gyr_loop_strides(const struct gyr_loop_config *cfg, const struct gyr_discret
 		unsigned same = j;
 
 		for (unsigned i = 0; i < j; i++)
-			if (memcmp(&cfg->spec[i], &cfg->spec[j], sizeof cfg->spec[j]) == 0 &&
-			    memcmp(&d[i], &d[j], sizeof d[j]) == 0)
+			if (same_design(&cfg->spec[i], &d[i], &cfg->spec[j], &d[j]))
 				same = i;
 		if (same != j) {
 			memcpy(ex[j], ex[same], sizeof ex[j]);
