@@ -50,9 +50,11 @@
  *     (rx_distrusted).  Trusted again when at most 2 rejected and 8
  *     foreign jumps remain in the window (64 clean frames after the fault
  *     stops);
- *   - a real change the observer missed: 8 gated samples in a row whose
- *     counters count by one and which move as a rotor can are data, not
- *     noise: the observer restarts from the last of them,
+ *   - a real change the observer missed: a run of 8 gated samples whose
+ *     counters count by one and which move as a rotor can (frames between
+ *     them that do not continue it are left out while it is fresh) are
+ *     data, not noise; data returning to an untrusted channel after an
+ *     outage is taken only so, never as its first frame: the observer restarts from the last of them,
  *     x = [gamma, 0, 0] (observer_divergences, flag OBS_RESET); so does a
  *     state that is not finite.  Random payloads never agree so.
  *
@@ -222,8 +224,9 @@ struct gyr_loop_channel {
 	bool force_restart; /* replay: restart from the next sample */
 	bool restart_pending; /* the waiting sample restarts the observer */
 	uint32_t gate_run;  /* gated samples in a row that agree */
-	double gate_gamma;  /* the last gated sample */
+	double gate_gamma;  /* the run's last sample */
 	uint8_t gate_counter;
+	uint64_t gate_ns;   /* its arrival */
 	uint64_t quiet_periods; /* periods since the last tick that used a sample */
 };
 

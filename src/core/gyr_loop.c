@@ -299,14 +299,17 @@ static bool gate_passes(struct gyr_loop *lp, unsigned j, const struct gyr_can_se
 	bool innov_on = settled(lp, j);
 	bool step_on = c->ever && !c->dead &&
 		       (double)(now_ns - c->rx_ns) <= lp->cfg.hold_max_s * 1e9;
-	bool far;
+	/* data returning to an untrusted channel after an outage: only a run
+	 * of real samples restarts it, never the first frame that comes */
+	bool need_run = c->dead && c->untrusted;
+	bool far, cont;
 
 	if (c->force_restart) {
 		c->force_restart = false;
 		c->restart_pending = true;
 		return true;
 	}
-	if (lp->trust_from_log || !(innov_on || step_on)) {
+	if (lp->trust_from_log || !(innov_on || step_on || need_run)) {
 		c->gate_run = 0;
 		return true;
 	}
@@ -314,19 +317,30 @@ static bool gate_passes(struct gyr_loop *lp, unsigned j, const struct gyr_can_se
 	 * repeat or a foreign jump tells nothing: one */
 	if (d == 0 || d > loss_max(lp))
 		d = 1;
-	far = (innov_on && !(fabs(s->gamma_rad - c->obs.x[0]) <= gate)) ||
+	far = need_run || (innov_on && !(fabs(s->gamma_rad - c->obs.x[0]) <= gate)) ||
 	      (step_on && !(fabs(s->gamma_rad - c->rx_gamma_rad) <= step_max(lp, d)));
 	if (!far) {
 		c->gate_run = 0;
 		return true;
 	}
-	if (c->gate_run > 0 && s->counter == (uint8_t)(c->gate_counter + 1u) &&
-	    fabs(s->gamma_rad - c->gate_gamma) <= step_max(lp, 1))
+	/* A run: samples whose counters count by one and which move as a
+	 * rotor can.  A frame that does not continue it is left out while the
+	 * run is fresh (its last frame within 3 periods): garbage between the
+	 * real frames cannot break a real run, nor start one that lasts. */
+	cont = c->gate_run > 0 && s->counter == (uint8_t)(c->gate_counter + 1u) &&
+	       fabs(s->gamma_rad - c->gate_gamma) <= step_max(lp, 1);
+	if (cont) {
 		c->gate_run++;
-	else
+	} else if (c->gate_run == 0 ||
+		   (double)(now_ns - c->gate_ns) > 3e9 / lp->cfg.rate_hz) {
 		c->gate_run = 1;
+	} else {
+		reject(c, &lp->n.rx_gated);
+		return false;
+	}
 	c->gate_gamma = s->gamma_rad;
 	c->gate_counter = s->counter;
+	c->gate_ns = now_ns;
 	if (c->gate_run >= GYR_LOOP_GATE_RESTART) {
 		c->gate_run = 0;
 		c->restart_pending = true;

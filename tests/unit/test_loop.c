@@ -900,6 +900,60 @@ static void test_babbling_sensor_is_gated(void **state)
 	assert_true(peak_after < 0.5 * ol);
 }
 
+
+/* A babbling node and an outage together (what a starved host makes of
+ * guest_babble): sensor 0 silent for 200 ticks in the middle of the babble,
+ * and the first frame after the outage garbage.  A channel that returns
+ * untrusted is restarted only by a run of real samples, never by the first
+ * frame: no garbage is ever used as a measurement (every sample used lies
+ * within the codec's LSB of the plant's gamma), and trust returns within 64
+ * frames of the babble's end. */
+static void test_babble_across_an_outage(void **state)
+{
+	struct gyr_motor_params p = { GYR_MOTOR_PAPER_J, GYR_MOTOR_PAPER_N, GYR_MOTOR_PAPER_M,
+				      GYR_MOTOR_PAPER_CHI };
+	double x[3][2] = { { 0 } }, worst = 0.0;
+	uint64_t rng = 777;
+	unsigned trusted_again = 0, used_after = 0;
+
+	(void)state;
+	init_loop();
+	for (unsigned k = 0; k < 3000; k++) {
+		uint64_t now = (uint64_t)k * MS;
+		bool babble = k >= 400 && k < 2000, silent = k >= 1000 && k < 1200;
+
+		for (unsigned j = 0; j < 3; j++) {
+			if (j == 0 && babble && (k % 2 == 0 || k == 1200)) {
+				struct gyr_can_frame f;
+
+				f.id = GYR_CAN_ID_SENSOR0;
+				f.len = 8;
+				f.fd = false;
+				for (unsigned b = 0; b < 8; b++)
+					f.data[b] = (uint8_t)rng_next(&rng);
+				gyr_loop_rx(&lp, &f, now);
+			}
+			if (!(j == 0 && silent))
+				send_sensor(j, x[j][0], (uint8_t)k, now);
+		}
+		gyr_loop_step(&lp, now, &out);
+		if (out.fresh[0] && k >= 1200) {
+			worst = fmax(worst, fabs(out.gamma_meas[0] - x[0][0]));
+			used_after++;
+		}
+		if (k >= 2000 && !trusted_again && !(status_flags(0) & GYR_CAN_CH_UNTRUSTED))
+			trusted_again = k;
+		for (unsigned j = 0; j < 3; j++)
+			gyr_plant_motor_step_rk4(&p, x[j], GYR_MOTOR_PAPER_STEP_M, command_of(j), 1e-3,
+						 10);
+	}
+	assert_true(lp.n.dead_ticks[0] > 150u);
+	assert_true(used_after > 1500u);
+	assert_true(worst <= 5e-8 + 1e-12); /* the codec's LSB / 2: only real samples */
+	assert_true(trusted_again > 2000u && trusted_again <= 2000u + 64u);
+	assert_true(fabs(command_of(0)) > 0.0);
+}
+
 /* After an outage.  The observer predicts through it on the 0 A the motor
  * gets; a returning sample that agrees with the prediction (within the
  * gate) resumes it on that prediction; one that does not restarts it from
@@ -1218,6 +1272,7 @@ int main(void)
 		cmocka_unit_test(test_time_true_steps_keep_control),
 		cmocka_unit_test(test_supervisor_trips_and_recovers),
 		cmocka_unit_test(test_babbling_sensor_is_gated),
+		cmocka_unit_test(test_babble_across_an_outage),
 		cmocka_unit_test(test_restart_after_outage),
 		cmocka_unit_test(test_lost_frames_are_not_a_second_sender),
 		cmocka_unit_test(test_step_periods_follow_the_clock),

@@ -20,7 +20,8 @@ stop_busy() {
 	busy=()
 }
 trap stop_busy EXIT
-for _ in 1 2; do
+# two, as issue 11 measured; GYR_BUSY_LOOPS=N for a heavier load
+for _ in $(seq "${GYR_BUSY_LOOPS:-2}"); do
 	bash -c 'while :; do :; done' &
 	busy+=($!)
 done
@@ -34,16 +35,17 @@ kill -TERM "$gpid"
 wait "$gpid"
 stop_busy
 "$PY" - "$OUT/gyrod.json" "$OUT/truth.csv" <<'PYEOF'
-import csv, json, sys
+import csv, json, os, sys
 s = json.load(open(sys.argv[1]))
 rows = list(csv.DictReader(open(sys.argv[2])))
 peak = max(abs(float(r["gamma%d" % j])) for r in rows for j in range(3))
 sv = s["supervisor"]
 zero = sum(1 for r in rows if all(float(r["I%d" % j]) == 0.0 for j in range(3)))
-print("result: loaded timer mode: %.1f Hz achieved of 1000 (%.2f periods a step), %d cycles, "
+print("result: loaded timer mode (%s busy loops): %.1f Hz achieved of 1000 (%.2f periods a step), %d cycles, "
       "%d periods coasted, stride_max %d, %d supervisor trips, %d safe ticks; plant peak "
       "gamma %.5f rad over %d ticks (open loop 0.01588, bound 0.00794), %d ticks at 0 A" % (
-          s["rate_hz"], 1000.0 / max(s["rate_hz"], 1e-9), s["cycles"], sv["periods_skipped"],
+          os.environ.get("GYR_BUSY_LOOPS", "2"), s["rate_hz"], 1000.0 / max(s["rate_hz"], 1e-9),
+          s["cycles"], sv["periods_skipped"],
           sv["stride_max"], sv["trips"], sv["safe_ticks"], peak, len(rows), zero))
 sys.exit(0 if (s["cycles"] > 200 and len(rows) > 3000 and peak <= 0.01588 / 2) else 1)
 PYEOF
