@@ -138,6 +138,7 @@ struct gyr_comp {
 	double friction[3];     /* f = M_O/J from the config / window, rad/s^2 (tracked:
 	                           X3 - accel is the tracked f) */
 	uint64_t icorr_clamped; /* ticks x channels clamped to icorr_max_A */
+	double decay_h, decay_tau, decay_e; /* exp(-h/tau) of the last (h, tau) */
 };
 
 /* One cycle's inputs, per channel j (motor j / gyro j). */

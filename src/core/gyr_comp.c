@@ -2,6 +2,7 @@
 #include "gyr_comp.h"
 
 #include <math.h>
+#include <string.h>
 
 #include "gyr_plant.h"
 
@@ -111,6 +112,8 @@ void gyr_comp_init(struct gyr_comp *c, const struct gyr_comp_config *cfg)
 	c->ticks = 0;
 	c->n_sum = 0;
 	c->icorr_clamped = 0;
+	c->decay_h = c->decay_tau = 0.0; /* no (h, tau) yet: h is never 0 in a step */
+	c->decay_e = 1.0;
 	for (unsigned j = 0; j < 3; j++) {
 		c->sum[j] = 0.0;
 		c->friction[j] = cfg->friction_x3[j];
@@ -198,10 +201,22 @@ static void cascade_start(struct gyr_comp_cascade *f, double u, double z)
 	f->u = u;
 }
 
-static void cascade_step(struct gyr_comp_cascade *f, unsigned order, double tau, double h,
-			 double u1)
+/* exp(-h / tau), computed once per distinct (h, tau): the cycle's steps
+ * are nearly all one period, and the six filter stages share it. */
+static double decay(struct gyr_comp *c, double h, double tau)
 {
-	double r = (u1 - f->u) / h, e = exp(-h / tau);
+	if (memcmp(&h, &c->decay_h, sizeof h) != 0 || memcmp(&tau, &c->decay_tau, sizeof tau) != 0) {
+		c->decay_h = h;
+		c->decay_tau = tau;
+		c->decay_e = exp(-h / tau);
+	}
+	return c->decay_e;
+}
+
+static void cascade_step(struct gyr_comp_cascade *f, unsigned order, double tau, double h,
+			 double e, double u1)
+{
+	double r = (u1 - f->u) / h;
 	double d1 = f->z[0] - (f->u - r * tau), d2 = f->z[1] - (f->u - 2.0 * r * tau);
 
 	f->z[0] = u1 - r * tau + d1 * e;
@@ -237,8 +252,10 @@ static double complementary(struct gyr_comp *c, unsigned a, unsigned order, doub
 		cascade_start(&c->lp_x[a], x, 0.0);
 		c->lp_on[a] = true;
 	} else if (pos(h)) {
-		cascade_step(&c->lp_w[a], order, tau, h, w);
-		cascade_step(&c->lp_x[a], order, tau, h, x);
+		double e = decay(c, h, tau);
+
+		cascade_step(&c->lp_w[a], order, tau, h, e, w);
+		cascade_step(&c->lp_x[a], order, tau, h, e, x);
 	}
 	return cascade_rate(&c->lp_w[a], order, tau) + k * cascade_rest(&c->lp_x[a], order);
 }
