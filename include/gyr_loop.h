@@ -51,8 +51,9 @@
  *     foreign jumps remain in the window (64 clean frames after the fault
  *     stops);
  *   - a real change the observer missed: a run of 8 gated samples whose
- *     counters count by one and which move as a rotor can (frames between
- *     them that do not continue it are left out while it is fresh) are
+ *     counters advance as a sender's do (by 1, or by the frames a hold can
+ *     lose) and which move as a rotor can (frames between them that do not
+ *     continue it are left out while it is fresh) are
  *     data, not noise; data returning to an untrusted channel after an
  *     outage is taken only so, never as its first frame: the observer restarts from the last of them,
  *     x = [gamma, 0, 0] (observer_divergences, flag OBS_RESET); so does a

@@ -274,6 +274,19 @@ static unsigned loss_max(const struct gyr_loop *lp)
 	return n < 2.0 ? 2u : (n > 127.0 ? 127u : (unsigned)n);
 }
 
+/* A counter advance d (mod 256) a sender explains: 1 up to the periods
+ * since `since_ns` plus a hold's worth of frames lost or late.  Random
+ * counters land anywhere in the 256; a second sender sits a fixed offset
+ * away, on every frame. */
+static bool advance_plausible(const struct gyr_loop *lp, unsigned d, uint64_t since_ns,
+			      uint64_t now_ns)
+{
+	double elapsed = now_ns > since_ns ? (double)(now_ns - since_ns) * lp->cfg.rate_hz * 1e-9
+					   : 0.0;
+
+	return d >= 1u && (double)d <= elapsed + (double)loss_max(lp);
+}
+
 /* The furthest the rotor can turn in `periods` periods at the largest
  * plausible hunting rate, rad. */
 static double step_max(const struct gyr_loop *lp, unsigned periods)
@@ -315,7 +328,7 @@ static bool gate_passes(struct gyr_loop *lp, unsigned j, const struct gyr_can_se
 	}
 	/* the periods since the last accepted sample, by its counter; a
 	 * repeat or a foreign jump tells nothing: one */
-	if (d == 0 || d > loss_max(lp))
+	if (!advance_plausible(lp, d, c->rx_ns, now_ns))
 		d = 1;
 	far = need_run || (innov_on && !(fabs(s->gamma_rad - c->obs.x[0]) <= gate)) ||
 	      (step_on && !(fabs(s->gamma_rad - c->rx_gamma_rad) <= step_max(lp, d)));
@@ -323,12 +336,18 @@ static bool gate_passes(struct gyr_loop *lp, unsigned j, const struct gyr_can_se
 		c->gate_run = 0;
 		return true;
 	}
-	/* A run: samples whose counters count by one and which move as a
-	 * rotor can.  A frame that does not continue it is left out while the
-	 * run is fresh (its last frame within 3 periods): garbage between the
-	 * real frames cannot break a real run, nor start one that lasts. */
-	cont = c->gate_run > 0 && s->counter == (uint8_t)(c->gate_counter + 1u) &&
-	       fabs(s->gamma_rad - c->gate_gamma) <= step_max(lp, 1);
+	/* A run: samples whose counters advance as a sender's do (by 1, or
+	 * by up to a hold's worth of lost frames) and which move as a rotor
+	 * can in the periods between.  A frame that does not continue it is
+	 * left out while the run is fresh (its last frame within 3 periods):
+	 * garbage between the real frames cannot break a real run, nor start
+	 * one that lasts. */
+	{
+		unsigned dr = (uint8_t)(s->counter - c->gate_counter);
+
+		cont = c->gate_run > 0 && advance_plausible(lp, dr, c->gate_ns, now_ns) &&
+		       fabs(s->gamma_rad - c->gate_gamma) <= step_max(lp, dr);
+	}
 	if (cont) {
 		c->gate_run++;
 	} else if (c->gate_run == 0 ||
@@ -370,11 +389,10 @@ static void accept_sample(struct gyr_loop *lp, unsigned j, const struct gyr_can_
 		return;
 	case GYR_CAN_SEQ_JUMP:
 		lp->n.rx_seq_jump++;
-		/* Frames lost on the way make the counter jump forward by at
-		 * most a hold's worth of periods; a jump backwards or further
-		 * (uniform over the counter's 256 for random payloads, a fixed
-		 * far offset for a second sender) is a foreign frame's. */
-		jump = (uint8_t)(s->counter - c->counter) > loss_max(lp);
+		/* Frames lost on the way, or a sender that stalled, make the
+		 * counter jump forward by about the time since its last frame;
+		 * a jump backwards or further is a foreign frame's. */
+		jump = !advance_plausible(lp, (uint8_t)(s->counter - c->counter), c->rx_ns, now_ns);
 		break;
 	case GYR_CAN_SEQ_FIRST:
 	case GYR_CAN_SEQ_OK:

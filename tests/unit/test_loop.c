@@ -903,11 +903,14 @@ static void test_babbling_sensor_is_gated(void **state)
 
 /* A babbling node and an outage together (what a starved host makes of
  * guest_babble): sensor 0 silent for 200 ticks in the middle of the babble,
- * and the first frame after the outage garbage.  A channel that returns
+ * and the first frame after the outage garbage; after it the sender skips
+ * every third tick (a starved sender catching up).  A channel that returns
  * untrusted is restarted only by a run of real samples, never by the first
  * frame: no garbage is ever used as a measurement (every sample used lies
  * within the codec's LSB of the plant's gamma), and trust returns within 64
- * frames of the babble's end. */
+ * frames of the babble's end.  (With the run asking counters to count by
+ * exactly one, the starved sender's jumps never let a run complete: no
+ * sample was used after the outage.) */
 static void test_babble_across_an_outage(void **state)
 {
 	struct gyr_motor_params p = { GYR_MOTOR_PAPER_J, GYR_MOTOR_PAPER_N, GYR_MOTOR_PAPER_M,
@@ -933,7 +936,9 @@ static void test_babble_across_an_outage(void **state)
 					f.data[b] = (uint8_t)rng_next(&rng);
 				gyr_loop_rx(&lp, &f, now);
 			}
-			if (!(j == 0 && silent))
+			/* after the outage sensor 0 is starved too: it skips every
+			 * third tick (counters jump by 2), as gyrosim catching up */
+			if (!(j == 0 && (silent || (k > 1200 && k < 2400 && k % 3 == 0))))
 				send_sensor(j, x[j][0], (uint8_t)k, now);
 		}
 		gyr_loop_step(&lp, now, &out);
@@ -948,9 +953,10 @@ static void test_babble_across_an_outage(void **state)
 						 10);
 	}
 	assert_true(lp.n.dead_ticks[0] > 150u);
-	assert_true(used_after > 1500u);
+	assert_true(used_after > 1000u);
 	assert_true(worst <= 5e-8 + 1e-12); /* the codec's LSB / 2: only real samples */
-	assert_true(trusted_again > 2000u && trusted_again <= 2000u + 64u);
+	/* 64 clean frames at 2 frames in 3 ticks: 96 ticks */
+	assert_true(trusted_again > 2000u && trusted_again <= 2000u + 96u + 1u);
 	assert_true(fabs(command_of(0)) > 0.0);
 }
 

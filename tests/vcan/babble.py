@@ -1,14 +1,16 @@
 #!/usr/bin/env python3
 """A babbling CAN node for tests/vcan/guest_babble.sh: random frames (random
-11-bit id, length 0..8 and payload) every GAP_MS on IFACE for DURATION_S,
-from a seeded generator (a run repeats), skipping the ids given with
---skip (the sensor block's command ids: a node writing the motors' commands
-is outside what gyrod can defend).  Prints how many frames it sent and at
-what rate.
+11-bit id, length 0..8 and payload) every GAP_MS on IFACE for at most
+DURATION_S (the caller stops it with SIGTERM when its window ends), from a
+seeded generator (a run repeats), skipping the ids given with --skip (the
+sensor block's command ids: a node writing the motors' commands is outside
+what gyrod can defend).  Prints, when it stops, how many frames it sent and
+at what rate.
 
 usage: babble.py IFACE GAP_MS DURATION_S [--seed N] [--skip ID ...]"""
 import argparse
 import random
+import signal
 import socket
 import struct
 import sys
@@ -28,14 +30,16 @@ def main():
     s = socket.socket(socket.PF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
     s.bind((a.iface,))
     gap = a.gap_ms * 1e-3
+    stop = []
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     t0 = time.monotonic()
     nxt, sent, dropped = t0, 0, 0
-    while True:
+    while not stop:
         now = time.monotonic()
         if now - t0 >= a.duration_s:
             break
         if now < nxt:
-            time.sleep(nxt - now)
+            time.sleep(nxt - now)  # a SIGTERM ends the sleep, then the loop
         nxt += gap
         cid = rng.randrange(0x800)
         while cid in skip:

@@ -8,7 +8,10 @@
 # flight would.  The random ids skip the sensor block's command ids
 # (COMMAND, CORRECTION, COMMAND_FD): the block obeys any frame there, and a
 # node writing the motors' commands is outside what gyrod can defend (its
-# garbage would kick the plant whatever gyrod does; docs/daemon.md).  gyrod must gate the garbage, hold the
+# garbage would kick the plant whatever gyrod does; docs/daemon.md).  The
+# 6 s window is the shell's: Python takes seconds to start in the emulated
+# guest, so the random-id stream covers part of it (babble.log says how
+# much) and cangen's SENSOR-id streams all of it.  gyrod must gate the garbage, hold the
 # untrusted channels at 0 A and recover when it stops.  Asserted: the
 # plant's peak gamma (gyrosim's truth) below the open loop's 0.01588 rad
 # over the whole run, the channels flagged untrusted while it lasted, and
@@ -35,15 +38,15 @@ $(rt 70) "$BUILD/gyrosim" --iface vcan0 --mode realtime --rate 1000 --duration 1
 	--truth "$OUT/truth.csv" --summary "$OUT/gyrosim.json" &
 spid=$!
 sleep 1
-PYTHONUNBUFFERED=1 "$PY" tests/vcan/babble.py vcan0 0.5 6 --seed 1 --skip 0x110 0x111 0x118 \
+PYTHONUNBUFFERED=1 "$PY" tests/vcan/babble.py vcan0 0.5 30 --seed 1 --skip 0x110 0x111 0x118 \
 	>"$OUT/babble.log" &
-bpid=$!
-gens+=($bpid)
+gens+=($!)
 for id in 100 101 102; do
 	cangen vcan0 -g 2 -I "$id" -L 8 -D r &
 	gens+=($!)
 done
-wait "$bpid" # 6 s of babble, then it reports and exits
+# the window is the shell's: 6 s of babble, however long Python takes to start
+sleep 6
 stop_gens
 cat "$OUT/babble.log"
 wait "$spid"
