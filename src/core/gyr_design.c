@@ -230,6 +230,38 @@ static int motor_zoh(const struct gyr_mat *a, const struct gyr_mat *b, double h,
 	return zoh(&ap, &bp, h, f, gp);
 }
 
+/* The eigenvalues z of the n x n map m of one step of length h, as
+ * z = 1 + h mu, mu those of (m - I)/h: near the continuous poles, spread
+ * out where the z crowd near 1 (the characteristic polynomial in z loses
+ * ~1/h^5 of its precision there).  m is overwritten. */
+static int map_poles(struct gyr_mat *m, unsigned n, double h, double complex *poles)
+{
+	double cp[GYR_MAT_MAX + 1];
+
+	for (unsigned i = 0; i < n; i++) {
+		m->a[i][i] -= 1.0;
+		for (unsigned j = 0; j < n; j++)
+			m->a[i][j] /= h;
+	}
+	if (gyr_mat_charpoly(m, cp) != GYR_OK)
+		return GYR_EINVAL;
+	if (gyr_poly_roots(cp, n, poles) != GYR_OK)
+		return GYR_ENOCONV;
+	for (unsigned i = 0; i < n; i++)
+		poles[i] = 1.0 + h * poles[i];
+	return GYR_OK;
+}
+
+/* The largest |z| of n poles. */
+static double radius(const double complex *poles, unsigned n)
+{
+	double r = 0.0;
+
+	for (unsigned i = 0; i < n; i++)
+		r = fmax(r, cabs(poles[i]));
+	return r;
+}
+
 /* The poles of the sampled-data loop of d, with the command reaching the
  * motor `late` periods after it was computed (0 <= late <= GYR_MAT_MAX - 5)
  * while the observer is fed the command as computed.  States: the motor
@@ -244,7 +276,6 @@ static int sampled_loop_poles(const struct gyr_motor_params *model, const struct
 			      unsigned late, double complex *poles)
 {
 	struct gyr_mat a, b, c, f, gp, m;
-	double cp[GYR_MAT_MAX + 1];
 	const unsigned n = 5 + late;
 	const double h = d->h;
 
@@ -277,18 +308,7 @@ static int sampled_loop_poles(const struct gyr_motor_params *model, const struct
 		for (unsigned k = 6; k < n; k++)
 			m.a[k][k - 1] = 1.0;
 	}
-	for (unsigned i = 0; i < n; i++) {
-		m.a[i][i] -= 1.0;
-		for (unsigned j = 0; j < n; j++)
-			m.a[i][j] /= h;
-	}
-	if (gyr_mat_charpoly(&m, cp) != GYR_OK)
-		return GYR_EINVAL;
-	if (gyr_poly_roots(cp, n, poles) != GYR_OK)
-		return GYR_ENOCONV;
-	for (unsigned i = 0; i < n; i++)
-		poles[i] = 1.0 + h * poles[i];
-	return GYR_OK;
+	return map_poles(&m, n, h, poles);
 }
 
 int gyr_design_late_rho(const struct gyr_design_spec *spec, const struct gyr_discrete *d,
@@ -302,9 +322,7 @@ int gyr_design_late_rho(const struct gyr_design_spec *spec, const struct gyr_dis
 	rc = sampled_loop_poles(&spec->model, d, late, poles);
 	if (rc != GYR_OK)
 		return rc;
-	*rho = 0.0;
-	for (unsigned i = 0; i < 5 + late; i++)
-		*rho = fmax(*rho, cabs(poles[i]));
+	*rho = radius(poles, 5 + late);
 	return GYR_OK;
 }
 
@@ -312,9 +330,10 @@ int gyr_design_stride_rho(const struct gyr_design_spec *spec, const struct gyr_d
 			  unsigned stride, double *rho)
 {
 	struct gyr_mat a, b, c, f, gp, an, sn, m;
-	double cp[GYR_MAT_MAX + 1], e[3][3], eb[3], p[2];
+	double e[3][3], eb[3], p[2];
 	double complex poles[5];
 	double hs;
+	int rc;
 
 	if (!spec || !d || !rho || stride < 1 || stride > GYR_DESIGN_MAX_STRIDE || !(d->h > 0.0))
 		return GYR_EINVAL;
@@ -356,20 +375,10 @@ int gyr_design_stride_rho(const struct gyr_design_spec *spec, const struct gyr_d
 		m.a[i][2] = gp.a[i][0] * p[0];
 		m.a[i][3] = gp.a[i][0] * p[1];
 	}
-	/* z = 1 + hs mu, mu the eigenvalues of (M - I)/hs (see sampled_loop_poles) */
-	for (unsigned i = 0; i < 5; i++) {
-		m.a[i][i] -= 1.0;
-		for (unsigned j = 0; j < 5; j++)
-			m.a[i][j] /= hs;
-	}
-	if (gyr_mat_charpoly(&m, cp) != GYR_OK)
-		return GYR_EINVAL;
-	if (gyr_poly_roots(cp, 5, poles) != GYR_OK)
-		return GYR_ENOCONV;
-	*rho = 0.0;
-	for (unsigned i = 0; i < 5; i++)
-		*rho = fmax(*rho, cabs(1.0 + hs * poles[i]));
-	return GYR_OK;
+	rc = map_poles(&m, 5, hs, poles);
+	if (rc == GYR_OK)
+		*rho = radius(poles, 5);
+	return rc;
 }
 
 int gyr_design_discretize(const struct gyr_design_spec *spec, const struct gyr_gains *g,
@@ -431,9 +440,7 @@ int gyr_design_discretize(const struct gyr_design_spec *spec, const struct gyr_g
 		return fail(GYR_EINVAL, why, why_len, "matrix exponential failed at h = %g s", h);
 	if (rc != GYR_OK)
 		return fail(GYR_ENOCONV, why, why_len, "root finder did not converge");
-	d->rho = 0.0;
-	for (unsigned i = 0; i < 5; i++)
-		d->rho = fmax(d->rho, cabs(d->cl_poles[i]));
+	d->rho = radius(d->cl_poles, 5);
 
 	for (unsigned i = 0; i < 3; i++) {
 		wmax = fmax(wmax, cabs(g->observer_poles[i]));
