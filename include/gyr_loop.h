@@ -252,6 +252,8 @@ struct gyr_loop {
 	bool trust_from_log;    /* replay: channels' trust from untrusted_log */
 	unsigned tx_every[GYR_LOOP_TX_N]; /* gyr_loop_tx_every of each message */
 	int64_t stale_us, hold_us; /* stale_after_s, hold_max_s in whole us */
+	unsigned loss_max;      /* the counter jump lost frames explain (a hold's) */
+	double settle_ticks[GYR_LOOP_CHANNELS]; /* 5 T of samples: settled */
 };
 
 struct gyr_loop_output {

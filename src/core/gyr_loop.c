@@ -49,14 +49,32 @@ bool gyr_loop_tx_due(unsigned every, uint64_t tick)
 	return every <= 1u || tick % every == 0u;
 }
 
+/* Message m's counter at tick: one count a frame sent, within mask. */
+static uint8_t tx_counter(const struct gyr_loop *lp, unsigned m, uint64_t tick, unsigned mask)
+{
+	return (uint8_t)((tick / lp->tx_every[m]) & mask);
+}
+
 /* What follows from lp->cfg and the cycle only reads: the outputs'
- * schedule, the stale and hold limits in whole us (as ages are judged). */
+ * schedule, the stale and hold limits in whole us (as ages are judged),
+ * the counter jumps losses explain, the observers' settling. */
 static void derive(struct gyr_loop *lp)
 {
 	for (unsigned m = 0; m < GYR_LOOP_TX_N; m++)
 		lp->tx_every[m] = gyr_loop_tx_every(lp->cfg.rate_hz, lp->cfg.tx_hz[m]);
 	lp->stale_us = llround(lp->cfg.stale_after_s * 1e6);
 	lp->hold_us = llround(lp->cfg.hold_max_s * 1e6);
+	/* the largest forward counter jump that frames lost on the way
+	 * explain: a hold's worth of periods (at least 2), within the 8-bit
+	 * counter */
+	{
+		double n = floor(lp->cfg.hold_max_s * lp->cfg.rate_hz + 1e-9) + 1.0;
+
+		lp->loss_max = n < 2.0 ? 2u : (n > 127.0 ? 127u : (unsigned)n);
+	}
+	/* an observer has settled after 5 T of samples */
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+		lp->settle_ticks[j] = 5.0 * lp->cfg.spec[j].T * lp->cfg.rate_hz;
 }
 
 /* The compensation's calibration with the loop's own H_nom and k_d. */
@@ -248,11 +266,17 @@ static void trust_note(struct gyr_loop_channel *c, bool jump, bool bad)
 	c->bad_bits = (c->bad_bits << 1) | (bad ? 1u : 0u);
 }
 
+/* A frame of the channel rejected: flagged, and a mark in its window. */
+static void flag_rejected(struct gyr_loop_channel *c)
+{
+	c->rejected = true;
+	trust_note(c, false, true);
+}
+
 static void reject(struct gyr_loop_channel *c, uint64_t *counter)
 {
 	(*counter)++;
-	c->rejected = true;
-	trust_note(c, false, true);
+	flag_rejected(c);
 }
 
 /* The observer has settled: 5 T of samples since its start or restart
@@ -261,17 +285,7 @@ static bool settled(const struct gyr_loop *lp, unsigned j)
 {
 	const struct gyr_loop_channel *c = &lp->ch[j];
 
-	return c->ever && !c->dead &&
-	       (double)c->run_ticks >= 5.0 * lp->cfg.spec[j].T * lp->cfg.rate_hz;
-}
-
-/* The largest forward counter jump that frames lost on the way explain: a
- * hold's worth of periods (at least 2), within the 8-bit counter. */
-static unsigned loss_max(const struct gyr_loop *lp)
-{
-	double n = floor(lp->cfg.hold_max_s * lp->cfg.rate_hz + 1e-9) + 1.0;
-
-	return n < 2.0 ? 2u : (n > 127.0 ? 127u : (unsigned)n);
+	return c->ever && !c->dead && (double)c->run_ticks >= lp->settle_ticks[j];
 }
 
 /* A counter advance d (mod 256) a sender explains: 1 up to the periods
@@ -284,7 +298,7 @@ static bool advance_plausible(const struct gyr_loop *lp, unsigned d, uint64_t si
 	double elapsed = now_ns > since_ns ? (double)(now_ns - since_ns) * lp->cfg.rate_hz * 1e-9
 					   : 0.0;
 
-	return d >= 1u && (double)d <= elapsed + (double)loss_max(lp);
+	return d >= 1u && (double)d <= elapsed + (double)lp->loss_max;
 }
 
 /* The furthest the rotor can turn in `periods` periods at the largest
@@ -461,15 +475,11 @@ int gyr_loop_rx(struct gyr_loop *lp, const struct gyr_can_frame *f, uint64_t now
 		break;
 	}
 	if (rc != 0) {
-		if (m.kind == GYR_CAN_SENSOR && m.channel < GYR_LOOP_CHANNELS) {
-			lp->ch[m.channel].rejected = true;
-			trust_note(&lp->ch[m.channel], false, true);
-		}
+		if (m.kind == GYR_CAN_SENSOR && m.channel < GYR_LOOP_CHANNELS)
+			flag_rejected(&lp->ch[m.channel]);
 		if (m.kind == GYR_CAN_SENSOR_FD)
-			for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
-				lp->ch[j].rejected = true;
-				trust_note(&lp->ch[j], false, true);
-			}
+			for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+				flag_rejected(&lp->ch[j]);
 		return rc;
 	}
 	switch (m.kind) {
@@ -773,9 +783,9 @@ void gyr_loop_step_n(struct gyr_loop *lp, uint64_t now_ns, uint32_t periods,
 		out->rate_uncorrected[a] = out->comp.rate_raw[a];
 		out->accel[a] = accel.v[a];
 	}
-	rate.counter = (uint8_t)((tick / lp->tx_every[GYR_LOOP_TX_RATE]) & 0x0Fu);
-	accel.counter = (uint8_t)((tick / lp->tx_every[GYR_LOOP_TX_ACCEL]) & 0x0Fu);
-	icorr.counter = (uint8_t)((tick / lp->tx_every[GYR_LOOP_TX_CORRECTION]) & 0x0Fu);
+	rate.counter = tx_counter(lp, GYR_LOOP_TX_RATE, tick, 0x0Fu);
+	accel.counter = tx_counter(lp, GYR_LOOP_TX_ACCEL, tick, 0x0Fu);
+	icorr.counter = tx_counter(lp, GYR_LOOP_TX_CORRECTION, tick, 0x0Fu);
 	out->state = (lp->safe && lp->cfg.supervise)
 			     ? GYR_CAN_STATE_FAULT
 			     : init ? GYR_CAN_STATE_INIT
@@ -785,7 +795,7 @@ void gyr_loop_step_n(struct gyr_loop *lp, uint64_t now_ns, uint32_t periods,
 		st.ch_flags[j] = out->ch_flags[j];
 	st.overruns = lp->overruns;
 	st.rx_errors = lp->rx_errors;
-	st.counter = (uint8_t)((tick / lp->tx_every[GYR_LOOP_TX_STATUS]) & 0xFFu);
+	st.counter = tx_counter(lp, GYR_LOOP_TX_STATUS, tick, 0xFFu);
 
 	/* CORRECTION before COMMAND: a lockstep sensor block, which steps on
 	 * the COMMAND, has the correction of the same tick by then. */
@@ -823,9 +833,8 @@ unsigned gyr_loop_zero_commands(const struct gyr_loop *lp, struct gyr_can_frame 
 			n = 1;
 	} else {
 		struct gyr_can_vec3 icorr = { { 0.0, 0.0, 0.0 },
-					      (uint8_t)((lp->n.ticks /
-							 lp->tx_every[GYR_LOOP_TX_CORRECTION]) &
-							0x0Fu) };
+					      tx_counter(lp, GYR_LOOP_TX_CORRECTION, lp->n.ticks,
+							 0x0Fu) };
 
 		if (gyr_can_encode_correction(&lp->cfg.ids, &icorr, &frames[n]) >= 0)
 			n++;
