@@ -720,6 +720,7 @@ static void reload(struct gyr_config *running)
 {
 	struct gyr_config nc;
 	struct gyr_discrete d[GYR_LOOP_CHANNELS];
+	struct gyr_loop_strides strides;
 	char why[512], msg[600];
 	const char *fixed;
 
@@ -732,10 +733,14 @@ static void reload(struct gyr_config *running)
 		return;
 	}
 	why[0] = '\0';
-	if (load_config(G.opt.config, &G.opt, &nc, d, NULL, why, sizeof why) == 0 &&
-	    (fixed = needs_restart(running, &nc)) != NULL)
-		snprintf(why, sizeof why, "%s: %s changed: that needs a restart", G.opt.config,
-			 fixed);
+	if (load_config(G.opt.config, &G.opt, &nc, d, NULL, why, sizeof why) == 0) {
+		if ((fixed = needs_restart(running, &nc)) != NULL)
+			snprintf(why, sizeof why, "%s: %s changed: that needs a restart",
+				 G.opt.config, fixed);
+		else if (gyr_loop_strides(&nc.loop, d, &strides) != GYR_OK)
+			snprintf(why, sizeof why, "%s: the supervisor's stride table failed",
+				 G.opt.config);
+	}
 	if (why[0]) {
 		G.reloads_refused++;
 		fprintf(stderr, "gyrod: reload refused: %s; the running configuration stays\n",
@@ -749,13 +754,7 @@ static void reload(struct gyr_config *running)
 		sleep_ms(1);
 	G.swap_cfg = nc.loop;
 	memcpy(G.swap_d, d, sizeof d);
-	if (gyr_loop_strides(&nc.loop, d, &G.swap_strides) != GYR_OK) {
-		G.reloads_refused++;
-		fprintf(stderr, "gyrod: reload refused: the supervisor's stride table failed; "
-				"the running configuration stays\n");
-		notify("READY=1\nSTATUS=running; reload refused: stride table failed");
-		return;
-	}
+	G.swap_strides = strides;
 	atomic_store_explicit(&G.swap_ready, 1, memory_order_release);
 	*running = nc;
 	fprintf(stderr, "gyrod: reloaded %s: new design handed to the loop\n", G.opt.config);

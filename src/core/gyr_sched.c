@@ -40,8 +40,10 @@ uint32_t gyr_sched_step_periods(struct gyr_sched *s, int64_t now_ns)
 		s->step_ns = now_ns;
 		return 1u;
 	}
+	/* C division truncates toward zero: a numerator below one period,
+	 * negative ones included, gives k < 1 */
 	k = (now_ns - s->step_ns + s->period_ns / 2) / s->period_ns;
-	if (now_ns - s->step_ns + s->period_ns / 2 < 0 || k < 1)
+	if (k < 1)
 		k = 1;
 	if (k > (int64_t)UINT32_MAX)
 		k = (int64_t)UINT32_MAX;
