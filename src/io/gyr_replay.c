@@ -137,14 +137,20 @@ static void compare(struct gyr_replay_report *rep, const gyrod_observer_t *live,
 /* ---- what makes a log unfit: corruption and a rate mismatch --------------- */
 
 #define IMPLAUSIBLE_MAG 1e9       /* no estimate or rate of the loop comes near it */
-#define GAMMA_RANGE 0.8388608     /* SENSOR gamma's range, rad */
-#define TR_CURRENT_RANGE 2.147483648 /* SENSOR current's range, A */
-#define COMMAND_RANGE 8.388608    /* COMMAND current's range, A */
 #define RATE_TOLERANCE 0.01       /* relative period difference refused */
 
 static bool within(double v, double lim)
 {
 	return isnan(v) || fabs(v) <= lim;
+}
+
+/* The magnitude a signal of the codec's table reaches (its min is the
+ * larger in size): the ranges a logged value cannot exceed.  SENSOR's
+ * signals 0 and 1 are tr_current and gamma; COMMAND_FD's 0 is the stator
+ * current, the widest the loop sends. */
+static double signal_range(enum gyr_can_kind kind, unsigned sig)
+{
+	return -gyr_can_message_find(kind, 0)->signals[sig].min;
 }
 
 /* NULL if raw could have been written by the loop, else what is wrong. */
@@ -153,9 +159,9 @@ static const char *implausible_raw(const gyrod_raw_t *raw)
 	if (raw->tick < 0)
 		return "negative tick";
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
-		if (!within(raw->gamma[j], GAMMA_RANGE))
+		if (!within(raw->gamma[j], signal_range(GYR_CAN_SENSOR, 1)))
 			return "gamma beyond the SENSOR range";
-		if (!within(raw->tr_current[j], TR_CURRENT_RANGE))
+		if (!within(raw->tr_current[j], signal_range(GYR_CAN_SENSOR, 0)))
 			return "current beyond the SENSOR range";
 		if (raw->counter[j] < -1 || raw->counter[j] > 255)
 			return "counter outside -1..255";
@@ -176,7 +182,7 @@ static const char *implausible_observer(const gyrod_observer_t *o)
 		    !within(o->gammadot_est[j], IMPLAUSIBLE_MAG) ||
 		    !within(o->x3_est[j], IMPLAUSIBLE_MAG))
 			return "an estimate beyond 1e9";
-		if (!within(o->current[j], COMMAND_RANGE))
+		if (!within(o->current[j], signal_range(GYR_CAN_COMMAND_FD, 0)))
 			return "a current beyond the COMMAND range";
 	}
 	return NULL;
