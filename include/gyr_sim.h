@@ -43,7 +43,7 @@ struct gyr_sim_config {
 	bool time_true;                /* with skips: the observer coasts the periods
 					  skipped (gyrod's rule); false: it steps one
 					  period a cycle whatever passed */
-	uint64_t seed;                 /* of the skips (xorshift64*, nonzero) */
+	uint64_t seed;                 /* of the skips (gyr_plant_rng, nonzero) */
 };
 
 #define GYR_SIM_MAX_DELAY 64

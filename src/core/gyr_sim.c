@@ -145,9 +145,11 @@ int gyr_sim_paper(const struct gyr_sim_config *cfg, gyr_sim_row_fn row, void *ct
 		 * the command held meanwhile.  A row every period, so the peaks
 		 * are the plant's. */
 		{
-			uint64_t rng = cfg->seed;
+			struct gyr_plant_rng rng;
 			unsigned long k = 0, k_step = 0, steps = 0, n = 1;
 			const unsigned long nd = cfg->delay_ticks + 1u;
+
+			gyr_plant_rng_seed(&rng, cfg->seed);
 
 			for (;;) {
 				if (n > 1u && cfg->time_true)
@@ -155,16 +157,10 @@ int gyr_sim_paper(const struct gyr_sim_config *cfg, gyr_sim_row_fn row, void *ct
 				r.current = gyr_observer_step(&obs, x[0], &o);
 				k_step = k;
 				steps++;
-				if (cfg->skip_max > 1u) {
-					rng ^= rng >> 12;
-					rng ^= rng << 25;
-					rng ^= rng >> 27;
-					n = cfg->skip_fixed
-						    ? cfg->skip_max
-						    : 1u + (unsigned long)((rng * 2685821657736338717ull) >>
-									   33) %
-								   cfg->skip_max;
-				}
+				if (cfg->skip_max > 1u)
+					n = cfg->skip_fixed ? cfg->skip_max
+							    : 1u + (unsigned long)(gyr_plant_rng_u64(&rng) %
+										   cfg->skip_max);
 				for (unsigned long q = 0; q < n; q++, k++) {
 					r.t = (double)k * h;
 					r.gamma_ol = ol[0];
