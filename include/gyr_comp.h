@@ -62,6 +62,28 @@
  * load torque cost more than its lower noise gains, and N = 2 lags past
  * 90 degrees (worse than no correction) from about 55 Hz.  A motor torque step
  * therefore does not enter the acceleration at all.
+ *
+ * Two refinements of ACCEL_FUSED (issue 11, docs/compensation.md):
+ * - Lead.  The difference of the last two samples is the rate's slope at
+ *   the middle of the step, half a step late.  a_hat is extrapolated by
+ *   fuse_lead (0.5 by default) of its change over the last step, which takes
+ *   that lag back for a step of any length.
+ * - Gate.  At rest the estimate is the rates' noise, differentiated: using
+ *   it adds noise and removes nothing.  The mean square P of each axis'
+ *   estimate (time constant gate_tau_s, weighted by time) is compared with
+ *   N, its value for white rate noise of std gate_noise_rad_s alone (the
+ *   filter's noise gain, summed from its impulse response at init).  The
+ *   terms use g a_hat with the Wiener-like weight
+ *     g = 1 - gate_factor N / P   (0 while P <= gate_factor N),
+ *   so the acceleration terms switch off where the estimate is noise and
+ *   are whole where it is signal.  P starts at N (g = 0).  The cross term
+ *   -S_j w_s theta_O takes the same gate on the rate w_s (N = the rate
+ *   noise's variance): at rest it would add theta_O times another gyro's
+ *   noise.
+ * Above ~105 Hz any correction is worse than none (the rebalance loop's
+ * own lag, outside eq. (2)'s steady state, and the estimate's): see
+ * docs/compensation.md, "Where it stops".
+ * accel = x3 (the paper) has neither lead nor gate.
  */
 #ifndef GYR_COMP_H
 #define GYR_COMP_H
@@ -74,6 +96,10 @@
 
 /* Codec limit of COMMAND.correction_current (A). */
 #define GYR_COMP_ICORR_MAX_A 0.008388607
+
+/* The block's rate noise per sample (gate_noise_rad_s' default): gyrosim's
+ * current noise, 2e-6 A, times the scale factor k_d/H_nom = 13.263 rad/s/A. */
+#define GYR_COMP_RATE_NOISE_RAD_S 2.65e-5
 
 enum gyr_comp_mode {
 	GYR_COMP_NONE = 0,    /* publish k_d i / H_nom, no correction current */
@@ -120,6 +146,15 @@ struct gyr_comp_config {
 	unsigned fuse_order;    /* ACCEL_FUSED: 1 or 2 (the filter's order) */
 	double fuse_tau_s;      /* ACCEL_FUSED: time constant of each stage, s, > 0 */
 	double fuse_x3;         /* ACCEL_FUSED: weight of the X3 complement, [0, 1] */
+	double fuse_lead;       /* ACCEL_FUSED: extrapolation by this fraction of the
+	                           last step, [0, 1] (0.5: the half-step lag of the
+	                           rate difference taken back) */
+	double gate_noise_rad_s; /* ACCEL_FUSED: std of the rate noise per sample,
+	                            rad/s, >= 0; 0 = no gate */
+	double gate_factor;     /* ACCEL_FUSED: the gate opens above this many times
+	                           the noise power, [1, 100] */
+	double gate_tau_s;      /* ACCEL_FUSED: time constant of the power estimate,
+	                           s, (0, 10] */
 	/* Terms applied (all true by default; the evaluation switches them). */
 	bool use_sf, use_cross, use_out, use_spin;
 };
@@ -139,6 +174,12 @@ struct gyr_comp {
 	                           X3 - accel is the tracked f) */
 	uint64_t icorr_clamped; /* ticks x channels clamped to icorr_max_A */
 	double decay_h, decay_tau, decay_e; /* exp(-h/tau) of the last (h, tau) */
+	double gate_h, gate_e;  /* exp(-h/gate_tau_s) of the last h */
+	double lead_prev[3];    /* ACCEL_FUSED: the last step's estimate, before the lead */
+	double gate_power[3];   /* ACCEL_FUSED: mean square of the estimate, (rad/s^2)^2 */
+	double rate_power[3];   /* ACCEL_FUSED: mean square of each rate, (rad/s)^2 */
+	double gate_noise2;     /* its value for the rate noise alone (one-period
+	                           steps), (rad/s^2)^2; 0 = no gate */
 };
 
 /* One cycle's inputs, per channel j (motor j / gyro j). */
@@ -156,6 +197,10 @@ struct gyr_comp_out {
 	double rate[3];        /* published body rate (xi, eta, zeta), rad/s */
 	double rate_raw[3];    /* k_d i / H_nom, rad/s */
 	double accel[3];       /* body acceleration estimate, friction removed, rad/s^2 */
+	double accel_gain[3];  /* the gate's weight of accel[] in the terms, [0, 1]
+	                          (1 without a gate) */
+	double rate_gain[3];   /* the gate's weight of the rate about axis j in the
+	                          cross term (1 without a gate) */
 	double icorr_A[3];     /* correction current to command, A (0 unless circuit) */
 	double e_sf[3], e_cross[3], e_out[3], e_spin[3], e_h[3]; /* predicted, rad/s */
 	bool friction_ready;

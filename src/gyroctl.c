@@ -85,7 +85,8 @@ static void usage(FILE *f)
 	      "                        [design options as for gains] [plant options]\n"
 	      "                        [--config FILE] [--set SECTION.KEY=VALUE]\n"
 	      "                        [--accel x3|fused] [--fuse-order 1|2] [--fuse-tau S]\n"
-	      "                        [--fuse-x3 K] [--track-tau S]\n"
+	      "                        [--fuse-x3 K] [--fuse-lead L] [--gate-noise S]\n"
+	      "                        [--gate-factor B] [--gate-tau S] [--track-tau S]\n"
 	      "  --sine F[:AMP]: sines of F Hz, peak w' AMP (2.5 rad/s^2) on every axis;\n"
 	      "  --sweep: the control/compensated ratio over N (13) log-spaced frequencies;\n"
 	      "  --plot DIR: DIR/sweep.csv and DIR/sweep.png (kept if present, unless --force);\n"
@@ -663,6 +664,10 @@ static void print_json(struct gyr_json *j, const struct gyr_eval_result *r,
 	gyr_json_u64(j, "fuse_order", c->loop.comp.fuse_order);
 	gyr_json_num(j, "fuse_tau_s", c->loop.comp.fuse_tau_s);
 	gyr_json_num(j, "fuse_x3", c->loop.comp.fuse_x3);
+	gyr_json_num(j, "fuse_lead", c->loop.comp.fuse_lead);
+	gyr_json_num(j, "gate_noise_rad_s", c->loop.comp.gate_noise_rad_s);
+	gyr_json_num(j, "gate_factor", c->loop.comp.gate_factor);
+	gyr_json_num(j, "gate_tau_s", c->loop.comp.gate_tau_s);
 	gyr_json_obj(j, "model");
 	gyr_json_num(j, "J", c->loop.spec[0].model.J);
 	gyr_json_num(j, "n", c->loop.spec[0].model.n);
@@ -766,8 +771,10 @@ static void print_table(const struct gyr_eval_result *r, const struct gyr_eval_c
 	if (cc->accel_mode == GYR_COMP_ACCEL_X3)
 		printf("acceleration: x3 (the paper)\n");
 	else
-		printf("acceleration: fused, order %u, tau %g s, X3 weight %g\n", cc->fuse_order,
-		       cc->fuse_tau_s, cc->fuse_x3);
+		printf("acceleration: fused, order %u, tau %g s, X3 weight %g, lead %g, gate %g x "
+		       "noise %g rad/s, tau %g s\n",
+		       cc->fuse_order, cc->fuse_tau_s, cc->fuse_x3, cc->fuse_lead, cc->gate_factor,
+		       cc->gate_noise_rad_s, cc->gate_tau_s);
 	printf("rate error, rad/s  rms / peak:\n");
 	printf("  axis  %-19s %-19s %-19s %-19s  open/ctl open/alg ctl/alg open/circ (rms)\n",
 	       "open", "control", "algorithmic", "circuit");
@@ -851,6 +858,10 @@ static const struct {
 	{ "--fuse-order", "comp", "fuse_order" },
 	{ "--fuse-tau", "comp", "fuse_tau_s" },
 	{ "--fuse-x3", "comp", "fuse_x3" },
+	{ "--fuse-lead", "comp", "fuse_lead" },
+	{ "--gate-noise", "comp", "gate_noise_rad_s" },
+	{ "--gate-factor", "comp", "gate_factor" },
+	{ "--gate-tau", "comp", "gate_tau_s" },
 	{ "--track-tau", "comp", "track_tau_s" },
 };
 #define N_EVAL_KEYS (sizeof eval_keys / sizeof eval_keys[0])

@@ -34,6 +34,10 @@ void gyr_comp_config_default(struct gyr_comp_config *cfg)
 	cfg->fuse_order = 1;
 	cfg->fuse_tau_s = 4e-3;
 	cfg->fuse_x3 = 0.0;
+	cfg->fuse_lead = 0.5;
+	cfg->gate_noise_rad_s = GYR_COMP_RATE_NOISE_RAD_S;
+	cfg->gate_factor = 2.0;
+	cfg->gate_tau_s = 0.1;
 	cfg->use_sf = cfg->use_cross = cfg->use_out = cfg->use_spin = true;
 }
 
@@ -81,7 +85,13 @@ int gyr_comp_config_validate(const struct gyr_comp_config *cfg)
 		break;
 	case GYR_COMP_ACCEL_FUSED:
 		if (cfg->fuse_order < 1 || cfg->fuse_order > 2 || !pos(cfg->fuse_tau_s) ||
-		    !(cfg->fuse_x3 >= 0.0 && cfg->fuse_x3 <= 1.0))
+		    !(cfg->fuse_x3 >= 0.0 && cfg->fuse_x3 <= 1.0) ||
+		    !(cfg->fuse_lead >= 0.0 && cfg->fuse_lead <= 1.0) ||
+		    !nonneg(cfg->gate_noise_rad_s) ||
+		    !(cfg->gate_factor >= 1.0 && cfg->gate_factor <= 100.0) ||
+		    !(pos(cfg->gate_tau_s) && cfg->gate_tau_s <= 10.0))
+			return GYR_COMP_EINVAL;
+		if (cfg->gate_noise_rad_s > 0.0 && !pos(cfg->dt_s))
 			return GYR_COMP_EINVAL;
 		break;
 	default:
@@ -106,9 +116,50 @@ int gyr_comp_config_validate(const struct gyr_comp_config *cfg)
 	return GYR_COMP_OK;
 }
 
+static void cascade_start(struct gyr_comp_cascade *f, double u, double z);
+static void cascade_step(struct gyr_comp_cascade *f, unsigned order, double tau, double h,
+			 double e, double u1);
+static double cascade_rate(const struct gyr_comp_cascade *f, unsigned order, double tau);
+
+/*
+ * The fused estimate's mean square for white rate noise of unit variance at
+ * one-period steps: the sum of the squares of its impulse response (the
+ * low-passes' derivative, then the lead), summed until the tail is below
+ * 1e-15 of the sum.  The tail decays as exp(-n dt/tau) (order 2: times n),
+ * so at most ~80 tau/dt + 16 terms.  Run at init only.
+ */
+static double fused_noise_gain(const struct gyr_comp_config *cfg)
+{
+	struct gyr_comp_cascade f;
+	double h = cfg->dt_s, tau = cfg->fuse_tau_s, e = exp(-h / tau), lead = cfg->fuse_lead;
+	double prev = 0.0, sum = 0.0;
+	unsigned long n_max = 16ul + (unsigned long)(80.0 * tau / h);
+
+	cascade_start(&f, 0.0, 0.0);
+	for (unsigned long n = 0; n <= n_max; n++) {
+		double a, y;
+
+		cascade_step(&f, cfg->fuse_order, tau, h, e, n == 0 ? 1.0 : 0.0);
+		a = cascade_rate(&f, cfg->fuse_order, tau);
+		y = a + lead * (a - prev);
+		prev = a;
+		sum += y * y;
+		if (n > 8 && y * y < 1e-15 * sum && a * a < 1e-15 * sum)
+			break;
+	}
+	return sum;
+}
+
 void gyr_comp_init(struct gyr_comp *c, const struct gyr_comp_config *cfg)
 {
+	bool gate = cfg->accel_mode == GYR_COMP_ACCEL_FUSED && cfg->gate_noise_rad_s > 0.0;
+
 	c->cfg = *cfg;
+	c->gate_noise2 = gate ? cfg->gate_noise_rad_s * cfg->gate_noise_rad_s *
+					fused_noise_gain(cfg) : 0.0;
+	c->gate_h = 0.0;
+	c->gate_e = 1.0;
+
 	c->ticks = 0;
 	c->n_sum = 0;
 	c->icorr_clamped = 0;
@@ -118,6 +169,9 @@ void gyr_comp_init(struct gyr_comp *c, const struct gyr_comp_config *cfg)
 		c->sum[j] = 0.0;
 		c->friction[j] = cfg->friction_x3[j];
 		c->lp_on[j] = false;
+		c->lead_prev[j] = 0.0;
+		c->gate_power[j] = c->gate_noise2;
+		c->rate_power[j] = gate ? cfg->gate_noise_rad_s * cfg->gate_noise_rad_s : 0.0;
 	}
 	c->friction_ready = cfg->friction_mode == GYR_COMP_FRICTION_CONFIG;
 }
@@ -260,10 +314,52 @@ static double complementary(struct gyr_comp *c, unsigned a, unsigned order, doub
 	return cascade_rate(&c->lp_w[a], order, tau) + k * cascade_rest(&c->lp_x[a], order);
 }
 
+/* The gate's decay exp(-h / gate_tau_s), computed once per distinct h. */
+static double gate_decay(struct gyr_comp *c, double h)
+{
+	if (memcmp(&h, &c->gate_h, sizeof h) != 0) {
+		c->gate_h = h;
+		c->gate_e = exp(-h / c->cfg.gate_tau_s);
+	}
+	return c->gate_e;
+}
+
+/*
+ * One gate: the mean square *power of x, advanced over h (decay e; held
+ * when no time passed), against n2, the value noise alone gives; returns
+ * the weight 1 - factor n2 / power, 0 while power <= factor n2.
+ */
+static double gate(double *power, double x, double n2, double e, double factor, bool advance)
+{
+	if (advance)
+		*power = e * *power + (1.0 - e) * x * x;
+	return *power > factor * n2 ? 1.0 - factor * n2 / *power : 0.0;
+}
+
+/* The fused estimate of axis a, led by fuse_lead of its last change, and
+ * the acceleration gate's weight for it (1 without a gate). */
+static double fused_step(struct gyr_comp *c, unsigned a, double h, double w, double x,
+			 double *acc)
+{
+	const struct gyr_comp_config *cfg = &c->cfg;
+	bool restart = !c->lp_on[a];
+	double raw = complementary(c, a, cfg->fuse_order, cfg->fuse_tau_s, cfg->fuse_x3, h, w, x);
+	double y = restart ? raw : raw + cfg->fuse_lead * (raw - c->lead_prev[a]);
+
+	c->lead_prev[a] = raw;
+	*acc = y;
+	if (!(c->gate_noise2 > 0.0))
+		return 1.0;
+	if (restart)
+		c->gate_power[a] = c->gate_noise2;
+	return gate(&c->gate_power[a], y, c->gate_noise2, pos(h) ? gate_decay(c, h) : 1.0,
+		    cfg->gate_factor, !restart && pos(h));
+}
+
 /* Body acceleration per axis a, from motor m = (a+1)%3 and the rates w0
  * (inverted without the acceleration terms). */
 static void accel_estimate(struct gyr_comp *c, const struct gyr_comp_in *in,
-			   const double w0[3], double acc[3])
+			   const double w0[3], double acc[3], double gain[3])
 {
 	const struct gyr_comp_config *cfg = &c->cfg;
 	bool fused = cfg->accel_mode == GYR_COMP_ACCEL_FUSED;
@@ -273,12 +369,12 @@ static void accel_estimate(struct gyr_comp *c, const struct gyr_comp_in *in,
 		unsigned m = (a + 1) % 3;
 		double x = in->x3[m] - c->friction[m];
 
+		gain[a] = 1.0;
 		if (!in->valid[m] || !in->valid[a]) {
 			c->lp_on[a] = false;
 			acc[a] = in->valid[m] && !fused ? x : 0.0;
 		} else if (fused) {
-			acc[a] = complementary(c, a, cfg->fuse_order, cfg->fuse_tau_s,
-					       cfg->fuse_x3, in->dt_s, w0[a], x);
+			gain[a] = fused_step(c, a, in->dt_s, w0[a], x, &acc[a]);
 		} else if (track) {
 			/* a = X3 - f_tracked: the first-order complementary filter;
 			 * f as tracked is what it leaves of X3 */
@@ -294,7 +390,7 @@ void gyr_comp_step(struct gyr_comp *c, const struct gyr_comp_in *in, struct gyr_
 {
 	static const double zero[3] = { 0.0, 0.0, 0.0 };
 	struct gyr_comp_config eff = c->cfg;
-	double gd[3], acc[3], itot[3], w[3];
+	double gd[3], acc[3], gain[3], used[3], itot[3], w[3];
 	uint32_t n = periods_of(&c->cfg, in->dt_s);
 
 	for (unsigned j = 0; j < 3; j++) {
@@ -307,8 +403,23 @@ void gyr_comp_step(struct gyr_comp *c, const struct gyr_comp_in *in, struct gyr_
 	out->friction_ready = c->friction_ready;
 	/* the rates without the acceleration terms feed the derivative */
 	gyr_comp_invert(&c->cfg, itot, gd, zero, w);
-	accel_estimate(c, in, w, acc);
+	accel_estimate(c, in, w, acc, gain);
 	for (unsigned j = 0; j < 3; j++) {
+		used[j] = gain[j] * acc[j];
+		out->accel_gain[j] = gain[j];
+		out->rate_gain[j] = 1.0;
+		if (c->gate_noise2 > 0.0) {
+			/* the cross term of gyro (j+1)%3 uses the rate about j */
+			double n2 = c->cfg.gate_noise_rad_s * c->cfg.gate_noise_rad_s;
+			bool adv = pos(in->dt_s);
+
+			out->rate_gain[j] = gate(&c->rate_power[j], w[j], n2,
+						 adv ? gate_decay(c, in->dt_s) : 1.0,
+						 c->cfg.gate_factor, adv);
+		}
+	}
+	for (unsigned j = 0; j < 3; j++) {
+		eff.gyro[j].theta_O *= out->rate_gain[(j + 2) % 3];
 		if (!c->cfg.use_cross)
 			eff.gyro[j].theta_O = 0.0;
 		if (!c->cfg.use_spin)
@@ -324,17 +435,17 @@ void gyr_comp_step(struct gyr_comp *c, const struct gyr_comp_in *in, struct gyr_
 	case GYR_COMP_NONE:
 		for (unsigned j = 0; j < 3; j++)
 			out->rate[j] = out->rate_raw[j];
-		gyr_comp_terms(&eff, out->rate_raw, gd, acc, out);
+		gyr_comp_terms(&eff, out->rate_raw, gd, used, out);
 		break;
 	case GYR_COMP_ALGORITHMIC:
-		gyr_comp_invert(&eff, itot, gd, acc, w);
+		gyr_comp_invert(&eff, itot, gd, used, w);
 		for (unsigned j = 0; j < 3; j++)
 			out->rate[j] = w[j];
-		gyr_comp_terms(&eff, w, gd, acc, out);
+		gyr_comp_terms(&eff, w, gd, used, out);
 		break;
 	case GYR_COMP_CIRCUIT:
-		gyr_comp_invert(&eff, itot, gd, acc, w);
-		gyr_comp_terms(&eff, w, gd, acc, out);
+		gyr_comp_invert(&eff, itot, gd, used, w);
+		gyr_comp_terms(&eff, w, gd, used, out);
 		for (unsigned j = 0; j < 3; j++) {
 			const struct gyr_comp_gyro *g = &c->cfg.gyro[j];
 			double e = out->e_sf[j] + out->e_cross[j] + out->e_out[j] + out->e_spin[j] +

@@ -354,6 +354,8 @@ static void run_fused_ramps(unsigned order, double tau, double k, bool track)
 	c.fuse_order = order;
 	c.fuse_tau_s = tau;
 	c.fuse_x3 = k;
+	c.fuse_lead = 0.0;        /* the filter alone: the lead and gate are tested below */
+	c.gate_noise_rad_s = 0.0;
 	if (track) {
 		c.accel_mode = GYR_COMP_ACCEL_X3;
 		c.track_tau_s = tau;
@@ -410,6 +412,7 @@ static void test_torque_step_is_not_acceleration(void **state)
 	(void)state;
 	config_test(&c, GYR_COMP_ALGORITHMIC);
 	assert_int_equal(c.accel_mode, GYR_COMP_ACCEL_FUSED); /* the default */
+	c.gate_noise_rad_s = 0.0; /* exact rates from the first step (the gate's own test below) */
 	gyr_comp_init(&cp, &c);
 	c.accel_mode = GYR_COMP_ACCEL_X3;
 	gyr_comp_init(&cx, &c);
@@ -481,6 +484,270 @@ static void test_friction_window_counts_periods(void **state)
 		assert_true(fabs(cp.friction[m] - 2.0) < 1e-12); /* (8 + 3 * 0) / 4 */
 }
 
+/*
+ * The lead, against closed forms.  With the rate a parabola w = J t^2 / 2
+ * sampled at a fixed h, the difference quotient is J (t_n - h/2) exactly,
+ * and the first-order stage (a unit-gain discrete low-pass with pole
+ * e = exp(-h/tau): written out, the module's step is
+ *   a_n = ((1 - e)/h) (u_n - u_(n-1)) / (1 - e z^-1))
+ * lags a ramp by e/(1 - e) steps.  So in steady state
+ *   a_n = J (t_n - h/2 - h e/(1 - e)) + lead J h,
+ * and lead = 1/2 takes back the half step.  At irregular steps the lead is
+ * lead (a(t_n) - a(t_(n-1))) on the closed-form ramp response.
+ */
+static void test_lead_takes_back_the_half_step(void **state)
+{
+	static const double leads[] = { 0.0, 0.5, 1.0 };
+	const double Jr[3] = { 3.0, -2.0, 0.5 }; /* rad/s^3 */
+	const double h = 1e-3, tau = 4e-3, e = exp(-h / tau);
+
+	(void)state;
+	for (unsigned l = 0; l < 3; l++) {
+		struct gyr_comp_config c;
+		struct gyr_comp cp;
+		struct gyr_comp_in in;
+		struct gyr_comp_out out;
+		double t = 0.0;
+
+		config_test(&c, GYR_COMP_ALGORITHMIC);
+		c.fuse_lead = leads[l];
+		c.gate_noise_rad_s = 0.0;
+		assert_int_equal(gyr_comp_config_validate(&c), GYR_COMP_OK);
+		gyr_comp_init(&cp, &c);
+		memset(&in, 0, sizeof in);
+		for (unsigned j = 0; j < 3; j++)
+			in.valid[j] = true;
+		for (unsigned n = 0; n <= 400; n++) {
+			double w[3];
+
+			t = n * h;
+			for (unsigned a = 0; a < 3; a++)
+				w[a] = 0.2 + 0.5 * Jr[a] * t * t;
+			currents_at(&c, w, in.i_A);
+			gyr_comp_step(&cp, &in, &out);
+			in.dt_s = h;
+		}
+		for (unsigned a = 0; a < 3; a++) {
+			double want = Jr[a] * (t - h / 2.0 - h * e / (1.0 - e) + leads[l] * h);
+
+			assert_true(fabs(out.accel[a] - want) < 1e-9 * fabs(Jr[a]));
+		}
+	}
+	/* irregular steps: the rate ramp's closed-form response, led */
+	{
+		struct gyr_comp_config c;
+		struct gyr_comp cp;
+		struct gyr_comp_in in;
+		struct gyr_comp_out out;
+		const double r[3] = { 2.0, -1.5, 0.7 };
+		double t = 0.0, t_prev = 0.0, worst = 0.0;
+		const size_t nd = sizeof DT_IRREGULAR / sizeof DT_IRREGULAR[0];
+
+		config_test(&c, GYR_COMP_ALGORITHMIC);
+		c.fuse_lead = 0.5;
+		c.gate_noise_rad_s = 0.0;
+		gyr_comp_init(&cp, &c);
+		memset(&in, 0, sizeof in);
+		for (unsigned j = 0; j < 3; j++)
+			in.valid[j] = true;
+		for (unsigned n = 0; n < 4 * nd; n++) {
+			double w[3];
+
+			for (unsigned a = 0; a < 3; a++)
+				w[a] = 0.3 + r[a] * t;
+			currents_at(&c, w, in.i_A);
+			gyr_comp_step(&cp, &in, &out);
+			for (unsigned a = 0; a < 3; a++) {
+				double now = ramp_rate_response(1, c.fuse_tau_s, r[a], t);
+				double before = ramp_rate_response(1, c.fuse_tau_s, r[a], t_prev);
+				double want = n == 0 ? now : now + 0.5 * (now - before);
+
+				worst = fmax(worst, fabs(out.accel[a] - want));
+			}
+			in.dt_s = DT_IRREGULAR[n % nd];
+			t_prev = t;
+			t += in.dt_s;
+		}
+		print_message("      lead 0.5 at irregular steps: worst %.2e rad/s^2\n", worst);
+		assert_true(worst < 1e-9);
+	}
+}
+
+/*
+ * The gate's noise power N against its closed form.  For white rate noise
+ * of variance s^2, the first-order estimate's impulse response is
+ * q_0 = alpha/h, q_k = -alpha^2 e^(k-1)/h (alpha = 1 - e), so
+ *   sum q^2 = 2 alpha^2 / ((1 + e) h^2)
+ * and with the lead L, y = (1 + L) q_k - L q_(k-1):
+ *   sum y^2 = 2 alpha^2 / ((1 + e) h^2) [(1 + L)^2 + L^2 + L (1 + L) alpha].
+ */
+static void test_gate_noise_closed_form(void **state)
+{
+	static const double taus[] = { 1e-3, 4e-3, 0.05 };
+	static const double leads[] = { 0.0, 0.5, 1.0 };
+	static const double hs[] = { 1e-3, 2.5e-3 };
+
+	(void)state;
+	for (unsigned i = 0; i < 3; i++)
+		for (unsigned l = 0; l < 3; l++)
+			for (unsigned k = 0; k < 2; k++) {
+				struct gyr_comp_config c;
+				struct gyr_comp cp;
+				double h = hs[k], e = exp(-h / taus[i]), al = 1.0 - e, L = leads[l];
+				double s = 3e-5;
+				double want = s * s * 2.0 * al * al / ((1.0 + e) * h * h) *
+					      ((1.0 + L) * (1.0 + L) + L * L + L * (1.0 + L) * al);
+
+				gyr_comp_config_default(&c);
+				c.fuse_tau_s = taus[i];
+				c.fuse_lead = L;
+				c.dt_s = h;
+				c.gate_noise_rad_s = s;
+				assert_int_equal(gyr_comp_config_validate(&c), GYR_COMP_OK);
+				gyr_comp_init(&cp, &c);
+				assert_true(fabs(cp.gate_noise2 - want) < 1e-12 * want);
+			}
+}
+
+/* Rates of a body at rest plus white noise of std s on each gyro's rate. */
+static void noisy_rest(const struct gyr_comp_config *c, struct gyr_plant_rng *rng, double s,
+		       const double w0[3], struct gyr_comp_in *in)
+{
+	double w[3];
+
+	for (unsigned a = 0; a < 3; a++)
+		w[a] = w0[a];
+	currents_at(c, w, in->i_A);
+	for (unsigned j = 0; j < 3; j++)
+		in->i_A[j] += s * c->gyro[j].H_nom / c->gyro[j].k_d * gyr_plant_rng_normal(rng);
+}
+
+/*
+ * N against a measurement: white rate noise through the module at rest
+ * (order 1 and 2, 200 000 steps); the sample variance of the (ungated)
+ * estimate agrees with N within 4 % (the estimate's correlation time is a
+ * few steps, so its relative standard error is ~1 %).
+ */
+static void test_gate_noise_measured(void **state)
+{
+	(void)state;
+	for (unsigned order = 1; order <= 2; order++) {
+		struct gyr_comp_config c;
+		struct gyr_comp cp;
+		struct gyr_comp_in in;
+		struct gyr_comp_out out;
+		struct gyr_plant_rng rng;
+		const double zero[3] = { 0.0, 0.0, 0.0 }, s = 2.65e-5;
+		double sum = 0.0, sum2 = 0.0;
+		unsigned n = 0;
+
+		gyr_comp_config_default(&c);
+		c.mode = GYR_COMP_ALGORITHMIC;
+		c.fuse_order = order;
+		c.fuse_tau_s = order == 1 ? 4e-3 : 2e-3;
+		c.gate_noise_rad_s = s;
+		assert_int_equal(gyr_comp_config_validate(&c), GYR_COMP_OK);
+		gyr_comp_init(&cp, &c);
+		gyr_plant_rng_seed(&rng, 7);
+		memset(&in, 0, sizeof in);
+		in.dt_s = c.dt_s;
+		for (unsigned j = 0; j < 3; j++)
+			in.valid[j] = true;
+		for (unsigned k = 0; k < 200000; k++) {
+			noisy_rest(&c, &rng, s, zero, &in);
+			gyr_comp_step(&cp, &in, &out);
+			if (k >= 1000) {
+				sum += out.accel[0];
+				sum2 += out.accel[0] * out.accel[0];
+				n++;
+			}
+		}
+		double var = sum2 / n - (sum / n) * (sum / n);
+
+		print_message("      order %u: measured var %.4g, N %.4g (ratio %.4f)\n", order, var,
+			      cp.gate_noise2, var / cp.gate_noise2);
+		assert_true(fabs(var / cp.gate_noise2 - 1.0) < 0.04);
+	}
+}
+
+/*
+ * The gate's behaviour.  At rest with the rate noise it was set for, both
+ * weights stay 0 (at gate_factor 2 the mean square must exceed twice its
+ * mean), so the published rate is the inversion without acceleration and
+ * cross terms.  Under a constant acceleration r the estimate settles at r,
+ * its mean square at r^2 (time constant gate_tau_s), and the weight at
+ * 1 - 2 N / r^2; the rotation opens the cross term's gate to
+ * 1 - 2 s^2 / P with P the rate's mean square (closed form below).
+ */
+static void test_gate_closed_at_rest_open_on_signal(void **state)
+{
+	struct gyr_comp_config c;
+	struct gyr_comp cp;
+	struct gyr_comp_in in;
+	struct gyr_comp_out out;
+	struct gyr_plant_rng rng;
+	const double zero[3] = { 0.0, 0.0, 0.0 }, s = 2.65e-5;
+	unsigned open_a = 0, open_w = 0, n = 3000;
+
+	(void)state;
+	gyr_comp_config_default(&c);
+	c.mode = GYR_COMP_ALGORITHMIC;
+	assert_true(c.gate_noise_rad_s > 0.0); /* on by default */
+	gyr_comp_init(&cp, &c);
+	gyr_plant_rng_seed(&rng, 11);
+	memset(&in, 0, sizeof in);
+	in.dt_s = c.dt_s;
+	for (unsigned j = 0; j < 3; j++)
+		in.valid[j] = true;
+	for (unsigned k = 0; k < n; k++) {
+		noisy_rest(&c, &rng, s, zero, &in);
+		gyr_comp_step(&cp, &in, &out);
+		for (unsigned a = 0; a < 3; a++) {
+			open_a += out.accel_gain[a] > 0.0;
+			open_w += out.rate_gain[a] > 0.0;
+			if (!(out.accel_gain[a] > 0.0) && !(out.rate_gain[a] > 0.0) &&
+			    !(out.rate_gain[(a + 1) % 3] > 0.0) && !(out.rate_gain[(a + 2) % 3] > 0.0))
+				/* nothing but the momentum: w = k_d i / (H + J_S gd), gd = 0 */
+				assert_true(fabs(out.rate[a] - c.gyro[a].k_d * in.i_A[a] /
+							       c.gyro[a].H) < 1e-15);
+		}
+	}
+	print_message("      at rest: accel gate open %u, rate gate open %u of %u\n", open_a,
+		      open_w, 3 * n);
+	assert_true(open_a * 200u < 3u * n); /* under 0.5 % */
+	assert_true(open_w * 200u < 3u * n);
+
+	/* a constant acceleration r (a rate ramp) and a steady rotation */
+	{
+		const double r[3] = { 0.8, -0.3, 0.05 }, w0[3] = { 0.1, -0.02, 0.5 };
+		double t = 0.0;
+
+		gyr_comp_init(&cp, &c);
+		for (unsigned k = 0; k <= 3000; k++) {
+			double w[3];
+
+			t = k * c.dt_s;
+			for (unsigned a = 0; a < 3; a++)
+				w[a] = w0[a] + r[a] * t;
+			currents_at(&c, w, in.i_A);
+			gyr_comp_step(&cp, &in, &out);
+		}
+		for (unsigned a = 0; a < 3; a++) {
+			double ga = 1.0 - c.gate_factor * cp.gate_noise2 / (r[a] * r[a]);
+			/* the rate's mean square: the discrete average
+			 * sum (1 - e) e^k w(t - k h)^2 of a quadratic, with lag
+			 * L = h e/(1 - e) and lag variance h^2 e/(1 - e)^2 */
+			double e = exp(-c.dt_s / c.gate_tau_s), L = c.dt_s * e / (1.0 - e);
+			double wl = w0[a] + r[a] * (t - L);
+			double p = wl * wl + r[a] * r[a] * c.dt_s * c.dt_s * e / ((1.0 - e) * (1.0 - e));
+			double gw = 1.0 - c.gate_factor * s * s / p;
+
+			assert_true(fabs(out.accel_gain[a] - ga) < 1e-6);
+			assert_true(fabs(out.rate_gain[a] - gw) < 1e-6 * (1.0 - gw));
+		}
+	}
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -493,6 +760,10 @@ int main(void)
 		cmocka_unit_test(test_fused_matches_closed_form_at_any_step),
 		cmocka_unit_test(test_torque_step_is_not_acceleration),
 		cmocka_unit_test(test_friction_window_counts_periods),
+		cmocka_unit_test(test_lead_takes_back_the_half_step),
+		cmocka_unit_test(test_gate_noise_closed_form),
+		cmocka_unit_test(test_gate_noise_measured),
+		cmocka_unit_test(test_gate_closed_at_rest_open_on_signal),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -207,6 +207,45 @@ static void test_sine_of_any_frequency(void **state)
 	assert_int_equal(gyr_eval_run(&cfg, "sine", &r1, NULL, 0), GYR_EVAL_EINVAL);
 }
 
+/*
+ * Never worse than control alone, where the compensation is weakest: the
+ * body at rest (its acceleration estimate is only the rates' noise, which
+ * the gate keeps out) and 100 Hz sines (the top of the band, where the
+ * estimate's lag is largest; the lead takes half a step of it back).  The
+ * figures themselves come from `gyroctl evaluate` (docs/compensation.md);
+ * this holds the direction.
+ */
+static void test_never_worse_at_rest_and_at_100_hz(void **state)
+{
+	struct gyr_eval_config cfg;
+	char why[200];
+
+	(void)state;
+	config_quick(&cfg, true, 1.5);
+	assert_int_equal(gyr_eval_run(&cfg, "rest", &r1, why, sizeof why), GYR_EVAL_OK);
+	for (unsigned a = 0; a < 3; a++)
+		print_message("      rest, axis %u: control %.9e compensated %.9e\n", a,
+			      r1.rate_err[GYR_EVAL_CONTROL][a].rms, r1.rate_err[GYR_EVAL_ALGO][a].rms);
+	for (unsigned a = 0; a < 3; a++)
+		/* equal to 1e-6: the one ungated term, the hunting scale factor
+		 * (H + J_S gamma'), scales the noise by ~gamma'/Omega ~ 1e-5 */
+		assert_true(r1.rate_err[GYR_EVAL_ALGO][a].rms <=
+			    r1.rate_err[GYR_EVAL_CONTROL][a].rms * (1.0 + 1e-6));
+	config_quick(&cfg, true, 2.0);
+	cfg.sine_hz = 100.0;
+	assert_int_equal(gyr_eval_run(&cfg, "sine", &r1, why, sizeof why), GYR_EVAL_OK);
+	for (unsigned a = 0; a < 3; a++) {
+		double ratio = r1.rate_err[GYR_EVAL_CONTROL][a].rms / r1.rate_err[GYR_EVAL_ALGO][a].rms;
+
+		print_message("      100 Hz, axis %u: control / compensated %.3f\n", a, ratio);
+		assert_true(ratio > 1.0);
+	}
+	/* without the lead the same run is worse than control alone */
+	cfg.loop.comp.fuse_lead = 0.0;
+	assert_int_equal(gyr_eval_run(&cfg, "sine", &r1, why, sizeof why), GYR_EVAL_OK);
+	assert_true(r1.rate_err[GYR_EVAL_CONTROL][0].rms / r1.rate_err[GYR_EVAL_ALGO][0].rms < 1.0);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -214,6 +253,7 @@ int main(void)
 		cmocka_unit_test(test_paper_hunting_rate_ratio),
 		cmocka_unit_test(test_scenarios_and_refusals),
 		cmocka_unit_test(test_torque_step_fused_against_paper),
+		cmocka_unit_test(test_never_worse_at_rest_and_at_100_hz),
 		cmocka_unit_test(test_model_and_plant_apart),
 		cmocka_unit_test(test_sine_of_any_frequency),
 	};
