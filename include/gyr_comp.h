@@ -57,7 +57,7 @@
  *   a_hat = s/(1 + s tau)^N w0 + k [1 - 1/(1 + s tau)^N] (X3 - f)
  * The low-passes are advanced over in.dt_s exactly for inputs linear
  * between samples (exp(-dt/tau), no fixed coefficient), so a step that
- * covers several periods is handled as such.  The default N = 1, tau = 4 ms,
+ * covers several periods is handled as such.  The default N = 1, tau = 2 ms,
  * k = 0 was chosen by measurement (docs/compensation.md): X3's lag and its
  * load torque cost more than its lower noise gains, and N = 2 lags past
  * 90 degrees (worse than no correction) from about 55 Hz.  A motor torque step
@@ -80,10 +80,16 @@
  *   -S_j w_s theta_O takes the same gate on the rate w_s (N = the rate
  *   noise's variance): at rest it would add theta_O times another gyro's
  *   noise.
- * Above ~105 Hz any correction is worse than none (the rebalance loop's
- * own lag, outside eq. (2)'s steady state, and the estimate's): see
- * docs/compensation.md, "Where it stops".
- * accel = x3 (the paper) has neither lead nor gate.
+ * - Band.  Above ~105 Hz any correction is worse than none (the rebalance
+ *   loop's own lag, outside eq. (2)'s steady state, and the estimate's; see
+ *   docs/compensation.md).  The dominant frequency of each axis' estimate
+ *   is read from rho = (mean square of its change per period) / (its mean
+ *   square), both averaged through two stages of 2 periods of
+ *   gate_band_hz: rho =
+ *   4 sin^2(pi f dt) for a sine of f.  The acceleration weight is
+ *   multiplied by a fade, linear in rho, from 1 at gate_band_hz to 0 at
+ *   1.15 gate_band_hz.
+ * accel = x3 (the paper) has neither lead, gate nor band.
  */
 #ifndef GYR_COMP_H
 #define GYR_COMP_H
@@ -96,6 +102,13 @@
 
 /* Codec limit of COMMAND.correction_current (A). */
 #define GYR_COMP_ICORR_MAX_A 0.008388607
+
+/* The band limit: full weight up to gate_band_hz, none from this many times
+ * it; its mean squares average through two stages of this many periods of
+ * gate_band_hz each (their ripple at twice a 100 Hz signal's frequency is
+ * then ~0.1 %, and a transient clears in ~8 stage time constants). */
+#define GYR_COMP_BAND_FADE    1.15
+#define GYR_COMP_BAND_PERIODS 2.0
 
 /* The block's rate noise per sample (gate_noise_rad_s' default): gyrosim's
  * current noise, 2e-6 A, times the scale factor k_d/H_nom = 13.263 rad/s/A. */
@@ -155,6 +168,10 @@ struct gyr_comp_config {
 	                           the noise power, [1, 100] */
 	double gate_tau_s;      /* ACCEL_FUSED: time constant of the power estimate,
 	                           s, (0, 10] */
+	double gate_band_hz;    /* ACCEL_FUSED: the acceleration terms fade out
+	                           from 1 to GYR_COMP_BAND_FADE times this dominant
+	                           frequency, Hz, >= 0; 0 = no band limit (nor is
+	                           one at or above the Nyquist frequency) */
 	/* Terms applied (all true by default; the evaluation switches them). */
 	bool use_sf, use_cross, use_out, use_spin;
 };
@@ -175,6 +192,11 @@ struct gyr_comp {
 	uint64_t icorr_clamped; /* ticks x channels clamped to icorr_max_A */
 	double decay_h, decay_tau, decay_e; /* exp(-h/tau) of the last (h, tau) */
 	double gate_h, gate_e;  /* exp(-h/gate_tau_s) of the last h */
+	double band_h, band_e;  /* exp(-h gate_band_hz) of the last h */
+	double band_p[3][2], band_pd[3][2]; /* mean squares of the estimate and of
+	                                       its change per second: two stages */
+	double band_rho[2];     /* 4 sin^2(pi f dt) at f = 1 and FADE x gate_band_hz */
+	double lead_out[3];     /* the last estimate, led */
 	double lead_prev[3];    /* ACCEL_FUSED: the last step's estimate, before the lead */
 	double gate_power[3];   /* ACCEL_FUSED: mean square of the estimate, (rad/s^2)^2 */
 	double rate_power[3];   /* ACCEL_FUSED: mean square of each rate, (rad/s)^2 */
@@ -208,7 +230,9 @@ struct gyr_comp_out {
 
 /* Mode NONE, the plant's default gyro calibration (gyr_plant_params_default),
  * friction from the config = 0, start-up window 200 + 300 ticks, no tracking
- * (dt 1 ms), acceleration FUSED with N = 1, tau = 4 ms, k = 0, all terms on,
+ * (dt 1 ms), acceleration FUSED with N = 1, tau = 2 ms, k = 0, lead 0.5, gate
+ * on (rate noise GYR_COMP_RATE_NOISE_RAD_S, factor 2, 0.1 s), band 95 Hz,
+ * all terms on,
  * icorr clamp = the codec's limit. */
 void gyr_comp_config_default(struct gyr_comp_config *cfg);
 

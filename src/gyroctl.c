@@ -86,7 +86,8 @@ static void usage(FILE *f)
 	      "                        [--config FILE] [--set SECTION.KEY=VALUE]\n"
 	      "                        [--accel x3|fused] [--fuse-order 1|2] [--fuse-tau S]\n"
 	      "                        [--fuse-x3 K] [--fuse-lead L] [--gate-noise S]\n"
-	      "                        [--gate-factor B] [--gate-tau S] [--track-tau S]\n"
+	      "                        [--gate-factor B] [--gate-tau S] [--gate-band HZ]\n"
+	      "                        [--track-tau S]\n"
 	      "  --sine F[:AMP]: sines of F Hz, peak w' AMP (2.5 rad/s^2) on every axis;\n"
 	      "  --sweep: the control/compensated ratio over N (13) log-spaced frequencies;\n"
 	      "  --plot DIR: DIR/sweep.csv and DIR/sweep.png (kept if present, unless --force);\n"
@@ -668,6 +669,7 @@ static void print_json(struct gyr_json *j, const struct gyr_eval_result *r,
 	gyr_json_num(j, "gate_noise_rad_s", c->loop.comp.gate_noise_rad_s);
 	gyr_json_num(j, "gate_factor", c->loop.comp.gate_factor);
 	gyr_json_num(j, "gate_tau_s", c->loop.comp.gate_tau_s);
+	gyr_json_num(j, "gate_band_hz", c->loop.comp.gate_band_hz);
 	gyr_json_obj(j, "model");
 	gyr_json_num(j, "J", c->loop.spec[0].model.J);
 	gyr_json_num(j, "n", c->loop.spec[0].model.n);
@@ -772,9 +774,9 @@ static void print_table(const struct gyr_eval_result *r, const struct gyr_eval_c
 		printf("acceleration: x3 (the paper)\n");
 	else
 		printf("acceleration: fused, order %u, tau %g s, X3 weight %g, lead %g, gate %g x "
-		       "noise %g rad/s, tau %g s\n",
+		       "noise %g rad/s, tau %g s, band %g Hz\n",
 		       cc->fuse_order, cc->fuse_tau_s, cc->fuse_x3, cc->fuse_lead, cc->gate_factor,
-		       cc->gate_noise_rad_s, cc->gate_tau_s);
+		       cc->gate_noise_rad_s, cc->gate_tau_s, cc->gate_band_hz);
 	printf("rate error, rad/s  rms / peak:\n");
 	printf("  axis  %-19s %-19s %-19s %-19s  open/ctl open/alg ctl/alg open/circ (rms)\n",
 	       "open", "control", "algorithmic", "circuit");
@@ -862,6 +864,7 @@ static const struct {
 	{ "--gate-noise", "comp", "gate_noise_rad_s" },
 	{ "--gate-factor", "comp", "gate_factor" },
 	{ "--gate-tau", "comp", "gate_tau_s" },
+	{ "--gate-band", "comp", "gate_band_hz" },
 	{ "--track-tau", "comp", "track_tau_s" },
 };
 #define N_EVAL_KEYS (sizeof eval_keys / sizeof eval_keys[0])

@@ -32,12 +32,13 @@ void gyr_comp_config_default(struct gyr_comp_config *cfg)
 	cfg->track_tau_s = 0.0;
 	cfg->accel_mode = GYR_COMP_ACCEL_FUSED;
 	cfg->fuse_order = 1;
-	cfg->fuse_tau_s = 4e-3;
+	cfg->fuse_tau_s = 2e-3;
 	cfg->fuse_x3 = 0.0;
 	cfg->fuse_lead = 0.5;
 	cfg->gate_noise_rad_s = GYR_COMP_RATE_NOISE_RAD_S;
 	cfg->gate_factor = 2.0;
 	cfg->gate_tau_s = 0.1;
+	cfg->gate_band_hz = 95.0;
 	cfg->use_sf = cfg->use_cross = cfg->use_out = cfg->use_spin = true;
 }
 
@@ -89,9 +90,10 @@ int gyr_comp_config_validate(const struct gyr_comp_config *cfg)
 		    !(cfg->fuse_lead >= 0.0 && cfg->fuse_lead <= 1.0) ||
 		    !nonneg(cfg->gate_noise_rad_s) ||
 		    !(cfg->gate_factor >= 1.0 && cfg->gate_factor <= 100.0) ||
-		    !(pos(cfg->gate_tau_s) && cfg->gate_tau_s <= 10.0))
+		    !(pos(cfg->gate_tau_s) && cfg->gate_tau_s <= 10.0) ||
+		    !nonneg(cfg->gate_band_hz))
 			return GYR_COMP_EINVAL;
-		if (cfg->gate_noise_rad_s > 0.0 && !pos(cfg->dt_s))
+		if ((cfg->gate_noise_rad_s > 0.0 || cfg->gate_band_hz > 0.0) && !pos(cfg->dt_s))
 			return GYR_COMP_EINVAL;
 		break;
 	default:
@@ -157,8 +159,15 @@ void gyr_comp_init(struct gyr_comp *c, const struct gyr_comp_config *cfg)
 	c->cfg = *cfg;
 	c->gate_noise2 = gate ? cfg->gate_noise_rad_s * cfg->gate_noise_rad_s *
 					fused_noise_gain(cfg) : 0.0;
-	c->gate_h = 0.0;
-	c->gate_e = 1.0;
+	c->gate_h = c->band_h = 0.0;
+	c->gate_e = c->band_e = 1.0;
+	for (unsigned k = 0; k < 2; k++) {
+		/* f at or above Nyquist: rho's ceiling 4 (a band there cuts nothing) */
+		double x = (k ? GYR_COMP_BAND_FADE : 1.0) * cfg->gate_band_hz * cfg->dt_s;
+		double sn = x < 0.5 ? sin(3.141592653589793 * x) : 1.0;
+
+		c->band_rho[k] = 4.0 * sn * sn;
+	}
 
 	c->ticks = 0;
 	c->n_sum = 0;
@@ -171,6 +180,9 @@ void gyr_comp_init(struct gyr_comp *c, const struct gyr_comp_config *cfg)
 		c->lp_on[j] = false;
 		c->lead_prev[j] = 0.0;
 		c->gate_power[j] = c->gate_noise2;
+		memset(c->band_p[j], 0, sizeof c->band_p[j]);
+		memset(c->band_pd[j], 0, sizeof c->band_pd[j]);
+		c->lead_out[j] = 0.0;
 		c->rate_power[j] = gate ? cfg->gate_noise_rad_s * cfg->gate_noise_rad_s : 0.0;
 	}
 	c->friction_ready = cfg->friction_mode == GYR_COMP_FRICTION_CONFIG;
@@ -336,8 +348,44 @@ static double gate(double *power, double x, double n2, double e, double factor, 
 	return *power > factor * n2 ? 1.0 - factor * n2 / *power : 0.0;
 }
 
+/*
+ * The band limit's weight for axis a after a step of h with the led
+ * estimate y (change dy per second): both mean squares advanced over h
+ * (two stages of time constant GYR_COMP_BAND_PERIODS / gate_band_hz), then
+ * 1 up to rho_lo, 0 from rho_hi,
+ * linear in rho between.  Restarted (both at 0: weight 1) with the axis.
+ */
+static double band_step(struct gyr_comp *c, unsigned a, double h, double y, double dy,
+			bool restart)
+{
+	const double *r = c->band_rho;
+	double dt = c->cfg.dt_s, rho;
+
+	if (restart) {
+		memset(c->band_p[a], 0, sizeof c->band_p[a]);
+		memset(c->band_pd[a], 0, sizeof c->band_pd[a]);
+	} else if (pos(h)) {
+		double e;
+
+		if (memcmp(&h, &c->band_h, sizeof h) != 0) {
+			c->band_h = h;
+			c->band_e = exp(-h * c->cfg.gate_band_hz / GYR_COMP_BAND_PERIODS);
+		}
+		e = c->band_e;
+		c->band_p[a][0] = e * c->band_p[a][0] + (1.0 - e) * y * y;
+		c->band_p[a][1] = e * c->band_p[a][1] + (1.0 - e) * c->band_p[a][0];
+		c->band_pd[a][0] = e * c->band_pd[a][0] + (1.0 - e) * dy * dy;
+		c->band_pd[a][1] = e * c->band_pd[a][1] + (1.0 - e) * c->band_pd[a][0];
+	}
+	rho = c->band_p[a][1] > 0.0 ? c->band_pd[a][1] * dt * dt / c->band_p[a][1] : 0.0;
+	if (rho <= r[0] || !(r[1] > r[0]))
+		return 1.0;
+	return rho >= r[1] ? 0.0 : (r[1] - rho) / (r[1] - r[0]);
+}
+
 /* The fused estimate of axis a, led by fuse_lead of its last change, and
- * the acceleration gate's weight for it (1 without a gate). */
+ * the gate's weight for it (noise gate times band limit; 1 without a
+ * gate). */
 static double fused_step(struct gyr_comp *c, unsigned a, double h, double w, double x,
 			 double *acc)
 {
@@ -345,15 +393,18 @@ static double fused_step(struct gyr_comp *c, unsigned a, double h, double w, dou
 	bool restart = !c->lp_on[a];
 	double raw = complementary(c, a, cfg->fuse_order, cfg->fuse_tau_s, cfg->fuse_x3, h, w, x);
 	double y = restart ? raw : raw + cfg->fuse_lead * (raw - c->lead_prev[a]);
+	double dy = restart || !pos(h) ? 0.0 : (y - c->lead_out[a]) / h, g;
 
 	c->lead_prev[a] = raw;
+	c->lead_out[a] = y;
 	*acc = y;
+	g = cfg->gate_band_hz > 0.0 ? band_step(c, a, h, y, dy, restart) : 1.0;
 	if (!(c->gate_noise2 > 0.0))
-		return 1.0;
+		return g;
 	if (restart)
 		c->gate_power[a] = c->gate_noise2;
-	return gate(&c->gate_power[a], y, c->gate_noise2, pos(h) ? gate_decay(c, h) : 1.0,
-		    cfg->gate_factor, !restart && pos(h));
+	return g * gate(&c->gate_power[a], y, c->gate_noise2, pos(h) ? gate_decay(c, h) : 1.0,
+			cfg->gate_factor, !restart && pos(h));
 }
 
 /* Body acceleration per axis a, from motor m = (a+1)%3 and the rates w0

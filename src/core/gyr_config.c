@@ -108,6 +108,7 @@ static const struct keydef keys[GYR_CK_COUNT] = {
 					   "rad/s" },
 	[GYR_CK_COMP_GATE_FACTOR] = { "gate_factor", S_COMP, T_REAL, 1.0, 100.0, false, "" },
 	[GYR_CK_COMP_GATE_TAU_S] = { "gate_tau_s", S_COMP, T_REAL, 0.0, 10.0, true, "s" },
+	[GYR_CK_COMP_GATE_BAND_HZ] = { "gate_band_hz", S_COMP, T_REAL, 0.0, 1e5, false, "Hz" },
 };
 
 static const char *const sec_names[] = { "loop", "channel", "can", "lcm", "rt", "comp" };
@@ -251,6 +252,7 @@ static double *real_field(struct gyr_config *c, enum gyr_config_key k, unsigned 
 	case GYR_CK_COMP_GATE_NOISE_RAD_S: return &c->loop.comp.gate_noise_rad_s;
 	case GYR_CK_COMP_GATE_FACTOR: return &c->loop.comp.gate_factor;
 	case GYR_CK_COMP_GATE_TAU_S: return &c->loop.comp.gate_tau_s;
+	case GYR_CK_COMP_GATE_BAND_HZ: return &c->loop.comp.gate_band_hz;
 	case GYR_CK_BITRATE: return &c->can_bitrate;
 	case GYR_CK_DATA_BITRATE: return &c->can_data_bitrate;
 	case GYR_CK_TX_CORRECTION_HZ: return &c->loop.tx_hz[GYR_LOOP_TX_CORRECTION];
@@ -300,7 +302,7 @@ static uint32_t *id_field(struct gyr_can_ids *ids, enum gyr_config_key k)
 	case GYR_CK_COMP_TRACK_TAU_S: case GYR_CK_COMP_ACCEL: case GYR_CK_COMP_FUSE_ORDER:
 	case GYR_CK_COMP_FUSE_TAU_S: case GYR_CK_COMP_FUSE_X3: case GYR_CK_COMP_FUSE_LEAD:
 	case GYR_CK_COMP_GATE_NOISE_RAD_S: case GYR_CK_COMP_GATE_FACTOR:
-	case GYR_CK_COMP_GATE_TAU_S: case GYR_CK_BITRATE:
+	case GYR_CK_COMP_GATE_TAU_S: case GYR_CK_COMP_GATE_BAND_HZ: case GYR_CK_BITRATE:
 	case GYR_CK_DATA_BITRATE: case GYR_CK_TX_CORRECTION_HZ: case GYR_CK_TX_RATE_HZ:
 	case GYR_CK_TX_ACCEL_HZ: case GYR_CK_TX_STATUS_HZ: case GYR_CK_COUNT:
 		break;

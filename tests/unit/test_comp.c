@@ -510,6 +510,7 @@ static void test_lead_takes_back_the_half_step(void **state)
 		double t = 0.0;
 
 		config_test(&c, GYR_COMP_ALGORITHMIC);
+		c.fuse_tau_s = tau;
 		c.fuse_lead = leads[l];
 		c.gate_noise_rad_s = 0.0;
 		assert_int_equal(gyr_comp_config_validate(&c), GYR_COMP_OK);
@@ -748,6 +749,64 @@ static void test_gate_closed_at_rest_open_on_signal(void **state)
 	}
 }
 
+/*
+ * The band limit.  For a sampled sine x_n of angular frequency w, the
+ * change per period has mean square 4 sin^2(w h / 2) times that of x_n, so
+ * rho = band_pd h^2 / band_p settles at 4 sin^2(pi f h) (averaged over a
+ * period: the averages ripple at 2f).  A rate sine of 40 Hz (under the
+ * 100 Hz band) keeps the whole weight; one of 150 Hz (over 1.15 x the
+ * band) gets none.
+ */
+static void test_band_limit(void **state)
+{
+	static const double fs[] = { 40.0, 150.0 };
+
+	(void)state;
+	for (unsigned i = 0; i < 2; i++) {
+		struct gyr_comp_config c;
+		struct gyr_comp cp;
+		struct gyr_comp_in in;
+		struct gyr_comp_out out;
+		const double f = fs[i], h = 1e-3, dw = 2.5; /* peak w', rad/s^2 */
+		double rho_sum = 0.0, g_min = 1.0, g_max = 0.0;
+		unsigned n_rho = 0, n = 2000;
+		unsigned per = (unsigned)(1.0 / (f * h) + 0.5) * 10u; /* whole periods */
+
+		gyr_comp_config_default(&c);
+		c.mode = GYR_COMP_ALGORITHMIC;
+		assert_true(c.gate_band_hz > 0.0); /* on by default */
+		gyr_comp_init(&cp, &c);
+		memset(&in, 0, sizeof in);
+		in.dt_s = h;
+		for (unsigned j = 0; j < 3; j++)
+			in.valid[j] = true;
+		for (unsigned k = 0; k < n; k++) {
+			double w[3];
+
+			for (unsigned a = 0; a < 3; a++)
+				w[a] = dw / (2.0 * M_PI * f) *
+				       sin(2.0 * M_PI * f * k * h + 2.0 * M_PI * a / 3.0);
+			currents_at(&c, w, in.i_A);
+			gyr_comp_step(&cp, &in, &out);
+			if (k >= n - per) {
+				rho_sum += cp.band_pd[0][1] * h * h / cp.band_p[0][1];
+				n_rho++;
+				g_min = fmin(g_min, out.accel_gain[0]);
+				g_max = fmax(g_max, out.accel_gain[0]);
+			}
+		}
+		double rho = rho_sum / n_rho, want = 4.0 * pow(sin(M_PI * f * h), 2.0);
+
+		print_message("      %g Hz: rho %.4f (4 sin^2(pi f h) = %.4f), weight %.4f..%.4f\n", f,
+			      rho, want, g_min, g_max);
+		assert_true(fabs(rho / want - 1.0) < 0.02);
+		if (f < c.gate_band_hz)
+			assert_true(g_min > 0.99);
+		else
+			assert_true(g_max <= 0.0);
+	}
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -764,6 +823,7 @@ int main(void)
 		cmocka_unit_test(test_gate_noise_closed_form),
 		cmocka_unit_test(test_gate_noise_measured),
 		cmocka_unit_test(test_gate_closed_at_rest_open_on_signal),
+		cmocka_unit_test(test_band_limit),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

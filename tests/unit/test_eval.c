@@ -210,8 +210,9 @@ static void test_sine_of_any_frequency(void **state)
 /*
  * Never worse than control alone, where the compensation is weakest: the
  * body at rest (its acceleration estimate is only the rates' noise, which
- * the gate keeps out) and 100 Hz sines (the top of the band, where the
- * estimate's lag is largest; the lead takes half a step of it back).  The
+ * the gate keeps out), 100 Hz sines (the top of the band, where the
+ * estimate's lag is largest; the lead takes half a step of it back), and
+ * 150 Hz, above the band, where the acceleration terms are off.  The
  * figures themselves come from `gyroctl evaluate` (docs/compensation.md);
  * this holds the direction.
  */
@@ -240,8 +241,18 @@ static void test_never_worse_at_rest_and_at_100_hz(void **state)
 		print_message("      100 Hz, axis %u: control / compensated %.3f\n", a, ratio);
 		assert_true(ratio > 1.0);
 	}
-	/* without the lead the same run is worse than control alone */
+	/* above the band (1.15 x 100 Hz) the acceleration terms are off: the
+	 * output-axis error is left exactly as control leaves it */
+	cfg.sine_hz = 150.0;
+	assert_int_equal(gyr_eval_run(&cfg, "sine", &r1, why, sizeof why), GYR_EVAL_OK);
+	for (unsigned a = 0; a < 3; a++)
+		assert_true(fabs(r1.term[GYR_EVAL_ALGO][GYR_EVAL_T_OUT][a].rms /
+				 r1.term[GYR_EVAL_CONTROL][GYR_EVAL_T_OUT][a].rms - 1.0) < 1e-9);
+	cfg.sine_hz = 100.0;
+	/* without the lead (and the band, which fades 100 Hz in part) the same
+	 * run is worse than control alone */
 	cfg.loop.comp.fuse_lead = 0.0;
+	cfg.loop.comp.gate_band_hz = 0.0;
 	assert_int_equal(gyr_eval_run(&cfg, "sine", &r1, why, sizeof why), GYR_EVAL_OK);
 	assert_true(r1.rate_err[GYR_EVAL_CONTROL][0].rms / r1.rate_err[GYR_EVAL_ALGO][0].rms < 1.0);
 }

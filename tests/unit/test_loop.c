@@ -1223,9 +1223,9 @@ static void test_tx_schedule(void **state)
  * current std 2e-6 A, hunting angle std 2e-5 rad, seeded), the command's
  * and the correction's standard deviation over 15 s after 5 s of settling
  * is at least 9.5 x the COMMAND (4e-5 A) and CORRECTION (1e-8 A) LSBs.
- * The correction is measured without the compensation's gate (which
- * zeroes its acceleration and cross terms at rest, test_gate_closed_at_rest):
- * the LSB must stay fine for a user who switches the gate off. */
+ * The correction is measured without the compensation's gate and band
+ * (which zero its acceleration and cross terms at rest, test_comp.c): the
+ * LSB must stay fine for a user who switches them off. */
 static void test_lsb_below_noise(void **state)
 {
 	struct gyr_loop_config cfg;
@@ -1238,6 +1238,7 @@ static void test_lsb_below_noise(void **state)
 	gyr_loop_config_default(&cfg);
 	cfg.comp.mode = GYR_COMP_CIRCUIT;
 	cfg.comp.gate_noise_rad_s = 0.0;
+	cfg.comp.gate_band_hz = 0.0;
 	cfg.tx_hz[GYR_LOOP_TX_CORRECTION] = cfg.rate_hz; /* every value, for its noise */
 	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
 	gyr_plant_rng_seed(&rng, 1);
