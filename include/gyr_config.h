@@ -155,4 +155,15 @@ int gyr_config_bus_load(const struct gyr_config *c, struct gyr_loop_bus *b);
 const char *gyr_config_key_name(enum gyr_config_key k);
 const char *gyr_config_key_section(enum gyr_config_key k);
 
+/* What a reload may not change (the socket, the schedule, the publisher
+ * and the real-time setup are acquired once; each key's flag in the key
+ * table says which): the first such key whose value differs between the
+ * running configuration a and the new one b, in enum order, or
+ * GYR_CK_COUNT when a reload may apply b.  Name it with
+ * gyr_config_key_section / gyr_config_key_name. */
+enum gyr_config_key gyr_config_restart_key(const struct gyr_config *a, const struct gyr_config *b);
+
+/* Whether key k needs a restart to change (false for a bad k). */
+bool gyr_config_key_restart(enum gyr_config_key k);
+
 #endif

@@ -237,8 +237,8 @@ struct gyr_loop {
 	struct gyr_loop_counters n;
 	uint8_t sync_counter;   /* last SYNC counter seen */
 	bool sync_seen;         /* a SYNC arrived since the last step */
-	uint32_t overruns;      /* set by the scheduler, reported in STATUS */
-	uint32_t rx_errors;     /* set by the adapter (error frames), in STATUS */
+	uint64_t overruns;      /* the scheduler's, for STATUS: gyr_loop_set_adapter_counts */
+	uint64_t rx_error_frames; /* the adapter's CAN error frames, for STATUS (same) */
 	struct gyr_comp comp;   /* compensation state (friction window) */
 	double icorr_last[GYR_LOOP_CHANNELS]; /* correction current the winding carries
 	                                         (the last one sent), A */
@@ -304,6 +304,40 @@ void gyr_loop_swap_design(struct gyr_loop *lp, const struct gyr_loop_config *cfg
 /* One received frame at now_ns (monotonic). Returns the decode result
  * (0 or a GYR_CAN_E* code) so the caller may log it. */
 int gyr_loop_rx(struct gyr_loop *lp, const struct gyr_can_frame *f, uint64_t now_ns);
+
+/* The frames that follow a SYNC in the batch that carried it belong to
+ * the next cycle (sync mode): they wait here until then. */
+#define GYR_LOOP_CARRY_MAX 16u
+struct gyr_loop_carry {
+	struct gyr_can_frame f[GYR_LOOP_CARRY_MAX];
+	unsigned n;
+};
+
+/* Hand f[0..n) to gyr_loop_rx at now_ns, in order.  With stop_at_sync,
+ * stop at the frame after which a SYNC has been seen (lp->sync_seen) and
+ * keep the frames after it in *carry (those beyond GYR_LOOP_CARRY_MAX,
+ * which a batch no larger than it never has, are fed now rather than
+ * lost).  Returns true when it stopped at a SYNC.  carry must be empty
+ * (gyr_loop_rx_carried first). */
+bool gyr_loop_rx_feed(struct gyr_loop *lp, struct gyr_loop_carry *carry,
+		      const struct gyr_can_frame *f, unsigned n, uint64_t now_ns, bool stop_at_sync);
+
+/* The frames *carry holds, fed as gyr_loop_rx_feed does (the frames after
+ * another SYNC among them stay carried).  Returns true when it stopped at a
+ * SYNC; false when the carry is now empty. */
+bool gyr_loop_rx_carried(struct gyr_loop *lp, struct gyr_loop_carry *carry, uint64_t now_ns,
+			 bool stop_at_sync);
+
+/* What the adapters count and the STATUS frame reports: the scheduler's
+ * overruns and the CAN error frames.  STATUS.overruns is the former;
+ * STATUS.rx_errors (the DBC: "rejected or erroneous received frames") is
+ * the latter plus every frame the loop rejected (gyr_loop_rx_rejected).
+ * Call between cycles; both saturate on the wire. */
+void gyr_loop_set_adapter_counts(struct gyr_loop *lp, uint64_t overruns, uint64_t rx_error_frames);
+
+/* Frames and samples the loop rejected: unknown id, bad length, format or
+ * value, repeated counter, a frozen sender's, gated, distrusted. */
+uint64_t gyr_loop_rx_rejected(const struct gyr_loop_counters *n);
 
 /* One cycle at now_ns, `periods` (>= 1; 0 counts as 1) whole periods after
  * the last one. */

@@ -40,19 +40,24 @@ struct keydef {
 	double lo, hi;
 	bool lo_open;
 	const char *unit;
+	bool restart; /* a reload may not change it (gyr_config_restart_key) */
 };
 
-/* Indexed by enum gyr_config_key. */
+/* Indexed by enum gyr_config_key.  RESTART: the socket, the schedule, the
+ * publisher and the real-time setup are acquired once; a reload that
+ * changes such a key is refused (a new transmit schedule would also make
+ * the outputs' counters jump). */
+#define RESTART true
 static const struct keydef keys[GYR_CK_COUNT] = {
-	[GYR_CK_RATE_HZ] = { "rate_hz", S_LOOP, T_REAL, 1.0, 100000.0, false, "Hz" },
-	[GYR_CK_MODE] = { "mode", S_LOOP, T_MODE, 0, 0, false, "" },
+	[GYR_CK_RATE_HZ] = { "rate_hz", S_LOOP, T_REAL, 1.0, 100000.0, false, "Hz", RESTART },
+	[GYR_CK_MODE] = { "mode", S_LOOP, T_MODE, 0, 0, false, "", RESTART },
 	[GYR_CK_I_LIMIT_A] = { "i_limit_A", S_LOOP, T_REAL, 0.0, 8.388607, true, "A" },
 	[GYR_CK_GAMMA_MAX_RAD] = { "gamma_max_rad", S_LOOP, T_REAL, 0.0, 0.8388607, true, "rad" },
 	[GYR_CK_STALE_AFTER_PERIODS] = { "stale_after_periods", S_LOOP, T_REAL, 0.0, 1e6, true,
 					 "periods" },
 	[GYR_CK_STALE_AFTER_S] = { "stale_after_s", S_LOOP, T_REAL_AUTO, 0.0, 10.0, true, "s" },
 	[GYR_CK_HOLD_MAX_S] = { "hold_max_s", S_LOOP, T_REAL_AUTO, 0.0, 60.0, true, "s" },
-	[GYR_CK_SYNC_TIMEOUT_S] = { "sync_timeout_s", S_LOOP, T_REAL, 0.001, 1e6, false, "s" },
+	[GYR_CK_SYNC_TIMEOUT_S] = { "sync_timeout_s", S_LOOP, T_REAL, 0.001, 1e6, false, "s", RESTART },
 	[GYR_CK_INNOVATION_MAX_RAD] = { "innovation_max_rad", S_LOOP, T_REAL, 0.0, 1.0, true, "rad" },
 	[GYR_CK_STUCK_AFTER_S] = { "stuck_after_s", S_LOOP, T_REAL, 0.0, 60.0, false, "s" },
 	[GYR_CK_SUPERVISE] = { "supervise", S_LOOP, T_BOOL, 0, 0, false, "" },
@@ -69,33 +74,33 @@ static const struct keydef keys[GYR_CK_COUNT] = {
 	[GYR_CK_W0] = { "w0", S_CHANNEL, T_REAL, 0.0, 1e6, true, "rad/s" },
 	[GYR_CK_H_NOM] = { "H_nom", S_CHANNEL, T_REAL, 0.0, 1e9, true, "cN*cm*s" },
 	[GYR_CK_K_D] = { "k_d", S_CHANNEL, T_REAL, 0.0, 1e9, true, "cN*cm/A" },
-	[GYR_CK_INTERFACE] = { "interface", S_CAN, T_IFACE, 0, 0, false, "" },
-	[GYR_CK_FD] = { "fd", S_CAN, T_BOOL, 0, 0, false, "" },
-	[GYR_CK_ID_SYNC] = { "id_sync", S_CAN, T_ID, 0, 0x7FF, false, "" },
-	[GYR_CK_ID_SENSOR0] = { "id_sensor0", S_CAN, T_ID, 0, 0x7FF, false, "" },
-	[GYR_CK_ID_SENSOR1] = { "id_sensor1", S_CAN, T_ID, 0, 0x7FF, false, "" },
-	[GYR_CK_ID_SENSOR2] = { "id_sensor2", S_CAN, T_ID, 0, 0x7FF, false, "" },
-	[GYR_CK_ID_SENSOR_FD] = { "id_sensor_fd", S_CAN, T_ID, 0, 0x7FF, false, "" },
-	[GYR_CK_ID_COMMAND] = { "id_command", S_CAN, T_ID, 0, 0x7FF, false, "" },
-	[GYR_CK_ID_CORRECTION] = { "id_correction", S_CAN, T_ID, 0, 0x7FF, false, "" },
-	[GYR_CK_ID_COMMAND_FD] = { "id_command_fd", S_CAN, T_ID, 0, 0x7FF, false, "" },
-	[GYR_CK_ID_RATE] = { "id_rate", S_CAN, T_ID, 0, 0x7FF, false, "" },
-	[GYR_CK_ID_ACCEL] = { "id_accel", S_CAN, T_ID, 0, 0x7FF, false, "" },
-	[GYR_CK_ID_STATUS] = { "id_status", S_CAN, T_ID, 0, 0x7FF, false, "" },
-	[GYR_CK_BITRATE] = { "bitrate", S_CAN, T_REAL, 1e4, 1e6, false, "bit/s" },
-	[GYR_CK_DATA_BITRATE] = { "data_bitrate", S_CAN, T_REAL, 1e4, 8e6, false, "bit/s" },
-	[GYR_CK_TX_CORRECTION_HZ] = { "tx_correction_hz", S_CAN, T_REAL, 0.0, 100000.0, true, "Hz" },
-	[GYR_CK_TX_RATE_HZ] = { "tx_rate_hz", S_CAN, T_REAL, 0.0, 100000.0, true, "Hz" },
-	[GYR_CK_TX_ACCEL_HZ] = { "tx_accel_hz", S_CAN, T_REAL, 0.0, 100000.0, true, "Hz" },
-	[GYR_CK_TX_STATUS_HZ] = { "tx_status_hz", S_CAN, T_REAL, 0.0, 100000.0, true, "Hz" },
-	[GYR_CK_LCM_URL] = { "url", S_LCM, T_URL, 0, 0, false, "" },
-	[GYR_CK_LCM_DECIMATE] = { "decimate", S_LCM, T_UINT, 1, 1e6, false, "" },
-	[GYR_CK_LCM_SPLIT] = { "split", S_LCM, T_UINT, 0, 1e6, false, "" },
-	[GYR_CK_LCM_SLOTS] = { "slots", S_LCM, T_POW2, 2, 1048576, false, "" },
-	[GYR_CK_LCM_BATCH] = { "batch", S_LCM, T_UINT, 1, GYR_CONFIG_LCM_BATCH_MAX, false, "" },
-	[GYR_CK_RT_PRIORITY] = { "priority", S_RT, T_INT, 0, 99, false, "" },
-	[GYR_CK_RT_CPU] = { "cpu", S_RT, T_INT, -1, 1023, false, "" },
-	[GYR_CK_RT_MLOCK] = { "mlock", S_RT, T_BOOL, 0, 0, false, "" },
+	[GYR_CK_INTERFACE] = { "interface", S_CAN, T_IFACE, 0, 0, false, "", RESTART },
+	[GYR_CK_FD] = { "fd", S_CAN, T_BOOL, 0, 0, false, "", RESTART },
+	[GYR_CK_ID_SYNC] = { "id_sync", S_CAN, T_ID, 0, 0x7FF, false, "", RESTART },
+	[GYR_CK_ID_SENSOR0] = { "id_sensor0", S_CAN, T_ID, 0, 0x7FF, false, "", RESTART },
+	[GYR_CK_ID_SENSOR1] = { "id_sensor1", S_CAN, T_ID, 0, 0x7FF, false, "", RESTART },
+	[GYR_CK_ID_SENSOR2] = { "id_sensor2", S_CAN, T_ID, 0, 0x7FF, false, "", RESTART },
+	[GYR_CK_ID_SENSOR_FD] = { "id_sensor_fd", S_CAN, T_ID, 0, 0x7FF, false, "", RESTART },
+	[GYR_CK_ID_COMMAND] = { "id_command", S_CAN, T_ID, 0, 0x7FF, false, "", RESTART },
+	[GYR_CK_ID_CORRECTION] = { "id_correction", S_CAN, T_ID, 0, 0x7FF, false, "", RESTART },
+	[GYR_CK_ID_COMMAND_FD] = { "id_command_fd", S_CAN, T_ID, 0, 0x7FF, false, "", RESTART },
+	[GYR_CK_ID_RATE] = { "id_rate", S_CAN, T_ID, 0, 0x7FF, false, "", RESTART },
+	[GYR_CK_ID_ACCEL] = { "id_accel", S_CAN, T_ID, 0, 0x7FF, false, "", RESTART },
+	[GYR_CK_ID_STATUS] = { "id_status", S_CAN, T_ID, 0, 0x7FF, false, "", RESTART },
+	[GYR_CK_BITRATE] = { "bitrate", S_CAN, T_REAL, 1e4, 1e6, false, "bit/s", RESTART },
+	[GYR_CK_DATA_BITRATE] = { "data_bitrate", S_CAN, T_REAL, 1e4, 8e6, false, "bit/s", RESTART },
+	[GYR_CK_TX_CORRECTION_HZ] = { "tx_correction_hz", S_CAN, T_REAL, 0.0, 100000.0, true, "Hz", RESTART },
+	[GYR_CK_TX_RATE_HZ] = { "tx_rate_hz", S_CAN, T_REAL, 0.0, 100000.0, true, "Hz", RESTART },
+	[GYR_CK_TX_ACCEL_HZ] = { "tx_accel_hz", S_CAN, T_REAL, 0.0, 100000.0, true, "Hz", RESTART },
+	[GYR_CK_TX_STATUS_HZ] = { "tx_status_hz", S_CAN, T_REAL, 0.0, 100000.0, true, "Hz", RESTART },
+	[GYR_CK_LCM_URL] = { "url", S_LCM, T_URL, 0, 0, false, "", RESTART },
+	[GYR_CK_LCM_DECIMATE] = { "decimate", S_LCM, T_UINT, 1, 1e6, false, "", RESTART },
+	[GYR_CK_LCM_SPLIT] = { "split", S_LCM, T_UINT, 0, 1e6, false, "", RESTART },
+	[GYR_CK_LCM_SLOTS] = { "slots", S_LCM, T_POW2, 2, 1048576, false, "", RESTART },
+	[GYR_CK_LCM_BATCH] = { "batch", S_LCM, T_UINT, 1, GYR_CONFIG_LCM_BATCH_MAX, false, "", RESTART },
+	[GYR_CK_RT_PRIORITY] = { "priority", S_RT, T_INT, 0, 99, false, "", RESTART },
+	[GYR_CK_RT_CPU] = { "cpu", S_RT, T_INT, -1, 1023, false, "", RESTART },
+	[GYR_CK_RT_MLOCK] = { "mlock", S_RT, T_BOOL, 0, 0, false, "", RESTART },
 	[GYR_CK_COMP_MODE] = { "mode", S_COMP, T_COMP_MODE, 0, 0, false, "" },
 	[GYR_CK_COMP_FRICTION] = { "friction", S_COMP, T_FRICTION, 0, 0, false, "" },
 	[GYR_CK_COMP_TRACK_TAU_S] = { "track_tau_s", S_COMP, T_REAL, 0.0, 1e6, false, "s" },
@@ -946,4 +951,83 @@ int gyr_config_bus_load(const struct gyr_config *c, struct gyr_loop_bus *b)
 				 c->can_data_bitrate, b) == 0
 		       ? GYR_OK
 		       : GYR_EINVAL;
+}
+
+/* The value of key k (channel ch) in a and b differs. */
+static bool key_differs(const struct gyr_config *a, const struct gyr_config *b,
+			enum gyr_config_key k, unsigned ch)
+{
+	/* real_field and id_field only compute addresses: nothing is written */
+	struct gyr_config *wa = (struct gyr_config *)(uintptr_t)a;
+	struct gyr_config *wb = (struct gyr_config *)(uintptr_t)b;
+	const struct gyr_comp_config *ca = &a->loop.comp, *cb = &b->loop.comp;
+
+	switch (keys[k].type) {
+	case T_REAL:
+	case T_REAL_AUTO:
+	case T_NONZERO: {
+		double x = *real_field(wa, k, ch), y = *real_field(wb, k, ch);
+		return x < y || x > y;
+	}
+	case T_ID:
+		return *id_field(&wa->loop.ids, k) != *id_field(&wb->loop.ids, k);
+	case T_UINT:
+	case T_INT:
+	case T_POW2:
+		if (k == GYR_CK_LCM_DECIMATE)
+			return a->lcm_decimate != b->lcm_decimate;
+		if (k == GYR_CK_LCM_SPLIT)
+			return a->lcm_split != b->lcm_split;
+		if (k == GYR_CK_LCM_SLOTS)
+			return a->lcm_slots != b->lcm_slots;
+		if (k == GYR_CK_LCM_BATCH)
+			return a->lcm_batch != b->lcm_batch;
+		if (k == GYR_CK_COMP_FUSE_ORDER)
+			return ca->fuse_order != cb->fuse_order;
+		if (k == GYR_CK_RT_PRIORITY)
+			return a->rt_priority != b->rt_priority;
+		return a->rt_cpu != b->rt_cpu;
+	case T_BOOL:
+		if (k == GYR_CK_FD)
+			return a->loop.fd != b->loop.fd;
+		if (k == GYR_CK_SUPERVISE)
+			return a->loop.supervise != b->loop.supervise;
+		return a->rt_mlock != b->rt_mlock;
+	case T_FORM3:
+		return a->loop.spec[ch].observer_form != b->loop.spec[ch].observer_form;
+	case T_FORM2:
+		return a->loop.spec[ch].control_form != b->loop.spec[ch].control_form;
+	case T_COMP_MODE:
+		return ca->mode != cb->mode;
+	case T_FRICTION:
+		return ca->friction_mode != cb->friction_mode;
+	case T_ACCEL:
+		return ca->accel_mode != cb->accel_mode;
+	case T_MODE:
+		return a->mode != b->mode;
+	case T_IFACE:
+		return strcmp(a->iface, b->iface) != 0;
+	case T_URL:
+		return strcmp(a->lcm_url, b->lcm_url) != 0;
+	}
+	return true;
+}
+
+enum gyr_config_key gyr_config_restart_key(const struct gyr_config *a, const struct gyr_config *b)
+{
+	for (unsigned k = 0; k < GYR_CK_COUNT; k++) {
+		unsigned nch = keys[k].sec == S_CHANNEL ? GYR_LOOP_CHANNELS : 1u;
+
+		if (!keys[k].restart)
+			continue;
+		for (unsigned ch = 0; ch < nch; ch++)
+			if (key_differs(a, b, (enum gyr_config_key)k, ch))
+				return (enum gyr_config_key)k;
+	}
+	return GYR_CK_COUNT;
+}
+
+bool gyr_config_key_restart(enum gyr_config_key k)
+{
+	return (unsigned)k < GYR_CK_COUNT && keys[k].restart;
 }

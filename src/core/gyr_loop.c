@@ -508,6 +508,51 @@ int gyr_loop_rx(struct gyr_loop *lp, const struct gyr_can_frame *f, uint64_t now
 	return 0;
 }
 
+bool gyr_loop_rx_feed(struct gyr_loop *lp, struct gyr_loop_carry *carry,
+		      const struct gyr_can_frame *f, unsigned n, uint64_t now_ns, bool stop_at_sync)
+{
+	for (unsigned i = 0; i < n; i++) {
+		unsigned rest = n - i - 1u, keep;
+
+		(void)gyr_loop_rx(lp, &f[i], now_ns);
+		if (!stop_at_sync || !lp->sync_seen)
+			continue;
+		keep = rest < GYR_LOOP_CARRY_MAX ? rest : GYR_LOOP_CARRY_MAX;
+		for (unsigned k = keep; k < rest; k++) /* beyond the carry: early, not lost */
+			(void)gyr_loop_rx(lp, &f[i + 1u + k], now_ns);
+		memcpy(carry->f, &f[i + 1u], keep * sizeof f[0]);
+		carry->n = keep;
+		return true;
+	}
+	carry->n = 0;
+	return false;
+}
+
+bool gyr_loop_rx_carried(struct gyr_loop *lp, struct gyr_loop_carry *carry, uint64_t now_ns,
+			 bool stop_at_sync)
+{
+	struct gyr_can_frame f[GYR_LOOP_CARRY_MAX];
+	unsigned n = carry->n;
+
+	if (n > GYR_LOOP_CARRY_MAX)
+		n = GYR_LOOP_CARRY_MAX;
+	memcpy(f, carry->f, n * sizeof f[0]);
+	carry->n = 0;
+	return gyr_loop_rx_feed(lp, carry, f, n, now_ns, stop_at_sync);
+}
+
+void gyr_loop_set_adapter_counts(struct gyr_loop *lp, uint64_t overruns, uint64_t rx_error_frames)
+{
+	lp->overruns = overruns;
+	lp->rx_error_frames = rx_error_frames;
+}
+
+uint64_t gyr_loop_rx_rejected(const struct gyr_loop_counters *n)
+{
+	return n->rx_unknown_id + n->rx_bad_len + n->rx_bad_format + n->rx_bad_value +
+	       n->rx_seq_repeat + n->rx_stuck + n->rx_gated + n->rx_distrusted;
+}
+
 static unsigned popcount64(uint64_t x)
 {
 	unsigned n = 0;
@@ -704,6 +749,7 @@ void gyr_loop_step_n(struct gyr_loop *lp, uint64_t now_ns, uint32_t periods,
 	struct gyr_can_command cmd[GYR_LOOP_CHANNELS];
 	struct gyr_can_vec3 rate, accel, icorr;
 	struct gyr_can_status st;
+	uint64_t rx_errors;
 	struct gyr_comp_in cin;
 	uint64_t clamped, tick = lp->n.ticks;
 	uint8_t ctr = (uint8_t)(tick & 0xFFu);
@@ -793,8 +839,9 @@ void gyr_loop_step_n(struct gyr_loop *lp, uint64_t now_ns, uint32_t periods,
 	st.state = out->state;
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
 		st.ch_flags[j] = out->ch_flags[j];
-	st.overruns = lp->overruns;
-	st.rx_errors = lp->rx_errors;
+	st.overruns = lp->overruns > UINT32_MAX ? UINT32_MAX : (uint32_t)lp->overruns;
+	rx_errors = lp->rx_error_frames + gyr_loop_rx_rejected(&lp->n);
+	st.rx_errors = rx_errors > UINT32_MAX ? UINT32_MAX : (uint32_t)rx_errors;
 	st.counter = tx_counter(lp, GYR_LOOP_TX_STATUS, tick, 0xFFu);
 
 	/* CORRECTION before COMMAND: a lockstep sensor block, which steps on

@@ -741,9 +741,85 @@ static void test_value_edges(void **state)
 	expect_error("[can]\ninterface = can\x7f\n", 2, "control character");
 }
 
+/* A reload may change the design, the limits and the compensation, not
+ * what is acquired once: the rate, the mode, the sync timeout, the
+ * interface, FD, every identifier, the bit rates and transmit rates, [lcm]
+ * and [rt] (docs/daemon.md, "Reload"). */
+static void test_reload_restart_keys(void **state)
+{
+	static const enum gyr_config_key fixed[] = {
+		GYR_CK_RATE_HZ, GYR_CK_MODE, GYR_CK_SYNC_TIMEOUT_S, GYR_CK_INTERFACE, GYR_CK_FD,
+		GYR_CK_ID_SYNC, GYR_CK_ID_SENSOR0, GYR_CK_ID_SENSOR1, GYR_CK_ID_SENSOR2,
+		GYR_CK_ID_SENSOR_FD, GYR_CK_ID_COMMAND, GYR_CK_ID_CORRECTION, GYR_CK_ID_COMMAND_FD,
+		GYR_CK_ID_RATE, GYR_CK_ID_ACCEL, GYR_CK_ID_STATUS, GYR_CK_BITRATE,
+		GYR_CK_DATA_BITRATE, GYR_CK_TX_CORRECTION_HZ, GYR_CK_TX_RATE_HZ,
+		GYR_CK_TX_ACCEL_HZ, GYR_CK_TX_STATUS_HZ, GYR_CK_LCM_URL, GYR_CK_LCM_DECIMATE,
+		GYR_CK_LCM_SPLIT, GYR_CK_LCM_SLOTS, GYR_CK_LCM_BATCH, GYR_CK_RT_PRIORITY,
+		GYR_CK_RT_CPU, GYR_CK_RT_MLOCK,
+	};
+	static const struct {
+		const char *sec, *key, *value;
+		enum gyr_config_key want;
+	} cases[] = {
+		{ "loop", "rate_hz", "500", GYR_CK_RATE_HZ },
+		{ "loop", "mode", "sync", GYR_CK_MODE },
+		{ "loop", "i_limit_A", "0.5", GYR_CK_COUNT },
+		{ "loop", "hold_max_s", "0.05", GYR_CK_COUNT },
+		{ "channel.1", "T", "0.05", GYR_CK_COUNT },
+		{ "channel.2", "observer_form", "itae", GYR_CK_COUNT },
+		{ "can", "interface", "vcan1", GYR_CK_INTERFACE },
+		{ "can", "id_status", "0x333", GYR_CK_ID_STATUS },
+		{ "can", "tx_rate_hz", "50", GYR_CK_TX_RATE_HZ },
+		{ "can", "bitrate", "500000", GYR_CK_BITRATE },
+		{ "lcm", "batch", "5", GYR_CK_LCM_BATCH },
+		{ "lcm", "url", "none", GYR_CK_LCM_URL },
+		{ "rt", "mlock", "true", GYR_CK_RT_MLOCK },
+		{ "rt", "cpu", "1", GYR_CK_RT_CPU },
+		{ "comp", "mode", "algorithmic", GYR_CK_COUNT },
+	};
+	struct gyr_config a, b;
+	struct gyr_config_error e;
+	unsigned n_fixed = 0;
+
+	(void)state;
+	for (unsigned k = 0; k < GYR_CK_COUNT; k++) {
+		bool want = false;
+		for (size_t i = 0; i < sizeof fixed / sizeof fixed[0]; i++)
+			want = want || fixed[i] == (enum gyr_config_key)k;
+		if (gyr_config_key_restart((enum gyr_config_key)k) != want)
+			fail_msg("[%s] %s: restart flag %d, want %d",
+				 gyr_config_key_section((enum gyr_config_key)k),
+				 gyr_config_key_name((enum gyr_config_key)k), !want, want);
+		n_fixed += want;
+	}
+	assert_int_equal(n_fixed, sizeof fixed / sizeof fixed[0]);
+	assert_false(gyr_config_key_restart(GYR_CK_COUNT));
+
+	gyr_config_default(&a);
+	assert_int_equal(gyr_config_finish(&a, NULL, &e), 0);
+	b = a;
+	assert_int_equal(gyr_config_restart_key(&a, &b), GYR_CK_COUNT);
+	for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+		gyr_config_default(&b);
+		assert_int_equal(gyr_config_set(&b, cases[i].sec, cases[i].key, cases[i].value, 0, &e),
+				 0);
+		if (gyr_config_restart_key(&a, &b) != cases[i].want)
+			fail_msg("%s.%s=%s: restart key %s, want %s", cases[i].sec, cases[i].key,
+				 cases[i].value, gyr_config_key_name(gyr_config_restart_key(&a, &b)),
+				 gyr_config_key_name(cases[i].want));
+	}
+	/* two changes: the first in table order is named */
+	gyr_config_default(&b);
+	assert_int_equal(gyr_config_set(&b, "rt", "priority", "10", 0, &e), 0);
+	assert_int_equal(gyr_config_set(&b, "loop", "rate_hz", "500", 0, &e), 0);
+	assert_int_equal(gyr_config_restart_key(&a, &b), GYR_CK_RATE_HZ);
+	assert_string_equal(gyr_config_key_section(GYR_CK_RATE_HZ), "loop");
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
+		cmocka_unit_test(test_reload_restart_keys),
 		cmocka_unit_test(test_full_file),
 		cmocka_unit_test(test_defaults),
 		cmocka_unit_test(test_derived),

@@ -1261,6 +1261,102 @@ static void test_lsb_below_noise(void **state)
 	assert_true(sd_c >= 9.5 * 1e-8);
 }
 
+static struct gyr_can_frame sensor_frame(unsigned ch, double gamma, uint8_t ctr)
+{
+	struct gyr_can_sensor s = { .tr_current_A = 0.0, .gamma_rad = gamma, .counter = ctr };
+	struct gyr_can_frame f;
+
+	assert_true(gyr_can_encode_sensor(NULL, ch, &s, &f) >= 0);
+	return f;
+}
+
+/* Sync mode: the frames after a SYNC in the same batch wait for the next
+ * cycle.  Batch: S0, SYNC, S1, S2, SYNC, S0'.  The first feed stops after
+ * the first SYNC (2 frames taken, 4 carried); the next cycle's carry stops
+ * after the second SYNC (3 taken, 1 carried); the third takes the last. */
+static void test_sync_carry_over(void **state)
+{
+	struct gyr_loop_carry carry = { .n = 0 };
+	struct gyr_can_frame f[6];
+
+	(void)state;
+	init_loop();
+	f[0] = sensor_frame(0, 0.001, 1);
+	assert_true(gyr_can_encode_sync(NULL, 1, &f[1]) >= 0);
+	f[2] = sensor_frame(1, 0.002, 1);
+	f[3] = sensor_frame(2, 0.003, 1);
+	assert_true(gyr_can_encode_sync(NULL, 2, &f[4]) >= 0);
+	f[5] = sensor_frame(0, 0.004, 2);
+
+	assert_true(gyr_loop_rx_feed(&lp, &carry, f, 6, 0, true));
+	assert_int_equal((int)lp.n.rx_frames, 2);
+	assert_int_equal((int)carry.n, 4);
+	assert_true(lp.ch[0].have_sample);
+	assert_false(lp.ch[1].have_sample);
+	gyr_loop_step(&lp, 0, &out);
+	assert_false(lp.sync_seen);
+
+	assert_true(gyr_loop_rx_carried(&lp, &carry, MS, true));
+	assert_int_equal((int)lp.n.rx_frames, 5);
+	assert_int_equal((int)lp.n.rx_sync, 2);
+	assert_int_equal((int)carry.n, 1);
+	assert_true(lp.ch[1].have_sample && lp.ch[2].have_sample);
+	assert_false(lp.ch[0].have_sample);
+	gyr_loop_step(&lp, MS, &out);
+
+	assert_false(gyr_loop_rx_carried(&lp, &carry, 2 * MS, true));
+	assert_int_equal((int)carry.n, 0);
+	assert_int_equal((int)lp.n.rx_frames, 6);
+	assert_int_equal((int)lp.n.rx_samples + (int)gyr_loop_rx_rejected(&lp.n), 4);
+
+	/* timer mode: nothing is carried, every frame goes in at once */
+	init_loop();
+	assert_false(gyr_loop_rx_feed(&lp, &carry, f, 6, 0, false));
+	assert_int_equal((int)carry.n, 0);
+	assert_int_equal((int)lp.n.rx_frames, 6);
+	assert_int_equal((int)lp.n.rx_sync, 2);
+}
+
+/* STATUS: overruns as the scheduler counted them, rx_errors the error
+ * frames plus the frames the loop rejected (the DBC's meaning), both
+ * saturating on the wire. */
+static void test_status_adapter_counts(void **state)
+{
+	struct gyr_can_frame f;
+	struct gyr_can_msg m;
+	bool found = false;
+
+	(void)state;
+	init_loop();
+	send_sensor(0, 0.001, 7, 0);
+	f = sensor_frame(0, 0.001, 7); /* repeated counter: 1 rejected */
+	gyr_loop_rx(&lp, &f, 0);
+	f.len = 7; /* bad length: 2 */
+	gyr_loop_rx(&lp, &f, 0);
+	f.id = 0x555; /* unknown id: 3 */
+	gyr_loop_rx(&lp, &f, 0);
+	assert_int_equal((int)gyr_loop_rx_rejected(&lp.n), 3);
+	gyr_loop_set_adapter_counts(&lp, 42, 4);
+	gyr_loop_step(&lp, 0, &out);
+	for (unsigned i = 0; i < out.n_frames; i++)
+		if (gyr_can_decode(NULL, &out.frames[i], &m) == 0 && m.kind == GYR_CAN_STATUS) {
+			assert_int_equal((int)m.u.status.overruns, 42);
+			assert_int_equal((int)m.u.status.rx_errors, 3 + 4);
+			found = true;
+		}
+	assert_true(found);
+	gyr_loop_set_adapter_counts(&lp, 100000, 1000);
+	gyr_loop_step(&lp, MS, &out);
+	found = false;
+	for (unsigned i = 0; i < out.n_frames; i++)
+		if (gyr_can_decode(NULL, &out.frames[i], &m) == 0 && m.kind == GYR_CAN_STATUS) {
+			assert_int_equal((int)m.u.status.overruns, 65535);
+			assert_int_equal((int)m.u.status.rx_errors, 255);
+			found = true;
+		}
+	assert_true(found);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -1285,6 +1381,8 @@ int main(void)
 		cmocka_unit_test(test_tx_schedule),
 		cmocka_unit_test(test_comp_circuit_held_correction),
 		cmocka_unit_test(test_lsb_below_noise),
+		cmocka_unit_test(test_sync_carry_over),
+		cmocka_unit_test(test_status_adapter_counts),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }
