@@ -51,7 +51,8 @@ CORE_LIB := $(BUILD)/libgyrcore.a
 IO_LIB   := $(BUILD)/libgyrio.a
 
 PROGS := $(BUILD)/gyroctl $(BUILD)/gyrod $(BUILD)/gyrosim
-PROG_SRC := src/gyroctl.c src/gyrod.c sim/gyrosim.c
+GYROD_SRC := src/gyrod.c src/gyrod_cycle.c src/gyrod_report.c
+PROG_SRC := src/gyroctl.c $(GYROD_SRC) sim/gyrosim.c
 
 UNIT_SRC := $(sort $(wildcard tests/unit/test_*.c))
 UNIT_BIN := $(UNIT_SRC:tests/unit/%.c=$(BUILD)/tests/%)
@@ -84,7 +85,7 @@ $(IO_LIB): $(IO_OBJ)
 $(BUILD)/gyroctl: $(BUILD)/obj/src/gyroctl.o $(BUILD)/obj/gen/gyr_lcmcsv.o $(IO_LIB) $(CORE_LIB)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS)
 
-$(BUILD)/gyrod: $(BUILD)/obj/src/gyrod.o $(IO_LIB) $(CORE_LIB)
+$(BUILD)/gyrod: $(GYROD_SRC:%.c=$(BUILD)/obj/%.o) $(IO_LIB) $(CORE_LIB)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS)
 
 $(BUILD)/gyrosim: $(BUILD)/obj/sim/gyrosim.o $(BUILD)/obj/sim/sim_fault.o $(IO_LIB) $(CORE_LIB)
@@ -184,3 +185,11 @@ $(BUILD)/obj/gen/gyr_lcmcsv.o: $(BUILD)/gen/gyr_lcmcsv.c | $(LCM_GEN_H)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
 
 -include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)
+
+# gyrod's real cycle on the in-memory CAN port (gyrod_cycle.o, the adapters,
+# the publisher's objects, which it links but does not start).
+$(BUILD)/tests/test_cycle: $(BUILD)/obj/tests/unit/test_cycle.o $(BUILD)/obj/src/gyrod_cycle.o \
+		$(IO_LIB) $(LCM_LIB) $(CORE_LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) $(LCM_LIBS) -pthread -lcmocka
+$(BUILD)/obj/tests/unit/test_cycle.o: | $(LCM_GEN_H)

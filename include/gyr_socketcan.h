@@ -15,6 +15,7 @@
 #include <stdint.h>
 
 #include "gyr_can.h"
+#include "gyr_port.h"
 
 struct gyr_socketcan {
 	int fd;
@@ -105,5 +106,8 @@ bool gyr_socketcan_same_iface(const struct gyr_socketcan *s);
 int gyr_socketcan_reopen(struct gyr_socketcan *s, char *why, size_t why_len);
 
 void gyr_socketcan_close(struct gyr_socketcan *s);
+
+/* The socket as a CAN port (gyr_port.h): the functions above. */
+struct gyr_port gyr_socketcan_port(struct gyr_socketcan *s);
 
 #endif

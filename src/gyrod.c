@@ -3,6 +3,11 @@
  * SocketCAN, runs the three observers and modal controls (gyr_loop), sends
  * the stator commands, the body rate, acceleration and status.
  *
+ * This file holds the options, main and run; the cycle is gyrod_cycle.c
+ * (which a unit test runs on an in-memory CAN port), the reports
+ * gyrod_report.c, the decisions the core's (gyr_loop, gyr_link, gyr_sched,
+ * gyr_config), the systemd protocol src/io/gyr_notify.c.
+ *
  * Everything is acquired before the first cycle (socket, filters, memory
  * lock, priority, histograms); the cycle itself neither allocates nor
  * blocks: it drains the non-blocking socket, steps the pure loop, sends
@@ -12,52 +17,42 @@
  * Daemon side (docs/daemon.md): the configuration is an INI file
  * (--config, parsed by the pure gyr_config from a buffer read here) under
  * the command line's options; systemd is told READY/STATUS/WATCHDOG over
- * the notify socket (a datagram sent with MSG_DONTWAIT on a socket opened
- * at start-up); SIGHUP reloads the file in a helper thread, which designs
- * the new gains and hands them to the cycle through an atomic flag; every
- * 100 ms, after a cycle's timed part, a housekeeping step kicks the
+ * the notify socket; SIGHUP reloads the file in a helper thread, which
+ * designs the new gains and hands them to the cycle through an atomic flag;
+ * every 100 ms, after a cycle's timed part, a housekeeping step kicks the
  * watchdog and checks the CAN link, reopening the socket when the
  * interface came back as a new one.
  */
-#include <complex.h>
 #include <errno.h>
 #include <getopt.h>
 #include <math.h>
 #include <pthread.h>
 #include <sched.h>
 #include <signal.h>
-#include <stdarg.h>
 #include <stdatomic.h>
 #include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/mman.h>
-#include <sys/socket.h>
-#include <sys/un.h>
 #include <time.h>
 #include <unistd.h>
 
 #include "gyr_clock.h"
 #include "gyr_config.h"
 #include "gyr_file.h"
-#include "gyr_design_json.h"
-#include "gyr_json.h"
 #include "gyr_lcm.h"
 #include "gyr_loop.h"
+#include "gyr_notify.h"
 #include "gyr_output.h"
 #include "gyr_replay.h"
-#include "gyr_ring.h"
-#include "gyr_sched.h"
 #include "gyr_socketcan.h"
-#include "gyr_telemetry.h"
+#include "gyrod.h"
 
 _Static_assert(GYR_CONFIG_LCM_BATCH_MAX == GYR_LCM_BATCH_MAX,
 	       "[lcm] batch range must be what the publisher can carry");
 
 #define GYROD_VERSION "0.2.0"
-#define RX_BATCH 16
-#define HOUSEKEEPING_NS 100000000LL /* watchdog kick and link check period */
 #define MAX_OVERRIDES 64
 #define CONFIG_MAX_BYTES (1u << 20)
 
@@ -80,44 +75,11 @@ struct options {
 	unsigned n_ov;
 };
 
-struct link_counters {
-	uint64_t down_events, recoveries, reopen_failures, checks_down;
-	int64_t down_since_ns, down_total_ns;
-	bool down;
-};
-
-/* All of the daemon's state: one static struct, zeroed at start-up. */
-static struct {
-	struct options opt;
-	struct gyr_config cfg;  /* the configuration the loop started with */
-	struct gyr_loop loop;
-	struct gyr_loop_output out;
-	struct gyr_socketcan can;
-	struct gyr_sched sched;
-	struct gyr_hist lateness, exec;
-	struct gyr_socketcan_tx_stats tx;
-	struct link_counters link;
-	struct gyr_can_frame pend[RX_BATCH];
-	unsigned n_pend;
-	struct gyr_lcm_pub pub;
-	bool lcm_on;
-	struct gyr_telemetry tm;
-	int64_t last_wake_ns, max_late_ns, max_exec_ns, hk_next_ns, status_next_ns;
-	uint64_t rx_netdown, rx_other_err, sync_timeouts;
-	double peak_gamma[GYR_LOOP_CHANNELS], peak_current[GYR_LOOP_CHANNELS];
-	int64_t t_start_ns, t_end_ns;
-	/* reload hand-over: the helper thread fills swap_*, then sets swap_ready
-	 * (release); the cycle applies them between cycles and clears it. */
-	struct gyr_loop_config swap_cfg;
-	struct gyr_discrete swap_d[GYR_LOOP_CHANNELS];
-	struct gyr_loop_strides swap_strides; /* the timing supervisor's table for swap_d */
-	atomic_int swap_ready;
-	atomic_bool helper_stop;
-	uint64_t reloads_applied; /* by the cycle */
-	uint64_t reloads_refused; /* by the helper; read after it is joined */
-	pthread_t helper;
-	bool helper_on;
-} G;
+/* All of the daemon's state (gyrod.h), zeroed at start-up, and what only the
+ * command line sets. */
+static struct gyrod D;
+static struct options cli;
+static struct gyr_socketcan can;
 
 static volatile sig_atomic_t stop_requested;
 
@@ -125,61 +87,6 @@ static void on_signal(int sig)
 {
 	(void)sig;
 	stop_requested = 1;
-}
-
-/* ---- systemd notification (sd_notify(3)'s protocol) ------------------------ */
-
-/* One datagram per message to $NOTIFY_SOCKET, on a socket opened once at
- * start-up and sent with MSG_DONTWAIT: the cycle never creates a socket nor
- * waits for systemd.  Not under systemd (no NOTIFY_SOCKET): all no-ops. */
-static struct {
-	int fd;
-	struct sockaddr_un addr;
-	socklen_t len;
-	int64_t watchdog_ns; /* WatchdogSec, 0: none */
-	atomic_ullong sent, failed; /* both threads notify */
-} N = { .fd = -1 };
-
-static void notify_open(void)
-{
-	const char *path = getenv("NOTIFY_SOCKET");
-	const char *wd = getenv("WATCHDOG_USEC"), *wpid = getenv("WATCHDOG_PID");
-	size_t n;
-
-	if (!path || !*path)
-		return;
-	n = strlen(path);
-	if ((path[0] != '/' && path[0] != '@') || n >= sizeof N.addr.sun_path) {
-		fprintf(stderr, "gyrod: NOTIFY_SOCKET '%s' not supported; not notifying\n", path);
-		return;
-	}
-	memset(&N.addr, 0, sizeof N.addr);
-	N.addr.sun_family = AF_UNIX;
-	memcpy(N.addr.sun_path, path, n);
-	if (path[0] == '@')
-		N.addr.sun_path[0] = '\0'; /* abstract namespace */
-	N.len = (socklen_t)(offsetof(struct sockaddr_un, sun_path) + n);
-	N.fd = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
-	if (N.fd < 0) {
-		fprintf(stderr, "gyrod: notify socket: %s; not notifying\n", strerror(errno));
-		return;
-	}
-	if (wd && (!wpid || strtol(wpid, NULL, 10) == (long)getpid())) {
-		long long us = strtoll(wd, NULL, 10);
-		if (us > 0)
-			N.watchdog_ns = us * 1000LL;
-	}
-}
-
-static void notify(const char *msg)
-{
-	if (N.fd < 0)
-		return;
-	if (sendto(N.fd, msg, strlen(msg), MSG_DONTWAIT | MSG_NOSIGNAL,
-		   (const struct sockaddr *)&N.addr, N.len) < 0)
-		atomic_fetch_add_explicit(&N.failed, 1, memory_order_relaxed);
-	else
-		atomic_fetch_add_explicit(&N.sent, 1, memory_order_relaxed);
 }
 
 /* ---- options and configuration -------------------------------------------- */
@@ -451,156 +358,6 @@ static int load_config(const char *path, const struct options *o, struct gyr_con
 	return 0;
 }
 
-/* The worst-case bus load of the configuration, as JSON members of "can". */
-static void print_bus_json(struct gyr_json *j, const struct gyr_config *c)
-{
-	struct gyr_loop_bus b;
-
-	if (gyr_config_bus_load(c, &b) != GYR_OK) {
-		gyr_json_null(j, "bus");
-		return;
-	}
-	gyr_json_obj(j, "bus");
-	gyr_json_num(j, "bitrate", c->can_bitrate);
-	gyr_json_num(j, "data_bitrate", c->can_data_bitrate);
-	gyr_json_numf(j, "load", "%.6f", b.load);
-	gyr_json_numf(j, "bits_per_cycle", "%.2f", b.bits_per_cycle);
-	gyr_json_numf(j, "warn_above", "%.2f", GYR_LOOP_BUS_WARN);
-	gyr_json_numf(j, "refuse_above", "%.2f", GYR_LOOP_BUS_MAX);
-	gyr_json_arr(j, "frames");
-	for (unsigned i = 0; i < b.n; i++) {
-		gyr_json_obj(j, NULL);
-		gyr_json_str(j, "name", b.row[i].name);
-		gyr_json_num(j, "per_s", b.row[i].frames_per_s);
-		gyr_json_numf(j, "frame_us", "%.4f", b.row[i].frame_s * 1e6);
-		gyr_json_numf(j, "load", "%.6f", b.row[i].load);
-		gyr_json_end(j);
-	}
-	gyr_json_end(j);
-	gyr_json_end(j);
-}
-
-/* One line on stderr: the bus load at start (and with --check-config), a
- * warning above GYR_LOOP_BUS_WARN (gyr_config_finish refused above
- * GYR_LOOP_BUS_MAX). */
-static void print_bus_line(const struct gyr_config *c)
-{
-	struct gyr_loop_bus b;
-
-	if (gyr_config_bus_load(c, &b) != GYR_OK)
-		return;
-	fprintf(stderr, "gyrod: %sworst-case bus load %.1f%% of %g bit/s%s (%.0f bits per %g Hz "
-			"cycle)%s\n",
-		b.load > GYR_LOOP_BUS_WARN ? "warning: " : "", 100.0 * b.load, c->can_bitrate,
-		c->loop.fd ? " (CAN FD)" : "", b.bits_per_cycle, c->loop.rate_hz,
-		b.load > GYR_LOOP_BUS_WARN ? ": above 60%, frames will be late or lost under "
-					     "other traffic"
-					   : "");
-}
-
-/* --check-config: the effective settings, the gains and poles per channel
- * (as `gyroctl gains --rate`), and the sampled loop's check at the rate.
- * 0, or -1 if writing failed. */
-static int print_check(FILE *f, const char *path, const struct gyr_config *c,
-		       const struct gyr_discrete d[GYR_LOOP_CHANNELS],
-		       const struct gyr_config_warnings *warn)
-{
-	const struct gyr_loop_config *l = &c->loop;
-	const struct gyr_can_ids *id = &l->ids;
-	struct gyr_json j;
-
-	gyr_json_begin(&j, f, false);
-	gyr_json_obj(&j, NULL);
-	gyr_json_str(&j, "config", path);
-	gyr_json_bool(&j, "valid", true);
-	gyr_json_arr(&j, "warnings");
-	for (unsigned i = 0; i < warn->n; i++) {
-		gyr_json_obj(&j, NULL);
-		gyr_json_u64(&j, "line", warn->w[i].line);
-		gyr_json_str(&j, "reason", warn->w[i].reason);
-		gyr_json_end(&j);
-	}
-	gyr_json_end(&j);
-	gyr_json_obj(&j, "loop");
-	gyr_json_num(&j, "rate_hz", l->rate_hz);
-	gyr_json_str(&j, "mode", c->mode == GYR_CONFIG_MODE_SYNC ? "sync" : "timer");
-	gyr_json_num(&j, "i_limit_A", l->i_limit_A);
-	gyr_json_num(&j, "gamma_max_rad", l->gamma_max_rad);
-	gyr_json_num(&j, "stale_after_periods", l->stale_after_s * l->rate_hz);
-	gyr_json_num(&j, "stale_after_s", l->stale_after_s);
-	gyr_json_num(&j, "hold_max_s", l->hold_max_s);
-	gyr_json_num(&j, "innovation_max_rad", l->innovation_max_rad);
-	gyr_json_num(&j, "stuck_after_s", l->stuck_after_s);
-	gyr_json_bool(&j, "supervise", l->supervise);
-	gyr_json_num(&j, "restart_x3_tau_s", l->restart_x3_tau_s);
-	gyr_json_num(&j, "gamma_rate_max_rad_s", l->gamma_rate_max_rad_s);
-	gyr_json_num(&j, "sync_timeout_s", c->sync_timeout_s);
-	gyr_json_end(&j);
-	gyr_json_obj(&j, "can");
-	gyr_json_str(&j, "interface", c->iface);
-	gyr_json_bool(&j, "fd", l->fd);
-	gyr_json_obj(&j, "ids");
-	gyr_json_u64(&j, "sync", id->sync);
-	gyr_json_arr(&j, "sensor");
-	for (unsigned k = 0; k < GYR_LOOP_CHANNELS; k++)
-		gyr_json_u64(&j, NULL, id->sensor[k]);
-	gyr_json_end(&j);
-	gyr_json_u64(&j, "sensor_fd", id->sensor_fd);
-	gyr_json_u64(&j, "command", id->command);
-	gyr_json_u64(&j, "correction", id->correction);
-	gyr_json_u64(&j, "command_fd", id->command_fd);
-	gyr_json_u64(&j, "rate", id->rate);
-	gyr_json_u64(&j, "accel", id->accel);
-	gyr_json_u64(&j, "status", id->status);
-	gyr_json_end(&j);
-	print_bus_json(&j, c);
-	gyr_json_end(&j);
-	gyr_json_obj(&j, "lcm");
-	gyr_json_str(&j, "url", c->lcm_url[0] ? c->lcm_url : "none");
-	gyr_json_u64(&j, "decimate", c->lcm_decimate);
-	gyr_json_u64(&j, "split", c->lcm_split);
-	gyr_json_u64(&j, "slots", c->lcm_slots);
-	gyr_json_u64(&j, "batch", c->lcm_batch);
-	gyr_json_end(&j);
-	gyr_json_obj(&j, "rt");
-	gyr_json_i64(&j, "priority", c->rt_priority);
-	gyr_json_i64(&j, "cpu", c->rt_cpu);
-	gyr_json_bool(&j, "mlock", c->rt_mlock);
-	gyr_json_end(&j);
-	gyr_json_arr(&j, "channels");
-	for (unsigned k = 0; k < GYR_LOOP_CHANNELS; k++) {
-		const struct gyr_design_spec *s = &l->spec[k];
-		struct gyr_gains g;
-		struct gyr_delay_margin dm;
-		bool have_dm;
-
-		gyr_design_gains(s, &g, NULL, 0); /* validated by gyr_config_finish */
-		gyr_json_obj(&j, NULL);
-		gyr_json_num(&j, "J", s->model.J);
-		gyr_json_num(&j, "n", s->model.n);
-		gyr_json_num(&j, "m", s->model.m);
-		gyr_json_num(&j, "chi", s->model.chi);
-		gyr_json_str(&j, "observer_form", gyr_form_name(s->observer_form));
-		gyr_json_num(&j, "T", s->T);
-		gyr_json_str(&j, "control_form", gyr_form_name(s->control_form));
-		gyr_json_num(&j, "w0", s->w0);
-		gyr_json_num(&j, "H_nom", l->H_nom[k]);
-		gyr_json_num(&j, "k_d", l->k_d[k]);
-		have_dm = gyr_design_delay_margin(s, &d[k], &dm) == GYR_OK;
-		gyr_design_json(&j, &g, l->rate_hz, &d[k], have_dm ? &dm : NULL);
-		if (have_dm && dm.periods < 1) /* sync mode only: timer mode refuses it */
-			fprintf(stderr,
-				"gyrod: warning: channel.%u at %g Hz: one period of command "
-				"delay makes the loop unstable (it tolerates %.3g periods, "
-				"%.3g ms)\n",
-				k, l->rate_hz, dm.tau_periods, dm.tau_s * 1e3);
-		gyr_json_end(&j);
-	}
-	gyr_json_end(&j);
-	gyr_json_end(&j);
-	return gyr_json_finish(&j);
-}
-
 /* ---- real-time options ------------------------------------------------------ */
 
 /* Real-time options are best effort: a clear message, then go on without. */
@@ -627,660 +384,139 @@ static void apply_rt_options(const struct gyr_config *c)
 	}
 }
 
-/* ---- reload (helper thread) ------------------------------------------------- */
-
-static bool differ(double a, double b)
-{
-	return a < b || a > b;
-}
-
-/* What a reload may not change (the socket, the schedule, the publisher
- * and the real-time setup are acquired once): NULL if nothing, else its name. */
-static const char *needs_restart(const struct gyr_config *a, const struct gyr_config *b)
-{
-	if (differ(a->loop.rate_hz, b->loop.rate_hz))
-		return "[loop] rate_hz";
-	if (a->mode != b->mode)
-		return "[loop] mode";
-	if (differ(a->sync_timeout_s, b->sync_timeout_s))
-		return "[loop] sync_timeout_s";
-	if (strcmp(a->iface, b->iface))
-		return "[can] interface";
-	if (a->loop.fd != b->loop.fd)
-		return "[can] fd";
-	if (memcmp(&a->loop.ids, &b->loop.ids, sizeof a->loop.ids))
-		return "[can] identifiers";
-	/* a new schedule would make the outputs' counters jump */
-	for (unsigned m = 0; m < GYR_LOOP_TX_N; m++)
-		if (differ(a->loop.tx_hz[m], b->loop.tx_hz[m]))
-			return "[can] tx_*_hz";
-	if (differ(a->can_bitrate, b->can_bitrate) ||
-	    differ(a->can_data_bitrate, b->can_data_bitrate))
-		return "[can] bitrate";
-	if (strcmp(a->lcm_url, b->lcm_url) || a->lcm_decimate != b->lcm_decimate ||
-	    a->lcm_split != b->lcm_split || a->lcm_slots != b->lcm_slots ||
-	    a->lcm_batch != b->lcm_batch)
-		return "[lcm]";
-	if (a->rt_priority != b->rt_priority || a->rt_cpu != b->rt_cpu ||
-	    a->rt_mlock != b->rt_mlock)
-		return "[rt]";
-	return NULL;
-}
-
 static void sleep_ms(long ms)
 {
 	struct timespec ts = { .tv_sec = ms / 1000, .tv_nsec = (ms % 1000) * 1000000L };
 	nanosleep(&ts, NULL);
 }
 
-/* Messages from the real-time thread: formatted into a stack buffer and
- * queued (no lock, no allocation, no system call); the helper thread writes
- * them to stderr, which may block (a full pipe, a slow journal).  A full
- * queue drops the message and counts it. */
-#define RT_LOG_SLOTS 16u
-#define RT_LOG_BYTES 256u
-static unsigned char rt_log_storage[GYR_RING_STORAGE_BYTES(RT_LOG_SLOTS, RT_LOG_BYTES)]
-	__attribute__((aligned(GYR_RING_CACHE_LINE)));
-static struct gyr_ring rt_log_ring;
-
-__attribute__((format(printf, 1, 2))) static void rt_log(const char *fmt, ...)
-{
-	char buf[RT_LOG_BYTES];
-	va_list ap;
-	int n;
-
-	va_start(ap, fmt);
-	n = vsnprintf(buf, sizeof buf, fmt, ap);
-	va_end(ap);
-	if (n < 0)
-		return;
-	if (!G.helper_on) { /* no thread to hand it to */
-		fputs(buf, stderr);
-		return;
-	}
-	(void)gyr_ring_push(&rt_log_ring, 0, buf,
-			    (size_t)n < sizeof buf ? (size_t)n : sizeof buf - 1u);
-}
-
-/* Helper thread (and main, after the loop): write what rt_log queued. */
-static void rt_log_flush(void)
-{
-	char buf[RT_LOG_BYTES + 1];
-	unsigned chan;
-	size_t len;
-
-	while (gyr_ring_pop(&rt_log_ring, &chan, buf, RT_LOG_BYTES, &len) == 1) {
-		buf[len] = '\0';
-		fputs(buf, stderr);
-	}
-}
+/* ---- reload (helper thread) ------------------------------------------------- */
 
 /* Parse, validate and design here; the cycle only copies the result in. */
-static void reload(struct gyr_config *running)
+static void reload(struct gyrod *d, const struct options *o, struct gyr_config *running)
 {
 	struct gyr_config nc;
-	struct gyr_discrete d[GYR_LOOP_CHANNELS];
+	struct gyr_discrete dd[GYR_LOOP_CHANNELS];
 	struct gyr_loop_strides strides;
 	char why[512], msg[600];
-	const char *fixed;
+	enum gyr_config_key fixed;
 
 	snprintf(msg, sizeof msg, "RELOADING=1\nMONOTONIC_USEC=%lld",
 		 (long long)(gyr_clock_mono_ns() / 1000));
-	notify(msg);
-	if (!G.opt.config) {
+	gyr_notify_send(&d->notify, msg);
+	if (!o->config) {
 		fprintf(stderr, "gyrod: SIGHUP: no --config file; nothing to reload\n");
-		notify("READY=1\nSTATUS=running (no config file to reload)");
+		gyr_notify_send(&d->notify, "READY=1\nSTATUS=running (no config file to reload)");
 		return;
 	}
 	why[0] = '\0';
-	if (load_config(G.opt.config, &G.opt, &nc, d, NULL, why, sizeof why) == 0) {
-		if ((fixed = needs_restart(running, &nc)) != NULL)
-			snprintf(why, sizeof why, "%s: %s changed: that needs a restart",
-				 G.opt.config, fixed);
-		else if (gyr_loop_strides(&nc.loop, d, &strides) != GYR_OK)
+	if (load_config(o->config, o, &nc, dd, NULL, why, sizeof why) == 0) {
+		if ((fixed = gyr_config_restart_key(running, &nc)) != GYR_CK_COUNT)
+			snprintf(why, sizeof why, "%s: [%s] %s changed: that needs a restart",
+				 o->config, gyr_config_key_section(fixed), gyr_config_key_name(fixed));
+		else if (gyr_loop_strides(&nc.loop, dd, &strides) != GYR_OK)
 			snprintf(why, sizeof why, "%s: the supervisor's stride table failed",
-				 G.opt.config);
+				 o->config);
 	}
 	if (why[0]) {
-		G.reloads_refused++;
+		d->reloads_refused++;
 		fprintf(stderr, "gyrod: reload refused: %s; the running configuration stays\n",
 			why);
 		snprintf(msg, sizeof msg, "READY=1\nSTATUS=running; reload refused: %.500s", why);
-		notify(msg);
+		gyr_notify_send(&d->notify, msg);
 		return;
 	}
-	while (atomic_load_explicit(&G.swap_ready, memory_order_acquire) &&
-	       !atomic_load(&G.helper_stop))
+	while (atomic_load_explicit(&d->swap_ready, memory_order_acquire) &&
+	       !atomic_load(&d->helper_stop))
 		sleep_ms(1);
-	G.swap_cfg = nc.loop;
-	memcpy(G.swap_d, d, sizeof d);
-	G.swap_strides = strides;
-	atomic_store_explicit(&G.swap_ready, 1, memory_order_release);
+	d->swap_cfg = nc.loop;
+	memcpy(d->swap_d, dd, sizeof dd);
+	d->swap_strides = strides;
+	atomic_store_explicit(&d->swap_ready, 1, memory_order_release);
 	*running = nc;
-	fprintf(stderr, "gyrod: reloaded %s: new design handed to the loop\n", G.opt.config);
-	notify("READY=1\nSTATUS=running; configuration reloaded");
+	fprintf(stderr, "gyrod: reloaded %s: new design handed to the loop\n", o->config);
+	gyr_notify_send(&d->notify, "READY=1\nSTATUS=running; configuration reloaded");
 }
 
 static void *helper_main(void *arg)
 {
-	struct gyr_config *running = arg;
+	static struct gyr_config running; /* the helper thread's copy */
+	struct gyrod *d = arg;
 	sigset_t hup;
 
+	running = d->cfg;
 	sigemptyset(&hup);
 	sigaddset(&hup, SIGHUP);
-	while (!atomic_load(&G.helper_stop)) {
+	while (!atomic_load(&d->helper_stop)) {
 		struct timespec ts = { .tv_sec = 0, .tv_nsec = 200000000L };
 		if (sigtimedwait(&hup, NULL, &ts) == SIGHUP)
-			reload(running);
-		rt_log_flush();
+			reload(d, &cli, &running);
+		gyrod_rt_log_flush(d);
 	}
 	return NULL;
 }
 
-/* ---- the cycle --------------------------------------------------------------- */
+/* ---- run ------------------------------------------------------------------------ */
 
-/* Drain the socket, a batch per system call.  In sync mode the frames that
- * follow a SYNC in the same batch belong to the next cycle: they wait in
- * G.pend until then. */
-static void drain_rx(int64_t now_ns, bool stop_at_sync)
+static int64_t clock_now(void *ctx)
 {
-	struct gyr_can_frame f[RX_BATCH];
-	unsigned i = 0;
-	int n;
-
-	if (G.n_pend) {
-		memcpy(f, G.pend, G.n_pend * sizeof f[0]);
-		n = (int)G.n_pend;
-		G.n_pend = 0;
-		goto feed;
-	}
-	for (;;) {
-		n = gyr_socketcan_recv_many(&G.can, f, RX_BATCH);
-		G.loop.rx_errors = (uint32_t)G.can.rx_error_frames;
-		if (n <= 0) {
-			if (n == -ENETDOWN)
-				G.rx_netdown++;
-			else if (n < 0 && !(n == -EBADF && G.link.down))
-				G.rx_other_err++;
-			return;
-		}
-feed:
-		for (i = 0; i < (unsigned)n; i++) {
-			gyr_loop_rx(&G.loop, &f[i], (uint64_t)now_ns);
-			if (stop_at_sync && G.loop.sync_seen) {
-				G.n_pend = (unsigned)n - i - 1;
-				memcpy(G.pend, &f[i + 1], G.n_pend * sizeof f[0]);
-				return;
-			}
-		}
-	}
+	(void)ctx;
+	return gyr_clock_mono_ns();
 }
 
-static void send_frames(const struct gyr_can_frame *frames, unsigned n)
+static int clock_sleep_until(void *ctx, int64_t t_ns)
 {
-	gyr_socketcan_send_counted(&G.can, frames, n, &G.tx, G.link.down);
+	(void)ctx;
+	return gyr_clock_sleep_until(t_ns);
 }
 
-/* The CAN link, checked every HOUSEKEEPING_NS.  Down (administratively,
- * no carrier / bus-off, or gone): the loop keeps running on its clock,
- * every channel goes stale, then to zero current; sends fail and are
- * counted.  Back up: the same socket keeps working unless the interface
- * was re-created (a new index), in which case it is reopened; samples are
- * accepted again and the observers restart (gyr_loop's recovery). */
-static void link_check(int64_t now)
+static void run(struct gyrod *d)
 {
-	bool up = gyr_socketcan_link_up(&G.can);
-	char why[160];
-
-	if (!up) {
-		G.link.checks_down++;
-		if (!G.link.down) {
-			G.link.down = true;
-			G.link.down_events++;
-			G.link.down_since_ns = now;
-			rt_log("gyrod: CAN %s is down; running on, retrying every %lld ms "
-				"(samples accepted so far: %llu)\n",
-				G.cfg.iface, HOUSEKEEPING_NS / 1000000,
-				(unsigned long long)G.loop.n.rx_samples);
-			notify("STATUS=CAN link down; retrying");
-		}
-		return;
-	}
-	if (!gyr_socketcan_same_iface(&G.can)) {
-		if (gyr_socketcan_reopen(&G.can, why, sizeof why) != 0) {
-			G.link.reopen_failures++;
-			if (!G.link.down) {
-				G.link.down = true;
-				G.link.down_events++;
-				G.link.down_since_ns = now;
-			}
-			return;
-		}
-		rt_log("gyrod: CAN %s was re-created; socket reopened (samples accepted so far: "
-			"%llu)\n",
-			G.cfg.iface, (unsigned long long)G.loop.n.rx_samples);
-	}
-	if (G.link.down) {
-		G.link.down = false;
-		G.link.recoveries++;
-		G.link.down_total_ns += now - G.link.down_since_ns;
-		rt_log("gyrod: CAN %s is back after %.3f s (samples accepted so far: %llu)\n",
-			G.cfg.iface, (double)(now - G.link.down_since_ns) * 1e-9,
-			(unsigned long long)G.loop.n.rx_samples);
-		notify("STATUS=running; CAN link recovered");
-	}
+	gyrod_start(d);
+	while (!stop_requested && gyrod_cycle(d) == 0)
+		;
+	gyrod_finish(d);
 }
 
-/* Off the cycle's timed part, every HOUSEKEEPING_NS (the 100th cycle at
- * 1 kHz): the watchdog, the link, and now and then a STATUS line. */
-static void housekeeping(int64_t now)
+/* --replay: offline, no bus.  The exit status. */
+static int replay(const struct options *o, const struct gyr_config *c)
 {
-	if (now < G.hk_next_ns)
-		return;
-	G.hk_next_ns = now + HOUSEKEEPING_NS;
-	if (N.watchdog_ns)
-		notify("WATCHDOG=1");
-	link_check(now);
-	if (N.fd >= 0 && now >= G.status_next_ns && !G.link.down) {
-		char msg[160];
-		G.status_next_ns = now + 10000000000LL;
-		snprintf(msg, sizeof msg,
-			 "STATUS=running: %llu cycles, %llu overruns, %llu samples, %llu rejected",
-			 (unsigned long long)G.sched.cycles, (unsigned long long)G.sched.overruns,
-			 (unsigned long long)G.loop.n.rx_samples,
-			 (unsigned long long)(G.loop.n.rx_unknown_id + G.loop.n.rx_bad_len +
-					      G.loop.n.rx_bad_format + G.loop.n.rx_bad_value +
-					      G.loop.n.rx_seq_repeat + G.loop.n.rx_stuck));
-		notify(msg);
-	}
-}
-
-/* A prepared reload, applied between two cycles. */
-static void apply_reload(void)
-{
-	if (!atomic_load_explicit(&G.swap_ready, memory_order_acquire))
-		return;
-	gyr_loop_swap_design(&G.loop, &G.swap_cfg, G.swap_d, &G.swap_strides);
-	G.reloads_applied++;
-	atomic_store_explicit(&G.swap_ready, 0, memory_order_release);
-}
-
-/* Sync mode: wait for the next SYNC, draining sensor frames as they come.
- * Time in sync mode is logical (the tick times the SYNCs stand for), so the
- * loop's freshness rules count ticks, not however long the simulator took:
- * the run is deterministic. */
-static int wait_for_sync(int64_t logical_ns)
-{
-	int64_t deadline = gyr_clock_mono_ns() + (int64_t)(G.cfg.sync_timeout_s * 1e9);
-
-	while (!stop_requested) {
-		int64_t now = gyr_clock_mono_ns();
-		int rc;
-
-		drain_rx(logical_ns, true);
-		if (G.loop.sync_seen)
-			return 0;
-		if (now >= deadline) {
-			G.sync_timeouts++;
-			return -ETIMEDOUT;
-		}
-		housekeeping(now);
-		rc = gyr_socketcan_wait(&G.can, deadline - now < 100000000 ? deadline - now
-									  : 100000000);
-		if (rc < 0 && rc != -EINTR && !G.link.down)
-			return rc;
-		if (rc < 0 && rc != -EINTR)
-			sleep_ms(10); /* no socket while the link recovers */
-	}
-	return -EINTR;
-}
-
-/* Encode this cycle's messages into the ring: no lock, no allocation. */
-static void publish_cycle(int64_t now, int64_t t_exec)
-{
-	const struct gyr_lcm_pub *p = &G.pub;
-	int64_t utime = gyr_lcm_utime_now();
-	int64_t late = G.cfg.mode == GYR_CONFIG_MODE_TIMER
-			       ? now - (G.sched.next_ns - G.sched.period_ns)
-			       : 0;
-	gyrod_timing_t *t = &G.tm.timing;
-	uint64_t tick = G.out.tick;
-
-	G.max_late_ns = late > G.max_late_ns ? late : G.max_late_ns;
-	G.max_exec_ns = t_exec > G.max_exec_ns ? t_exec : G.max_exec_ns;
-	if (tick % G.cfg.lcm_decimate == 0 || (G.cfg.lcm_split && tick % G.cfg.lcm_split == 0)) {
-		gyr_telemetry_fill_cycle(&G.tm, &G.out, utime);
-		t->utime = utime;
-		t->tick = (int64_t)tick;
-		t->period_ns = G.last_wake_ns ? now - G.last_wake_ns : 0;
-		t->lateness_ns = late;
-		t->exec_ns = t_exec;
-		t->overruns = (int64_t)G.sched.overruns;
-		t->cycles = (int64_t)G.sched.cycles;
-		t->max_lateness_ns = G.max_late_ns;
-		t->max_exec_ns = G.max_exec_ns;
-		t->nominal_period_ns = G.sched.period_ns;
-	}
-	/* The whole cycle in one message: what the logs are made of. */
-	if (tick % G.cfg.lcm_decimate == 0) {
-		gyr_telemetry_fill_aggregate(&G.tm);
-		gyr_lcm_pub_cycle(&G.pub, &G.tm.cycle);
-	}
-	/* The same structs on a channel each, for watching (lcm-spy). */
-	if (G.cfg.lcm_split && tick % G.cfg.lcm_split == 0) {
-		gyr_lcm_pub_raw(&G.pub, &G.tm.raw);
-		gyr_lcm_pub_observer(&G.pub, &G.tm.obs);
-		gyr_lcm_pub_command(&G.pub, &G.tm.cmd);
-		gyr_lcm_pub_rate(&G.pub, &G.tm.rate);
-		gyr_lcm_pub_timing(&G.pub, t);
-	}
-	/* health at 10 Hz whatever the rate, and on the first cycle */
-	if (tick % (uint64_t)(G.cfg.loop.rate_hz / 10.0 > 1.0 ? G.cfg.loop.rate_hz / 10.0 : 1.0) ==
-	    0) {
-		gyrod_health_t *h = &G.tm.health;
-		gyr_telemetry_fill_health(&G.tm, &G.loop, &G.out, utime);
-		h->tx_frames = (int64_t)G.tx.frames;
-		h->tx_errors = (int64_t)G.tx.other;
-		h->tx_enobufs = (int64_t)G.tx.enobufs;
-		h->tx_netdown = (int64_t)G.tx.netdown;
-		h->rx_overflow = (int64_t)G.can.rx_dropped;
-		h->rx_error_frames = (int64_t)G.can.rx_error_frames;
-		h->rx_busoff = (int64_t)G.can.rx_busoff;
-		h->rx_netdown = (int64_t)G.rx_netdown;
-		h->link_up = !G.link.down;
-		h->link_down_events = (int64_t)G.link.down_events;
-		h->link_recoveries = (int64_t)G.link.recoveries;
-		h->link_reopens = (int64_t)G.can.reopens;
-		h->link_reopen_failures = (int64_t)G.link.reopen_failures;
-		h->link_down_us = (G.link.down_total_ns +
-				   (G.link.down ? now - G.link.down_since_ns : 0)) / 1000;
-		gyr_lcm_pub_fill_health(p, h);
-		gyr_lcm_pub_health(&G.pub, h);
-	}
-	G.last_wake_ns = now;
-}
-
-static void run(void)
-{
-	int64_t end_ns = 0, period_ns = (int64_t)llround(1e9 / G.cfg.loop.rate_hz);
-
-	G.t_start_ns = gyr_clock_mono_ns();
-	G.hk_next_ns = G.t_start_ns;
-	if (G.opt.duration_s > 0.0)
-		end_ns = G.t_start_ns + (int64_t)llround(G.opt.duration_s * 1e9);
-	gyr_sched_start(&G.sched, period_ns, G.t_start_ns);
-
-	while (!stop_requested) {
-		int64_t now, t_exec, step_ns;
-		uint32_t periods = 1u;
-
-		if (G.cfg.mode == GYR_CONFIG_MODE_TIMER) {
-			G.loop.overruns = (uint32_t)G.sched.overruns;
-			gyr_sched_before_sleep(&G.sched, gyr_clock_mono_ns());
-			if (gyr_clock_sleep_until(G.sched.next_ns) == -EINTR)
-				continue;
-			now = gyr_clock_mono_ns();
-			gyr_hist_add(&G.lateness, gyr_sched_after_wake(&G.sched, now));
-			drain_rx(now, false);
-			step_ns = now;
-			/* time-true: the whole periods since the last step */
-			periods = gyr_sched_step_periods(&G.sched, now);
-		} else {
-			int64_t logical = (int64_t)G.sched.cycles * period_ns;
-			if (wait_for_sync(logical) != 0)
-				break;
-			now = gyr_clock_mono_ns();
-			step_ns = logical;
-			G.sched.cycles++;
-		}
-		gyr_loop_step_n(&G.loop, (uint64_t)step_ns, periods, &G.out);
-		send_frames(G.out.frames, G.out.n_frames);
-		for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
-			if (!isnan(G.out.gamma_meas[j]))
-				G.peak_gamma[j] = fmax(G.peak_gamma[j], fabs(G.out.gamma_meas[j]));
-			G.peak_current[j] = fmax(G.peak_current[j], fabs(G.out.current[j]));
-		}
-		t_exec = gyr_clock_mono_ns() - now;
-		gyr_hist_add(&G.exec, t_exec);
-		if (G.lcm_on)
-			publish_cycle(now, t_exec);
-		/* between cycles, outside the timed part */
-		apply_reload();
-		housekeeping(now);
-		if (end_ns && now >= end_ns)
-			break;
-	}
-	G.t_end_ns = gyr_clock_mono_ns();
-	if (G.link.down)
-		G.link.down_total_ns += G.t_end_ns - G.link.down_since_ns;
-}
-
-static void stop_outputs(void)
-{
-	struct gyr_can_frame frames[GYR_LOOP_ZERO_FRAMES];
-	unsigned n = gyr_loop_zero_commands(&G.loop, frames);
-
-	send_frames(frames, n);
-}
-
-static void json_quantiles_us(struct gyr_json *j, const char *key, const struct gyr_hist *h,
-			      bool tail)
-{
-	gyr_json_obj(j, key);
-	gyr_json_numf(j, "p50", "%.3f", (double)gyr_hist_quantile_ns(h, 0.5) * 1e-3);
-	gyr_json_numf(j, "p99", "%.3f", (double)gyr_hist_quantile_ns(h, 0.99) * 1e-3);
-	if (tail)
-		gyr_json_numf(j, "p999", "%.3f", (double)gyr_hist_quantile_ns(h, 0.999) * 1e-3);
-	gyr_json_numf(j, "max", "%.3f", (double)gyr_hist_quantile_ns(h, 1.0) * 1e-3);
-	if (tail)
-		gyr_json_u64(j, "count", h->count);
-	gyr_json_end(j);
-}
-
-static int write_summary(FILE *f)
-{
-	const struct gyr_loop_counters *n = &G.loop.n;
-	double elapsed = (double)(G.t_end_ns - G.t_start_ns) * 1e-9;
-	struct gyr_json j;
-
-	gyr_json_begin(&j, f, false);
-	gyr_json_obj(&j, NULL);
-	gyr_json_str(&j, "program", "gyrod");
-	gyr_json_str(&j, "version", GYROD_VERSION);
-	gyr_json_str(&j, "config", G.opt.config ? G.opt.config : "");
-	gyr_json_str(&j, "mode", G.cfg.mode == GYR_CONFIG_MODE_TIMER ? "timer" : "sync");
-	gyr_json_str(&j, "iface", G.cfg.iface);
-	gyr_json_numf(&j, "rate_hz_set", "%.6g", G.cfg.loop.rate_hz);
-	gyr_json_numf(&j, "rate_hz", "%.6f", elapsed > 0 ? (double)G.sched.cycles / elapsed : 0.0);
-	gyr_json_u64(&j, "cycles", G.sched.cycles);
-	gyr_json_numf(&j, "elapsed_s", "%.6f", elapsed);
-	gyr_json_u64(&j, "overruns", G.sched.overruns);
-	gyr_json_u64(&j, "skipped", G.sched.skipped);
-	json_quantiles_us(&j, "lateness_us", &G.lateness, true);
-	json_quantiles_us(&j, "exec_us", &G.exec, false);
-	gyr_json_obj(&j, "rx");
-	gyr_json_u64(&j, "frames", n->rx_frames);
-	gyr_json_u64(&j, "samples", n->rx_samples);
-	gyr_json_u64(&j, "sync", n->rx_sync);
-	gyr_json_u64(&j, "unknown_id", n->rx_unknown_id);
-	gyr_json_u64(&j, "bad_len", n->rx_bad_len);
-	gyr_json_u64(&j, "bad_format", n->rx_bad_format);
-	gyr_json_u64(&j, "bad_value", n->rx_bad_value);
-	gyr_json_u64(&j, "seq_repeat", n->rx_seq_repeat);
-	gyr_json_u64(&j, "seq_jump", n->rx_seq_jump);
-	gyr_json_u64(&j, "ignored", n->rx_ignored);
-	gyr_json_u64(&j, "error_frames", G.can.rx_error_frames);
-	gyr_json_u64(&j, "queue_dropped", G.can.rx_dropped);
-	gyr_json_u64(&j, "netdown", G.rx_netdown);
-	gyr_json_u64(&j, "other_errors", G.rx_other_err);
-	gyr_json_u64(&j, "busoff", G.can.rx_busoff);
-	gyr_json_u64(&j, "malformed", G.can.rx_malformed);
-	gyr_json_u64(&j, "superseded", n->rx_superseded);
-	gyr_json_u64(&j, "stuck", n->rx_stuck);
-	gyr_json_end(&j);
-	gyr_json_obj(&j, "link");
-	gyr_json_bool(&j, "down", G.link.down);
-	gyr_json_u64(&j, "down_events", G.link.down_events);
-	gyr_json_u64(&j, "recoveries", G.link.recoveries);
-	gyr_json_u64(&j, "reopens", G.can.reopens);
-	gyr_json_u64(&j, "reopen_failures", G.link.reopen_failures);
-	gyr_json_u64(&j, "down_checks", G.link.checks_down);
-	gyr_json_numf(&j, "down_s", "%.3f", (double)G.link.down_total_ns * 1e-9);
-	gyr_json_end(&j);
-	gyr_json_obj(&j, "reload");
-	gyr_json_u64(&j, "applied", G.reloads_applied);
-	gyr_json_u64(&j, "refused", G.reloads_refused);
-	gyr_json_end(&j);
-	gyr_json_obj(&j, "notify");
-	gyr_json_u64(&j, "sent", atomic_load(&N.sent));
-	gyr_json_u64(&j, "failed", atomic_load(&N.failed));
-	gyr_json_i64(&j, "watchdog_ms", N.watchdog_ns / 1000000);
-	gyr_json_end(&j);
-	gyr_json_obj(&j, "tx");
-	gyr_json_u64(&j, "frames", G.tx.frames);
-	gyr_json_u64(&j, "enobufs", G.tx.enobufs);
-	gyr_json_u64(&j, "netdown", G.tx.netdown);
-	gyr_json_u64(&j, "other", G.tx.other);
-	gyr_json_u64(&j, "saturated_signals", n->tx_saturated_signals);
-	gyr_json_end(&j);
-	if (G.lcm_on) {
-		struct gyr_lcm_stats cs;
-
-		gyr_lcm_pub_stats(&G.pub, GYR_LCM_CYCLE, &cs);
-		gyr_json_obj(&j, "lcm");
-		gyr_json_u64(&j, "decimate", G.cfg.lcm_decimate);
-		gyr_json_u64(&j, "split", G.cfg.lcm_split);
-		gyr_json_u64(&j, "batch", G.cfg.lcm_batch);
-		gyr_json_u64(&j, "cycle_batches", cs.batches);
-		for (unsigned c = 0; gyr_lcm_channel_name(c); c++) {
-			struct gyr_lcm_stats st;
-
-			gyr_lcm_pub_stats(&G.pub, c, &st);
-			gyr_json_obj(&j, gyr_lcm_channel_name(c));
-			gyr_json_u64(&j, "pushed", st.pushed);
-			gyr_json_u64(&j, "published", st.published);
-			gyr_json_u64(&j, "dropped", st.dropped);
-			gyr_json_u64(&j, "rejected", st.rejected);
-			gyr_json_u64(&j, "errors", st.publish_errors);
-			gyr_json_end(&j);
-		}
-		gyr_json_end(&j);
-	}
-	gyr_json_obj(&j, "supervisor");
-	gyr_json_bool(&j, "on", G.cfg.loop.supervise);
-	gyr_json_u64(&j, "stride_max", G.loop.strides.max);
-	gyr_json_u64(&j, "periods_skipped", n->periods_skipped);
-	gyr_json_u64(&j, "trips", n->supervisor_trips);
-	gyr_json_u64(&j, "safe_ticks", n->safe_ticks);
-	gyr_json_bool(&j, "safe_now", G.loop.safe);
-	gyr_json_u64(&j, "rx_gated", n->rx_gated);
-	gyr_json_u64(&j, "rx_distrusted", n->rx_distrusted);
-	gyr_json_arr(&j, "untrusted_ticks");
-	for (unsigned k = 0; k < GYR_LOOP_CHANNELS; k++)
-		gyr_json_u64(&j, NULL, n->untrusted_ticks[k]);
-	gyr_json_end(&j);
-	gyr_json_end(&j);
-	gyr_json_u64(&j, "log_dropped", gyr_ring_drops(&rt_log_ring, 0));
-	gyr_json_u64(&j, "sync_timeouts", G.sync_timeouts);
-	gyr_json_u64(&j, "last_tick", G.out.tick);
-	gyr_json_arr(&j, "channels");
-	for (unsigned k = 0; k < GYR_LOOP_CHANNELS; k++) {
-		gyr_json_obj(&j, NULL);
-		gyr_json_numf(&j, "peak_gamma", "%.9g", G.peak_gamma[k]);
-		gyr_json_numf(&j, "peak_current", "%.9g", G.peak_current[k]);
-		gyr_json_u64(&j, "stale_ticks", n->stale_ticks[k]);
-		gyr_json_u64(&j, "dead_ticks", n->dead_ticks[k]);
-		gyr_json_u64(&j, "saturated_ticks", n->saturated_ticks[k]);
-		gyr_json_u64(&j, "observer_restarts", n->observer_restarts[k]);
-		gyr_json_u64(&j, "observer_divergences", n->observer_divergences[k]);
-		gyr_json_numf(&j, "x3_est", "%.17g", G.out.obs[k].x[2]);
-		gyr_json_end(&j);
-	}
-	gyr_json_end(&j);
-	gyr_json_end(&j);
-	return gyr_json_finish(&j);
-}
-
-int main(int argc, char **argv)
-{
-	static struct gyr_config helper_cfg; /* the helper thread's copy */
-	struct gyr_discrete d[GYR_LOOP_CHANNELS];
-	struct sigaction sa;
-	sigset_t block, stops;
-	uint32_t ids[8];
-	unsigned n_ids = 0;
+	const char *inputs[] = { o->replay, o->config };
+	struct gyr_replay_report rep;
 	char why[600];
-	int rc;
 
-	if (parse_args(argc, argv, &G.opt))
-		return 2;
-	if (G.opt.check) {
-		struct gyr_config_warnings warn;
-
-		if (load_config(G.opt.check, &G.opt, &G.cfg, d, &warn, why, sizeof why)) {
-			fprintf(stderr, "%s\n", why);
-			return 1;
-		}
-		if (print_check(stdout, G.opt.check, &G.cfg, d, &warn) != 0)
-			return 1;
-		print_bus_line(&G.cfg);
-		return 0;
-	}
-	if (load_config(G.opt.config, &G.opt, &G.cfg, d, NULL, why, sizeof why)) {
-		fprintf(stderr, "gyrod: %s\n", why);
+	if (o->replay_out && !strcmp(o->replay_out, "-")) {
+		fprintf(stderr, "gyrod: --replay-out -: stdout carries the report; give a file\n");
 		return 1;
 	}
-	if (!G.opt.replay)
-		print_bus_line(&G.cfg);
-	gyr_hist_reset(&G.lateness);
-	gyr_hist_reset(&G.exec);
-	if (G.opt.replay) {
-		const char *inputs[] = { G.opt.replay, G.opt.config };
-		struct gyr_replay_report rep;
+	if (o->replay_out && gyr_output_check(o->replay_out, inputs, 2, o->force, why, sizeof why)) {
+		fprintf(stderr, "gyrod: --replay-out %s\n", why);
+		return 1;
+	}
+	if (gyr_replay_run(o->replay, o->replay_out, &c->loop, &rep, why, sizeof why)) {
+		fprintf(stderr, "gyrod: replay: %s\n", why);
+		return 1;
+	}
+	if (gyr_replay_print(stdout, &rep) != 0)
+		return 1;
+	if (rep.raw_only) {
+		fprintf(stderr, "gyrod: replay: %s has no %s: replayed from %s, which may "
+				"be a decimated copy and holds no rates: the comparison is "
+				"partial (exit 3)\n",
+			o->replay, GYR_LCM_CH_CYCLE, GYR_LCM_CH_RAW);
+		return 3;
+	}
+	return 0;
+}
 
-		if (G.opt.replay_out && !strcmp(G.opt.replay_out, "-")) {
-			fprintf(stderr, "gyrod: --replay-out -: stdout carries the report; "
-					"give a file\n");
-			return 1;
-		}
-		if (G.opt.replay_out && gyr_output_check(G.opt.replay_out, inputs, 2,
-							 G.opt.force, why, sizeof why)) {
-			fprintf(stderr, "gyrod: --replay-out %s\n", why);
-			return 1;
-		}
-		if (gyr_replay_run(G.opt.replay, G.opt.replay_out, &G.cfg.loop, &rep, why,
-				   sizeof why)) {
-			fprintf(stderr, "gyrod: replay: %s\n", why);
-			return 1;
-		}
-		if (gyr_replay_print(stdout, &rep) != 0)
-			return 1;
-		if (rep.raw_only) {
-			fprintf(stderr, "gyrod: replay: %s has no %s: replayed from %s, which may "
-					"be a decimated copy and holds no rates: the comparison is "
-					"partial (exit 3)\n",
-				G.opt.replay, GYR_LCM_CH_CYCLE, GYR_LCM_CH_RAW);
-			return 3;
-		}
-		return 0;
-	}
-	if (gyr_loop_init(&G.loop, &G.cfg.loop, why, sizeof why) != GYR_OK) {
-		fprintf(stderr, "gyrod: design rejected: %s\n", why);
-		return 1;
-	}
-	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
-		ids[n_ids++] = G.cfg.loop.ids.sensor[j];
-	ids[n_ids++] = G.cfg.loop.ids.sensor_fd;
-	ids[n_ids++] = G.cfg.loop.ids.sync;
-	if (gyr_socketcan_open(&G.can, G.cfg.iface, ids, n_ids, G.cfg.loop.fd, why,
-			       sizeof why) != 0) {
-		fprintf(stderr, "gyrod: %s\n", why);
-		return 1;
-	}
-	notify_open();
-	/* Threads start with SIGHUP, SIGTERM and SIGINT blocked: SIGHUP is
-	 * taken by the helper (sigtimedwait), the stops by the cycle's thread,
-	 * whose sleep they interrupt. */
+/* Threads start with SIGHUP, SIGTERM and SIGINT blocked: SIGHUP is taken by
+ * the helper (sigtimedwait), the stops by the cycle's thread, whose sleep
+ * they interrupt. */
+static void block_signals(void)
+{
+	struct sigaction sa;
+	sigset_t block;
+
 	memset(&sa, 0, sizeof sa);
 	sa.sa_handler = on_signal;
 	sigemptyset(&sa.sa_mask);
@@ -1291,60 +527,115 @@ int main(int argc, char **argv)
 	sigaddset(&block, SIGINT);
 	sigaddset(&block, SIGTERM);
 	pthread_sigmask(SIG_BLOCK, &block, NULL);
-	/* The publisher's and the helper's threads start before the real-time
-	 * options, so that they keep normal priority and no CPU pinning. */
-	if (G.cfg.lcm_url[0]) {
-		rc = gyr_lcm_pub_start(&G.pub, G.cfg.lcm_url, G.cfg.lcm_slots, G.cfg.lcm_batch);
-		if (rc != 0) {
-			fprintf(stderr, "gyrod: LCM %s: %s\n", G.cfg.lcm_url, strerror(-rc));
-			return 1;
-		}
-		G.lcm_on = true;
-	}
-	helper_cfg = G.cfg;
-	gyr_ring_init(&rt_log_ring, rt_log_storage, RT_LOG_SLOTS, RT_LOG_BYTES);
-	rc = pthread_create(&G.helper, NULL, helper_main, &helper_cfg);
-	if (rc != 0)
-		fprintf(stderr, "gyrod: reload thread: %s; SIGHUP will be ignored\n", strerror(rc));
-	G.helper_on = rc == 0;
+}
+
+static void unblock_stops(void)
+{
+	sigset_t stops;
+
 	sigemptyset(&stops);
 	sigaddset(&stops, SIGINT);
 	sigaddset(&stops, SIGTERM);
 	pthread_sigmask(SIG_UNBLOCK, &stops, NULL);
-	apply_rt_options(&G.cfg);
+}
 
-	fprintf(stderr, "gyrod %s: %s mode at %g Hz on %s%s, config %s\n", GYROD_VERSION,
-		G.cfg.mode == GYR_CONFIG_MODE_TIMER ? "timer" : "sync", G.cfg.loop.rate_hz,
-		G.cfg.iface, G.cfg.loop.fd ? " (CAN FD)" : "",
-		G.opt.config ? G.opt.config : "built-in defaults");
-	snprintf(why, sizeof why, "READY=1\nSTATUS=running: %s mode at %g Hz on %s\nMAINPID=%ld",
-		 G.cfg.mode == GYR_CONFIG_MODE_TIMER ? "timer" : "sync", G.cfg.loop.rate_hz,
-		 G.cfg.iface, (long)getpid());
-	notify(why);
-	/* the periodic STATUS from 10 s on: until then systemctl status shows
-	 * the mode and rate just announced */
-	G.status_next_ns = gyr_clock_mono_ns() + 10000000000LL;
-	run();
-	notify("STOPPING=1\nSTATUS=stopping: zero currents sent");
-	stop_outputs();
-	if (G.helper_on) {
-		atomic_store(&G.helper_stop, true);
-		pthread_join(G.helper, NULL);
-		rt_log_flush();
+int main(int argc, char **argv)
+{
+	struct gyrod *d = &D;
+	struct gyr_discrete dd[GYR_LOOP_CHANNELS];
+	const char *mode;
+	uint32_t ids[8];
+	unsigned n_ids = 0;
+	char why[600];
+	int rc;
+
+	gyrod_init(d);
+	if (parse_args(argc, argv, &cli))
+		return 2;
+	if (cli.check) {
+		struct gyr_config_warnings warn;
+
+		if (load_config(cli.check, &cli, &d->cfg, dd, &warn, why, sizeof why)) {
+			fprintf(stderr, "%s\n", why);
+			return 1;
+		}
+		if (gyrod_print_check(stdout, cli.check, &d->cfg, dd, &warn) != 0)
+			return 1;
+		gyrod_print_bus_line(&d->cfg);
+		return 0;
 	}
-	if (G.lcm_on)
-		gyr_lcm_pub_stop(&G.pub);
-	if (G.opt.summary) {
-		FILE *f = fopen(G.opt.summary, "w");
+	if (load_config(cli.config, &cli, &d->cfg, dd, NULL, why, sizeof why)) {
+		fprintf(stderr, "gyrod: %s\n", why);
+		return 1;
+	}
+	if (cli.replay)
+		return replay(&cli, &d->cfg);
+	gyrod_print_bus_line(&d->cfg);
+	d->config_path = cli.config;
+	d->duration_s = cli.duration_s;
+	d->stop = &stop_requested;
+	d->clock = (struct gyrod_clock){ clock_now, clock_sleep_until, NULL };
+	if (gyr_loop_init(&d->loop, &d->cfg.loop, why, sizeof why) != GYR_OK) {
+		fprintf(stderr, "gyrod: design rejected: %s\n", why);
+		return 1;
+	}
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+		ids[n_ids++] = d->cfg.loop.ids.sensor[j];
+	ids[n_ids++] = d->cfg.loop.ids.sensor_fd;
+	ids[n_ids++] = d->cfg.loop.ids.sync;
+	if (gyr_socketcan_open(&can, d->cfg.iface, ids, n_ids, d->cfg.loop.fd, why, sizeof why) != 0) {
+		fprintf(stderr, "gyrod: %s\n", why);
+		return 1;
+	}
+	d->port = gyr_socketcan_port(&can);
+	if (gyr_notify_open(&d->notify, getenv("NOTIFY_SOCKET"), getenv("WATCHDOG_USEC"),
+			    getenv("WATCHDOG_PID"), (long)getpid(), why, sizeof why) != 0)
+		fprintf(stderr, "gyrod: %s\n", why);
+	block_signals();
+	/* The publisher's and the helper's threads start before the real-time
+	 * options, so that they keep normal priority and no CPU pinning. */
+	if (d->cfg.lcm_url[0]) {
+		rc = gyr_lcm_pub_start(&d->pub, d->cfg.lcm_url, d->cfg.lcm_slots, d->cfg.lcm_batch);
+		if (rc != 0) {
+			fprintf(stderr, "gyrod: LCM %s: %s\n", d->cfg.lcm_url, strerror(-rc));
+			return 1;
+		}
+		d->lcm_on = true;
+	}
+	rc = pthread_create(&d->helper, NULL, helper_main, d);
+	if (rc != 0)
+		fprintf(stderr, "gyrod: reload thread: %s; SIGHUP will be ignored\n", strerror(rc));
+	d->helper_on = rc == 0;
+	unblock_stops();
+	apply_rt_options(&d->cfg);
+
+	mode = d->cfg.mode == GYR_CONFIG_MODE_TIMER ? "timer" : "sync";
+	fprintf(stderr, "gyrod %s: %s mode at %g Hz on %s%s, config %s\n", GYROD_VERSION, mode,
+		d->cfg.loop.rate_hz, d->cfg.iface, d->cfg.loop.fd ? " (CAN FD)" : "",
+		cli.config ? cli.config : "built-in defaults");
+	snprintf(why, sizeof why, "READY=1\nSTATUS=running: %s mode at %g Hz on %.16s\nMAINPID=%ld",
+		 mode, d->cfg.loop.rate_hz, d->cfg.iface, (long)getpid());
+	gyr_notify_send(&d->notify, why);
+	run(d);
+	gyr_notify_send(&d->notify, "STOPPING=1\nSTATUS=stopping: zero currents sent");
+	gyrod_stop_outputs(d);
+	if (d->helper_on) {
+		atomic_store(&d->helper_stop, true);
+		pthread_join(d->helper, NULL);
+		gyrod_rt_log_flush(d);
+	}
+	if (d->lcm_on)
+		gyr_lcm_pub_stop(&d->pub);
+	if (cli.summary) {
+		FILE *f = fopen(cli.summary, "w");
 		if (!f) {
-			fprintf(stderr, "gyrod: %s: %s\n", G.opt.summary, strerror(errno));
-		} else if ((write_summary(f) != 0) | (fclose(f) != 0)) {
-			fprintf(stderr, "gyrod: %s: write failed\n", G.opt.summary);
+			fprintf(stderr, "gyrod: %s: %s\n", cli.summary, strerror(errno));
+		} else if ((gyrod_write_summary(f, d, GYROD_VERSION) != 0) | (fclose(f) != 0)) {
+			fprintf(stderr, "gyrod: %s: write failed\n", cli.summary);
 		}
 	}
-	write_summary(stdout);
-	gyr_socketcan_close(&G.can);
-	if (N.fd >= 0)
-		close(N.fd);
+	gyrod_write_summary(stdout, d, GYROD_VERSION);
+	gyr_socketcan_close(&can);
+	gyr_notify_close(&d->notify);
 	return 0;
 }

@@ -346,3 +346,62 @@ unsigned gyr_socketcan_send_counted(struct gyr_socketcan *s, const struct gyr_ca
 	}
 	return sent;
 }
+
+/* ---- the port table (gyr_port.h) ------------------------------------------ */
+
+static int port_recv_many(void *ctx, struct gyr_can_frame *f, unsigned max)
+{
+	return gyr_socketcan_recv_many(ctx, f, max);
+}
+
+static unsigned port_send_many(void *ctx, const struct gyr_can_frame *f, unsigned n, int *err)
+{
+	return gyr_socketcan_send_many(ctx, f, n, err);
+}
+
+static int port_wait(void *ctx, int64_t timeout_ns)
+{
+	return gyr_socketcan_wait(ctx, timeout_ns);
+}
+
+static bool port_link_up(void *ctx)
+{
+	return gyr_socketcan_link_up(ctx);
+}
+
+static bool port_same_iface(void *ctx)
+{
+	return gyr_socketcan_same_iface(ctx);
+}
+
+static int port_reopen(void *ctx, char *why, size_t why_len)
+{
+	return gyr_socketcan_reopen(ctx, why, why_len);
+}
+
+static void port_counts(void *ctx, struct gyr_port_counts *c)
+{
+	const struct gyr_socketcan *s = ctx;
+
+	c->rx_dropped = s->rx_dropped;
+	c->rx_error_frames = s->rx_error_frames;
+	c->rx_busoff = s->rx_busoff;
+	c->rx_malformed = s->rx_malformed;
+}
+
+static const struct gyr_port_ops socketcan_ops = {
+	.recv_many = port_recv_many,
+	.send_many = port_send_many,
+	.wait = port_wait,
+	.link_up = port_link_up,
+	.same_iface = port_same_iface,
+	.reopen = port_reopen,
+	.counts = port_counts,
+};
+
+struct gyr_port gyr_socketcan_port(struct gyr_socketcan *s)
+{
+	struct gyr_port p = { &socketcan_ops, s };
+
+	return p;
+}
