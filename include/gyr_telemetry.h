@@ -9,6 +9,9 @@
 
 #include <stdint.h>
 
+#include <stdbool.h>
+
+#include "gyr_counters.h"
 #include "gyr_loop.h"
 #include "lcmtypes/gyrod_command_t.h"
 #include "lcmtypes/gyrod_cycle_t.h"
@@ -35,9 +38,10 @@ void gyr_telemetry_fill_cycle(struct gyr_telemetry *t, const struct gyr_loop_out
 /* cycle from raw, obs, cmd, rate and timing as they stand. */
 void gyr_telemetry_fill_aggregate(struct gyr_telemetry *t);
 
-/* The loop's counters into health (the adapter's own counters - tx, rx
- * overflow, error frames, LCM - are the caller's to add). */
-void gyr_telemetry_fill_health(struct gyr_telemetry *t, const struct gyr_loop *lp,
+/* health from the counter list's values (gyr_counters.h: every row, by
+ * name), the link state and the cycle's tick and state; the LCM
+ * publisher's arrays are gyr_lcm_pub_fill_health's. */
+void gyr_telemetry_fill_health(struct gyr_telemetry *t, const struct gyr_counters *c, bool link_up,
 			       const struct gyr_loop_output *out, int64_t utime);
 
 #endif

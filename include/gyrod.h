@@ -19,6 +19,7 @@
 #include <stdio.h>
 
 #include "gyr_config.h"
+#include "gyr_counters.h"
 #include "gyr_lcm.h"
 #include "gyr_link.h"
 #include "gyr_loop.h"
@@ -123,7 +124,12 @@ __attribute__((format(printf, 2, 3))) void gyrod_rt_log(struct gyrod *d, const c
 /* Write what gyrod_rt_log queued to stderr (the helper thread; main after it). */
 void gyrod_rt_log_flush(struct gyrod *d);
 
-/* The HEALTH message as it stands at now_ns (the counter registry's fill). */
+/* Every counter of the list (gyr_counters.h) as it stands at now_ns: the
+ * loop's rows copied, the daemon's filled here, one line each. */
+void gyrod_counters(const struct gyrod *d, int64_t now_ns, struct gyr_counters *c);
+
+/* The HEALTH message as it stands at now_ns (gyrod_counters, then the
+ * publisher's own arrays). */
 void gyrod_fill_health(struct gyrod *d, int64_t now_ns, int64_t utime);
 
 /* ---- reports (gyrod_report.c) -------------------------------------------------- */

@@ -328,27 +328,41 @@ void gyrod_stop_outputs(struct gyrod *d)
 	send_frames(d, frames, n);
 }
 
-void gyrod_fill_health(struct gyrod *d, int64_t now_ns, int64_t utime)
+void gyrod_counters(const struct gyrod *d, int64_t now_ns, struct gyr_counters *c)
 {
-	gyrod_health_t *h = &d->tm.health;
 	struct gyr_port_counts pc;
 
 	d->port.ops->counts(d->port.ctx, &pc);
-	gyr_telemetry_fill_health(&d->tm, &d->loop, &d->out, utime);
-	h->tx_frames = (int64_t)d->tx.frames;
-	h->tx_errors = (int64_t)d->tx.other;
-	h->tx_enobufs = (int64_t)d->tx.enobufs;
-	h->tx_netdown = (int64_t)d->tx.netdown;
-	h->rx_overflow = (int64_t)pc.rx_dropped;
-	h->rx_error_frames = (int64_t)pc.rx_error_frames;
-	h->rx_busoff = (int64_t)pc.rx_busoff;
-	h->rx_netdown = (int64_t)d->rx_netdown;
-	h->link_up = !d->link.down;
-	h->link_down_events = (int64_t)d->link.down_events;
-	h->link_recoveries = (int64_t)d->link.recoveries;
-	h->link_reopens = (int64_t)d->link.reopens;
-	h->link_reopen_failures = (int64_t)d->link.reopen_failures;
-	h->link_down_us = gyr_link_down_ns(&d->link, now_ns) / 1000;
+	gyr_counters_from_loop(c, &d->loop.n);
+	c->tx_frames = d->tx.frames;
+	c->tx_other = d->tx.other;
+	c->tx_enobufs = d->tx.enobufs;
+	c->tx_netdown = d->tx.netdown;
+	c->rx_overflow = pc.rx_dropped;
+	c->rx_error_frames = pc.rx_error_frames;
+	c->rx_busoff = pc.rx_busoff;
+	c->rx_malformed = pc.rx_malformed;
+	c->rx_netdown = d->rx_netdown;
+	c->rx_other_errors = d->rx_other_err;
+	c->overruns = d->sched.overruns;
+	c->sync_timeouts = d->sync_timeouts;
+	c->link_down_events = d->link.down_events;
+	c->link_recoveries = d->link.recoveries;
+	c->link_reopens = d->link.reopens;
+	c->link_reopen_failures = d->link.reopen_failures;
+	c->link_down_us = (uint64_t)(gyr_link_down_ns(&d->link, now_ns) / 1000);
+	c->reloads_applied = d->reloads_applied;
+	c->reloads_refused = d->reloads_refused; /* the helper's: may lag a reload */
+	c->rt_log_dropped = gyr_ring_drops(&d->rt_log, 0);
+	c->notify_failed = atomic_load_explicit(&d->notify.failed, memory_order_relaxed);
+}
+
+void gyrod_fill_health(struct gyrod *d, int64_t now_ns, int64_t utime)
+{
+	struct gyr_counters c;
+
+	gyrod_counters(d, now_ns, &c);
+	gyr_telemetry_fill_health(&d->tm, &c, !d->link.down, &d->out, utime);
 	if (d->lcm_on)
-		gyr_lcm_pub_fill_health(&d->pub, h);
+		gyr_lcm_pub_fill_health(&d->pub, &d->tm.health);
 }

@@ -174,10 +174,18 @@ static void json_quantiles_us(struct gyr_json *j, const char *key, const struct 
 	gyr_json_end(j);
 }
 
+#define JSON_(src, rej, name, unit, who, meaning) gyr_json_u64(&j, #name, cn.name);
+#define JSON_CH_(src, rej, name, unit, who, meaning) \
+	gyr_json_arr(&j, #name); \
+	for (unsigned k = 0; k < GYR_LOOP_CHANNELS; k++) \
+		gyr_json_u64(&j, NULL, cn.name[k]); \
+	gyr_json_end(&j);
+
 int gyrod_write_summary(FILE *f, const struct gyrod *d, const char *version)
 {
 	const struct gyr_loop_counters *n = &d->loop.n;
 	struct gyr_port_counts pc;
+	struct gyr_counters cn;
 	double elapsed = (double)(d->t_end_ns - d->t_start_ns) * 1e-9;
 	struct gyr_json j;
 
@@ -282,6 +290,11 @@ int gyrod_write_summary(FILE *f, const struct gyrod *d, const char *version)
 	gyr_json_u64(&j, "log_dropped", gyr_ring_drops(&d->rt_log, 0));
 	gyr_json_u64(&j, "sync_timeouts", d->sync_timeouts);
 	gyr_json_u64(&j, "last_tick", d->out.tick);
+	/* every counter of the list, by its HEALTH name (gyr_counters.h) */
+	gyrod_counters(d, d->t_end_ns, &cn);
+	gyr_json_obj(&j, "counters");
+	GYR_COUNTERS(JSON_, JSON_CH_)
+	gyr_json_end(&j);
 	gyr_json_arr(&j, "channels");
 	for (unsigned k = 0; k < GYR_LOOP_CHANNELS; k++) {
 		gyr_json_obj(&j, NULL);

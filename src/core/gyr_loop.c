@@ -1,5 +1,6 @@
 /* gyr_loop.c - one gyrod cycle (see gyr_loop.h). */
 #include "gyr_loop.h"
+#include "gyr_counters.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -549,8 +550,7 @@ void gyr_loop_set_adapter_counts(struct gyr_loop *lp, uint64_t overruns, uint64_
 
 uint64_t gyr_loop_rx_rejected(const struct gyr_loop_counters *n)
 {
-	return n->rx_unknown_id + n->rx_bad_len + n->rx_bad_format + n->rx_bad_value +
-	       n->rx_seq_repeat + n->rx_stuck + n->rx_gated + n->rx_distrusted;
+	return gyr_counters_rejected(n);
 }
 
 static unsigned popcount64(uint64_t x)

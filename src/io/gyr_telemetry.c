@@ -44,43 +44,21 @@ void gyr_telemetry_fill_cycle(struct gyr_telemetry *t, const struct gyr_loop_out
 	}
 }
 
-void gyr_telemetry_fill_health(struct gyr_telemetry *t, const struct gyr_loop *lp,
+#define FILL_(src, rej, name, unit, who, meaning) h->name = (int64_t)c->name;
+#define FILL_CH_(src, rej, name, unit, who, meaning) \
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) \
+		h->name[j] = (int64_t)c->name[j];
+
+void gyr_telemetry_fill_health(struct gyr_telemetry *t, const struct gyr_counters *c, bool link_up,
 			       const struct gyr_loop_output *out, int64_t utime)
 {
-	const struct gyr_loop_counters *n = &lp->n;
 	gyrod_health_t *h = &t->health;
 
 	h->utime = utime;
 	h->tick = (int64_t)out->tick;
 	h->state = (int8_t)out->state;
-	h->ticks = (int64_t)n->ticks;
-	h->rx_frames = (int64_t)n->rx_frames;
-	h->rx_samples = (int64_t)n->rx_samples;
-	h->rx_sync = (int64_t)n->rx_sync;
-	h->rx_unknown_id = (int64_t)n->rx_unknown_id;
-	h->rx_bad_len = (int64_t)n->rx_bad_len;
-	h->rx_bad_format = (int64_t)n->rx_bad_format;
-	h->rx_bad_value = (int64_t)n->rx_bad_value;
-	h->rx_seq_repeat = (int64_t)n->rx_seq_repeat;
-	h->rx_seq_jump = (int64_t)n->rx_seq_jump;
-	h->rx_ignored = (int64_t)n->rx_ignored;
-	h->rx_superseded = (int64_t)n->rx_superseded;
-	h->rx_stuck = (int64_t)n->rx_stuck;
-	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++) {
-		h->stale_ticks[j] = (int64_t)n->stale_ticks[j];
-		h->dead_ticks[j] = (int64_t)n->dead_ticks[j];
-		h->saturated_ticks[j] = (int64_t)n->saturated_ticks[j];
-		h->observer_restarts[j] = (int64_t)n->observer_restarts[j];
-		h->observer_divergences[j] = (int64_t)n->observer_divergences[j];
-		h->untrusted_ticks[j] = (int64_t)n->untrusted_ticks[j];
-	}
-	h->tx_saturated_signals = (int64_t)n->tx_saturated_signals;
-	h->periods_skipped = (int64_t)n->periods_skipped;
-	h->supervisor_trips = (int64_t)n->supervisor_trips;
-	h->safe_ticks = (int64_t)n->safe_ticks;
-	h->rx_gated = (int64_t)n->rx_gated;
-	h->rx_distrusted = (int64_t)n->rx_distrusted;
-	h->overruns = (int64_t)lp->overruns;
+	h->link_up = link_up;
+	GYR_COUNTERS(FILL_, FILL_CH_)
 }
 
 void gyr_telemetry_fill_aggregate(struct gyr_telemetry *t)

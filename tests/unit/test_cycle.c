@@ -182,6 +182,17 @@ static void test_link_down_then_up(void **state)
 		assert_true(D.loop.n.observer_restarts[j] >= 1);
 	/* running again: non-zero commands on real data */
 	assert_true(fabs(commanded(0)) > 1e-6);
+	/* HEALTH carries the same, field by field */
+	gyrod_fill_health(&D, C.now, 0);
+	assert_true(D.tm.health.link_up);
+	assert_int_equal((int)D.tm.health.link_down_events, 1);
+	assert_int_equal((int)D.tm.health.link_recoveries, 1);
+	assert_int_equal((int)D.tm.health.link_down_us, 500000);
+	assert_int_equal(D.tm.health.tx_netdown, (int64_t)D.tx.netdown);
+	assert_int_equal(D.tm.health.rx_netdown, (int64_t)D.rx_netdown);
+	assert_int_equal(D.tm.health.observer_restarts[2],
+			 (int64_t)D.loop.n.observer_restarts[2]);
+	assert_int_equal(D.tm.health.ticks, 1000);
 }
 
 /* The interface deleted and created again while the daemon runs: the
@@ -277,6 +288,8 @@ static void test_sync_mode_and_timeout(void **state)
 	assert_int_equal(gyrod_cycle(&D), 1);
 	assert_int_equal((int)D.sync_timeouts, 1);
 	assert_true(C.now - T0 >= 500 * MS);
+	gyrod_fill_health(&D, C.now, 0);
+	assert_int_equal((int)D.tm.health.sync_timeouts, 1);
 }
 
 int main(void)
