@@ -70,9 +70,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 	}
 
 	/* the loop's receive path and one step after it */
-	before = loop.n.rx_frames;
+	before = loop.n.dec.rx_frames;
 	gyr_loop_rx(&loop, &f, loop.n.ticks * 1000000u);
-	if (loop.n.rx_frames != before + 1)
+	if (loop.n.dec.rx_frames != before + 1)
 		abort();
 	gyr_loop_step(&loop, loop.n.ticks * 1000000u + 1000000u, &out);
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)

@@ -249,6 +249,23 @@ int gyr_can_encode_status(const struct gyr_can_ids *ids, const struct gyr_can_st
  * only STATUS.state > 3; *out is fully decoded anyway).  On the other errors
  * out->kind/channel identify the message if the id was known, the payload
  * is zeroed. */
+/* Received frames by what the decoder made of them: counted in one place
+ * (gyr_can_decode_counted) for every program (gyr_loop for gyrod, gyrosim). */
+struct gyr_can_rx_counts {
+    uint64_t rx_frames;      /* every frame decoded */
+    uint64_t rx_unknown_id;  /* GYR_CAN_EUNKNOWN_ID */
+    uint64_t rx_bad_len;     /* GYR_CAN_EBAD_LEN */
+    uint64_t rx_bad_format;  /* GYR_CAN_EBAD_FORMAT */
+    uint64_t rx_bad_value;   /* GYR_CAN_EBAD_VALUE, and any other error */
+};
+
+/* gyr_can_decode, the outcome counted in *n (frames, and the error's class). */
+int gyr_can_decode_counted(const struct gyr_can_ids *ids, const struct gyr_can_frame *f,
+                           struct gyr_can_msg *out, struct gyr_can_rx_counts *n);
+
+/* The frames *n counts as refused by the decoder. */
+uint64_t gyr_can_rx_rejected(const struct gyr_can_rx_counts *n);
+
 int gyr_can_decode(const struct gyr_can_ids *ids, const struct gyr_can_frame *f,
                    struct gyr_can_msg *out);
 

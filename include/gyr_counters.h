@@ -7,6 +7,8 @@
  *   XC(src, rej, name, unit, who, meaning)   one per channel (GYR_LOOP_CHANNELS)
  * src:  LOOP  - a field of struct gyr_loop_counters of the same name (copied
  *               by gyr_counters_from_loop);
+ *       DEC   - a field of its dec (struct gyr_can_rx_counts: the decoder's
+ *               outcomes, counted once by gyr_can_decode_counted);
  *       D     - the daemon's (adapters, link, reload, logging, notify),
  *               filled by gyrod (gyrod_counters, src/gyrod_cycle.c).
  * rej:  1 - a rejected received frame: summed by gyr_loop_rx_rejected into
@@ -29,13 +31,13 @@
 
 #define GYR_COUNTERS(X, XC) \
 	X(LOOP, 0, ticks, "cycles", "gyr_loop_step", "loop cycles") \
-	X(LOOP, 0, rx_frames, "frames", "gyr_loop_rx", "frames handed to gyr_loop_rx") \
+	X(DEC, 0, rx_frames, "frames", "gyr_loop_rx", "frames handed to gyr_loop_rx") \
 	X(LOOP, 0, rx_samples, "samples", "gyr_loop_rx", "sensor samples accepted") \
 	X(LOOP, 0, rx_sync, "frames", "gyr_loop_rx", "SYNC frames") \
-	X(LOOP, 1, rx_unknown_id, "frames", "gyr_loop_rx", "rejected: identifier of no message") \
-	X(LOOP, 1, rx_bad_len, "frames", "gyr_loop_rx", "rejected: wrong payload length") \
-	X(LOOP, 1, rx_bad_format, "frames", "gyr_loop_rx", "rejected: FD flag wrong for the message") \
-	X(LOOP, 1, rx_bad_value, "frames", "gyr_loop_rx", "rejected: value out of range") \
+	X(DEC, 1, rx_unknown_id, "frames", "gyr_loop_rx", "rejected: identifier of no message") \
+	X(DEC, 1, rx_bad_len, "frames", "gyr_loop_rx", "rejected: wrong payload length") \
+	X(DEC, 1, rx_bad_format, "frames", "gyr_loop_rx", "rejected: FD flag wrong for the message") \
+	X(DEC, 1, rx_bad_value, "frames", "gyr_loop_rx", "rejected: value out of range") \
 	X(LOOP, 1, rx_seq_repeat, "frames", "gyr_loop_rx", "rejected: repeated sequence counter") \
 	X(LOOP, 0, rx_seq_jump, "frames", "gyr_loop_rx", "accepted after a counter jump (lost frames)") \
 	X(LOOP, 0, rx_ignored, "frames", "gyr_loop_rx", "valid frames not for gyrod") \
@@ -97,6 +99,7 @@ struct gyr_counter_info {
 	{ #name, unit, who, meaning, GYR_LOOP_CHANNELS, GYR_COUNTERS_SRC_##src, rej },
 #define GYR_COUNTERS_SRC_LOOP 1
 #define GYR_COUNTERS_SRC_D 0
+#define GYR_COUNTERS_SRC_DEC 1
 
 /* The list as a table: GYR_COUNTERS_N rows, in health_t's order. */
 #define GYR_COUNTERS_TABLE { GYR_COUNTERS(GYR_COUNTERS_INFO_, GYR_COUNTERS_INFO_CH_) }

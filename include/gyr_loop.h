@@ -165,10 +165,9 @@ void gyr_loop_config_default(struct gyr_loop_config *cfg);
 
 struct gyr_loop_counters {
 	uint64_t ticks;
-	uint64_t rx_frames;       /* every frame handed to gyr_loop_rx */
+	struct gyr_can_rx_counts dec; /* every frame handed to gyr_loop_rx, by its decode */
 	uint64_t rx_samples;      /* sensor samples accepted */
 	uint64_t rx_sync;
-	uint64_t rx_unknown_id, rx_bad_len, rx_bad_format, rx_bad_value;
 	uint64_t rx_seq_repeat, rx_seq_jump;
 	uint64_t rx_ignored;      /* valid frames that are not for gyrod (own TX kinds) */
 	uint64_t rx_superseded;   /* accepted samples replaced by a newer one before use */

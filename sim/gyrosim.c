@@ -129,16 +129,15 @@ struct tick_truth {
 };
 
 struct counters {
-	uint64_t rx_frames;        /* data frames received */
+	struct gyr_can_rx_counts dec; /* data frames received, by their decode */
 	uint64_t cmd_frames;       /* COMMAND / COMMAND_FD frames accepted */
 	uint64_t corr_frames;      /* CORRECTION frames accepted */
 	uint64_t cmd_late;         /* lockstep: command frames left over from an
 	                              earlier tick, discarded before a SYNC */
 	uint64_t cmd_repeat;       /* counter equal to the last accepted one */
 	uint64_t cmd_not_valid;    /* accepted commands without the VALID flag */
-	uint64_t rx_unknown_id, rx_bad_len, rx_bad_format, rx_bad_value;
 	uint64_t rx_wrong_kind;    /* decodable, but not a command we expect */
-	uint64_t rx_errors;        /* recv/poll failures other than ENETDOWN */
+	uint64_t rx_other_errors;  /* recv/poll failures other than ENETDOWN (gyrod's rx_other_errors) */
 	uint64_t rx_enetdown;
 	struct gyr_socketcan_tx_stats tx; /* sends: the same classes as gyrod's */
 	uint64_t tx_encode_errors; /* SYNC frames that could not be encoded */
@@ -676,25 +675,10 @@ static void take_command(struct sim *s, unsigned j, const struct gyr_can_command
 static void handle_frame(struct sim *s, const struct gyr_can_frame *f)
 {
 	struct gyr_can_msg m;
-	int rc = gyr_can_decode(&s->ids, f, &m);
+	int rc = gyr_can_decode_counted(&s->ids, f, &m, &s->n.dec);
 
-	s->n.rx_frames++;
-	switch (rc) {
-	case 0:
-		break;
-	case GYR_CAN_EUNKNOWN_ID:
-		s->n.rx_unknown_id++;
+	if (rc != 0)
 		return;
-	case GYR_CAN_EBAD_LEN:
-		s->n.rx_bad_len++;
-		return;
-	case GYR_CAN_EBAD_FORMAT:
-		s->n.rx_bad_format++;
-		return;
-	default:
-		s->n.rx_bad_value++;
-		return;
-	}
 	switch (m.kind) {
 	case GYR_CAN_COMMAND:
 	case GYR_CAN_COMMAND_FD:
@@ -752,7 +736,7 @@ static int drain(struct sim *s)
 			if (n == -ENETDOWN)
 				s->n.rx_enetdown++;
 			else
-				s->n.rx_errors++;
+				s->n.rx_other_errors++;
 			return n;
 		}
 		for (int q = 0; q < n; q++)
@@ -796,7 +780,7 @@ static int wait_commands(struct sim *s, int64_t deadline_ns)
 		}
 		rc = gyr_socketcan_wait(&s->can, deadline_ns - now);
 		if (rc < 0 && rc != -EINTR) {
-			s->n.rx_errors++;
+			s->n.rx_other_errors++;
 			int64_t t = gyr_clock_mono_ns() + RX_ERROR_PAUSE_NS;
 
 			(void)gyr_clock_sleep_until(t < deadline_ns ? t : deadline_ns);
@@ -1225,7 +1209,7 @@ static void json_hist(struct gyr_json *j, const char *key, const struct gyr_hist
 
 static uint64_t rx_decode_errors(const struct sim *s)
 {
-	return s->n.rx_unknown_id + s->n.rx_bad_len + s->n.rx_bad_format + s->n.rx_bad_value;
+	return gyr_can_rx_rejected(&s->n.dec);
 }
 
 static int write_summary(const struct sim *s, FILE *f)
@@ -1257,24 +1241,26 @@ static int write_summary(const struct sim *s, FILE *f)
 	json_vec(&j, "peak_abs_gamma_rad", s->peak_gamma);
 	json_vec(&j, "peak_abs_I_A", s->peak_I);
 	json_vec(&j, "final_gamma_rad", final_gamma);
-	gyr_json_u64(&j, "rx_frames", n->rx_frames);
+	gyr_json_u64(&j, "rx_frames", n->dec.rx_frames);
 	gyr_json_u64(&j, "command_frames", n->cmd_frames);
 	gyr_json_u64(&j, "correction_frames", n->corr_frames);
 	gyr_json_u64(&j, "command_repeats", n->cmd_repeat);
 	gyr_json_u64(&j, "commands_not_valid", n->cmd_not_valid);
 	gyr_json_u64(&j, "rx_decode_errors", rx_decode_errors(s));
-	gyr_json_u64(&j, "rx_unknown_id", n->rx_unknown_id);
-	gyr_json_u64(&j, "rx_bad_len", n->rx_bad_len);
-	gyr_json_u64(&j, "rx_bad_format", n->rx_bad_format);
-	gyr_json_u64(&j, "rx_bad_value", n->rx_bad_value);
+	gyr_json_u64(&j, "rx_unknown_id", n->dec.rx_unknown_id);
+	gyr_json_u64(&j, "rx_bad_len", n->dec.rx_bad_len);
+	gyr_json_u64(&j, "rx_bad_format", n->dec.rx_bad_format);
+	gyr_json_u64(&j, "rx_bad_value", n->dec.rx_bad_value);
 	gyr_json_u64(&j, "rx_wrong_kind", n->rx_wrong_kind);
-	gyr_json_u64(&j, "rx_errors", n->rx_errors);
+	gyr_json_u64(&j, "rx_other_errors", n->rx_other_errors);
 	gyr_json_u64(&j, "rx_enetdown", n->rx_enetdown);
 	gyr_json_u64(&j, "rx_error_frames", s->can.rx_error_frames);
 	gyr_json_u64(&j, "rx_kernel_dropped", s->can.rx_dropped);
 	gyr_json_u64(&j, "tx_frames", n->tx.frames);
-	/* tx_errors: every failure but a full queue (tx_enetdown among them) */
-	gyr_json_u64(&j, "tx_errors", n->tx.other + n->tx.netdown + n->tx_encode_errors);
+	/* the classes of gyrod's HEALTH (gyr_counters.h): tx_other is neither a
+	 * full queue nor the link down; encode failures apart */
+	gyr_json_u64(&j, "tx_other", n->tx.other);
+	gyr_json_u64(&j, "tx_encode_errors", n->tx_encode_errors);
 	gyr_json_u64(&j, "tx_enobufs", n->tx.enobufs);
 	gyr_json_u64(&j, "tx_enetdown", n->tx.netdown);
 	gyr_json_u64(&j, "tx_saturated_signals", n->tx_saturated);
@@ -1314,9 +1300,9 @@ static void summary_line(const struct sim *s)
 		fprintf(stderr, "%" PRIu64 " timeouts", n->cmd_timeouts);
 	else
 		fprintf(stderr, "%" PRIu64 " ticks without new cmd", n->ticks_no_cmd);
-	fprintf(stderr, "; rx decode errors %" PRIu64 ", tx errors %" PRIu64 " (ENOBUFS %" PRIu64
-		")", rx_decode_errors(s), n->tx.other + n->tx.netdown + n->tx_encode_errors,
-		n->tx.enobufs);
+	fprintf(stderr, "; rx decode errors %" PRIu64 ", tx other %" PRIu64 " netdown %" PRIu64
+		" ENOBUFS %" PRIu64 " encode %" PRIu64, rx_decode_errors(s), n->tx.other,
+		n->tx.netdown, n->tx.enobufs, n->tx_encode_errors);
 	if (!lock)
 		fprintf(stderr, "; late p50/p99/max %.0f/%.0f/%.0f us, %" PRIu64 " catch-up ticks",
 			us_from_ns(gyr_hist_quantile_ns(&s->late_hist, 0.5)),

@@ -206,13 +206,13 @@ int gyrod_write_summary(FILE *f, const struct gyrod *d, const char *version)
 	json_quantiles_us(&j, "lateness_us", &d->lateness, true);
 	json_quantiles_us(&j, "exec_us", &d->exec, false);
 	gyr_json_obj(&j, "rx");
-	gyr_json_u64(&j, "frames", n->rx_frames);
+	gyr_json_u64(&j, "frames", n->dec.rx_frames);
 	gyr_json_u64(&j, "samples", n->rx_samples);
 	gyr_json_u64(&j, "sync", n->rx_sync);
-	gyr_json_u64(&j, "unknown_id", n->rx_unknown_id);
-	gyr_json_u64(&j, "bad_len", n->rx_bad_len);
-	gyr_json_u64(&j, "bad_format", n->rx_bad_format);
-	gyr_json_u64(&j, "bad_value", n->rx_bad_value);
+	gyr_json_u64(&j, "unknown_id", n->dec.rx_unknown_id);
+	gyr_json_u64(&j, "bad_len", n->dec.rx_bad_len);
+	gyr_json_u64(&j, "bad_format", n->dec.rx_bad_format);
+	gyr_json_u64(&j, "bad_value", n->dec.rx_bad_value);
 	gyr_json_u64(&j, "seq_repeat", n->rx_seq_repeat);
 	gyr_json_u64(&j, "seq_jump", n->rx_seq_jump);
 	gyr_json_u64(&j, "ignored", n->rx_ignored);

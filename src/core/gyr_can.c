@@ -976,3 +976,25 @@ size_t gyr_can_dbc_write_ids(const struct gyr_can_ids *ids, char *buf, size_t ca
         w.buf[w.len < w.cap ? w.len : w.cap - 1u] = '\0';
     return w.len;
 }
+
+int gyr_can_decode_counted(const struct gyr_can_ids *ids, const struct gyr_can_frame *f,
+                           struct gyr_can_msg *out, struct gyr_can_rx_counts *n)
+{
+    int rc = gyr_can_decode(ids, f, out);
+
+    n->rx_frames++;
+    if (rc == GYR_CAN_EUNKNOWN_ID)
+        n->rx_unknown_id++;
+    else if (rc == GYR_CAN_EBAD_LEN)
+        n->rx_bad_len++;
+    else if (rc == GYR_CAN_EBAD_FORMAT)
+        n->rx_bad_format++;
+    else if (rc != 0)
+        n->rx_bad_value++;
+    return rc;
+}
+
+uint64_t gyr_can_rx_rejected(const struct gyr_can_rx_counts *n)
+{
+    return n->rx_unknown_id + n->rx_bad_len + n->rx_bad_format + n->rx_bad_value;
+}

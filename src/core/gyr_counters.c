@@ -5,6 +5,7 @@
 
 #define COPY_LOOP_(name) c->name = n->name;
 #define COPY_D_(name)
+#define COPY_DEC_(name) c->name = n->dec.name;
 #define COPY_(src, rej, name, unit, who, meaning) COPY_##src##_(name)
 #define COPY_CH_LOOP_(name) memcpy(c->name, n->name, sizeof c->name);
 #define COPY_CH_(src, rej, name, unit, who, meaning) COPY_CH_##src##_(name)
@@ -15,9 +16,12 @@ void gyr_counters_from_loop(struct gyr_counters *c, const struct gyr_loop_counte
 }
 
 /* only LOOP rows may be rej 1: a D row would not compile here */
-#define REJ_1_(name) +n->name
-#define REJ_0_(name)
-#define REJ_(src, rej, name, unit, who, meaning) REJ_##rej##_(name)
+#define REJ_1_LOOP_(name) +n->name
+#define REJ_1_DEC_(name) +n->dec.name
+#define REJ_0_LOOP_(name)
+#define REJ_0_DEC_(name)
+#define REJ_0_D_(name)
+#define REJ_(src, rej, name, unit, who, meaning) REJ_##rej##_##src##_(name)
 #define REJ_CH_(src, rej, name, unit, who, meaning)
 
 uint64_t gyr_counters_rejected(const struct gyr_loop_counters *n)

@@ -391,7 +391,7 @@ static void accept_sample(struct gyr_loop *lp, unsigned j, const struct gyr_can_
 	bool jump = false;
 
 	if (!(fabs(s->gamma_rad) <= lp->cfg.gamma_max_rad) || !isfinite(s->tr_current_A)) {
-		reject(c, &lp->n.rx_bad_value);
+		reject(c, &lp->n.dec.rx_bad_value);
 		return;
 	}
 	if (!gate_passes(lp, j, s, now_ns))
@@ -456,25 +456,10 @@ static void take_sample(struct gyr_loop_channel *c)
 int gyr_loop_rx(struct gyr_loop *lp, const struct gyr_can_frame *f, uint64_t now_ns)
 {
 	struct gyr_can_msg m;
-	int rc = gyr_can_decode(&lp->cfg.ids, f, &m);
+	int rc = gyr_can_decode_counted(&lp->cfg.ids, f, &m, &lp->n.dec);
 
-	lp->n.rx_frames++;
-	switch (rc) {
-	case 0:
-		break;
-	case GYR_CAN_EUNKNOWN_ID:
-		lp->n.rx_unknown_id++;
+	if (rc == GYR_CAN_EUNKNOWN_ID)
 		return rc;
-	case GYR_CAN_EBAD_LEN:
-		lp->n.rx_bad_len++;
-		break;
-	case GYR_CAN_EBAD_FORMAT:
-		lp->n.rx_bad_format++;
-		break;
-	default:
-		lp->n.rx_bad_value++;
-		break;
-	}
 	if (rc != 0) {
 		if (m.kind == GYR_CAN_SENSOR && m.channel < GYR_LOOP_CHANNELS)
 			flag_rejected(&lp->ch[m.channel]);

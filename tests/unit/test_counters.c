@@ -138,10 +138,10 @@ static void test_rejected_rows(void **state)
 	}
 	assert_int_equal(found, 8);
 	memset(&n, 0, sizeof n);
-	n.rx_unknown_id = 1;
-	n.rx_bad_len = 2;
-	n.rx_bad_format = 4;
-	n.rx_bad_value = 8;
+	n.dec.rx_unknown_id = 1;
+	n.dec.rx_bad_len = 2;
+	n.dec.rx_bad_format = 4;
+	n.dec.rx_bad_value = 8;
 	n.rx_seq_repeat = 16;
 	n.rx_stuck = 32;
 	n.rx_gated = 64;

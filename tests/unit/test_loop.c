@@ -405,22 +405,22 @@ static void test_rejections_are_counted(void **state)
 	/* wrong length */
 	f.len = 7;
 	assert_int_equal(gyr_loop_rx(&lp, &f, 0), GYR_CAN_EBAD_LEN);
-	assert_int_equal((int)lp.n.rx_bad_len, 1);
+	assert_int_equal((int)lp.n.dec.rx_bad_len, 1);
 	/* unknown id */
 	f.id = 0x555;
 	f.len = 8;
 	assert_int_equal(gyr_loop_rx(&lp, &f, 0), GYR_CAN_EUNKNOWN_ID);
-	assert_int_equal((int)lp.n.rx_unknown_id, 1);
+	assert_int_equal((int)lp.n.dec.rx_unknown_id, 1);
 	/* implausible gamma (codec range 0.84 rad, plausibility 0.5 rad) */
 	s.counter = 21;
 	s.gamma_rad = 0.7;
 	gyr_can_encode_sensor(NULL, 0, &s, &f);
 	gyr_loop_rx(&lp, &f, 0);
-	assert_int_equal((int)lp.n.rx_bad_value, 1);
+	assert_int_equal((int)lp.n.dec.rx_bad_value, 1);
 	assert_true(fabs(lp.ch[0].rx_gamma_rad - 0.002) < 1e-9); /* not taken */
 	gyr_loop_step(&lp, 0, &out);
 	assert_true(status_flags(0) & GYR_CAN_CH_REJECTED);
-	assert_int_equal((int)lp.n.rx_frames, 6);
+	assert_int_equal((int)lp.n.dec.rx_frames, 6);
 }
 
 static void test_saturation_flagged(void **state)
@@ -1289,7 +1289,7 @@ static void test_sync_carry_over(void **state)
 	f[5] = sensor_frame(0, 0.004, 2);
 
 	assert_true(gyr_loop_rx_feed(&lp, &carry, f, 6, 0, true));
-	assert_int_equal((int)lp.n.rx_frames, 2);
+	assert_int_equal((int)lp.n.dec.rx_frames, 2);
 	assert_int_equal((int)carry.n, 4);
 	assert_true(lp.ch[0].have_sample);
 	assert_false(lp.ch[1].have_sample);
@@ -1297,7 +1297,7 @@ static void test_sync_carry_over(void **state)
 	assert_false(lp.sync_seen);
 
 	assert_true(gyr_loop_rx_carried(&lp, &carry, MS, true));
-	assert_int_equal((int)lp.n.rx_frames, 5);
+	assert_int_equal((int)lp.n.dec.rx_frames, 5);
 	assert_int_equal((int)lp.n.rx_sync, 2);
 	assert_int_equal((int)carry.n, 1);
 	assert_true(lp.ch[1].have_sample && lp.ch[2].have_sample);
@@ -1306,14 +1306,14 @@ static void test_sync_carry_over(void **state)
 
 	assert_false(gyr_loop_rx_carried(&lp, &carry, 2 * MS, true));
 	assert_int_equal((int)carry.n, 0);
-	assert_int_equal((int)lp.n.rx_frames, 6);
+	assert_int_equal((int)lp.n.dec.rx_frames, 6);
 	assert_int_equal((int)lp.n.rx_samples + (int)gyr_loop_rx_rejected(&lp.n), 4);
 
 	/* timer mode: nothing is carried, every frame goes in at once */
 	init_loop();
 	assert_false(gyr_loop_rx_feed(&lp, &carry, f, 6, 0, false));
 	assert_int_equal((int)carry.n, 0);
-	assert_int_equal((int)lp.n.rx_frames, 6);
+	assert_int_equal((int)lp.n.dec.rx_frames, 6);
 	assert_int_equal((int)lp.n.rx_sync, 2);
 }
 

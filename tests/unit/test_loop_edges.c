@@ -108,7 +108,7 @@ static void test_receive_kinds(void **state)
 	assert_int_equal(gyr_can_encode_sensor(&c.ids, 2, &s[2], &f), 0);
 	f.fd = true;
 	assert_int_equal(gyr_loop_rx(&lp, &f, T0 + MS), GYR_CAN_EBAD_FORMAT);
-	assert_int_equal(lp.n.rx_bad_format, 1);
+	assert_int_equal(lp.n.dec.rx_bad_format, 1);
 	assert_true(lp.ch[2].rejected);
 	/* a SENSOR_FD frame of the wrong length: every channel rejected */
 	assert_int_equal(gyr_can_encode_sensor_fd(&c.ids, s, &f), 0);
@@ -116,7 +116,7 @@ static void test_receive_kinds(void **state)
 	assert_int_equal(gyr_loop_rx(&lp, &f, T0 + MS), GYR_CAN_EBAD_LEN);
 	for (unsigned j = 0; j < 3; j++)
 		assert_true(lp.ch[j].rejected);
-	assert_int_equal(lp.n.rx_frames, 5);
+	assert_int_equal(lp.n.dec.rx_frames, 5);
 }
 
 static void expect_refused(const struct gyr_loop_config *c, const char *needle)

@@ -204,7 +204,7 @@ static void assert_exact(const struct scenario *sc, const struct gyr_replay_repo
 static void assert_faults_happened(const struct gyr_loop_counters *n)
 {
 	assert_true(n->rx_seq_repeat > 0);
-	assert_true(n->rx_bad_value > 0);
+	assert_true(n->dec.rx_bad_value > 0);
 	assert_true(n->rx_superseded > 0);
 	assert_true(n->observer_divergences[1] > 0);
 }
