@@ -82,7 +82,7 @@ struct gyrod {
 	atomic_int swap_ready;
 	atomic_bool helper_stop;
 	uint64_t reloads_applied; /* by the cycle */
-	uint64_t reloads_refused; /* by the helper; read after it is joined */
+	atomic_ullong reloads_refused; /* by the helper; the cycle reads it for HEALTH */
 	pthread_t helper;
 	bool helper_on;
 

@@ -419,7 +419,7 @@ static void reload(struct gyrod *d, const struct options *o, struct gyr_config *
 				 o->config);
 	}
 	if (why[0]) {
-		d->reloads_refused++;
+		atomic_fetch_add_explicit(&d->reloads_refused, 1, memory_order_relaxed);
 		fprintf(stderr, "gyrod: reload refused: %s; the running configuration stays\n",
 			why);
 		snprintf(msg, sizeof msg, "READY=1\nSTATUS=running; reload refused: %.500s", why);

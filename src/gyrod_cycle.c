@@ -352,7 +352,7 @@ void gyrod_counters(const struct gyrod *d, int64_t now_ns, struct gyr_counters *
 	c->link_reopen_failures = d->link.reopen_failures;
 	c->link_down_us = (uint64_t)(gyr_link_down_ns(&d->link, now_ns) / 1000);
 	c->reloads_applied = d->reloads_applied;
-	c->reloads_refused = d->reloads_refused; /* the helper's: may lag a reload */
+	c->reloads_refused = atomic_load_explicit(&d->reloads_refused, memory_order_relaxed);
 	c->rt_log_dropped = gyr_ring_drops(&d->rt_log, 0);
 	c->notify_failed = atomic_load_explicit(&d->notify.failed, memory_order_relaxed);
 }

@@ -236,7 +236,7 @@ int gyrod_write_summary(FILE *f, const struct gyrod *d, const char *version)
 	gyr_json_end(&j);
 	gyr_json_obj(&j, "reload");
 	gyr_json_u64(&j, "applied", d->reloads_applied);
-	gyr_json_u64(&j, "refused", d->reloads_refused);
+	gyr_json_u64(&j, "refused", atomic_load(&d->reloads_refused));
 	gyr_json_end(&j);
 	gyr_json_obj(&j, "notify");
 	gyr_json_u64(&j, "sent", atomic_load(&d->notify.sent));
