@@ -193,3 +193,8 @@ $(BUILD)/tests/test_cycle: $(BUILD)/obj/tests/unit/test_cycle.o $(BUILD)/obj/src
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) $(LCM_LIBS) -pthread -lcmocka
 $(BUILD)/obj/tests/unit/test_cycle.o: | $(LCM_GEN_H)
+
+# The notify protocol against the test's own datagram socket (AF_UNIX).
+$(BUILD)/tests/test_notify: $(BUILD)/obj/tests/unit/test_notify.o $(BUILD)/obj/src/io/gyr_notify.o
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) -lcmocka
