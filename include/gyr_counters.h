@@ -31,13 +31,13 @@
 
 #define GYR_COUNTERS(X, XC) \
 	X(LOOP, 0, ticks, "cycles", "gyr_loop_step", "loop cycles") \
-	X(DEC, 0, rx_frames, "frames", "gyr_loop_rx", "frames handed to gyr_loop_rx") \
+	X(DEC, 0, rx_frames, "frames", "gyr_can_decode_counted", "frames received and decoded") \
 	X(LOOP, 0, rx_samples, "samples", "gyr_loop_rx", "sensor samples accepted") \
 	X(LOOP, 0, rx_sync, "frames", "gyr_loop_rx", "SYNC frames") \
-	X(DEC, 1, rx_unknown_id, "frames", "gyr_loop_rx", "rejected: identifier of no message") \
-	X(DEC, 1, rx_bad_len, "frames", "gyr_loop_rx", "rejected: wrong payload length") \
-	X(DEC, 1, rx_bad_format, "frames", "gyr_loop_rx", "rejected: FD flag wrong for the message") \
-	X(DEC, 1, rx_bad_value, "frames", "gyr_loop_rx", "rejected: value out of range") \
+	X(DEC, 1, rx_unknown_id, "frames", "gyr_can_decode_counted", "rejected: identifier of no message") \
+	X(DEC, 1, rx_bad_len, "frames", "gyr_can_decode_counted", "rejected: wrong payload length") \
+	X(DEC, 1, rx_bad_format, "frames", "gyr_can_decode_counted", "rejected: FD flag wrong for the message") \
+	X(DEC, 1, rx_bad_value, "frames", "gyr_can_decode_counted", "rejected: value out of range") \
 	X(LOOP, 1, rx_seq_repeat, "frames", "gyr_loop_rx", "rejected: repeated sequence counter") \
 	X(LOOP, 0, rx_seq_jump, "frames", "gyr_loop_rx", "accepted after a counter jump (lost frames)") \
 	X(LOOP, 0, rx_ignored, "frames", "gyr_loop_rx", "valid frames not for gyrod") \
@@ -105,6 +105,71 @@ struct gyr_counter_info {
 #define GYR_COUNTERS_TABLE { GYR_COUNTERS(GYR_COUNTERS_INFO_, GYR_COUNTERS_INFO_CH_) }
 #define GYR_COUNTERS_ONE_(src, rej, name, unit, who, meaning) +1
 #define GYR_COUNTERS_N (0 GYR_COUNTERS(GYR_COUNTERS_ONE_, GYR_COUNTERS_ONE_))
+
+
+/*
+ * gyrosim's summary counters, in its summary's order, one per line:
+ *   S(when, name)                         a counter of GYR_COUNTERS above: the
+ *                                         same meaning, counted by the same code
+ *   X(when, name, unit, who, meaning)     gyrosim's own
+ * when: ALL, LOCK (lockstep only), RT (realtime only).  gyrosim fills a
+ * struct gyr_sim_counters (sim_counters in sim/gyrosim.c) and writes every
+ * row of its mode; test_counters checks each S row against GYR_COUNTERS.
+ */
+#define GYR_SIM_COUNTERS(S, X) \
+	S(ALL, rx_frames) \
+	X(ALL, command_frames, "frames", "gyrosim handle_frame", "COMMAND / COMMAND_FD frames taken") \
+	X(ALL, correction_frames, "frames", "gyrosim handle_frame", "CORRECTION frames taken") \
+	X(ALL, command_repeats, "frames", "gyrosim handle_frame", "commands whose counter equals the last accepted one") \
+	X(ALL, commands_not_valid, "commands", "gyrosim handle_frame", "accepted commands without the VALID flag") \
+	X(ALL, rx_decode_errors, "frames", "gyr_can_decode_counted", "rx_unknown_id + rx_bad_len + rx_bad_format + rx_bad_value") \
+	S(ALL, rx_unknown_id) \
+	S(ALL, rx_bad_len) \
+	S(ALL, rx_bad_format) \
+	S(ALL, rx_bad_value) \
+	X(ALL, rx_wrong_kind, "frames", "gyrosim handle_frame", "decodable, but not a command gyrosim expects") \
+	S(ALL, rx_netdown) \
+	S(ALL, rx_other_errors) \
+	S(ALL, rx_error_frames) \
+	S(ALL, rx_busoff) \
+	S(ALL, rx_malformed) \
+	S(ALL, rx_overflow) \
+	S(ALL, tx_frames) \
+	S(ALL, tx_other) \
+	S(ALL, tx_enobufs) \
+	S(ALL, tx_netdown) \
+	X(ALL, tx_encode_errors, "frames", "gyrosim send_sync", "SYNC frames that could not be encoded") \
+	S(ALL, tx_saturated_signals) \
+	X(LOCK, command_sets, "ticks", "gyrosim lockstep", "complete command sets") \
+	X(LOCK, command_timeouts, "ticks", "gyrosim lockstep", "ticks whose command set did not complete in time") \
+	X(LOCK, command_partial_timeouts, "ticks", "gyrosim lockstep", "of those, with some channels") \
+	X(LOCK, command_late, "frames", "gyrosim lockstep", "command frames of an earlier tick, discarded before a SYNC") \
+	X(LOCK, handshake_syncs, "frames", "gyrosim lockstep", "tick-0 SYNCs sent until gyrod answered") \
+	X(LOCK, sync_retries, "frames", "gyrosim send_sync", "SYNCs sent again after a full TX queue (ENOBUFS/EAGAIN)") \
+	X(RT, ticks_without_new_command, "ticks", "gyrosim realtime", "I/O ticks without any new command") \
+	S(RT, overruns) \
+	X(RT, catchup_ticks, "ticks", "gyrosim realtime", "ticks integrated without I/O (catching up)")
+
+#define GYR_SIM_COUNTERS_S_(when, name) uint64_t name;
+#define GYR_SIM_COUNTERS_X_(when, name, unit, who, meaning) uint64_t name;
+struct gyr_sim_counters {
+	GYR_SIM_COUNTERS(GYR_SIM_COUNTERS_S_, GYR_SIM_COUNTERS_X_)
+};
+
+/* gyrosim's rows as a table: shared rows have unit, who and meaning NULL
+ * (they are GYR_COUNTERS's). */
+struct gyr_sim_counter_info {
+	const char *name, *unit, *who, *meaning;
+	char when; /* 'A' all, 'L' lockstep, 'R' realtime */
+};
+#define GYR_SIM_WHEN_ALL 'A'
+#define GYR_SIM_WHEN_LOCK 'L'
+#define GYR_SIM_WHEN_RT 'R'
+#define GYR_SIM_COUNTERS_INFO_S_(when, name) { #name, NULL, NULL, NULL, GYR_SIM_WHEN_##when },
+#define GYR_SIM_COUNTERS_INFO_X_(when, name, unit, who, meaning) \
+	{ #name, unit, who, meaning, GYR_SIM_WHEN_##when },
+#define GYR_SIM_COUNTERS_TABLE \
+	{ GYR_SIM_COUNTERS(GYR_SIM_COUNTERS_INFO_S_, GYR_SIM_COUNTERS_INFO_X_) }
 
 /* The loop's counters (the LOOP rows) into c; the D rows untouched. */
 void gyr_counters_from_loop(struct gyr_counters *c, const struct gyr_loop_counters *n);

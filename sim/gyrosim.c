@@ -31,6 +31,7 @@
 
 #include "gyr_can.h"
 #include "gyr_clock.h"
+#include "gyr_counters.h"
 #include "gyr_eval.h"
 #include "gyr_json.h"
 #include "gyr_lcm.h"
@@ -138,7 +139,7 @@ struct counters {
 	uint64_t cmd_not_valid;    /* accepted commands without the VALID flag */
 	uint64_t rx_wrong_kind;    /* decodable, but not a command we expect */
 	uint64_t rx_other_errors;  /* recv/poll failures other than ENETDOWN (gyrod's rx_other_errors) */
-	uint64_t rx_enetdown;
+	uint64_t rx_netdown;      /* receive calls that found the link down */
 	struct gyr_socketcan_tx_stats tx; /* sends: the same classes as gyrod's */
 	uint64_t tx_encode_errors; /* SYNC frames that could not be encoded */
 	uint64_t tx_saturated;     /* signals clamped by the encoder */
@@ -734,7 +735,7 @@ static int drain(struct sim *s)
 			return 0;
 		if (n < 0) {
 			if (n == -ENETDOWN)
-				s->n.rx_enetdown++;
+				s->n.rx_netdown++;
 			else
 				s->n.rx_other_errors++;
 			return n;
@@ -1212,9 +1213,59 @@ static uint64_t rx_decode_errors(const struct sim *s)
 	return gyr_can_rx_rejected(&s->n.dec);
 }
 
-static int write_summary(const struct sim *s, FILE *f)
+/* Every counter of gyrosim's list (GYR_SIM_COUNTERS), one line each. */
+static void sim_counters(const struct sim *s, struct gyr_sim_counters *c)
 {
 	const struct counters *n = &s->n;
+
+	c->rx_frames = n->dec.rx_frames;
+	c->command_frames = n->cmd_frames;
+	c->correction_frames = n->corr_frames;
+	c->command_repeats = n->cmd_repeat;
+	c->commands_not_valid = n->cmd_not_valid;
+	c->rx_decode_errors = rx_decode_errors(s);
+	c->rx_unknown_id = n->dec.rx_unknown_id;
+	c->rx_bad_len = n->dec.rx_bad_len;
+	c->rx_bad_format = n->dec.rx_bad_format;
+	c->rx_bad_value = n->dec.rx_bad_value;
+	c->rx_wrong_kind = n->rx_wrong_kind;
+	c->rx_netdown = n->rx_netdown;
+	c->rx_other_errors = n->rx_other_errors;
+	c->rx_error_frames = s->can.rx_error_frames;
+	c->rx_busoff = s->can.rx_busoff;
+	c->rx_malformed = s->can.rx_malformed;
+	c->rx_overflow = s->can.rx_dropped;
+	c->tx_frames = n->tx.frames;
+	c->tx_other = n->tx.other;
+	c->tx_enobufs = n->tx.enobufs;
+	c->tx_netdown = n->tx.netdown;
+	c->tx_encode_errors = n->tx_encode_errors;
+	c->tx_saturated_signals = n->tx_saturated;
+	c->command_sets = n->cmd_sets;
+	c->command_timeouts = n->cmd_timeouts;
+	c->command_partial_timeouts = n->cmd_partial;
+	c->command_late = n->cmd_late;
+	c->handshake_syncs = n->handshake_syncs;
+	c->sync_retries = n->sync_retries;
+	c->ticks_without_new_command = n->ticks_no_cmd;
+	c->overruns = s->sched.overruns;
+	c->catchup_ticks = n->catchup_ticks;
+}
+
+static bool sim_row_shown(char when, bool lock)
+{
+	return when == GYR_SIM_WHEN_ALL || (when == GYR_SIM_WHEN_LOCK) == lock;
+}
+
+#define JSON_ROW_(when, name) \
+	if (sim_row_shown(GYR_SIM_WHEN_##when, lock)) \
+		gyr_json_u64(&j, #name, c.name);
+#define JSON_S_(when, name) JSON_ROW_(when, name)
+#define JSON_X_(when, name, unit, who, meaning) JSON_ROW_(when, name)
+
+static int write_summary(const struct sim *s, FILE *f)
+{
+	struct gyr_sim_counters c;
 	bool lock = s->opt.mode == MODE_LOCKSTEP;
 	double final_gamma[NCH];
 	struct gyr_json j;
@@ -1241,43 +1292,12 @@ static int write_summary(const struct sim *s, FILE *f)
 	json_vec(&j, "peak_abs_gamma_rad", s->peak_gamma);
 	json_vec(&j, "peak_abs_I_A", s->peak_I);
 	json_vec(&j, "final_gamma_rad", final_gamma);
-	gyr_json_u64(&j, "rx_frames", n->dec.rx_frames);
-	gyr_json_u64(&j, "command_frames", n->cmd_frames);
-	gyr_json_u64(&j, "correction_frames", n->corr_frames);
-	gyr_json_u64(&j, "command_repeats", n->cmd_repeat);
-	gyr_json_u64(&j, "commands_not_valid", n->cmd_not_valid);
-	gyr_json_u64(&j, "rx_decode_errors", rx_decode_errors(s));
-	gyr_json_u64(&j, "rx_unknown_id", n->dec.rx_unknown_id);
-	gyr_json_u64(&j, "rx_bad_len", n->dec.rx_bad_len);
-	gyr_json_u64(&j, "rx_bad_format", n->dec.rx_bad_format);
-	gyr_json_u64(&j, "rx_bad_value", n->dec.rx_bad_value);
-	gyr_json_u64(&j, "rx_wrong_kind", n->rx_wrong_kind);
-	gyr_json_u64(&j, "rx_other_errors", n->rx_other_errors);
-	gyr_json_u64(&j, "rx_enetdown", n->rx_enetdown);
-	gyr_json_u64(&j, "rx_error_frames", s->can.rx_error_frames);
-	gyr_json_u64(&j, "rx_kernel_dropped", s->can.rx_dropped);
-	gyr_json_u64(&j, "tx_frames", n->tx.frames);
-	/* the classes of gyrod's HEALTH (gyr_counters.h): tx_other is neither a
-	 * full queue nor the link down; encode failures apart */
-	gyr_json_u64(&j, "tx_other", n->tx.other);
-	gyr_json_u64(&j, "tx_encode_errors", n->tx_encode_errors);
-	gyr_json_u64(&j, "tx_enobufs", n->tx.enobufs);
-	gyr_json_u64(&j, "tx_enetdown", n->tx.netdown);
-	gyr_json_u64(&j, "tx_saturated_signals", n->tx_saturated);
-	if (lock) {
-		gyr_json_u64(&j, "command_sets", n->cmd_sets);
-		gyr_json_u64(&j, "command_timeouts", n->cmd_timeouts);
-		gyr_json_u64(&j, "command_partial_timeouts", n->cmd_partial);
-		gyr_json_u64(&j, "command_late", n->cmd_late);
-		gyr_json_u64(&j, "handshake_syncs", n->handshake_syncs);
-		gyr_json_u64(&j, "sync_retries", n->sync_retries);
+	sim_counters(s, &c);
+	GYR_SIM_COUNTERS(JSON_S_, JSON_X_)
+	if (lock)
 		json_hist(&j, "round_trip_us", &s->rtt_hist);
-	} else {
-		gyr_json_u64(&j, "ticks_without_new_command", n->ticks_no_cmd);
-		gyr_json_u64(&j, "overruns", s->sched.overruns);
-		gyr_json_u64(&j, "catchup_ticks", n->catchup_ticks);
+	else
 		json_hist(&j, "lateness_us", &s->late_hist);
-	}
 	sim_faults_json(&s->faults, &j);
 	gyr_json_u64(&j, "n_ticks_planned", s->n_ticks);
 	gyr_json_end(&j);

@@ -160,12 +160,46 @@ static void test_rejected_rows(void **state)
 	assert_int_equal((int)c.tx_frames, 0); /* a daemon row: untouched */
 }
 
+/* gyrosim's list: every shared row is a row of GYR_COUNTERS (the same
+ * counter, so it means the same in both programs' summaries), every own
+ * row is documented and named apart from GYR_COUNTERS's. */
+static void test_sim_rows(void **state)
+{
+	static const struct gyr_sim_counter_info sim[] = GYR_SIM_COUNTERS_TABLE;
+	unsigned shared = 0;
+
+	(void)state;
+	for (size_t i = 0; i < sizeof sim / sizeof sim[0]; i++) {
+		int in_list = 0;
+		for (size_t k = 0; k < N_ROWS; k++)
+			in_list |= !strcmp(sim[i].name, rows[k].name);
+		if (!sim[i].meaning) {
+			if (!in_list)
+				fail_msg("gyrosim's %s: shared, but no row of GYR_COUNTERS", sim[i].name);
+			shared++;
+		} else {
+			if (in_list)
+				fail_msg("gyrosim's %s: described again; share GYR_COUNTERS's row",
+					 sim[i].name);
+			if (!sim[i].unit[0] || !sim[i].who[0] || strlen(sim[i].meaning) < 8)
+				fail_msg("gyrosim's %s: unit, who and meaning must be given",
+					 sim[i].name);
+		}
+		for (size_t k = 0; k < i; k++)
+			if (!strcmp(sim[i].name, sim[k].name))
+				fail_msg("gyrosim's %s listed twice", sim[i].name);
+	}
+	/* the decoder's five, the receive and send classes, saturation, overruns */
+	assert_int_equal(shared, 5 + 6 + 4 + 1 + 1);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_list_matches_health_lcm),
 		cmocka_unit_test(test_rows_are_documented),
 		cmocka_unit_test(test_rejected_rows),
+		cmocka_unit_test(test_sim_rows),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }
