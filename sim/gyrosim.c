@@ -31,6 +31,7 @@
 
 #include "gyr_can.h"
 #include "gyr_clock.h"
+#include "gyr_counters.h"
 #include "gyr_eval.h"
 #include "gyr_json.h"
 #include "gyr_lcm.h"
@@ -129,17 +130,16 @@ struct tick_truth {
 };
 
 struct counters {
-	uint64_t rx_frames;        /* data frames received */
+	struct gyr_can_rx_counts dec; /* data frames received, by their decode */
 	uint64_t cmd_frames;       /* COMMAND / COMMAND_FD frames accepted */
 	uint64_t corr_frames;      /* CORRECTION frames accepted */
 	uint64_t cmd_late;         /* lockstep: command frames left over from an
 	                              earlier tick, discarded before a SYNC */
 	uint64_t cmd_repeat;       /* counter equal to the last accepted one */
 	uint64_t cmd_not_valid;    /* accepted commands without the VALID flag */
-	uint64_t rx_unknown_id, rx_bad_len, rx_bad_format, rx_bad_value;
 	uint64_t rx_wrong_kind;    /* decodable, but not a command we expect */
-	uint64_t rx_errors;        /* recv/poll failures other than ENETDOWN */
-	uint64_t rx_enetdown;
+	uint64_t rx_other_errors;  /* recv/poll failures other than ENETDOWN (gyrod's rx_other_errors) */
+	uint64_t rx_netdown;      /* receive calls that found the link down */
 	struct gyr_socketcan_tx_stats tx; /* sends: the same classes as gyrod's */
 	uint64_t tx_encode_errors; /* SYNC frames that could not be encoded */
 	uint64_t tx_saturated;     /* signals clamped by the encoder */
@@ -676,25 +676,10 @@ static void take_command(struct sim *s, unsigned j, const struct gyr_can_command
 static void handle_frame(struct sim *s, const struct gyr_can_frame *f)
 {
 	struct gyr_can_msg m;
-	int rc = gyr_can_decode(&s->ids, f, &m);
+	int rc = gyr_can_decode_counted(&s->ids, f, &m, &s->n.dec);
 
-	s->n.rx_frames++;
-	switch (rc) {
-	case 0:
-		break;
-	case GYR_CAN_EUNKNOWN_ID:
-		s->n.rx_unknown_id++;
+	if (rc != 0)
 		return;
-	case GYR_CAN_EBAD_LEN:
-		s->n.rx_bad_len++;
-		return;
-	case GYR_CAN_EBAD_FORMAT:
-		s->n.rx_bad_format++;
-		return;
-	default:
-		s->n.rx_bad_value++;
-		return;
-	}
 	switch (m.kind) {
 	case GYR_CAN_COMMAND:
 	case GYR_CAN_COMMAND_FD:
@@ -750,9 +735,9 @@ static int drain(struct sim *s)
 			return 0;
 		if (n < 0) {
 			if (n == -ENETDOWN)
-				s->n.rx_enetdown++;
+				s->n.rx_netdown++;
 			else
-				s->n.rx_errors++;
+				s->n.rx_other_errors++;
 			return n;
 		}
 		for (int q = 0; q < n; q++)
@@ -796,7 +781,7 @@ static int wait_commands(struct sim *s, int64_t deadline_ns)
 		}
 		rc = gyr_socketcan_wait(&s->can, deadline_ns - now);
 		if (rc < 0 && rc != -EINTR) {
-			s->n.rx_errors++;
+			s->n.rx_other_errors++;
 			int64_t t = gyr_clock_mono_ns() + RX_ERROR_PAUSE_NS;
 
 			(void)gyr_clock_sleep_until(t < deadline_ns ? t : deadline_ns);
@@ -1225,12 +1210,62 @@ static void json_hist(struct gyr_json *j, const char *key, const struct gyr_hist
 
 static uint64_t rx_decode_errors(const struct sim *s)
 {
-	return s->n.rx_unknown_id + s->n.rx_bad_len + s->n.rx_bad_format + s->n.rx_bad_value;
+	return gyr_can_rx_rejected(&s->n.dec);
 }
+
+/* Every counter of gyrosim's list (GYR_SIM_COUNTERS), one line each. */
+static void sim_counters(const struct sim *s, struct gyr_sim_counters *c)
+{
+	const struct counters *n = &s->n;
+
+	c->rx_frames = n->dec.rx_frames;
+	c->command_frames = n->cmd_frames;
+	c->correction_frames = n->corr_frames;
+	c->command_repeats = n->cmd_repeat;
+	c->commands_not_valid = n->cmd_not_valid;
+	c->rx_decode_errors = rx_decode_errors(s);
+	c->rx_unknown_id = n->dec.rx_unknown_id;
+	c->rx_bad_len = n->dec.rx_bad_len;
+	c->rx_bad_format = n->dec.rx_bad_format;
+	c->rx_bad_value = n->dec.rx_bad_value;
+	c->rx_wrong_kind = n->rx_wrong_kind;
+	c->rx_netdown = n->rx_netdown;
+	c->rx_other_errors = n->rx_other_errors;
+	c->rx_error_frames = s->can.rx_error_frames;
+	c->rx_busoff = s->can.rx_busoff;
+	c->rx_malformed = s->can.rx_malformed;
+	c->rx_overflow = s->can.rx_dropped;
+	c->tx_frames = n->tx.frames;
+	c->tx_other = n->tx.other;
+	c->tx_enobufs = n->tx.enobufs;
+	c->tx_netdown = n->tx.netdown;
+	c->tx_encode_errors = n->tx_encode_errors;
+	c->tx_saturated_signals = n->tx_saturated;
+	c->command_sets = n->cmd_sets;
+	c->command_timeouts = n->cmd_timeouts;
+	c->command_partial_timeouts = n->cmd_partial;
+	c->command_late = n->cmd_late;
+	c->handshake_syncs = n->handshake_syncs;
+	c->sync_retries = n->sync_retries;
+	c->ticks_without_new_command = n->ticks_no_cmd;
+	c->overruns = s->sched.overruns;
+	c->catchup_ticks = n->catchup_ticks;
+}
+
+static bool sim_row_shown(char when, bool lock)
+{
+	return when == GYR_SIM_WHEN_ALL || (when == GYR_SIM_WHEN_LOCK) == lock;
+}
+
+#define JSON_ROW_(when, name) \
+	if (sim_row_shown(GYR_SIM_WHEN_##when, lock)) \
+		gyr_json_u64(&j, #name, c.name);
+#define JSON_S_(when, name) JSON_ROW_(when, name)
+#define JSON_X_(when, name, unit, who, meaning) JSON_ROW_(when, name)
 
 static int write_summary(const struct sim *s, FILE *f)
 {
-	const struct counters *n = &s->n;
+	struct gyr_sim_counters c;
 	bool lock = s->opt.mode == MODE_LOCKSTEP;
 	double final_gamma[NCH];
 	struct gyr_json j;
@@ -1257,41 +1292,12 @@ static int write_summary(const struct sim *s, FILE *f)
 	json_vec(&j, "peak_abs_gamma_rad", s->peak_gamma);
 	json_vec(&j, "peak_abs_I_A", s->peak_I);
 	json_vec(&j, "final_gamma_rad", final_gamma);
-	gyr_json_u64(&j, "rx_frames", n->rx_frames);
-	gyr_json_u64(&j, "command_frames", n->cmd_frames);
-	gyr_json_u64(&j, "correction_frames", n->corr_frames);
-	gyr_json_u64(&j, "command_repeats", n->cmd_repeat);
-	gyr_json_u64(&j, "commands_not_valid", n->cmd_not_valid);
-	gyr_json_u64(&j, "rx_decode_errors", rx_decode_errors(s));
-	gyr_json_u64(&j, "rx_unknown_id", n->rx_unknown_id);
-	gyr_json_u64(&j, "rx_bad_len", n->rx_bad_len);
-	gyr_json_u64(&j, "rx_bad_format", n->rx_bad_format);
-	gyr_json_u64(&j, "rx_bad_value", n->rx_bad_value);
-	gyr_json_u64(&j, "rx_wrong_kind", n->rx_wrong_kind);
-	gyr_json_u64(&j, "rx_errors", n->rx_errors);
-	gyr_json_u64(&j, "rx_enetdown", n->rx_enetdown);
-	gyr_json_u64(&j, "rx_error_frames", s->can.rx_error_frames);
-	gyr_json_u64(&j, "rx_kernel_dropped", s->can.rx_dropped);
-	gyr_json_u64(&j, "tx_frames", n->tx.frames);
-	/* tx_errors: every failure but a full queue (tx_enetdown among them) */
-	gyr_json_u64(&j, "tx_errors", n->tx.other + n->tx.netdown + n->tx_encode_errors);
-	gyr_json_u64(&j, "tx_enobufs", n->tx.enobufs);
-	gyr_json_u64(&j, "tx_enetdown", n->tx.netdown);
-	gyr_json_u64(&j, "tx_saturated_signals", n->tx_saturated);
-	if (lock) {
-		gyr_json_u64(&j, "command_sets", n->cmd_sets);
-		gyr_json_u64(&j, "command_timeouts", n->cmd_timeouts);
-		gyr_json_u64(&j, "command_partial_timeouts", n->cmd_partial);
-		gyr_json_u64(&j, "command_late", n->cmd_late);
-		gyr_json_u64(&j, "handshake_syncs", n->handshake_syncs);
-		gyr_json_u64(&j, "sync_retries", n->sync_retries);
+	sim_counters(s, &c);
+	GYR_SIM_COUNTERS(JSON_S_, JSON_X_)
+	if (lock)
 		json_hist(&j, "round_trip_us", &s->rtt_hist);
-	} else {
-		gyr_json_u64(&j, "ticks_without_new_command", n->ticks_no_cmd);
-		gyr_json_u64(&j, "overruns", s->sched.overruns);
-		gyr_json_u64(&j, "catchup_ticks", n->catchup_ticks);
+	else
 		json_hist(&j, "lateness_us", &s->late_hist);
-	}
 	sim_faults_json(&s->faults, &j);
 	gyr_json_u64(&j, "n_ticks_planned", s->n_ticks);
 	gyr_json_end(&j);
@@ -1314,9 +1320,9 @@ static void summary_line(const struct sim *s)
 		fprintf(stderr, "%" PRIu64 " timeouts", n->cmd_timeouts);
 	else
 		fprintf(stderr, "%" PRIu64 " ticks without new cmd", n->ticks_no_cmd);
-	fprintf(stderr, "; rx decode errors %" PRIu64 ", tx errors %" PRIu64 " (ENOBUFS %" PRIu64
-		")", rx_decode_errors(s), n->tx.other + n->tx.netdown + n->tx_encode_errors,
-		n->tx.enobufs);
+	fprintf(stderr, "; rx decode errors %" PRIu64 ", tx other %" PRIu64 " netdown %" PRIu64
+		" ENOBUFS %" PRIu64 " encode %" PRIu64, rx_decode_errors(s), n->tx.other,
+		n->tx.netdown, n->tx.enobufs, n->tx_encode_errors);
 	if (!lock)
 		fprintf(stderr, "; late p50/p99/max %.0f/%.0f/%.0f us, %" PRIu64 " catch-up ticks",
 			us_from_ns(gyr_hist_quantile_ns(&s->late_hist, 0.5)),
