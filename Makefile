@@ -33,7 +33,9 @@ OUT     ?= out
 WARN := -Wall -Wextra -Werror -pedantic -Wconversion -Wsign-conversion \
         -Wdouble-promotion -Wfloat-equal -Wswitch-enum -Wundef -Wshadow \
         -Wstrict-prototypes -Wmissing-prototypes
-CPPFLAGS += -Iinclude -I$(BUILD)/gen -D_GNU_SOURCE -MMD -MP
+# The one version of gyrod, gyrosim and gyroctl (--version, the summaries).
+GYR_VERSION := 0.3.0
+CPPFLAGS += -Iinclude -I$(BUILD)/gen -D_GNU_SOURCE -MMD -MP -DGYR_VERSION='"$(GYR_VERSION)"'
 CFLAGS   ?= -O2 -g
 CFLAGS   += -std=c11 $(WARN)
 LDLIBS   += -lm

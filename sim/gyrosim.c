@@ -17,7 +17,6 @@
  * stdio buffer).
  */
 #include <errno.h>
-#include <getopt.h>
 #include <inttypes.h>
 #include <math.h>
 #include <signal.h>
@@ -33,13 +32,13 @@
 #include "gyr_clock.h"
 #include "gyr_eval.h"
 #include "gyr_json.h"
+#include "gyr_opt.h"
 #include "gyr_lcm.h"
 #include "gyr_plant.h"
 #include "gyr_sched.h"
 #include "gyr_socketcan.h"
 #include "sim_fault.h"
 
-#define GYROSIM_VERSION "0.1.0"
 #define NCH 3u
 
 /* Exit codes. */
@@ -107,7 +106,7 @@ struct options {
 	uint64_t seed;
 	const char *truth_path;
 	const char *summary_path;
-	unsigned sync_timeout_ms;
+	double sync_timeout_s;
 	unsigned start_timeout_s;
 	const char *lcm_url;       /* NULL: do not publish the truth */
 	unsigned lcm_decimate;     /* publish every N ticks */
@@ -269,198 +268,107 @@ static double us_from_ns(int64_t ns)
 /* ------------------------------------------------------------------ */
 /* command line                                                        */
 
-/* The options, one row each: the parser and --help both come from this
- * table.  Each row names the member of struct options it sets. */
-enum opt_kind {
-	OK_FLAG,     /* no argument: sets a bool */
-	OK_UNSET,    /* no argument: sets a string to NULL (--no-lcm) */
-	OK_STRING,   /* a string (a file name, a URL) */
-	OK_IFACE,    /* a string of 1..15 characters */
-	OK_DOUBLE,   /* a number in [lo, hi] */
-	OK_UNSIGNED, /* an unsigned integer in [min, max] */
-	OK_U64,      /* a uint64_t in [min, max] */
-	OK_CHOICE,   /* one of names[]: its index (an enum) */
-	OK_FAULT,    /* repeatable: the spec is kept for setup() */
-	OK_HELP,
-	OK_VERSION
-};
+/* The options, one row each (gyr_opt.h): the parser and --help both come
+ * from this table.  Each row names the member of struct options it sets. */
+static int opt_fault(void *dst, const struct gyr_opt *row, const char *v, char *why, size_t n)
+{
+	struct options *o = dst;
 
-struct opt_def {
-	const char *name, *arg, *help; /* arg NULL: no argument */
-	enum opt_kind kind;
-	size_t off;                    /* offsetof(struct options, member) */
-	double lo, hi;                 /* OK_DOUBLE */
-	uint64_t min, max;             /* OK_UNSIGNED, OK_U64 */
-	const char *const *names;      /* OK_CHOICE */
-	unsigned n_names;
-};
+	(void)row;
+	if (o->n_faults >= SIM_FAULT_MAX) {
+		snprintf(why, n, "at most %u faults", SIM_FAULT_MAX);
+		return -1;
+	}
+	o->fault_spec[o->n_faults++] = v;
+	return 0;
+}
 
-static const char *const mode_names[] = { "lockstep", "realtime" };
+static int opt_iface(void *dst, const struct gyr_opt *row, const char *v, char *why, size_t n)
+{
+	if (v[0] == '\0' || strlen(v) >= 16) {
+		snprintf(why, n, "need an interface name of 1..15 characters");
+		return -1;
+	}
+	((struct options *)dst)->iface = v;
+	(void)row;
+	return 0;
+}
+
+/* --sync-timeout-ms N, the old spelling of --sync-timeout S. */
+static int opt_sync_ms(void *dst, const struct gyr_opt *row, const char *v, char *why, size_t n)
+{
+	uint64_t ms;
+
+	(void)row;
+	if (gyr_opt_integer(v, 1, 60000, &ms, why, n))
+		return -1;
+	((struct options *)dst)->sync_timeout_s = (double)ms * 1e-3;
+	return 0;
+}
+
+/* gyrod's names (sync | timer), and the old ones beside them. */
+static const char *const mode_names[] = { "sync", "timer", "lockstep", "realtime" };
+static const unsigned mode_values[] = { MODE_LOCKSTEP, MODE_REALTIME, MODE_LOCKSTEP,
+					MODE_REALTIME };
 
 #define OFF(m) offsetof(struct options, m)
-static const struct opt_def opt_defs[] = {
-	{ "iface", "NAME", "CAN interface (vcan0)", .kind = OK_IFACE, .off = OFF(iface) },
-	{ "mode", "MODE", "lockstep | realtime (lockstep)", .kind = OK_CHOICE, .off = OFF(mode),
-	  .names = mode_names, .n_names = 2 },
-	{ "rate", "HZ", "tick rate (1000)", .kind = OK_DOUBLE, .off = OFF(rate_hz),
-	  .lo = 1.0, .hi = 1e5 },
-	{ "duration", "S", "simulated time (10)", .kind = OK_DOUBLE, .off = OFF(duration_s),
-	  .lo = 1e-6, .hi = 1e7 },
+static const struct gyr_opt opt_defs[] = {
+	{ "iface", "NAME", "CAN interface (vcan0)", GYR_OPT_CALL, .fn = opt_iface },
+	{ "mode", "MODE",
+	  "sync: per tick SENSOR frames + SYNC, then wait for\n"
+	  "the COMMAND frames (gyrod --mode sync; the default);\n"
+	  "timer: own fixed-rate loop, newest COMMAND per\n"
+	  "channel, no SYNC (gyrod --mode timer);\n"
+	  "lockstep and realtime are the old names",
+	  GYR_OPT_CHOICE, .off = OFF(mode), .names = mode_names, .values = mode_values, .n_names = 4 },
+	{ "rate", "HZ", "tick rate (1000)", GYR_OPT_DOUBLE, .off = OFF(rate_hz), .lo = 1.0, .hi = 1e5 },
+	{ "duration", "S", "simulated time (10)", GYR_OPT_DOUBLE, .off = OFF(duration_s), .lo = 1e-6,
+	  .hi = 1e7 },
 	{ "scenario", "NAME",
 	  "paper | rest | manoeuvre | vibration | combined | scale\n"
 	  "| steps | sine1 | sine2 | sine5 | sine10 | sine20 (paper)",
-	  .kind = OK_CHOICE, .off = OFF(scenario), .names = scenario_names, .n_names = SC_COUNT },
-	{ "substeps", "N", "RK4 substeps per tick (10)", .kind = OK_UNSIGNED, .off = OFF(substeps),
-	  .min = 1, .max = GYR_PLANT_MAX_SUBSTEPS },
-	{ "fd", NULL, "sensor data in one SENSOR_FD frame; expect COMMAND_FD",
-	  .kind = OK_FLAG, .off = OFF(fd) },
-	{ "noise", NULL, "measurement noise and quantisation (seeded)",
-	  .kind = OK_FLAG, .off = OFF(noise) },
-	{ "seed", "N", "noise and fault seed (1)", .kind = OK_U64, .off = OFF(seed), .max = UINT64_MAX },
-	{ "truth", "FILE", "CSV of the true state, one row per tick",
-	  .kind = OK_STRING, .off = OFF(truth_path) },
-	{ "summary", "FILE", "JSON summary at exit", .kind = OK_STRING, .off = OFF(summary_path) },
-	{ "sync-timeout-ms", "N", "lockstep: wait for a tick's commands (100)",
-	  .kind = OK_UNSIGNED, .off = OFF(sync_timeout_ms), .min = 1, .max = 60000 },
-	{ "start-timeout-s", "N", "lockstep: wait for gyrod at start-up (10)",
-	  .kind = OK_UNSIGNED, .off = OFF(start_timeout_s), .max = 86400 },
+	  GYR_OPT_CHOICE, .off = OFF(scenario), .names = scenario_names, .n_names = SC_COUNT },
+	{ "substeps", "N", "RK4 substeps per tick (10)", GYR_OPT_UNSIGNED, .off = OFF(substeps), .lo = 1,
+	  .hi = GYR_PLANT_MAX_SUBSTEPS },
+	{ "fd", NULL, "sensor data in one SENSOR_FD frame; expect COMMAND_FD", GYR_OPT_FLAG,
+	  .off = OFF(fd) },
+	{ "noise", NULL, "measurement noise and quantisation (seeded)", GYR_OPT_FLAG,
+	  .off = OFF(noise) },
+	{ "seed", "N", "noise and fault seed (1)", GYR_OPT_U64, .off = OFF(seed), .hi = 2e19 },
+	{ "truth", "FILE", "CSV of the true state, one row per tick", GYR_OPT_STRING,
+	  .off = OFF(truth_path) },
+	{ "summary", "FILE", "JSON summary at exit", GYR_OPT_STRING, .off = OFF(summary_path) },
+	{ "sync-timeout", "S", "sync mode: wait S s for a tick's commands (0.1)",
+	  GYR_OPT_DOUBLE, .off = OFF(sync_timeout_s), .lo = 1e-3, .hi = 60.0 },
+	{ "sync-timeout-ms", "N", NULL, GYR_OPT_CALL, .fn = opt_sync_ms, .hidden = true },
+	{ "start-timeout", "S", "sync mode: wait S s for gyrod at start-up (10)",
+	  GYR_OPT_UNSIGNED, .off = OFF(start_timeout_s), .hi = 86400 },
+	{ "start-timeout-s", "S", NULL, GYR_OPT_UNSIGNED, .off = OFF(start_timeout_s), .hi = 86400,
+	  .hidden = true },
 	{ "lcm-url", "URL",
 	  "publish the truth on GYROSIM_TRUTH (off by default;\ne.g. " GYR_LCM_URL_DEFAULT ")",
-	  .kind = OK_STRING, .off = OFF(lcm_url) },
-	{ "no-lcm", NULL, "do not publish (the default)", .kind = OK_UNSET, .off = OFF(lcm_url) },
-	{ "lcm-decimate", "N", "publish the truth every N ticks (1)",
-	  .kind = OK_UNSIGNED, .off = OFF(lcm_decimate), .min = 1, .max = 1000000 },
+	  GYR_OPT_STRING, .off = OFF(lcm_url) },
+	{ "no-lcm", NULL, "do not publish (the default)", GYR_OPT_CLEAR, .off = OFF(lcm_url) },
+	{ "lcm-decimate", "N", "publish the truth every N ticks (1)", GYR_OPT_UNSIGNED,
+	  .off = OFF(lcm_decimate), .lo = 1, .hi = 1000000, .needs = "lcm-url" },
 	{ "fault", "SPEC",
 	  "inject a fault into the sensor frames (repeatable):\n"
 	  "KIND:CHANNEL:START:DURATION[:PARAM], times in s;\n"
 	  "drop[:K/N|:P%] stall corrupt[:len|value|fd]\n"
 	  "stuck[:value|frame] burst[:N] (docs/gyrosim.md)",
-	  .kind = OK_FAULT },
-	{ "help", NULL, "this text", .kind = OK_HELP },
-	{ "version", NULL, "version", .kind = OK_VERSION },
+	  GYR_OPT_CALL, .fn = opt_fault, .excludes = "fd" },
 };
 #undef OFF
-#define N_OPTS (sizeof opt_defs / sizeof opt_defs[0])
 
-static void usage(FILE *f)
-{
-	fputs("usage: gyrosim [OPTIONS]\n"
-	      "Plant simulator for gyrod: three gyromotors + three rate gyros on SocketCAN.\n"
-	      "\n",
-	      f);
-	for (size_t i = 0; i < N_OPTS; i++) {
-		const struct opt_def *d = &opt_defs[i];
-		char left[40];
+static const struct gyr_opt_cmd opt_cmd = {
+	"gyrosim", "[OPTIONS]",
+	"Plant simulator for gyrod: three gyromotors + three rate gyros on SocketCAN.",
+	"Exit status 0 also after SIGINT/SIGTERM.",
+	opt_defs, GYR_OPT_N(opt_defs), 0, 0,
+};
 
-		snprintf(left, sizeof left, "%s--%s%s%s",
-			 d->kind == OK_HELP ? "-h, " : d->kind == OK_VERSION ? "-V, " : "", d->name,
-			 d->arg ? " " : "", d->arg ? d->arg : "");
-		fprintf(f, "  %-23s ", left);
-		for (const char *c = d->help; *c; c++) {
-			fputc(*c, f);
-			if (*c == '\n')
-				fprintf(f, "%26s", "");
-		}
-		fputc('\n', f);
-	}
-	fputs("\n"
-	      "lockstep: per tick SENSOR frames + SYNC, then wait for COMMAND frames;\n"
-	      "realtime: own fixed-rate loop, newest COMMAND per channel, no SYNC.\n"
-	      "Exit status: 0 ok (also after SIGINT/SIGTERM), 1 failure, 2 usage error.\n",
-	      f);
-}
-
-static double opt_double(const char *name, const char *s, double lo, double hi)
-{
-	char *end;
-	double v;
-
-	errno = 0;
-	v = strtod(s, &end);
-	if (errno || end == s || *end || !isfinite(v) || v < lo || v > hi)
-		usage_error("--%s: need a number in [%g, %g], got '%s'", name, lo, hi, s);
-	return v;
-}
-
-static uint64_t opt_u64(const char *name, const char *s, uint64_t lo, uint64_t hi)
-{
-	char *end;
-	unsigned long long v;
-
-	errno = 0;
-	if (*s == '-' || *s == '+' || *s == '\0')
-		usage_error("--%s: need an integer in [%" PRIu64 ", %" PRIu64 "], got '%s'",
-			    name, lo, hi, s);
-	v = strtoull(s, &end, 10);
-	if (errno || *end || (uint64_t)v < lo || (uint64_t)v > hi)
-		usage_error("--%s: need an integer in [%" PRIu64 ", %" PRIu64 "], got '%s'",
-			    name, lo, hi, s);
-	return (uint64_t)v;
-}
-
-static unsigned opt_choice(const struct opt_def *d, const char *s)
-{
-	char list[256] = "";
-
-	for (unsigned i = 0; i < d->n_names; i++)
-		if (strcmp(s, d->names[i]) == 0)
-			return i;
-	for (unsigned i = 0; i < d->n_names; i++) {
-		size_t n = strlen(list);
-
-		snprintf(list + n, sizeof list - n, "%s%s", i ? ", " : "", d->names[i]);
-	}
-	usage_error("--%s: one of %s; got '%s'", d->name, list, s);
-	return 0;
-}
-
-/* One option: its argument into the member the table names. */
-static void set_option(const struct opt_def *d, const char *arg, struct options *o)
-{
-	char *p = (char *)o + d->off;
-
-	switch (d->kind) {
-	case OK_FLAG:
-		*(bool *)(void *)p = true;
-		break;
-	case OK_UNSET:
-		*(const char **)(void *)p = NULL;
-		break;
-	case OK_IFACE:
-		if (arg[0] == '\0' || strlen(arg) >= 16)
-			usage_error("--%s: need an interface name of 1..15 characters", d->name);
-		*(const char **)(void *)p = arg;
-		break;
-	case OK_STRING:
-		*(const char **)(void *)p = arg;
-		break;
-	case OK_DOUBLE:
-		*(double *)(void *)p = opt_double(d->name, arg, d->lo, d->hi);
-		break;
-	case OK_UNSIGNED:
-		*(unsigned *)(void *)p = (unsigned)opt_u64(d->name, arg, d->min, d->max);
-		break;
-	case OK_U64:
-		*(uint64_t *)(void *)p = opt_u64(d->name, arg, d->min, d->max);
-		break;
-	case OK_CHOICE:
-		*(unsigned *)(void *)p = opt_choice(d, arg);
-		break;
-	case OK_FAULT:
-		if (o->n_faults >= SIM_FAULT_MAX)
-			usage_error("--%s: at most %u faults", d->name, SIM_FAULT_MAX);
-		o->fault_spec[o->n_faults++] = arg;
-		break;
-	case OK_HELP:
-		usage(stdout);
-		exit(EXIT_OK);
-	case OK_VERSION:
-		printf("gyrosim %s\n", GYROSIM_VERSION);
-		exit(EXIT_OK);
-	}
-}
-
-static void parse_options(int argc, char **argv, struct options *o)
+/* GYR_OPT_GO, GYR_OPT_DONE or GYR_OPT_USAGE (gyr_opt.h). */
+static int parse_options(int argc, char **argv, struct options *o)
 {
 	static const struct options defaults = {
 		.iface = "vcan0",
@@ -470,34 +378,22 @@ static void parse_options(int argc, char **argv, struct options *o)
 		.scenario = SC_PAPER,
 		.substeps = 10,
 		.seed = 1,
-		.sync_timeout_ms = 100,
+		.sync_timeout_s = 0.1,
 		.start_timeout_s = 10,
 		.lcm_decimate = 1,
 	};
-	static struct option longopts[N_OPTS + 1];
-	int c;
+	int rc;
 
-	for (size_t i = 0; i < N_OPTS; i++) {
-		longopts[i].name = opt_defs[i].name;
-		longopts[i].has_arg = opt_defs[i].arg ? required_argument : no_argument;
-		longopts[i].flag = NULL;
-		longopts[i].val = 256 + (int)i;
-	}
 	*o = defaults;
-	while ((c = getopt_long(argc, argv, "hV", longopts, NULL)) != -1) {
-		if (c == 'h' || c == 'V') {
-			for (size_t i = 0; i < N_OPTS; i++)
-				if (opt_defs[i].kind == (c == 'h' ? OK_HELP : OK_VERSION))
-					set_option(&opt_defs[i], NULL, o);
-		} else if (c >= 256 && (size_t)(c - 256) < N_OPTS) {
-			set_option(&opt_defs[c - 256], optarg, o);
-		} else { /* getopt_long has printed the reason */
-			fputs("Try 'gyrosim --help'.\n", stderr);
-			exit(EXIT_USAGE);
-		}
-	}
-	if (optind < argc)
-		usage_error("unexpected argument '%s'", argv[optind]);
+	rc = gyr_opt_parse(&opt_cmd, argc, argv, o, NULL);
+	if (rc != GYR_OPT_GO)
+		return rc;
+	if (o->mode == MODE_REALTIME &&
+	    (gyr_opt_given(&opt_cmd, "sync-timeout") || gyr_opt_given(&opt_cmd, "sync-timeout-ms") ||
+	     gyr_opt_given(&opt_cmd, "start-timeout") || gyr_opt_given(&opt_cmd, "start-timeout-s")))
+		return gyr_opt_usage(&opt_cmd, "--sync-timeout and --start-timeout are for "
+				     "--mode sync");
+	return GYR_OPT_GO;
 }
 
 /* ------------------------------------------------------------------ */
@@ -1097,7 +993,7 @@ static int run_lockstep(struct sim *s)
 		send_sensors(s);
 		send_sync(s, k);
 		t_sync = gyr_clock_mono_ns();
-		rc = wait_commands(s, t_sync + (int64_t)s->opt.sync_timeout_ms * 1000000LL);
+		rc = wait_commands(s, t_sync + ns_from_s(s->opt.sync_timeout_s));
 		if (rc < 0) {
 			s->status = "interrupted";
 			break;
@@ -1241,9 +1137,9 @@ static int write_summary(const struct sim *s, FILE *f)
 	j.num_fmt = "%.9g";
 	gyr_json_obj(&j, NULL);
 	gyr_json_str(&j, "program", "gyrosim");
-	gyr_json_str(&j, "version", GYROSIM_VERSION);
+	gyr_json_str(&j, "version", GYR_VERSION);
 	gyr_json_str(&j, "status", s->status);
-	gyr_json_str(&j, "mode", lock ? "lockstep" : "realtime");
+	gyr_json_str(&j, "mode", lock ? "sync" : "timer");
 	gyr_json_str(&j, "scenario", scenario_names[s->opt.scenario]);
 	gyr_json_str(&j, "iface", s->opt.iface);
 	gyr_json_bool(&j, "fd", s->opt.fd);
@@ -1306,7 +1202,7 @@ static void summary_line(const struct sim *s)
 	fprintf(stderr,
 		"gyrosim: %s %s %s: %" PRIu64 " ticks, %.3f s sim, %.3f s wall; "
 		"peak|gamma| %.3e %.3e %.3e rad; %" PRIu64 " cmd frames, ",
-		s->status, lock ? "lockstep" : "realtime", scenario_names[s->opt.scenario],
+		s->status, lock ? "sync" : "timer", scenario_names[s->opt.scenario],
 		s->ticks, (double)s->ticks * s->h,
 		(double)(s->t_end_ns - s->t_start_ns) * 1e-9, s->peak_gamma[0], s->peak_gamma[1],
 		s->peak_gamma[2], n->cmd_frames);
@@ -1337,7 +1233,8 @@ static FILE *open_output(const char *path, const char *what)
 	return f;
 }
 
-static void setup(struct sim *s, int argc, char **argv)
+/* GYR_OPT_GO, or GYR_OPT_DONE / GYR_OPT_USAGE from the command line. */
+static int setup(struct sim *s, int argc, char **argv)
 {
 	uint32_t filt[NCH + 1];
 	char why[256];
@@ -1345,10 +1242,10 @@ static void setup(struct sim *s, int argc, char **argv)
 	double ticks;
 	int rc;
 
-	parse_options(argc, argv, &s->opt);
+	rc = parse_options(argc, argv, &s->opt);
+	if (rc != GYR_OPT_GO)
+		return rc;
 	s->status = "ok";
-	if (s->opt.n_faults && s->opt.fd)
-		usage_error("--fault acts on the classic SENSOR_j frames, not with --fd");
 	for (unsigned i = 0; i < s->opt.n_faults; i++)
 		if (sim_fault_parse(&s->faults, s->opt.fault_spec[i], s->opt.rate_hz, s->opt.seed,
 				    why, sizeof why) != 0)
@@ -1424,6 +1321,7 @@ static void setup(struct sim *s, int argc, char **argv)
 	if (!gyr_socketcan_link_up(&s->can))
 		fprintf(stderr, "gyrosim: warning: %s is not up; sending will fail until it is\n",
 			s->opt.iface);
+	return GYR_OPT_GO;
 }
 
 int main(int argc, char **argv)
@@ -1431,7 +1329,9 @@ int main(int argc, char **argv)
 	struct sim *s = &g_sim;
 	int code;
 
-	setup(s, argc, argv);
+	code = setup(s, argc, argv);
+	if (code != GYR_OPT_GO)
+		return code == GYR_OPT_DONE ? EXIT_OK : EXIT_USAGE;
 	s->t_start_ns = gyr_clock_mono_ns();
 	if (s->opt.mode == MODE_LOCKSTEP)
 		code = run_lockstep(s);
