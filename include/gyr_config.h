@@ -99,10 +99,16 @@ struct gyr_config {
 	unsigned line[GYR_CK_COUNT][GYR_LOOP_CHANNELS];
 	unsigned section_line[GYR_CS_COUNT];
 	bool explicit_value[GYR_CK_COUNT]; /* set by the file or the command line */
+	/* Which override (gyr_config_set with line 0, counted from 1 in the
+	 * order of the calls) set each key last; 0: the file or the default. */
+	unsigned set_by[GYR_CK_COUNT];
+	unsigned n_sets;              /* overrides applied so far */
 };
 
 struct gyr_config_error {
 	unsigned line;                     /* 0: not a line of the file */
+	unsigned set;                      /* the override (set_by's number) the error
+	                                      is about; 0: none (see line) */
 	char reason[GYR_CONFIG_REASON_MAX];
 };
 
@@ -127,10 +133,21 @@ int gyr_config_parse(struct gyr_config *c, const char *text, size_t len,
 		     struct gyr_config_error *err);
 
 /* Set one key as a file line would (line > 0) or as an override (line 0:
- * never a duplicate).  section is "loop", "channel.1", ...; a channel key
- * with section "channel" sets all three channels.  0 or -1 with err. */
+ * never a duplicate; numbered in set_by, and an error gyr_config_finish
+ * finds in it carries that number in err.set).  section is "loop",
+ * "channel.1", ...; a channel key with section "channel" sets all three
+ * channels.  Blanks around section, key and value are ignored (as in the
+ * file).  0 or -1 with err. */
 int gyr_config_set(struct gyr_config *c, const char *section, const char *key,
 		   const char *value, unsigned line, struct gyr_config_error *err);
+
+/* Split "SECTION.KEY=VALUE" (--set) at the '=' and at the last '.' before
+ * it, each part without the blanks around it, into the three buffers.  0,
+ * or -1 with the reason in err (line 0) when a part is missing or does not
+ * fit. */
+int gyr_config_split_assignment(const char *s, char *section, size_t section_len, char *key,
+				size_t key_len, char *value, size_t value_len,
+				struct gyr_config_error *err);
 
 /* Derive what was left implicit or "auto" (stale_after_s =
  * stale_after_periods / rate_hz unless stale_after_s is a number,

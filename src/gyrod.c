@@ -21,7 +21,6 @@
  */
 #include <complex.h>
 #include <errno.h>
-#include <getopt.h>
 #include <math.h>
 #include <pthread.h>
 #include <sched.h>
@@ -43,6 +42,7 @@
 #include "gyr_file.h"
 #include "gyr_design_json.h"
 #include "gyr_json.h"
+#include "gyr_opt.h"
 #include "gyr_lcm.h"
 #include "gyr_loop.h"
 #include "gyr_output.h"
@@ -55,7 +55,6 @@
 _Static_assert(GYR_CONFIG_LCM_BATCH_MAX == GYR_LCM_BATCH_MAX,
 	       "[lcm] batch range must be what the publisher can carry");
 
-#define GYROD_VERSION "0.2.0"
 #define RX_BATCH 16
 #define HOUSEKEEPING_NS 100000000LL /* watchdog kick and link check period */
 #define MAX_OVERRIDES 64
@@ -63,8 +62,8 @@ _Static_assert(GYR_CONFIG_LCM_BATCH_MAX == GYR_LCM_BATCH_MAX,
 
 /* One command-line option that overrides the file: applied after it. */
 struct override {
-	const char *option; /* for messages: "--rate" */
-	const char *section, *key;
+	char text[GYR_CONFIG_URL_MAX + 40]; /* for messages: "--rate 500" */
+	char section[32], key[48];
 	char value[GYR_CONFIG_URL_MAX];
 };
 
@@ -184,219 +183,158 @@ static void notify(const char *msg)
 
 /* ---- options and configuration -------------------------------------------- */
 
-static void usage(FILE *f)
+/* An override's text for messages: "--set can.id_sensor0=0x101", "--rate abc". */
+static void override_text(struct override *ov, const char *option, const char *arg)
 {
-	fprintf(f,
-		"usage: gyrod [options]\n"
-		"  --config FILE       read the configuration from FILE (INI, see etc/gyrod.ini);\n"
-		"                      without it the built-in defaults (the paper's run) apply;\n"
-		"                      the options below override the file\n"
-		"  --check-config FILE validate FILE, print the derived gains and poles as JSON\n"
-		"                      and exit (non-zero with FILE:LINE: reason on any error)\n"
-		"  --set SECTION.KEY=VALUE  one configuration key (e.g. channel.0.T=0.04,\n"
-		"                      channel.T=0.04 for all channels)\n"
-		"  --iface NAME        CAN interface (vcan0)                  [can] interface\n"
-		"  --rate HZ           loop rate (1000)                       [loop] rate_hz\n"
-		"  --mode timer|sync   timer: absolute-time sleeps on CLOCK_MONOTONIC (default);\n"
-		"                      sync: one cycle per SYNC frame          [loop] mode\n"
-		"  --fd                CAN FD: one COMMAND_FD frame, accept SENSOR_FD  [can] fd\n"
-		"  --rt-prio N         SCHED_FIFO priority N (1..99), falls back if not permitted\n"
-		"  --cpu N             pin to CPU N, falls back if not permitted\n"
-		"  --mlock             lock memory (mlockall), falls back if not permitted\n"
-		"  --sync-timeout S    sync mode: stop after S seconds without SYNC (10)\n"
-		"  --lcm-url URL       LCM provider (" GYR_LCM_URL_DEFAULT ");\n"
-		"                      ttl=1 reaches a ground station on the network\n"
-		"  --lcm-decimate N    publish GYROD_CYCLE (the whole cycle) every N cycles (1)\n"
-		"  --lcm-batch N       GYROD_CYCLE: N cycles per message, 1..32 (10)\n"
-		"  --lcm-split N       publish GYROD_RAW/OBSERVER/COMMAND/RATE/TIMING every\n"
-		"                      N cycles, for viewing (100; 0: never)\n"
-		"  --lcm-slots N       LCM ring slots, a power of two (8192)\n"
-		"  --no-lcm            do not publish\n"
-		"  --duration S        stop after S seconds (0: run until SIGINT/SIGTERM)\n"
-		"  --summary FILE      write the run's summary as JSON to FILE\n"
-		"  --replay LOG        offline: run the observers on LOG's GYROD_CYCLE (else its\n"
-		"                      GYROD_RAW: exit 3, a partial comparison), compare with\n"
-		"                      the logged estimates, print the comparison as JSON; a\n"
-		"                      corrupted log or one recorded at another --rate: exit 1\n"
-		"  --replay-out FILE   with --replay: write the recomputed channels to FILE\n"
-		"                      (a new file: an existing one needs --force, the log\n"
-		"                      itself is refused)\n"
-		"  --force             --replay-out may overwrite an existing file\n"
-		"  --version, --help\n"
-		"signals: SIGTERM/SIGINT stop (zero currents sent first), SIGHUP reloads --config\n");
+	snprintf(ov->text, sizeof ov->text, "--%s%s%s", option, arg ? " " : "", arg ? arg : "");
 }
 
-static int parse_num(const char *opt, const char *s, double lo, double hi, double *v)
+/* One override into the list, the value checked as the key checks it (a
+ * value the key refuses is a usage error, like any bad option value).  0,
+ * or -1 with why. */
+static int add_override(struct options *o, const char *option, const char *arg,
+			const char *section, const char *key, const char *value, char *why,
+			size_t why_len)
 {
-	char *end;
-
-	errno = 0;
-	*v = strtod(s, &end);
-	if (errno || end == s || *end || !isfinite(*v) || *v < lo || *v > hi) {
-		fprintf(stderr, "gyrod: --%s: '%s' is not a number in [%g, %g]\n", opt, s, lo, hi);
-		return -1;
-	}
-	return 0;
-}
-
-static int add_override(struct options *o, const char *option, const char *section,
-			const char *key, const char *value)
-{
+	static struct gyr_config scratch;
+	struct gyr_config_error err;
 	struct override *ov;
 
-	if (o->n_ov >= MAX_OVERRIDES || strlen(value) >= sizeof ov->value) {
-		fprintf(stderr, "gyrod: %s: too many options or value too long\n", option);
+	if (o->n_ov >= MAX_OVERRIDES || strlen(value) >= sizeof ov->value ||
+	    strlen(section) >= sizeof ov->section || strlen(key) >= sizeof ov->key) {
+		snprintf(why, why_len, "too many options or value too long");
+		return -1;
+	}
+	gyr_config_default(&scratch);
+	if (gyr_config_set(&scratch, section, key, value, 0, &err)) {
+		snprintf(why, why_len, "%s (the configuration's [%s] %s)", err.reason, section, key);
 		return -1;
 	}
 	ov = &o->ov[o->n_ov++];
-	ov->option = option;
-	ov->section = section;
-	ov->key = key;
+	override_text(ov, option, arg);
+	snprintf(ov->section, sizeof ov->section, "%s", section);
+	snprintf(ov->key, sizeof ov->key, "%s", key);
 	snprintf(ov->value, sizeof ov->value, "%s", value);
 	return 0;
 }
 
-/* --set SECTION.KEY=VALUE: split at the last '.' before the '='. */
-static int add_set(struct options *o, char *arg)
+/* --set SECTION.KEY=VALUE (blanks around the parts ignored). */
+static int opt_set(void *dst, const struct gyr_opt *row, const char *arg, char *why,
+		   size_t why_len)
 {
-	char *eq = strchr(arg, '='), *dot;
+	char sec[32], key[48], val[GYR_CONFIG_URL_MAX];
+	struct gyr_config_error err;
 
-	if (!eq) {
-		fprintf(stderr, "gyrod: --set: '%s' is not SECTION.KEY=VALUE\n", arg);
+	(void)row;
+	if (gyr_config_split_assignment(arg, sec, sizeof sec, key, sizeof key, val, sizeof val,
+					&err)) {
+		snprintf(why, why_len, "%s", err.reason);
 		return -1;
 	}
-	*eq = '\0';
-	dot = strrchr(arg, '.');
-	if (!dot || dot == arg || !dot[1]) {
-		fprintf(stderr, "gyrod: --set: '%s' is not SECTION.KEY\n", arg);
-		return -1;
-	}
-	*dot = '\0';
-	return add_override(o, "--set", arg, dot + 1, eq + 1);
+	return add_override(dst, "set", arg, sec, key, val, why, why_len);
 }
 
-/* The options that set a config key: option, section, key, and the value a
- * flag stands for (NULL: the option's argument). */
-struct key_opt {
-	int c;
-	const char *opt, *sec, *key, *value;
-};
-
-static const struct key_opt key_opts[] = {
-	{ 'i', "--iface", "can", "interface", NULL },
-	{ 'r', "--rate", "loop", "rate_hz", NULL },
-	{ 'm', "--mode", "loop", "mode", NULL },
-	{ 'F', "--fd", "can", "fd", "true" },
-	{ 'C', "--cpu", "rt", "cpu", NULL },
-	{ 'L', "--mlock", "rt", "mlock", "true" },
-	{ 'T', "--sync-timeout", "loop", "sync_timeout_s", NULL },
-	{ 'U', "--lcm-url", "lcm", "url", NULL },
-	{ 'D', "--lcm-decimate", "lcm", "decimate", NULL },
-	{ 'X', "--lcm-split", "lcm", "split", NULL },
-	{ 'S', "--lcm-slots", "lcm", "slots", NULL },
-	{ 'B', "--lcm-batch", "lcm", "batch", NULL },
-	{ 'N', "--no-lcm", "lcm", "url", "none" },
-};
-
-static const struct key_opt *find_key_opt(int c)
+/* An option that sets a config key: row->data is "SECTION.KEY", or
+ * "SECTION.KEY=VALUE" for an option without a value.  lo..hi (when hi >
+ * 0): the option's own range, narrower than the key's. */
+static int opt_key(void *dst, const struct gyr_opt *row, const char *arg, char *why,
+		   size_t why_len)
 {
-	for (size_t i = 0; i < sizeof key_opts / sizeof key_opts[0]; i++)
-		if (key_opts[i].c == c)
-			return &key_opts[i];
-	return NULL;
+	char sec[32], key[48];
+	const char *dot = strchr(row->data, '.'), *eq = strchr(row->data, '=');
+	size_t klen = eq ? (size_t)(eq - dot - 1) : strlen(dot + 1);
+	double v;
+
+	snprintf(sec, sizeof sec, "%.*s", (int)(dot - row->data), row->data);
+	snprintf(key, sizeof key, "%.*s", (int)klen, dot + 1);
+	if (row->hi > 0.0 && gyr_opt_number(arg, row->lo, row->hi, &v, why, why_len))
+		return -1;
+	return add_override(dst, row->name, arg, sec, key, eq ? eq + 1 : arg, why, why_len);
 }
 
+#define OFF(m) offsetof(struct options, m)
+static const struct gyr_opt opt_defs[] = {
+	{ "config", "FILE",
+	  "read the configuration from FILE (INI, see etc/gyrod.ini);\n"
+	  "without it the built-in defaults (the paper's run) apply;\n"
+	  "the options below override the file",
+	  GYR_OPT_STRING, .off = OFF(config), .excludes = "check-config" },
+	{ "check-config", "FILE",
+	  "validate FILE, print the derived gains and poles as JSON\n"
+	  "and exit (1 with FILE:LINE: reason on any error)",
+	  GYR_OPT_STRING, .off = OFF(check), .excludes = "replay" },
+	{ "set", "SECTION.KEY=VALUE",
+	  "one configuration key (e.g. channel.0.T=0.04,\n"
+	  "channel.T=0.04 for all channels)",
+	  GYR_OPT_CALL, .fn = opt_set },
+	{ "iface", "NAME", "CAN interface (vcan0)              [can] interface", GYR_OPT_CALL,
+	  .fn = opt_key, .data = "can.interface" },
+	{ "rate", "HZ", "loop rate (1000)                   [loop] rate_hz", GYR_OPT_CALL,
+	  .fn = opt_key, .data = "loop.rate_hz" },
+	{ "mode", "timer|sync",
+	  "timer: absolute-time sleeps on CLOCK_MONOTONIC (default);\n"
+	  "sync: one cycle per SYNC frame      [loop] mode",
+	  GYR_OPT_CALL, .fn = opt_key, .data = "loop.mode" },
+	{ "fd", NULL, "CAN FD: one COMMAND_FD frame, accept SENSOR_FD  [can] fd", GYR_OPT_CALL,
+	  .fn = opt_key, .data = "can.fd=true" },
+	{ "rt-prio", "N", "SCHED_FIFO priority N (1..99), falls back if not permitted\n"
+	  "                                   [rt] priority",
+	  GYR_OPT_CALL, .fn = opt_key, .data = "rt.priority", .lo = 1.0, .hi = 99.0 },
+	{ "cpu", "N", "pin to CPU N, falls back if not permitted  [rt] cpu", GYR_OPT_CALL,
+	  .fn = opt_key, .data = "rt.cpu" },
+	{ "mlock", NULL, "lock memory (mlockall), falls back if not permitted  [rt] mlock",
+	  GYR_OPT_CALL, .fn = opt_key, .data = "rt.mlock=true" },
+	{ "sync-timeout", "S", "sync mode: stop after S seconds without SYNC (10)\n"
+	  "                                   [loop] sync_timeout_s",
+	  GYR_OPT_CALL, .fn = opt_key, .data = "loop.sync_timeout_s" },
+	{ "lcm-url", "URL",
+	  "LCM provider (" GYR_LCM_URL_DEFAULT ");\n"
+	  "ttl=1 reaches a ground station on the network  [lcm] url",
+	  GYR_OPT_CALL, .fn = opt_key, .data = "lcm.url" },
+	{ "lcm-decimate", "N", "publish GYROD_CYCLE (the whole cycle) every N cycles (1)",
+	  GYR_OPT_CALL, .fn = opt_key, .data = "lcm.decimate" },
+	{ "lcm-batch", "N", "GYROD_CYCLE: N cycles per message, 1..32 (10)", GYR_OPT_CALL,
+	  .fn = opt_key, .data = "lcm.batch" },
+	{ "lcm-split", "N",
+	  "publish GYROD_RAW/OBSERVER/COMMAND/RATE/TIMING every\n"
+	  "N cycles, for viewing (100; 0: never)",
+	  GYR_OPT_CALL, .fn = opt_key, .data = "lcm.split" },
+	{ "lcm-slots", "N", "LCM ring slots, a power of two (8192)", GYR_OPT_CALL, .fn = opt_key,
+	  .data = "lcm.slots" },
+	{ "no-lcm", NULL, "do not publish                     [lcm] url = none", GYR_OPT_CALL,
+	  .fn = opt_key, .data = "lcm.url=none" },
+	{ "duration", "S", "stop after S seconds (0: run until SIGINT/SIGTERM)", GYR_OPT_DOUBLE,
+	  .off = OFF(duration_s), .lo = 0.0, .hi = 1e9, .excludes = "replay" },
+	{ "summary", "FILE", "write the run's summary as JSON to FILE", GYR_OPT_STRING,
+	  .off = OFF(summary), .excludes = "check-config" },
+	{ "replay", "LOG",
+	  "offline: run the observers on LOG's GYROD_CYCLE (else its\n"
+	  "GYROD_RAW: exit 3, a partial comparison), compare with\n"
+	  "the logged estimates, print the comparison as JSON; a\n"
+	  "corrupted log or one recorded at another --rate: exit 1",
+	  GYR_OPT_STRING, .off = OFF(replay) },
+	{ "replay-out", "FILE",
+	  "with --replay: write the recomputed channels to FILE\n"
+	  "(a new file: an existing one needs --force, the log\n"
+	  "itself is refused)",
+	  GYR_OPT_STRING, .off = OFF(replay_out), .needs = "replay" },
+	{ "force", NULL, "--replay-out may overwrite an existing file", GYR_OPT_FLAG,
+	  .off = OFF(force), .needs = "replay-out" },
+};
+#undef OFF
+
+static const struct gyr_opt_cmd opt_cmd = {
+	"gyrod", "[OPTIONS]",
+	"Gyro-block hunting damping: Luenberger observers + modal control over SocketCAN.",
+	"Signals: SIGTERM/SIGINT stop (zero currents sent first), SIGHUP reloads --config.\n"
+	"--replay exits 3 for a partial comparison (a log without GYROD_CYCLE).",
+	opt_defs, GYR_OPT_N(opt_defs), 0, 0,
+};
+
+/* GYR_OPT_GO, GYR_OPT_DONE (help, version) or GYR_OPT_USAGE. */
 static int parse_args(int argc, char **argv, struct options *o)
 {
-	static const struct option longopts[] = {
-		{ "config", required_argument, 0, 'c' },
-		{ "check-config", required_argument, 0, 'k' },
-		{ "set", required_argument, 0, 'e' },
-		{ "iface", required_argument, 0, 'i' },
-		{ "rate", required_argument, 0, 'r' },
-		{ "mode", required_argument, 0, 'm' },
-		{ "duration", required_argument, 0, 'd' },
-		{ "fd", no_argument, 0, 'F' },
-		{ "summary", required_argument, 0, 's' },
-		{ "rt-prio", required_argument, 0, 'P' },
-		{ "cpu", required_argument, 0, 'C' },
-		{ "mlock", no_argument, 0, 'L' },
-		{ "sync-timeout", required_argument, 0, 'T' },
-		{ "lcm-url", required_argument, 0, 'U' },
-		{ "lcm-decimate", required_argument, 0, 'D' },
-		{ "lcm-slots", required_argument, 0, 'S' },
-		{ "lcm-batch", required_argument, 0, 'B' },
-		{ "lcm-split", required_argument, 0, 'X' },
-		{ "no-lcm", no_argument, 0, 'N' },
-		{ "replay", required_argument, 0, 'R' },
-		{ "replay-out", required_argument, 0, 'O' },
-		{ "force", no_argument, 0, 'f' },
-		{ "version", no_argument, 0, 'V' },
-		{ "help", no_argument, 0, 'h' },
-		{ 0, 0, 0, 0 },
-	};
-	double v;
-	int c, rc = 0;
-
-	while (rc == 0 && (c = getopt_long(argc, argv, "", longopts, NULL)) != -1) {
-		const struct key_opt *ko = find_key_opt(c);
-
-		if (ko) {
-			rc = add_override(o, ko->opt, ko->sec, ko->key, ko->value ? ko->value : optarg);
-			continue;
-		}
-		switch (c) {
-		case 'c':
-			o->config = optarg;
-			break;
-		case 'k':
-			o->check = optarg;
-			break;
-		case 'e':
-			rc = add_set(o, optarg);
-			break;
-		case 'd':
-			rc = parse_num("duration", optarg, 0.0, 1e9, &o->duration_s);
-			break;
-		case 's':
-			o->summary = optarg;
-			break;
-		case 'P':
-			if (parse_num("rt-prio", optarg, 1.0, 99.0, &v))
-				return -1;
-			rc = add_override(o, "--rt-prio", "rt", "priority", optarg);
-			break;
-		case 'R':
-			o->replay = optarg;
-			break;
-		case 'O':
-			o->replay_out = optarg;
-			break;
-		case 'f':
-			o->force = true;
-			break;
-		case 'V':
-			printf("gyrod %s\n", GYROD_VERSION);
-			exit(0);
-		case 'h':
-			usage(stdout);
-			exit(0);
-		default:
-			usage(stderr);
-			return -1;
-		}
-	}
-	if (rc)
-		return -1;
-	if (optind < argc) {
-		fprintf(stderr, "gyrod: unexpected argument '%s'\n", argv[optind]);
-		return -1;
-	}
-	if (o->replay_out && !o->replay) {
-		fprintf(stderr, "gyrod: --replay-out needs --replay\n");
-		return -1;
-	}
-	return 0;
+	return gyr_opt_parse(&opt_cmd, argc, argv, o, NULL);
 }
 
 /* Defaults, then the file (if any), then the command line; then the
@@ -428,15 +366,17 @@ static int load_config(const char *path, const struct options *o, struct gyr_con
 	for (unsigned i = 0; i < o->n_ov; i++) {
 		const struct override *ov = &o->ov[i];
 		if (gyr_config_set(c, ov->section, ov->key, ov->value, 0, &err)) {
-			snprintf(why, why_len, "%s %s.%s=%s: %s", ov->option, ov->section, ov->key,
-				 ov->value, err.reason);
+			snprintf(why, why_len, "%s: %s", ov->text, err.reason);
 			return -1;
 		}
 	}
 	if (!warn)
 		warn = &local;
 	if (gyr_config_finish_warn(c, d, &err, warn)) {
-		if (path && err.line)
+		/* overrides are numbered from 1 in the order applied above */
+		if (err.set >= 1 && err.set <= o->n_ov)
+			snprintf(why, why_len, "%s: %s", o->ov[err.set - 1].text, err.reason);
+		else if (path && err.line)
 			snprintf(why, why_len, "%s:%u: %s", path, err.line, err.reason);
 		else
 			snprintf(why, why_len, "%s: %s", path ? path : "configuration", err.reason);
@@ -1086,7 +1026,7 @@ static int write_summary(FILE *f)
 	gyr_json_begin(&j, f, false);
 	gyr_json_obj(&j, NULL);
 	gyr_json_str(&j, "program", "gyrod");
-	gyr_json_str(&j, "version", GYROD_VERSION);
+	gyr_json_str(&j, "version", GYR_VERSION);
 	gyr_json_str(&j, "config", G.opt.config ? G.opt.config : "");
 	gyr_json_str(&j, "mode", G.cfg.mode == GYR_CONFIG_MODE_TIMER ? "timer" : "sync");
 	gyr_json_str(&j, "iface", G.cfg.iface);
@@ -1212,8 +1152,9 @@ int main(int argc, char **argv)
 	char why[600];
 	int rc;
 
-	if (parse_args(argc, argv, &G.opt))
-		return 2;
+	rc = parse_args(argc, argv, &G.opt);
+	if (rc != GYR_OPT_GO)
+		return rc == GYR_OPT_DONE ? 0 : 2;
 	if (G.opt.check) {
 		struct gyr_config_warnings warn;
 
@@ -1313,7 +1254,7 @@ int main(int argc, char **argv)
 	pthread_sigmask(SIG_UNBLOCK, &stops, NULL);
 	apply_rt_options(&G.cfg);
 
-	fprintf(stderr, "gyrod %s: %s mode at %g Hz on %s%s, config %s\n", GYROD_VERSION,
+	fprintf(stderr, "gyrod %s: %s mode at %g Hz on %s%s, config %s\n", GYR_VERSION,
 		G.cfg.mode == GYR_CONFIG_MODE_TIMER ? "timer" : "sync", G.cfg.loop.rate_hz,
 		G.cfg.iface, G.cfg.loop.fd ? " (CAN FD)" : "",
 		G.opt.config ? G.opt.config : "built-in defaults");

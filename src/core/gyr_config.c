@@ -126,6 +126,7 @@ static int fail(struct gyr_config_error *err, unsigned line, const char *fmt, ..
 
 	if (err) {
 		err->line = line;
+		err->set = 0;
 		va_start(ap, fmt);
 		vsnprintf(err->reason, sizeof err->reason, fmt, ap);
 		va_end(ap);
@@ -606,8 +607,29 @@ static bool find_section(const char *name, enum sec *s, unsigned *ch)
 	return false;
 }
 
+static bool blank(char ch)
+{
+	return ch == ' ' || ch == '\t';
+}
+
+/* Trim blanks on both ends of buf[0..n) in place; returns the new start. */
+static char *trim(char *buf, size_t *n)
+{
+	char *p = buf;
+
+	while (*n && blank(*p)) {
+		p++;
+		(*n)--;
+	}
+	while (*n && blank(p[*n - 1]))
+		(*n)--;
+	p[*n] = '\0';
+	return p;
+}
+
 static int set_in(struct gyr_config *c, enum sec s, unsigned ch, const char *section,
-		  const char *key, const char *value, unsigned line, struct gyr_config_error *err)
+		  const char *key, const char *value, unsigned line, unsigned set,
+		  struct gyr_config_error *err)
 {
 	enum gyr_config_key k;
 	unsigned from = ch, to = ch + 1;
@@ -629,41 +651,68 @@ static int set_in(struct gyr_config *c, enum sec s, unsigned ch, const char *sec
 		c->line[k][j] = line;
 	}
 	c->explicit_value[k] = strcmp(value, "auto") != 0; /* "auto": derived */
+	c->set_by[k] = set;
 	return 0;
 }
 
 int gyr_config_set(struct gyr_config *c, const char *section, const char *key,
 		   const char *value, unsigned line, struct gyr_config_error *err)
 {
+	char sec[GYR_CONFIG_LINE_MAX + 1], k[GYR_CONFIG_LINE_MAX + 1], v[GYR_CONFIG_LINE_MAX + 1];
+	size_t n;
 	enum sec s;
 	unsigned ch;
 
+	if (!section || !key || !value || strlen(section) > GYR_CONFIG_LINE_MAX ||
+	    strlen(key) > GYR_CONFIG_LINE_MAX || strlen(value) > GYR_CONFIG_LINE_MAX)
+		return fail(err, line, "section, key or value missing or too long");
+	n = strlen(section);
+	section = trim(strcpy(sec, section), &n);
+	n = strlen(key);
+	key = trim(strcpy(k, key), &n);
+	n = strlen(value);
+	value = trim(strcpy(v, value), &n);
 	if (!find_section(section, &s, &ch))
 		return fail(err, line, "unknown section [%s]", section);
-	return set_in(c, s, ch, section, key, value, line, err);
+	return set_in(c, s, ch, section, key, value, line, line ? 0 : ++c->n_sets, err);
+}
+
+int gyr_config_split_assignment(const char *s, char *section, size_t section_len, char *key,
+				size_t key_len, char *value, size_t value_len,
+				struct gyr_config_error *err)
+{
+	const char *eq = s ? strchr(s, '=') : NULL, *dot = NULL;
+	char buf[GYR_CONFIG_LINE_MAX + 1];
+	size_t ns, nk, nv;
+
+	for (const char *p = s; eq && p < eq; p++)
+		if (*p == '.')
+			dot = p;
+	if (!eq || !dot)
+		return fail(err, 0, "not SECTION.KEY=VALUE");
+	ns = (size_t)(dot - s);
+	nk = (size_t)(eq - dot - 1);
+	nv = strlen(eq + 1);
+	if (ns > GYR_CONFIG_LINE_MAX || nk > GYR_CONFIG_LINE_MAX || nv > GYR_CONFIG_LINE_MAX)
+		return fail(err, 0, "longer than %u characters", GYR_CONFIG_LINE_MAX);
+	memcpy(buf, s, ns);
+	buf[ns] = '\0';
+	snprintf(section, section_len, "%s", trim(buf, &ns));
+	memcpy(buf, dot + 1, nk);
+	buf[nk] = '\0';
+	snprintf(key, key_len, "%s", trim(buf, &nk));
+	memcpy(buf, eq + 1, nv);
+	buf[nv] = '\0';
+	snprintf(value, value_len, "%s", trim(buf, &nv));
+	if (!ns || !nk || !nv)
+		return fail(err, 0, "not SECTION.KEY=VALUE (a part is empty)");
+	if (ns >= section_len || nk >= key_len || nv >= value_len)
+		return fail(err, 0, "a part is too long");
+	return 0;
 }
 
 /* ---- the text --------------------------------------------------------------- */
 
-static bool blank(char ch)
-{
-	return ch == ' ' || ch == '\t';
-}
-
-/* Trim blanks on both ends of buf[0..n) in place; returns the new start. */
-static char *trim(char *buf, size_t *n)
-{
-	char *p = buf;
-
-	while (*n && blank(*p)) {
-		p++;
-		(*n)--;
-	}
-	while (*n && blank(p[*n - 1]))
-		(*n)--;
-	p[*n] = '\0';
-	return p;
-}
 
 static int parse_line(struct gyr_config *c, char *s, size_t n, unsigned line, enum sec *cur,
 		      unsigned *cur_ch, char *cur_name, struct gyr_config_error *err)
@@ -726,7 +775,7 @@ static int parse_line(struct gyr_config *c, char *s, size_t n, unsigned line, en
 		}
 	vn = strlen(val);
 	val = trim(val, &vn);
-	return set_in(c, *cur, *cur_ch, cur_name, key, val, line, err);
+	return set_in(c, *cur, *cur_ch, cur_name, key, val, line, 0, err);
 }
 
 int gyr_config_parse(struct gyr_config *c, const char *text, size_t len,
@@ -776,6 +825,22 @@ static unsigned first_line(unsigned a, unsigned b)
 	return a ? a : b;
 }
 
+/* When key k was set last: its line, or after every line when an override
+ * set it (the overrides come after the file). */
+static unsigned long long key_order(const struct gyr_config *c, enum gyr_config_key k)
+{
+	return c->set_by[k] ? 0x100000000ULL + c->set_by[k] : c->line[k][0];
+}
+
+/* An error already in err (fail) that is about key k: when no line of the
+ * file holds it, the override that set it.  -1. */
+static int blame(struct gyr_config_error *err, const struct gyr_config *c, enum gyr_config_key k)
+{
+	if (err && !err->line)
+		err->set = c->set_by[k];
+	return -1;
+}
+
 /* Said after the rate in a design error when the file does not hold it. */
 static const char *rate_origin(const struct gyr_config *c)
 {
@@ -815,12 +880,13 @@ static int finish_freshness(struct gyr_config *c, struct gyr_config_error *err,
 		c->loop.stale_after_s = c->stale_after_periods / rate;
 	if (!c->explicit_value[GYR_CK_HOLD_MAX_S])
 		c->loop.hold_max_s = fmax(GYR_CONFIG_HOLD_DEFAULT_S, c->loop.stale_after_s);
-	if (c->loop.hold_max_s < c->loop.stale_after_s)
-		return fail(err,
-			    first_line(key_line(c, GYR_CK_HOLD_MAX_S),
-				       key_line(c, GYR_CK_STALE_AFTER_S)),
-			    "hold_max_s (%g s) must not be shorter than stale_after_s (%g s)",
-			    c->loop.hold_max_s, c->loop.stale_after_s);
+	if (c->loop.hold_max_s < c->loop.stale_after_s) {
+		fail(err, first_line(key_line(c, GYR_CK_HOLD_MAX_S), key_line(c, GYR_CK_STALE_AFTER_S)),
+		     "hold_max_s (%g s) must not be shorter than stale_after_s (%g s)",
+		     c->loop.hold_max_s, c->loop.stale_after_s);
+		return blame(err, c, c->set_by[GYR_CK_HOLD_MAX_S] ? GYR_CK_HOLD_MAX_S
+								  : GYR_CK_STALE_AFTER_S);
+	}
 	if ((stale_s || stale_p) && c->loop.stale_after_s * rate < 1.0)
 		warn_at(warn,
 			key_line(c, stale_s ? GYR_CK_STALE_AFTER_S : GYR_CK_STALE_AFTER_PERIODS),
@@ -863,18 +929,17 @@ int gyr_config_finish_warn(struct gyr_config *c, struct gyr_discrete d[GYR_LOOP_
 		for (unsigned j = i + 1; j < N_IDS; j++) {
 			enum gyr_config_key ki = (enum gyr_config_key)(GYR_CK_ID_SYNC + i);
 			enum gyr_config_key kj = (enum gyr_config_key)(GYR_CK_ID_SYNC + j);
-			unsigned li = key_line(c, ki), lj = key_line(c, kj);
 
 			if (*id[i] != *id[j])
 				continue;
-			if (li > lj) {
+			if (key_order(c, ki) > key_order(c, kj)) {
 				enum gyr_config_key t = ki;
 				ki = kj;
 				kj = t;
-				lj = li;
 			}
-			return fail(err, lj, "%s: 0x%03X is also %s's identifier", keys[kj].name,
-				    (unsigned)*id[i], keys[ki].name);
+			fail(err, key_line(c, kj), "%s: 0x%03X is also %s's identifier", keys[kj].name,
+			     (unsigned)*id[i], keys[ki].name);
+			return blame(err, c, kj);
 		}
 	/* Each channel designed at the rate: the error goes to the channel's
 	 * section, or to the rate when the channel is the defaults. */
@@ -888,9 +953,11 @@ int gyr_config_finish_warn(struct gyr_config *c, struct gyr_discrete d[GYR_LOOP_
 			return fail(err, line, "channel.%u: design rejected: %s", j, why);
 		rc = gyr_design_discretize(&c->loop.spec[j], &g, 1.0 / c->loop.rate_hz, &dd[j], why,
 					   sizeof why);
-		if (rc != GYR_OK)
-			return fail(err, line, "channel.%u: design rejected at %g Hz%s: %s", j,
-				    c->loop.rate_hz, rate_origin(c), why);
+		if (rc != GYR_OK) {
+			fail(err, line, "channel.%u: design rejected at %g Hz%s: %s", j,
+			     c->loop.rate_hz, rate_origin(c), why);
+			return blame(err, c, GYR_CK_RATE_HZ);
+		}
 		/* In timer mode a command reaches the motor up to a period after
 		 * its sample (the loop's wake-up is not aligned with the
 		 * sensor's), so the design must tolerate a full period of delay;
@@ -927,12 +994,14 @@ int gyr_config_finish_warn(struct gyr_config *c, struct gyr_discrete d[GYR_LOOP_
 	 * above GYR_LOOP_BUS_WARN; this refuses). */
 	if (gyr_config_bus_load(c, &bus) != GYR_OK)
 		return fail(err, key_line(c, GYR_CK_BITRATE), "bus load: bad bit rates");
-	if (bus.load > GYR_LOOP_BUS_MAX)
-		return fail(err, first_line(key_line(c, GYR_CK_BITRATE), key_line(c, GYR_CK_RATE_HZ)),
-			    "worst-case bus load %.1f%% of %g bit/s%s at %g Hz is above %.0f%%: "
-			    "lower rate_hz or the [can] tx_*_hz rates, use fd, or a faster bus",
-			    100.0 * bus.load, c->can_bitrate, c->loop.fd ? " (CAN FD)" : "",
-			    c->loop.rate_hz, 100.0 * GYR_LOOP_BUS_MAX);
+	if (bus.load > GYR_LOOP_BUS_MAX) {
+		fail(err, first_line(key_line(c, GYR_CK_BITRATE), key_line(c, GYR_CK_RATE_HZ)),
+		     "worst-case bus load %.1f%% of %g bit/s%s at %g Hz is above %.0f%%: "
+		     "lower rate_hz or the [can] tx_*_hz rates, use fd, or a faster bus",
+		     100.0 * bus.load, c->can_bitrate, c->loop.fd ? " (CAN FD)" : "",
+		     c->loop.rate_hz, 100.0 * GYR_LOOP_BUS_MAX);
+		return blame(err, c, c->set_by[GYR_CK_RATE_HZ] ? GYR_CK_RATE_HZ : GYR_CK_BITRATE);
+	}
 	if (d)
 		memcpy(d, dd, sizeof dd);
 	return 0;
