@@ -113,6 +113,7 @@ unit: $(UNIT_BIN) $(PROGS)
 	@python3 tests/unit/test_candump_busload.py
 	@python3 tests/unit/test_design_output.py $(BUILD)
 	@python3 tests/unit/test_outputs.py $(BUILD)
+	@python3 tests/unit/test_cli.py $(BUILD)
 
 SPY_PROBE := $(BUILD)/tests/java/SpyProbe.class
 $(SPY_PROBE): tests/vcan/java/SpyProbe.java $(LCM_JAR)

@@ -31,6 +31,7 @@
  */
 #include <complex.h>
 #include <errno.h>
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -50,92 +51,28 @@
 #include "gyr_file.h"
 #include "gyr_json.h"
 #include "gyr_lcmcsv.h"
+#include "gyr_opt.h"
 #include "gyr_output.h"
 #include "gyr_sim.h"
 
 #define CHANNELS 3
 
-static void usage(FILE *f)
-{
-	fputs("usage: gyroctl gains    [--J X] [--n X] [--m X] [--chi X] [--T S] [--w0 RAD_S]\n"
-	      "                        [--observer-form F] [--control-form F] [--rate HZ]\n"
-	      "       gyroctl simulate --scenario paper [--csv FILE|-] [--plot DIR] [--force]\n"
-	      "                        [--rate HZ]\n"
-	      "                        [--delay N | --skip N | --stride N [--step-one]]\n"
-	      "                        [--M TORQUE]\n"
-	      "                        [--duration S]\n"
-	      "                        [design options as for gains] [plant options]\n"
-	      "  design options set the observer's model; the plant (true motor) is the\n"
-	      "  paper's unless --plant-J X --plant-n X --plant-m X --plant-chi X\n"
-	      "  gains --rate: also the sampled loop's poles and its delay margin (periods of\n"
-	      "  command delay it tolerates); simulate --delay N: the motor gets each command\n"
-	      "  N periods late (needs --rate); simulate --skip N: each step comes a random\n"
-	      "  1..N periods after the last (a loop that falls behind), the observer\n"
-	      "  coasting the periods skipped; --stride N: every step N periods after the\n"
-	      "  last; --step-one: it steps one period whatever\n"
-	      "  passed (gyrod before time-true steps); --plot DIR is made if missing;\n"
-	      "  --csv -: the CSV on stdout, the summary on stderr\n"
-	      "       gyroctl dbc [--config FILE]   (FILE's [can] identifiers)\n"
-	      "       gyroctl log2csv LOG CHANNEL [--out FILE|-] [--force]\n"
-	      "  Existing output files are overwritten only with --force, an input never.\n"
-	      "       gyroctl evaluate [--scenario NAME|all | --sine F[:AMP] |\n"
-	      "                        --sweep F1:F2[:N] [--plot DIR [--force]]]\n"
-	      "                        [--json] [--seed N] [--draws N] [--no-noise] [--duration S]\n"
-	      "                        [--stall CH:AT_S:TICKS]\n"
-	      "                        [design options as for gains] [plant options]\n"
-	      "                        [--config FILE] [--set SECTION.KEY=VALUE]\n"
-	      "                        [--accel x3|fused] [--fuse-order 1|2] [--fuse-tau S]\n"
-	      "                        [--fuse-x3 K] [--track-tau S]\n"
-	      "  --sine F[:AMP]: sines of F Hz, peak w' AMP (2.5 rad/s^2) on every axis;\n"
-	      "  --sweep: the control/compensated ratio over N (13) log-spaced frequencies;\n"
-	      "  --plot DIR: DIR/sweep.csv and DIR/sweep.png (kept if present, unless --force);\n"
-	      "  --stall CH:AT_S:TICKS: sensor CH silent TICKS ticks from AT_S, and the\n"
-	      "  second after it measured\n"
-	      "Units are the paper's: cN*cm, s, rad, A.  Forms: paper binomial butterworth itae.\n",
-	      f);
-}
-
-static int parse_double(const char *opt, const char *s, double *v)
-{
-	char *end;
-
-	if (!s) {
-		fprintf(stderr, "gyroctl: %s needs a value\n", opt);
-		return -1;
-	}
-	errno = 0;
-	*v = strtod(s, &end);
-	if (errno || end == s || *end || !isfinite(*v)) {
-		fprintf(stderr, "gyroctl: %s: not a finite number: '%s'\n", opt, s);
-		return -1;
-	}
-	return 0;
-}
-
 /* A design option or the rate takes the limits gyrod's configuration
  * sets for its key (gyr_config), so that what gyroctl designs gyrod would
  * accept.  --rate 0 (the continuous loop) is gyroctl's own.  0, or -1
- * after a message. */
-static int check_like_gyrod(const char *opt, const char *value, double v)
+ * with why. */
+static int check_like_gyrod(const char *section, const char *key, const char *value, double v,
+			    char *why, size_t why_len)
 {
-	static const char *const map[][3] = {
-		{ "--J", "channel", "J" },     { "--n", "channel", "n" },
-		{ "--m", "channel", "m" },     { "--chi", "channel", "chi" },
-		{ "--T", "channel", "T" },     { "--w0", "channel", "w0" },
-		{ "--rate", "loop", "rate_hz" },
-	};
 	static struct gyr_config scratch;
 	struct gyr_config_error e;
 
-	for (size_t i = 0; i < sizeof map / sizeof map[0]; i++) {
-		if (strcmp(opt, map[i][0]) != 0 || (!strcmp(opt, "--rate") && !(v > 0.0 || v < 0.0)))
-			continue;
-		gyr_config_default(&scratch);
-		if (gyr_config_set(&scratch, map[i][1], map[i][2], value, 0, &e) != 0) {
-			fprintf(stderr, "gyroctl: %s: %s (gyrod's [%s] %s)\n", opt, e.reason,
-				map[i][1], map[i][2]);
-			return -1;
-		}
+	if (!strcmp(key, "rate_hz") && !(v > 0.0 || v < 0.0))
+		return 0;
+	gyr_config_default(&scratch);
+	if (gyr_config_set(&scratch, section, key, value, 0, &e) != 0) {
+		snprintf(why, why_len, "%s (gyrod's [%s] %s)", e.reason, section, key);
+		return -1;
 	}
 	return 0;
 }
@@ -146,115 +83,144 @@ struct opts {
 	double delay; /* simulate --delay, periods */
 	double skip;  /* simulate --skip, periods */
 	bool force;   /* simulate --force: overwrite existing outputs */
+	bool step_one;
 };
 
-/* Parse the options common to gains and simulate.  Returns 0, or -1 after a
- * message on stderr. */
+/* A number into the double at row->off; row->data "SECTION.KEY": checked
+ * as gyrod's key. */
+static int opt_num(void *dst, const struct gyr_opt *row, const char *v, char *why, size_t n)
+{
+	char sec[16];
+	const char *dot = row->data ? strchr(row->data, '.') : NULL;
+	double x;
+
+	if (gyr_opt_number(v, -DBL_MAX, DBL_MAX, &x, why, n))
+		return -1;
+	if (dot) {
+		snprintf(sec, sizeof sec, "%.*s", (int)(dot - row->data), row->data);
+		if (check_like_gyrod(sec, dot + 1, v, x, why, n))
+			return -1;
+	}
+	*(double *)(void *)((char *)dst + row->off) = x;
+	return 0;
+}
+
+static int opt_form(void *dst, const struct gyr_opt *row, const char *v, char *why, size_t n)
+{
+	if (gyr_form_parse(v, (enum gyr_form *)(void *)((char *)dst + row->off)) != GYR_OK) {
+		snprintf(why, n, "unknown form (paper binomial butterworth itae)");
+		return -1;
+	}
+	return 0;
+}
+
+/* --skip N / --stride N: the same member, a random or a fixed stride. */
+static int opt_skip(void *dst, const struct gyr_opt *row, const char *v, char *why, size_t n)
+{
+	struct opts *o = dst;
+
+	o->sim.skip_fixed = row->name[1] == 't';
+	return gyr_opt_number(v, 0.0, 1000.0, &o->skip, why, n);
+}
+
+#define OFF(m) offsetof(struct opts, m)
+#define DESIGN_ROWS                                                                        \
+	{ "J", "X", "the observer's model: J (cN*cm*s^2)", GYR_OPT_CALL, .fn = opt_num,        \
+	  .off = OFF(sim.spec.model.J), .data = "channel.J" },                                  \
+	{ "n", "X", "n", GYR_OPT_CALL, .fn = opt_num, .off = OFF(sim.spec.model.n),           \
+	  .data = "channel.n" },                                                                \
+	{ "m", "X", "m", GYR_OPT_CALL, .fn = opt_num, .off = OFF(sim.spec.model.m),           \
+	  .data = "channel.m" },                                                                \
+	{ "chi", "X", "chi", GYR_OPT_CALL, .fn = opt_num, .off = OFF(sim.spec.model.chi),     \
+	  .data = "channel.chi" },                                                              \
+	{ "T", "S", "the control's settling time", GYR_OPT_CALL, .fn = opt_num,                \
+	  .off = OFF(sim.spec.T), .data = "channel.T" },                                        \
+	{ "w0", "RAD_S", "the observer's pole radius", GYR_OPT_CALL, .fn = opt_num,            \
+	  .off = OFF(sim.spec.w0), .data = "channel.w0" },                                      \
+	{ "observer-form", "F", "paper | binomial | butterworth | itae", GYR_OPT_CALL,          \
+	  .fn = opt_form, .off = OFF(sim.spec.observer_form) },                                 \
+	{ "control-form", "F", "binomial | butterworth | itae", GYR_OPT_CALL, .fn = opt_form,   \
+	  .off = OFF(sim.spec.control_form) }
+
+static const struct gyr_opt gains_opts[] = {
+	DESIGN_ROWS,
+	{ "rate", "HZ",
+	  "also the sampled loop's poles and its delay margin\n"
+	  "(periods of command delay it tolerates); 0: continuous",
+	  GYR_OPT_CALL, .fn = opt_num, .off = OFF(sim.rate_hz), .data = "loop.rate_hz" },
+};
+
+static const struct gyr_opt simulate_opts[] = {
+	{ "scenario", "paper", "the only offline single-motor scenario (the block's\n"
+	  "scenarios run in gyrosim and gyroctl evaluate)",
+	  GYR_OPT_STRING, .off = OFF(scenario) },
+	{ "csv", "FILE|-", "the trajectory as CSV (-: on stdout, the summary on stderr)",
+	  GYR_OPT_STRING, .off = OFF(csv) },
+	{ "plot", "DIR", "plots into DIR (made if missing)", GYR_OPT_STRING, .off = OFF(plot) },
+	{ "force", NULL, "overwrite existing outputs", GYR_OPT_FLAG, .off = OFF(force) },
+	{ "rate", "HZ", "the sampled loop at HZ (0: continuous)", GYR_OPT_CALL, .fn = opt_num,
+	  .off = OFF(sim.rate_hz), .data = "loop.rate_hz" },
+	{ "delay", "N", "the motor gets each command N periods late (needs --rate)",
+	  GYR_OPT_DOUBLE, .off = OFF(delay), .lo = 0.0, .hi = GYR_SIM_MAX_DELAY },
+	{ "skip", "N", "each step comes a random 1..N periods after the last (a\n"
+	  "loop that falls behind), the observer coasting the periods skipped",
+	  GYR_OPT_CALL, .fn = opt_skip, .excludes = "delay" },
+	{ "stride", "N", "every step N periods after the last", GYR_OPT_CALL, .fn = opt_skip,
+	  .excludes = "skip" },
+	{ "step-one", NULL, "it steps one period whatever passed (gyrod before\n"
+	  "time-true steps)", GYR_OPT_FLAG, .off = OFF(step_one) },
+	{ "M", "TORQUE", "the disturbance step (cN*cm)", GYR_OPT_CALL, .fn = opt_num,
+	  .off = OFF(sim.M) },
+	{ "duration", "S", "simulated time", GYR_OPT_CALL, .fn = opt_num, .off = OFF(sim.duration) },
+	DESIGN_ROWS,
+	{ "plant-J", "X", "the plant (the true motor), the paper's unless given", GYR_OPT_CALL,
+	  .fn = opt_num, .off = OFF(sim.plant.J) },
+	{ "plant-n", "X", NULL, GYR_OPT_CALL, .fn = opt_num, .off = OFF(sim.plant.n) },
+	{ "plant-m", "X", NULL, GYR_OPT_CALL, .fn = opt_num, .off = OFF(sim.plant.m) },
+	{ "plant-chi", "X", NULL, GYR_OPT_CALL, .fn = opt_num, .off = OFF(sim.plant.chi) },
+};
+#undef OFF
+
+static const struct gyr_opt_cmd gains_cmd = {
+	"gyroctl gains", "[OPTIONS]",
+	"The continuous design's gains and poles (and the sampled loop's with --rate), as JSON.",
+	"Units are the paper's: cN*cm, s, rad, A.", gains_opts, GYR_OPT_N(gains_opts), 0, 0,
+};
+
+static const struct gyr_opt_cmd simulate_cmd = {
+	"gyroctl simulate", "--scenario paper [OPTIONS]",
+	"One motor and its observer offline; the summary as JSON.",
+	"Existing output files are overwritten only with --force, an input never.\n"
+	"Units are the paper's: cN*cm, s, rad, A.",
+	simulate_opts, GYR_OPT_N(simulate_opts), 0, 0,
+};
+
+/* The options of gains and simulate.  GYR_OPT_GO, or the exit status. */
 static int parse_opts(int argc, char **argv, struct opts *o, int simulate)
 {
-	struct gyr_motor_params *mp = &o->sim.spec.model;
+	const struct gyr_opt_cmd *cmd = simulate ? &simulate_cmd : &gains_cmd;
+	int rc;
 
+	memset(o, 0, sizeof *o);
 	gyr_sim_config_default(&o->sim);
-	o->scenario = o->csv = o->plot = NULL;
-	o->delay = 0.0;
-	o->skip = 0.0;
 	o->sim.time_true = true;
 	o->sim.seed = 1;
-	o->force = false;
-	for (int i = 0; i < argc; i++) {
-		const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-		double *dst = NULL;
-
-		if (!strcmp(a, "--J"))
-			dst = &mp->J;
-		else if (!strcmp(a, "--n"))
-			dst = &mp->n;
-		else if (!strcmp(a, "--m"))
-			dst = &mp->m;
-		else if (!strcmp(a, "--chi"))
-			dst = &mp->chi;
-		else if (!strcmp(a, "--T"))
-			dst = &o->sim.spec.T;
-		else if (!strcmp(a, "--w0"))
-			dst = &o->sim.spec.w0;
-		else if (!strcmp(a, "--rate"))
-			dst = &o->sim.rate_hz;
-		else if (simulate && !strcmp(a, "--M"))
-			dst = &o->sim.M;
-		else if (simulate && !strcmp(a, "--duration"))
-			dst = &o->sim.duration;
-		else if (simulate && !strcmp(a, "--delay"))
-			dst = &o->delay;
-		else if (simulate && (!strcmp(a, "--skip") || !strcmp(a, "--stride"))) {
-			dst = &o->skip;
-			o->sim.skip_fixed = a[3] == 't';
-		}
-		else if (simulate && !strcmp(a, "--plant-J"))
-			dst = &o->sim.plant.J;
-		else if (simulate && !strcmp(a, "--plant-n"))
-			dst = &o->sim.plant.n;
-		else if (simulate && !strcmp(a, "--plant-m"))
-			dst = &o->sim.plant.m;
-		else if (simulate && !strcmp(a, "--plant-chi"))
-			dst = &o->sim.plant.chi;
-		if (simulate && !strcmp(a, "--step-one")) {
-			o->sim.time_true = false;
-			continue;
-		}
-		if (dst) {
-			if (parse_double(a, v, dst) || check_like_gyrod(a, v, *dst))
-				return -1;
-			i++;
-			continue;
-		}
-		if (simulate && !strcmp(a, "--force")) {
-			o->force = true;
-		} else if (!strcmp(a, "--observer-form") || !strcmp(a, "--control-form")) {
-			enum gyr_form *f = a[2] == 'o' ? &o->sim.spec.observer_form
-						       : &o->sim.spec.control_form;
-			if (!v || gyr_form_parse(v, f) != GYR_OK) {
-				fprintf(stderr, "gyroctl: %s: unknown form '%s'\n", a, v ? v : "");
-				return -1;
-			}
-			i++;
-		} else if (simulate && (!strcmp(a, "--scenario") || !strcmp(a, "--csv") ||
-					!strcmp(a, "--plot"))) {
-			if (!v) {
-				fprintf(stderr, "gyroctl: %s needs a value\n", a);
-				return -1;
-			}
-			if (a[2] == 's')
-				o->scenario = v;
-			else if (a[2] == 'c')
-				o->csv = v;
-			else
-				o->plot = v;
-			i++;
-		} else {
-			fprintf(stderr, "gyroctl: unknown option '%s'\n", a);
-			usage(stderr);
-			return -1;
-		}
-	}
-	if (o->sim.rate_hz < 0.0) {
-		fprintf(stderr, "gyroctl: --rate must be >= 0\n");
-		return -1;
-	}
-	if (fabs(o->delay - floor(o->delay)) > 0.0 || o->delay < 0.0 || o->delay > GYR_SIM_MAX_DELAY ||
-	    (o->delay > 0.0 && !(o->sim.rate_hz > 0.0))) {
-		fprintf(stderr, "gyroctl: --delay must be an integer 0..%d and needs --rate\n",
-			GYR_SIM_MAX_DELAY);
-		return -1;
-	}
+	rc = gyr_opt_parse(cmd, argc, argv, o, NULL);
+	if (rc != GYR_OPT_GO)
+		return rc == GYR_OPT_DONE ? -1 : 2;
+	if (o->sim.rate_hz < 0.0)
+		return gyr_opt_usage(cmd, "--rate must be >= 0");
+	o->sim.time_true = !o->step_one;
+	if (fabs(o->delay - floor(o->delay)) > 0.0 || (o->delay > 0.0 && !(o->sim.rate_hz > 0.0)))
+		return gyr_opt_usage(cmd, "--delay must be an integer 0..%d and needs --rate > 0",
+				     GYR_SIM_MAX_DELAY);
 	o->sim.delay_ticks = (unsigned)o->delay;
-	if (fabs(o->skip - floor(o->skip)) > 0.0 || o->skip < 0.0 || o->skip > 1000.0 ||
-	    (o->skip > 1.0 && (!(o->sim.rate_hz > 0.0) || o->delay > 0.0))) {
-		fprintf(stderr, "gyroctl: --skip must be an integer 0..1000, needs --rate and "
-				"excludes --delay\n");
-		return -1;
-	}
+	if (fabs(o->skip - floor(o->skip)) > 0.0 ||
+	    (o->skip > 1.0 && (!(o->sim.rate_hz > 0.0) || o->delay > 0.0)))
+		return gyr_opt_usage(cmd, "--skip must be an integer 0..1000, needs --rate > 0 and "
+				     "excludes --delay");
 	o->sim.skip_max = (unsigned)o->skip;
-	return 0;
+	return GYR_OPT_GO;
 }
 
 static int cmd_gains(int argc, char **argv)
@@ -267,8 +233,9 @@ static int cmd_gains(int argc, char **argv)
 	struct gyr_delay_margin dm = { 0 };
 	struct gyr_json j;
 
-	if (parse_opts(argc, argv, &o, 0))
-		return 2;
+	rc = parse_opts(argc, argv, &o, 0);
+	if (rc != GYR_OPT_GO)
+		return rc < 0 ? 0 : rc;
 	rc = gyr_design_gains(&o.sim.spec, &g, why, sizeof why);
 	if (rc != GYR_OK) {
 		fprintf(stderr, "gyroctl: design rejected: %s\n", why);
@@ -411,8 +378,9 @@ static int cmd_simulate(int argc, char **argv)
 	int rc;
 	struct gyr_json j;
 
-	if (parse_opts(argc, argv, &o, 1))
-		return 2;
+	rc = parse_opts(argc, argv, &o, 1);
+	if (rc != GYR_OPT_GO)
+		return rc < 0 ? 0 : rc;
 	if (!o.scenario || strcmp(o.scenario, "paper") != 0) {
 		fprintf(stderr, "gyroctl: simulate needs --scenario paper (the only offline "
 				"single-motor scenario; the block scenarios run in gyrosim)\n");
@@ -483,19 +451,32 @@ static int cmd_simulate(int argc, char **argv)
 }
 
 /* dbc [--config FILE]: the DBC with the file's [can] identifiers. */
+static const struct gyr_opt dbc_opts[] = {
+	{ "config", "FILE", "FILE's [can] identifiers (else the defaults)", GYR_OPT_STRING,
+	  .off = 0 },
+};
+static const struct gyr_opt_cmd dbc_cmd = {
+	"gyroctl dbc", "[--config FILE]",
+	"The DBC text of the CAN protocol (from the codec's table) on stdout.", NULL, dbc_opts,
+	GYR_OPT_N(dbc_opts), 0, 0,
+};
+
 static int cmd_dbc(int argc, char **argv)
 {
 	static char buf[65536];
 	static struct gyr_config cfg;
 	struct gyr_config_error err;
 	const struct gyr_can_ids *ids = NULL;
+	const char *config = NULL;
 	size_t n;
+	int rc = gyr_opt_parse(&dbc_cmd, argc, argv, &config, NULL);
 
-	if (argc == 2 && !strcmp(argv[0], "--config")) {
+	if (rc != GYR_OPT_GO)
+		return rc == GYR_OPT_DONE ? 0 : 2;
+	if (config) {
 		char why[300];
 		size_t len = 0;
-		char *text = gyr_file_read(argv[1], 1u << 20, &len, why, sizeof why);
-		int rc;
+		char *text = gyr_file_read(config, 1u << 20, &len, why, sizeof why);
 
 		if (!text) {
 			fprintf(stderr, "gyroctl: %s\n", why);
@@ -505,18 +486,15 @@ static int cmd_dbc(int argc, char **argv)
 		rc = gyr_config_parse(&cfg, text, len, &err);
 		free(text);
 		if (rc) {
-			fprintf(stderr, "gyroctl: %s:%u: %s\n", argv[1], err.line, err.reason);
+			fprintf(stderr, "gyroctl: %s:%u: %s\n", config, err.line, err.reason);
 			return 1;
 		}
 		if (gyr_can_ids_validate(&cfg.loop.ids) != 0) {
 			fprintf(stderr, "gyroctl: %s: CAN identifiers duplicate or above 0x7FF\n",
-				argv[1]);
+				config);
 			return 1;
 		}
 		ids = &cfg.loop.ids;
-	} else if (argc != 0) {
-		fprintf(stderr, "gyroctl: dbc takes only --config FILE\n");
-		return 2;
 	}
 	n = gyr_can_dbc_write_ids(ids, buf, sizeof buf);
 	if (n >= sizeof buf) {
@@ -542,33 +520,43 @@ static const struct gyr_lcmcsv_type *type_of(const uint8_t *data, int len)
 	return NULL;
 }
 
+struct log2csv_opts {
+	const char *out;
+	bool force;
+};
+
+static const struct gyr_opt log2csv_opts[] = {
+	{ "out", "FILE|-", "the CSV into FILE (a new file unless --force; -: stdout,\n"
+	  "the default)", GYR_OPT_STRING, .off = offsetof(struct log2csv_opts, out) },
+	{ "force", NULL, "--out may overwrite an existing file (never the log)", GYR_OPT_FLAG,
+	  .off = offsetof(struct log2csv_opts, force), .needs = "out" },
+};
+static const struct gyr_opt_cmd log2csv_cmd = {
+	"gyroctl log2csv", "LOG CHANNEL [OPTIONS]", "One channel of an LCM log as CSV.", NULL,
+	log2csv_opts, GYR_OPT_N(log2csv_opts), 2, 2,
+};
+
 static int cmd_log2csv(int argc, char **argv)
 {
 	const struct gyr_lcmcsv_type *type = NULL;
-	const char *out_path = "-", *pos[2] = { NULL, NULL };
+	const char *out_path, *pos[2];
 	lcm_eventlog_t *log;
 	lcm_eventlog_event_t *ev;
 	unsigned long rows = 0, bad = 0;
-	unsigned n_pos = 0;
-	bool force = false;
+	bool force;
 	char why[600];
 	FILE *out;
 
-	for (int i = 0; i < argc; i++) {
-		if (!strcmp(argv[i], "--out") && i + 1 < argc)
-			out_path = argv[++i];
-		else if (!strcmp(argv[i], "--force"))
-			force = true;
-		else if (argv[i][0] != '-' && n_pos < 2)
-			pos[n_pos++] = argv[i];
-		else
-			n_pos = 3;
-	}
-	if (n_pos != 2) {
-		fprintf(stderr,
-			"gyroctl: usage: gyroctl log2csv LOG CHANNEL [--out FILE|-] [--force]\n");
-		return 2;
-	}
+	struct log2csv_opts lo = { "-", false };
+	struct gyr_opt_args args;
+	int rc = gyr_opt_parse(&log2csv_cmd, argc, argv, &lo, &args);
+
+	if (rc != GYR_OPT_GO)
+		return rc == GYR_OPT_DONE ? 0 : 2;
+	out_path = lo.out;
+	force = lo.force;
+	pos[0] = args.v[0];
+	pos[1] = args.v[1];
 	log = lcm_eventlog_create(pos[0], "r");
 	if (!log) {
 		fprintf(stderr, "gyroctl: cannot read the LCM log %s\n", pos[0]);
@@ -833,91 +821,81 @@ static void print_table(const struct gyr_eval_result *r, const struct gyr_eval_c
 		       r->after_stall.samples);
 }
 
-/* evaluate's design options: each is a configuration key, applied after
- * --config FILE in the order given, as --set would be. */
-static const struct {
-	const char *opt, *section, *key;
-} eval_keys[] = {
-	{ "--J", "channel", "J" },
-	{ "--n", "channel", "n" },
-	{ "--m", "channel", "m" },
-	{ "--chi", "channel", "chi" },
-	{ "--T", "channel", "T" },
-	{ "--w0", "channel", "w0" },
-	{ "--observer-form", "channel", "observer_form" },
-	{ "--control-form", "channel", "control_form" },
-	{ "--rate", "loop", "rate_hz" },
-	{ "--accel", "comp", "accel" },
-	{ "--fuse-order", "comp", "fuse_order" },
-	{ "--fuse-tau", "comp", "fuse_tau_s" },
-	{ "--fuse-x3", "comp", "fuse_x3" },
-	{ "--track-tau", "comp", "track_tau_s" },
-};
-#define N_EVAL_KEYS (sizeof eval_keys / sizeof eval_keys[0])
 #define EVAL_MAX_SETS 64
 #define SWEEP_MAX 200u
 
 struct eval_set {
-	const char *opt;
-	char section[32], key[32];
-	const char *value;
+	char opt[24];
+	char section[32], key[48];
+	char value[GYR_CONFIG_URL_MAX];
 };
 
 struct eval_opts {
+	struct gyr_eval_config *cfg;
 	const char *scenario, *config, *plot;
-	bool json, force, sweep, draws_given;
+	bool json, force, sweep, no_noise;
 	double sweep_f1, sweep_f2;
 	unsigned sweep_n;
 	struct eval_set set[EVAL_MAX_SETS];
 	unsigned n_set;
 };
 
-static int add_set(struct eval_opts *o, const char *opt, const char *section, size_t sec_len,
-		   const char *key, size_t key_len, const char *value)
+static int add_set(struct eval_opts *o, const char *opt, const char *section, const char *key,
+		   const char *value, char *why, size_t why_len)
 {
 	struct eval_set *s = &o->set[o->n_set];
 
-	if (o->n_set >= EVAL_MAX_SETS || sec_len >= sizeof s->section ||
-	    key_len >= sizeof s->key) {
-		fprintf(stderr, "gyroctl: evaluate: %s: too many or too long\n", opt);
+	if (o->n_set >= EVAL_MAX_SETS || strlen(section) >= sizeof s->section ||
+	    strlen(key) >= sizeof s->key || strlen(value) >= sizeof s->value) {
+		snprintf(why, why_len, "too many or too long");
 		return -1;
 	}
-	s->opt = opt;
-	memcpy(s->section, section, sec_len);
-	s->section[sec_len] = '\0';
-	memcpy(s->key, key, key_len);
-	s->key[key_len] = '\0';
-	s->value = value;
+	snprintf(s->opt, sizeof s->opt, "--%s", opt);
+	snprintf(s->section, sizeof s->section, "%s", section);
+	snprintf(s->key, sizeof s->key, "%s", key);
+	snprintf(s->value, sizeof s->value, "%s", value);
 	o->n_set++;
 	return 0;
 }
 
+/* A design option: row->data is the configuration key "SECTION.KEY",
+ * applied after --config FILE in the order given, as --set would be. */
+static int opt_eval_key(void *dst, const struct gyr_opt *row, const char *v, char *why,
+			size_t n)
+{
+	char sec[16];
+	const char *dot = strchr(row->data, '.');
+
+	snprintf(sec, sizeof sec, "%.*s", (int)(dot - row->data), row->data);
+	return add_set(dst, row->name, sec, dot + 1, v, why, n);
+}
+
 /* --set SECTION.KEY=VALUE: the section is what precedes the last '.'
  * before the '=' (channel.1.T = section channel.1, key T). */
-static int add_set_arg(struct eval_opts *o, const char *arg)
+static int opt_eval_set(void *dst, const struct gyr_opt *row, const char *v, char *why,
+			size_t n)
 {
-	const char *eq = strchr(arg, '='), *dot = NULL;
+	char sec[32], key[48], val[GYR_CONFIG_URL_MAX];
+	struct gyr_config_error err;
 
-	for (const char *p = arg; eq && p < eq; p++)
-		if (*p == '.')
-			dot = p;
-	if (!eq || !dot || dot == arg || dot + 1 == eq || !eq[1]) {
-		fprintf(stderr, "gyroctl: evaluate: --set: '%s' is not SECTION.KEY=VALUE\n", arg);
+	(void)row;
+	if (gyr_config_split_assignment(v, sec, sizeof sec, key, sizeof key, val, sizeof val,
+					&err)) {
+		snprintf(why, n, "%s", err.reason);
 		return -1;
 	}
-	return add_set(o, "--set", arg, (size_t)(dot - arg), dot + 1, (size_t)(eq - dot - 1),
-		       eq + 1);
+	return add_set(dst, "set", sec, key, val, why, n);
 }
 
 /* "A[:B[:C]]": up to n numbers separated by ':' (at least one); how many, or
- * -1 after a message. */
-static int parse_list(const char *opt, const char *s, double *v, int n)
+ * -1 with why. */
+static int parse_list(const char *s, double *v, int n, char *why, size_t why_len)
 {
 	char buf[128], *p = buf;
 	int k = 0;
 
-	if (!s || strlen(s) >= sizeof buf) {
-		fprintf(stderr, "gyroctl: evaluate: %s needs a value\n", opt);
+	if (strlen(s) >= sizeof buf) {
+		snprintf(why, why_len, "too long");
 		return -1;
 	}
 	strcpy(buf, s);
@@ -927,128 +905,170 @@ static int parse_list(const char *opt, const char *s, double *v, int n)
 		if (q)
 			*q++ = '\0';
 		if (k == n) {
-			fprintf(stderr, "gyroctl: evaluate: %s: at most %d values\n", opt, n);
+			snprintf(why, why_len, "at most %d values", n);
 			return -1;
 		}
-		if (parse_double(opt, p, &v[k++]))
+		if (gyr_opt_number(p, -DBL_MAX, DBL_MAX, &v[k++], why, why_len))
 			return -1;
 		p = q;
 	}
 	return k;
 }
 
-static int parse_eval(int argc, char **argv, struct eval_opts *o, struct gyr_eval_config *cfg)
+static int opt_plant(void *dst, const struct gyr_opt *row, const char *v, char *why, size_t n)
 {
-	memset(o, 0, sizeof *o);
-	o->scenario = "all";
-	o->sweep_n = 13;
-	for (int i = 0; i < argc; i++) {
-		const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-		double x, y, n = 0.0, *plant = NULL;
-		size_t k;
+	struct gyr_motor_params *pl = &((struct eval_opts *)dst)->cfg->plant;
+	double *to = row->data[0] == 'J' ? &pl->J : row->data[0] == 'n' ? &pl->n
+			: row->data[0] == 'm' ? &pl->m : &pl->chi;
 
-		for (k = 0; k < N_EVAL_KEYS && strcmp(a, eval_keys[k].opt); k++)
-			;
-		if (!strcmp(a, "--plant-J"))
-			plant = &cfg->plant.J;
-		else if (!strcmp(a, "--plant-n"))
-			plant = &cfg->plant.n;
-		else if (!strcmp(a, "--plant-m"))
-			plant = &cfg->plant.m;
-		else if (!strcmp(a, "--plant-chi"))
-			plant = &cfg->plant.chi;
-		if (!strcmp(a, "--json") || !strcmp(a, "--no-noise") || !strcmp(a, "--force")) {
-			if (a[2] == 'j')
-				o->json = true;
-			else if (a[2] == 'n')
-				cfg->noise = false;
-			else
-				o->force = true;
-			continue;
-		}
-		if (!v) {
-			fprintf(stderr, "gyroctl: evaluate: unknown or incomplete option '%s'\n", a);
-			return -1;
-		}
-		i++;
-		if (k < N_EVAL_KEYS) {
-			if (add_set(o, a, eval_keys[k].section, strlen(eval_keys[k].section),
-				    eval_keys[k].key, strlen(eval_keys[k].key), v))
-				return -1;
-		} else if (plant) {
-			if (parse_double(a, v, plant))
-				return -1;
-		} else if (!strcmp(a, "--set")) {
-			if (add_set_arg(o, v))
-				return -1;
-		} else if (!strcmp(a, "--config")) {
-			o->config = v;
-		} else if (!strcmp(a, "--scenario")) {
-			o->scenario = v;
-		} else if (!strcmp(a, "--plot")) {
-			o->plot = v;
-		} else if (!strcmp(a, "--sine")) {
-			double fa[2] = { 0.0, cfg->sine_dw };
+	return gyr_opt_number(v, -DBL_MAX, DBL_MAX, to, why, n);
+}
 
-			if (parse_list(a, v, fa, 2) < 0)
-				return -1;
-			cfg->sine_hz = fa[0];
-			cfg->sine_dw = fa[1];
-			o->scenario = "sine";
-		} else if (!strcmp(a, "--stall")) {
-			double st[3] = { 0.0, 0.0, 0.0 };
+static int opt_sine(void *dst, const struct gyr_opt *row, const char *v, char *why, size_t n)
+{
+	struct eval_opts *o = dst;
+	double fa[2] = { 0.0, o->cfg->sine_dw };
 
-			if (parse_list(a, v, st, 3) != 3 || !(st[0] >= 0.0 && st[0] <= 2.0) ||
-			    fabs(st[0] - floor(st[0])) > 0.0 || !(st[1] >= 0.0 && st[1] <= 1e6) ||
-			    !(st[2] >= 1.0 && st[2] <= 1e6) || fabs(st[2] - floor(st[2])) > 0.0) {
-				fprintf(stderr, "gyroctl: evaluate: --stall CH:AT_S:TICKS with CH 0..2, "
-						"AT_S >= 0, TICKS an integer >= 1\n");
-				return -1;
-			}
-			cfg->stall_ch = (unsigned)st[0];
-			cfg->stall_at_s = st[1];
-			cfg->stall_ticks = (unsigned)st[2];
-		} else if (!strcmp(a, "--sweep")) {
-			double fs[3] = { 0.0, 0.0, (double)o->sweep_n };
-			int got = parse_list(a, v, fs, 3);
+	(void)row;
+	if (parse_list(v, fa, 2, why, n) < 0)
+		return -1;
+	o->cfg->sine_hz = fa[0];
+	o->cfg->sine_dw = fa[1];
+	o->scenario = "sine";
+	return 0;
+}
 
-			x = fs[0];
-			y = fs[1];
-			n = fs[2];
-			if (got < 2 || !(x > 0.0 && y > x) || n < 2.0 || n > SWEEP_MAX ||
-			    fabs(n - floor(n)) > 0.0) {
-				fprintf(stderr, "gyroctl: evaluate: --sweep F1:F2[:N] with "
-						"0 < F1 < F2, N an integer 2..%u\n", SWEEP_MAX);
-				return -1;
-			}
-			o->sweep = true;
-			o->sweep_f1 = x;
-			o->sweep_f2 = y;
-			o->sweep_n = (unsigned)n;
-		} else if (!strcmp(a, "--seed") || !strcmp(a, "--draws") ||
-			   !strcmp(a, "--duration")) {
-			if (parse_double(a, v, &x) || x < 0.0 || x > 1e15 ||
-			    (!strcmp(a, "--draws") && x > 10000.0)) {
-				fprintf(stderr, "gyroctl: evaluate: %s out of range\n", a);
-				return -1;
-			}
-			if (a[2] == 's')
-				cfg->seed = (uint64_t)x;
-			else if (a[3] == 'r') {
-				cfg->mc_draws = (unsigned)x;
-				o->draws_given = true;
-			} else
-				cfg->duration_s = x;
-		} else {
-			fprintf(stderr, "gyroctl: evaluate: unknown option '%s'\n", a);
-			return -1;
-		}
-	}
-	if (o->plot && !o->sweep) {
-		fprintf(stderr, "gyroctl: evaluate: --plot DIR goes with --sweep\n");
+static int opt_stall(void *dst, const struct gyr_opt *row, const char *v, char *why, size_t n)
+{
+	struct gyr_eval_config *cfg = ((struct eval_opts *)dst)->cfg;
+	double st[3] = { 0.0, 0.0, 0.0 };
+
+	(void)row;
+	if (parse_list(v, st, 3, why, n) != 3 || !(st[0] >= 0.0 && st[0] <= 2.0) ||
+	    fabs(st[0] - floor(st[0])) > 0.0 || !(st[1] >= 0.0 && st[1] <= 1e6) ||
+	    !(st[2] >= 1.0 && st[2] <= 1e6) || fabs(st[2] - floor(st[2])) > 0.0) {
+		snprintf(why, n, "CH:AT_S:TICKS with CH 0..2, AT_S >= 0, TICKS an integer >= 1");
 		return -1;
 	}
+	cfg->stall_ch = (unsigned)st[0];
+	cfg->stall_at_s = st[1];
+	cfg->stall_ticks = (unsigned)st[2];
 	return 0;
+}
+
+static int opt_sweep(void *dst, const struct gyr_opt *row, const char *v, char *why, size_t n)
+{
+	struct eval_opts *o = dst;
+	double fs[3] = { 0.0, 0.0, (double)o->sweep_n };
+	int got = parse_list(v, fs, 3, why, n);
+
+	(void)row;
+	if (got < 2 || !(fs[0] > 0.0 && fs[1] > fs[0]) || fs[2] < 2.0 || fs[2] > SWEEP_MAX ||
+	    fabs(fs[2] - floor(fs[2])) > 0.0) {
+		snprintf(why, n, "F1:F2[:N] with 0 < F1 < F2, N an integer 2..%u", SWEEP_MAX);
+		return -1;
+	}
+	o->sweep = true;
+	o->sweep_f1 = fs[0];
+	o->sweep_f2 = fs[1];
+	o->sweep_n = (unsigned)fs[2];
+	return 0;
+}
+
+/* --seed, --draws, --duration: row->data names the member. */
+static int opt_eval_num(void *dst, const struct gyr_opt *row, const char *v, char *why,
+			size_t n)
+{
+	struct gyr_eval_config *cfg = ((struct eval_opts *)dst)->cfg;
+	double x;
+
+	if (gyr_opt_number(v, row->lo, row->hi, &x, why, n))
+		return -1;
+	if (row->data[0] == 's')
+		cfg->seed = (uint64_t)x;
+	else if (row->data[1] == 'r')
+		cfg->mc_draws = (unsigned)x;
+	else
+		cfg->duration_s = x;
+	return 0;
+}
+
+#define OFF(m) offsetof(struct eval_opts, m)
+#define EVAL_KEY(name, arg, help, key)                                                     \
+	{ name, arg, help, GYR_OPT_CALL, .fn = opt_eval_key, .data = key }
+static const struct gyr_opt eval_opts_table[] = {
+	{ "scenario", "NAME|all", "one scenario, or all of them (all)", GYR_OPT_STRING,
+	  .off = OFF(scenario), .excludes = "sine" },
+	{ "sine", "F[:AMP]", "sines of F Hz, peak w' AMP (2.5 rad/s^2) on every axis",
+	  GYR_OPT_CALL, .fn = opt_sine },
+	{ "sweep", "F1:F2[:N]",
+	  "the control/compensated ratio over N (13) log-spaced\nfrequencies", GYR_OPT_CALL,
+	  .fn = opt_sweep, .excludes = "scenario" },
+	{ "plot", "DIR", "with --sweep: DIR/sweep.csv and DIR/sweep.png (kept if\n"
+	  "present, unless --force)", GYR_OPT_STRING, .off = OFF(plot), .needs = "sweep" },
+	{ "force", NULL, "--plot may overwrite its files", GYR_OPT_FLAG, .off = OFF(force),
+	  .needs = "plot" },
+	{ "json", NULL, "the results as JSON", GYR_OPT_FLAG, .off = OFF(json) },
+	{ "seed", "N", "noise and Monte-Carlo seed (1)", GYR_OPT_CALL, .fn = opt_eval_num,
+	  .data = "seed", .lo = 0.0, .hi = 1e15 },
+	{ "draws", "N", "robustness draws per level (20)", GYR_OPT_CALL, .fn = opt_eval_num,
+	  .data = "draws", .lo = 0.0, .hi = 10000.0 },
+	{ "no-noise", NULL, "no measurement noise", GYR_OPT_FLAG, .off = OFF(no_noise) },
+	{ "duration", "S", "simulated time (the scenario's)", GYR_OPT_CALL, .fn = opt_eval_num,
+	  .data = "duration", .lo = 0.0, .hi = 1e15 },
+	{ "stall", "CH:AT_S:TICKS", "sensor CH silent TICKS ticks from AT_S, and the\n"
+	  "second after it measured", GYR_OPT_CALL, .fn = opt_stall },
+	{ "config", "FILE", "gyrod's configuration (its design and [comp] keys)", GYR_OPT_STRING,
+	  .off = OFF(config) },
+	{ "set", "SECTION.KEY=VALUE", "one of gyrod's keys, after --config", GYR_OPT_CALL,
+	  .fn = opt_eval_set },
+	EVAL_KEY("J", "X", "the observer's model (all channels): J", "channel.J"),
+	EVAL_KEY("n", "X", "n", "channel.n"),
+	EVAL_KEY("m", "X", "m", "channel.m"),
+	EVAL_KEY("chi", "X", "chi", "channel.chi"),
+	EVAL_KEY("T", "S", "the control's settling time", "channel.T"),
+	EVAL_KEY("w0", "RAD_S", "the observer's pole radius", "channel.w0"),
+	EVAL_KEY("observer-form", "F", "paper | binomial | butterworth | itae",
+		 "channel.observer_form"),
+	EVAL_KEY("control-form", "F", "binomial | butterworth | itae", "channel.control_form"),
+	EVAL_KEY("rate", "HZ", "loop rate", "loop.rate_hz"),
+	EVAL_KEY("accel", "x3|fused", "the compensation's acceleration source", "comp.accel"),
+	EVAL_KEY("fuse-order", "1|2", NULL, "comp.fuse_order"),
+	EVAL_KEY("fuse-tau", "S", NULL, "comp.fuse_tau_s"),
+	EVAL_KEY("fuse-x3", "K", NULL, "comp.fuse_x3"),
+	EVAL_KEY("track-tau", "S", NULL, "comp.track_tau_s"),
+	{ "plant-J", "X", "the true motors, the paper's unless given", GYR_OPT_CALL,
+	  .fn = opt_plant, .data = "J" },
+	{ "plant-n", "X", NULL, GYR_OPT_CALL, .fn = opt_plant, .data = "n" },
+	{ "plant-m", "X", NULL, GYR_OPT_CALL, .fn = opt_plant, .data = "m" },
+	{ "plant-chi", "X", NULL, GYR_OPT_CALL, .fn = opt_plant, .data = "chi" },
+};
+#undef EVAL_KEY
+#undef OFF
+
+static const struct gyr_opt_cmd evaluate_cmd = {
+	"gyroctl evaluate", "[OPTIONS]",
+	"The block's closed loop offline (rate compensation, gyr_eval.h): per scenario the\n"
+	"control and compensation figures, model errors, the circuit variant.",
+	"Units are the paper's: cN*cm, s, rad, A.", eval_opts_table, GYR_OPT_N(eval_opts_table),
+	0, 0,
+};
+
+/* GYR_OPT_GO, or -1 (help printed) / GYR_OPT_USAGE. */
+static int parse_eval(int argc, char **argv, struct eval_opts *o, struct gyr_eval_config *cfg)
+{
+	int rc;
+
+	memset(o, 0, sizeof *o);
+	o->cfg = cfg;
+	o->scenario = "all";
+	o->sweep_n = 13;
+	rc = gyr_opt_parse(&evaluate_cmd, argc, argv, o, NULL);
+	if (rc != GYR_OPT_GO)
+		return rc == GYR_OPT_DONE ? -1 : rc;
+	if (o->no_noise)
+		cfg->noise = false;
+	return GYR_OPT_GO;
 }
 
 /* The whole of a small text file into buf; its length, or -1 after a message. */
@@ -1100,7 +1120,12 @@ static int eval_design(const struct eval_opts *o, struct gyr_eval_config *cfg)
 		}
 	}
 	if (gyr_config_finish(&c, NULL, &err)) {
-		if (o->config && err.line)
+		/* the overrides are numbered from 1 in the order applied above */
+		if (err.set >= 1 && err.set <= o->n_set)
+			fprintf(stderr, "gyroctl: evaluate: %s %s.%s=%s: %s\n",
+				o->set[err.set - 1].opt, o->set[err.set - 1].section,
+				o->set[err.set - 1].key, o->set[err.set - 1].value, err.reason);
+		else if (o->config && err.line)
 			fprintf(stderr, "gyroctl: %s:%u: %s\n", o->config, err.line, err.reason);
 		else
 			fprintf(stderr, "gyroctl: evaluate: %s\n", err.reason);
@@ -1190,7 +1215,7 @@ static int eval_sweep(const struct eval_opts *o, struct gyr_eval_config *cfg,
 	gyr_json_begin(&j, stdout, false);
 	j.num_fmt = "%.6g";
 
-	if (!o->draws_given)
+	if (!gyr_opt_given(&evaluate_cmd, "draws"))
 		cfg->mc_draws = 0;
 	cfg->circuit = false;
 	if (!o->json)
@@ -1269,7 +1294,11 @@ static int cmd_evaluate(int argc, char **argv)
 	struct gyr_json j;
 
 	gyr_eval_config_default(&cfg);
-	if (parse_eval(argc, argv, &o, &cfg) || eval_design(&o, &cfg))
+	int rc = parse_eval(argc, argv, &o, &cfg);
+
+	if (rc != GYR_OPT_GO)
+		return rc < 0 ? 0 : rc;
+	if (eval_design(&o, &cfg))
 		return 2;
 	if (cfg.duration_s > 0.0 && cfg.duration_s < cfg.skip_s) {
 		fprintf(stderr, "gyroctl: evaluate: --duration %g s ends before the statistics "
@@ -1326,23 +1355,50 @@ static int cmd_evaluate(int argc, char **argv)
 	return 0;
 }
 
+static const struct {
+	const char *name;
+	int (*run)(int argc, char **argv);
+	const char *about;
+} commands[] = {
+	{ "gains", cmd_gains, "the design's gains and poles (and the sampled loop's)" },
+	{ "simulate", cmd_simulate, "one motor and its observer offline" },
+	{ "dbc", cmd_dbc, "the DBC text of the CAN protocol" },
+	{ "log2csv", cmd_log2csv, "one channel of an LCM log as CSV" },
+	{ "evaluate", cmd_evaluate, "the block's closed loop offline (rate compensation)" },
+};
+#define N_COMMANDS (sizeof commands / sizeof commands[0])
+
+static void usage(FILE *f)
+{
+	fputs("usage: gyroctl COMMAND [OPTIONS]\n"
+	      "Design, offline simulation and protocol tool for gyrod.\n\n",
+	      f);
+	for (size_t i = 0; i < N_COMMANDS; i++)
+		fprintf(f, "  %-10s %s\n", commands[i].name, commands[i].about);
+	fputs("\n'gyroctl COMMAND --help' gives a command's options.\n"
+	      "  -h, --help     this text\n"
+	      "  -V, --version  the version\n"
+	      "Exit status: 0 success, 1 failure, 2 usage error.\n",
+	      f);
+}
+
 int main(int argc, char **argv)
 {
-	if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h")) {
-		usage(argc < 2 ? stderr : stdout);
-		return argc < 2 ? 2 : 0;
+	if (argc < 2) {
+		usage(stderr);
+		return 2;
 	}
-	if (!strcmp(argv[1], "gains"))
-		return cmd_gains(argc - 2, argv + 2);
-	if (!strcmp(argv[1], "simulate"))
-		return cmd_simulate(argc - 2, argv + 2);
-	if (!strcmp(argv[1], "dbc"))
-		return cmd_dbc(argc - 2, argv + 2);
-	if (!strcmp(argv[1], "log2csv"))
-		return cmd_log2csv(argc - 2, argv + 2);
-	if (!strcmp(argv[1], "evaluate"))
-		return cmd_evaluate(argc - 2, argv + 2);
-	fprintf(stderr, "gyroctl: unknown command '%s'\n", argv[1]);
-	usage(stderr);
+	if (!strcmp(argv[1], "--help") || !strcmp(argv[1], "-h")) {
+		usage(stdout);
+		return 0;
+	}
+	if (!strcmp(argv[1], "--version") || !strcmp(argv[1], "-V")) {
+		printf("gyroctl %s\n", GYR_VERSION);
+		return 0;
+	}
+	for (size_t i = 0; i < N_COMMANDS; i++)
+		if (!strcmp(argv[1], commands[i].name))
+			return commands[i].run(argc - 1, argv + 1);
+	fprintf(stderr, "gyroctl: unknown command '%s'\nTry 'gyroctl --help'.\n", argv[1]);
 	return 2;
 }

@@ -2,6 +2,7 @@
 #include "gyr_opt.h"
 
 #include <errno.h>
+#include <float.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdlib.h>
@@ -23,7 +24,11 @@ int gyr_opt_number(const char *s, double lo, double hi, double *v, char *why, si
 	errno = 0;
 	x = s ? strtod(s, &end) : 0.0;
 	if (!s || errno || end == s || *end || !isfinite(x) || x < lo || x > hi) {
-		snprintf(why, why_len, "need a number in [%g, %g], got '%s'", lo, hi, s ? s : "");
+		if (lo <= -DBL_MAX && hi >= DBL_MAX)
+			snprintf(why, why_len, "need a finite number, got '%s'", s ? s : "");
+		else
+			snprintf(why, why_len, "need a number in [%g, %g], got '%s'", lo, hi,
+				 s ? s : "");
 		return -1;
 	}
 	*v = x;

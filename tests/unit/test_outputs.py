@@ -250,8 +250,9 @@ class Config(Temp):
         self.assertEqual(rc, 1)
         self.assertEqual(out, "")
         self.assertIn("%s:2: interface:" % conf, err)
+        # on the command line the same refusal is a usage error (issue 16)
         rc, out, err = run("gyrod", "--check-config", "etc/gyrod.ini", "--iface", "a/b")
-        self.assertEqual(rc, 1)
+        self.assertEqual(rc, 2)
 
     def test_bogus_url(self):
         conf, rc, out, err = self.check("[lcm]\nurl = bogus://x\n")
@@ -259,7 +260,7 @@ class Config(Temp):
         self.assertIn("%s:2: url: 'bogus://x' has no LCM provider" % conf, err)
         rc, out, err = run("gyrod", "--check-config", "etc/gyrod.ini", "--lcm-url",
                            "udpm://10.1.2.3:7667")
-        self.assertEqual(rc, 1)
+        self.assertEqual(rc, 2)
         self.assertIn("multicast", err)
 
 
@@ -300,10 +301,10 @@ class Gyroctl(unittest.TestCase):
             self.assertEqual(rc, 2, "%s %s" % (opt, value))
             self.assertIn("gyrod's", err)
             self.assertEqual(out, "")
-        # the same value through gyrod's own check
+        # the same value through gyrod's own check (a usage error there too)
         rc, out, err = run("gyrod", "--check-config", "etc/gyrod.ini", "--set",
                            "channel.T=1e308")
-        self.assertEqual(rc, 1)
+        self.assertEqual(rc, 2)
         self.assertIn("out of range (0, 1000] s", err)
         rc, out, err = run("gyroctl", "gains", "--T", "1000")
         self.assertEqual(rc, 0, err)
