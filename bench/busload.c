@@ -22,12 +22,13 @@
 #include <string.h>
 
 #include "gyr_can.h"
+#include "gyr_json.h"
 #include "gyr_loop.h"
 
 #define MAX_DATA_RATES 8
 
 static void scenario(const char *name, const char *what, bool fd, bool circuit, bool sync,
-		     bool every_cycle, double nom_bps, double data_bps, const char **sep)
+		     bool every_cycle, double nom_bps, double data_bps, struct gyr_json *j)
 {
 	struct gyr_loop_config cfg;
 	struct gyr_loop_bus b;
@@ -43,24 +44,35 @@ static void scenario(const char *name, const char *what, bool fd, bool circuit, 
 		fprintf(stderr, "bench-busload: %s: bad rates\n", name);
 		exit(1);
 	}
-	printf("%s    {\"name\":\"%s\",\"what\":\"%s\",\"fd_bus\":%s,\"rate_hz\":%.0f,"
-	       "\"nominal_bps\":%.0f,\"data_bps\":%.0f,\"load\":%.6f,\"bits_per_cycle\":%.2f,"
-	       "\"time_us_per_cycle\":%.3f,\"verdict\":\"%s\",\"frames\":[",
-	       *sep, name, what, fd ? "true" : "false", cfg.rate_hz, nom_bps,
-	       fd ? data_bps : nom_bps, b.load, b.bits_per_cycle, b.load / cfg.rate_hz * 1e6,
-	       b.load > GYR_LOOP_BUS_MAX ? "refused" : b.load > GYR_LOOP_BUS_WARN ? "warn" : "ok");
-	for (unsigned i = 0; i < b.n; i++)
-		printf("%s{\"name\":\"%s\",\"per_s\":%.10g,\"frame_us\":%.4f}", i ? "," : "",
-		       b.row[i].name, b.row[i].frames_per_s, b.row[i].frame_s * 1e6);
-	printf("]}");
-	*sep = ",\n";
+	gyr_json_obj(j, NULL);
+	gyr_json_str(j, "name", name);
+	gyr_json_str(j, "what", what);
+	gyr_json_bool(j, "fd_bus", fd);
+	gyr_json_numf(j, "rate_hz", "%.0f", cfg.rate_hz);
+	gyr_json_numf(j, "nominal_bps", "%.0f", nom_bps);
+	gyr_json_numf(j, "data_bps", "%.0f", fd ? data_bps : nom_bps);
+	gyr_json_numf(j, "load", "%.6f", b.load);
+	gyr_json_numf(j, "bits_per_cycle", "%.2f", b.bits_per_cycle);
+	gyr_json_numf(j, "time_us_per_cycle", "%.3f", b.load / cfg.rate_hz * 1e6);
+	gyr_json_str(j, "verdict",
+		     b.load > GYR_LOOP_BUS_MAX ? "refused" : b.load > GYR_LOOP_BUS_WARN ? "warn" : "ok");
+	gyr_json_arr(j, "frames");
+	for (unsigned i = 0; i < b.n; i++) {
+		gyr_json_obj(j, NULL);
+		gyr_json_str(j, "name", b.row[i].name);
+		gyr_json_numf(j, "per_s", "%.10g", b.row[i].frames_per_s);
+		gyr_json_numf(j, "frame_us", "%.4f", b.row[i].frame_s * 1e6);
+		gyr_json_end(j);
+	}
+	gyr_json_end(j);
+	gyr_json_end(j);
 }
 
 int main(int argc, char **argv)
 {
 	double nominal = 1e6, data[MAX_DATA_RATES];
 	int n_data = 0;
-	const char *sep = "";
+	struct gyr_json j;
 
 	for (int i = 1; i < argc; i++) {
 		if (!strcmp(argv[i], "--nominal") && i + 1 < argc) {
@@ -82,27 +94,31 @@ int main(int argc, char **argv)
 	for (int d = 0; d < n_data; d++)
 		if (!(data[d] > 0.0))
 			return 2;
-	printf("{\"program\":\"bench-busload\",\"protocol_version\":%u,"
-	       "\"classic_frame_bits_worst_8\":%u,\"warn_above\":%.2f,\"refuse_above\":%.2f,"
-	       "\"scenarios\":[\n",
-	       GYR_CAN_PROTOCOL_VERSION, gyr_can_frame_bits_worst(8), GYR_LOOP_BUS_WARN,
-	       GYR_LOOP_BUS_MAX);
+	gyr_json_begin(&j, stdout, true);
+	gyr_json_obj(&j, NULL);
+	gyr_json_str(&j, "program", "bench-busload");
+	gyr_json_u64(&j, "protocol_version", GYR_CAN_PROTOCOL_VERSION);
+	gyr_json_u64(&j, "classic_frame_bits_worst_8", gyr_can_frame_bits_worst(8));
+	gyr_json_numf(&j, "warn_above", "%.2f", GYR_LOOP_BUS_WARN);
+	gyr_json_numf(&j, "refuse_above", "%.2f", GYR_LOOP_BUS_MAX);
+	gyr_json_arr(&j, "scenarios");
 	scenario("classic", "classic CAN, default configuration (timer mode)", false, false,
-		 false, false, nominal, nominal, &sep);
+		 false, false, nominal, nominal, &j);
 	scenario("classic_circuit", "classic CAN, circuit compensation", false,
-		 true, false, false, nominal, nominal, &sep);
+		 true, false, false, nominal, nominal, &j);
 	scenario("classic_sync", "classic CAN, sync mode (+SYNC)", false, false, true, false,
-		 nominal, nominal, &sep);
+		 nominal, nominal, &j);
 	scenario("classic_every_cycle", "what-if: classic, every output every period", false,
-		 true, false, true, nominal, nominal, &sep);
+		 true, false, true, nominal, nominal, &j);
 	for (int d = 0; d < n_data; d++) {
 		scenario("fd", "CAN FD, gyrod --fd (SENSOR_FD + COMMAND_FD)", true, false, false,
-			 false, nominal, data[d], &sep);
+			 false, nominal, data[d], &j);
 		scenario("fd_circuit", "CAN FD, circuit compensation", true, true, false, false,
-			 nominal, data[d], &sep);
+			 nominal, data[d], &j);
 		scenario("fd_sync", "CAN FD, sync mode (+SYNC)", true, false, true, false, nominal,
-			 data[d], &sep);
+			 data[d], &j);
 	}
-	printf("\n  ]}\n");
-	return 0;
+	gyr_json_end(&j);
+	gyr_json_end(&j);
+	return gyr_json_finish(&j) == 0 ? 0 : 1;
 }

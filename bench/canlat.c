@@ -32,6 +32,7 @@
 
 #include "gyr_can.h"
 #include "gyr_clock.h"
+#include "gyr_json.h"
 #include "gyr_socketcan.h"
 
 #define MAX_SAMPLES 200000
@@ -232,6 +233,8 @@ int main(int argc, char **argv)
 	char why[256];
 	double mean = 0.0;
 	bool free_mode;
+	struct gyr_json j;
+	int rc;
 
 	for (int i = 1; i < argc; i++) {
 		const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -277,14 +280,29 @@ int main(int argc, char **argv)
 		mean += lat_us[i];
 	mean = n_lat ? mean / (double)n_lat : 0.0;
 	qsort(lat_us, n_lat, sizeof lat_us[0], cmp_double);
-	printf("{\"program\":\"bench-canlat\",\"label\":\"%s\",\"mode\":\"%s\",\"iface\":\"%s\","
-	       "\"sets_sent\":%u,\"samples\":%u,\"lost\":%u,\"superseded\":%u,"
-	       "\"latency_us\":{\"min\":%.1f,\"p50\":%.1f,\"p90\":%.1f,\"p99\":%.1f,"
-	       "\"p999\":%.1f,\"max\":%.1f,\"mean\":%.1f}}\n",
-	       o.label, o.mode, o.iface, sent, n_lat, lost, superseded, n_lat ? lat_us[0] : 0.0,
-	       quantile(0.5), quantile(0.9), quantile(0.99), quantile(0.999),
-	       n_lat ? lat_us[n_lat - 1] : 0.0, mean);
+	gyr_json_begin(&j, stdout, false);
+	j.num_fmt = "%.1f";
+	gyr_json_obj(&j, NULL);
+	gyr_json_str(&j, "program", "bench-canlat");
+	gyr_json_str(&j, "label", o.label);
+	gyr_json_str(&j, "mode", o.mode);
+	gyr_json_str(&j, "iface", o.iface);
+	gyr_json_u64(&j, "sets_sent", sent);
+	gyr_json_u64(&j, "samples", n_lat);
+	gyr_json_u64(&j, "lost", lost);
+	gyr_json_u64(&j, "superseded", superseded);
+	gyr_json_obj(&j, "latency_us");
+	gyr_json_num(&j, "min", n_lat ? lat_us[0] : 0.0);
+	gyr_json_num(&j, "p50", quantile(0.5));
+	gyr_json_num(&j, "p90", quantile(0.9));
+	gyr_json_num(&j, "p99", quantile(0.99));
+	gyr_json_num(&j, "p999", quantile(0.999));
+	gyr_json_num(&j, "max", n_lat ? lat_us[n_lat - 1] : 0.0);
+	gyr_json_num(&j, "mean", mean);
+	gyr_json_end(&j);
+	gyr_json_end(&j);
+	rc = gyr_json_finish(&j);
 	gyr_socketcan_close(&tx);
 	gyr_socketcan_close(&ls);
-	return 0;
+	return rc == 0 ? 0 : 1;
 }

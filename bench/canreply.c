@@ -20,6 +20,7 @@
 
 #include "gyr_can.h"
 #include "gyr_clock.h"
+#include "gyr_json.h"
 #include "gyr_socketcan.h"
 
 static volatile sig_atomic_t stop;
@@ -41,6 +42,8 @@ int main(int argc, char **argv)
 	unsigned long long replies = 0, other = 0;
 	int64_t end = 0;
 	char why[256];
+	struct gyr_json j;
+	int rc;
 
 	for (int i = 1; i < argc; i++) {
 		const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -105,11 +108,16 @@ int main(int argc, char **argv)
 		if (n_out)
 			replies += gyr_socketcan_send_many(&s, out, n_out, NULL);
 	}
-	printf("{\"program\":\"bench-canreply\",\"trigger\":\"%s\",\"replies\":%llu,"
-	       "\"undecoded\":%llu}\n",
-	       trigger, replies, other);
+	gyr_json_begin(&j, stdout, false);
+	gyr_json_obj(&j, NULL);
+	gyr_json_str(&j, "program", "bench-canreply");
+	gyr_json_str(&j, "trigger", trigger);
+	gyr_json_u64(&j, "replies", replies);
+	gyr_json_u64(&j, "undecoded", other);
+	gyr_json_end(&j);
+	rc = gyr_json_finish(&j);
 	gyr_socketcan_close(&s);
-	return 0;
+	return rc == 0 ? 0 : 1;
 
 usage:
 	fprintf(stderr, "usage: canreply [--iface IF] [--trigger sync|sensor] [--rt-prio N] "

@@ -54,6 +54,7 @@
 
 #include "gyr_can.h"
 #include "gyr_design.h"
+#include "gyr_json.h"
 #include "gyr_loop.h"
 #include "gyr_observer.h"
 
@@ -372,7 +373,7 @@ static double time_once(enum variant v, unsigned nl, uint64_t n)
 	return (double)(mono_ns() - t0) / (double)n;
 }
 
-static void print_series(const struct series *s, int runs, const char *sep)
+static void print_series(struct gyr_json *j, const struct series *s, int runs)
 {
 	double sorted[MAX_RUNS];
 	/* the observer series run one channel; the others whole loops */
@@ -380,14 +381,22 @@ static void print_series(const struct series *s, int runs, const char *sep)
 
 	memcpy(sorted, s->ns, sizeof sorted);
 	qsort(sorted, (size_t)runs, sizeof sorted[0], cmp_double);
-	printf("%s    {\"variant\":\"%s\",\"loops\":%u,\"channels\":%u,\"cycles_per_run\":%llu,"
-	       "\"runs\":%d,\"ns_median\":%.2f,\"ns_min\":%.2f,\"ns_max\":%.2f}",
-	       sep, variant_name[s->v], s->nl, ch,
-	       (unsigned long long)s->n, runs, sorted[runs / 2], sorted[0], sorted[runs - 1]);
+	gyr_json_obj(j, NULL);
+	gyr_json_str(j, "variant", variant_name[s->v]);
+	gyr_json_u64(j, "loops", s->nl);
+	gyr_json_u64(j, "channels", ch);
+	gyr_json_u64(j, "cycles_per_run", s->n);
+	gyr_json_i64(j, "runs", runs);
+	gyr_json_numf(j, "ns_median", "%.2f", sorted[runs / 2]);
+	gyr_json_numf(j, "ns_min", "%.2f", sorted[0]);
+	gyr_json_numf(j, "ns_max", "%.2f", sorted[runs - 1]);
+	gyr_json_end(j);
 }
 
-static void cmd_time(int runs, double run_ms, int cpu)
+/* 0, or -1 if writing failed. */
+static int cmd_time(int runs, double run_ms, int cpu)
 {
+	struct gyr_json j;
 	struct series s[2 * N_SCALES + 5];
 	unsigned ns = 0;
 	double rel[3];
@@ -423,20 +432,33 @@ static void cmd_time(int runs, double run_ms, int cpu)
 		for (unsigned i = 0; i < ns; i++)
 			s[i].ns[r] = time_once(s[i].v, s[i].nl, s[i].n);
 	agreement(3000, rel);
-	printf("{\"program\":\"bench-cycle\",\"clock\":\"CLOCK_MONOTONIC\","
-	       "\"baseline_substeps\":%u,\"series\":[\n",
-	       BASE_SUBSTEPS);
+	gyr_json_begin(&j, stdout, true);
+	gyr_json_obj(&j, NULL);
+	gyr_json_str(&j, "program", "bench-cycle");
+	gyr_json_str(&j, "clock", "CLOCK_MONOTONIC");
+	gyr_json_u64(&j, "baseline_substeps", BASE_SUBSTEPS);
+	gyr_json_arr(&j, "series");
 	for (unsigned i = 0; i < ns; i++)
-		print_series(&s[i], runs, i ? ",\n" : "");
-	printf("\n  ],\"baseline_agreement\":{\"cycles\":3000,\"rel_err_x1\":%.3g,"
-	       "\"rel_err_x2\":%.3g,\"rel_err_x3\":%.3g,\"max\":%.3g},\"sink\":%u}\n",
-	       rel[0], rel[1], rel[2], BASE_AGREE_MAX, (unsigned)sink);
+		print_series(&j, &s[i], runs);
+	gyr_json_end(&j);
+	gyr_json_obj(&j, "baseline_agreement");
+	gyr_json_u64(&j, "cycles", 3000);
+	gyr_json_numf(&j, "rel_err_x1", "%.3g", rel[0]);
+	gyr_json_numf(&j, "rel_err_x2", "%.3g", rel[1]);
+	gyr_json_numf(&j, "rel_err_x3", "%.3g", rel[2]);
+	gyr_json_numf(&j, "max", "%.3g", BASE_AGREE_MAX);
+	gyr_json_end(&j);
+	gyr_json_u64(&j, "sink", (unsigned)sink);
+	gyr_json_end(&j);
+	return gyr_json_finish(&j);
 }
 
 /* Under callgrind: zero the counters, run, dump with a label; the driver
  * reads each dump's total Ir.  Outside valgrind the requests do nothing. */
-static void cmd_count(uint64_t n)
+/* 0, or -1 if writing failed. */
+static int cmd_count(uint64_t n)
 {
+	struct gyr_json j;
 	char label[64];
 
 	for (unsigned i = 0; i < N_SCALES; i++) {
@@ -456,10 +478,16 @@ static void cmd_count(uint64_t n)
 		run((enum variant)v, 1, n);
 		CALLGRIND_DUMP_STATS_AT(label);
 	}
-	printf("{\"program\":\"bench-cycle\",\"mode\":\"count\",\"cycles\":%llu,"
-	       "\"client_requests\":%d,\"on_valgrind\":%u,\"sink\":%u}\n",
-	       (unsigned long long)n, HAVE_CALLGRIND_H, (unsigned)RUNNING_ON_VALGRIND,
-	       (unsigned)sink);
+	gyr_json_begin(&j, stdout, false);
+	gyr_json_obj(&j, NULL);
+	gyr_json_str(&j, "program", "bench-cycle");
+	gyr_json_str(&j, "mode", "count");
+	gyr_json_u64(&j, "cycles", n);
+	gyr_json_i64(&j, "client_requests", HAVE_CALLGRIND_H);
+	gyr_json_u64(&j, "on_valgrind", (unsigned)RUNNING_ON_VALGRIND);
+	gyr_json_u64(&j, "sink", (unsigned)sink);
+	gyr_json_end(&j);
+	return gyr_json_finish(&j);
 }
 
 static void usage(FILE *f)
@@ -504,12 +532,9 @@ int main(int argc, char **argv)
 	setup();
 	obs_setup();
 	if (!strcmp(argv[1], "time"))
-		cmd_time(runs, run_ms, cpu);
-	else if (!strcmp(argv[1], "count"))
-		cmd_count(cycles);
-	else {
-		usage(stderr);
-		return 2;
-	}
-	return 0;
+		return cmd_time(runs, run_ms, cpu) == 0 ? 0 : 1;
+	if (!strcmp(argv[1], "count"))
+		return cmd_count(cycles) == 0 ? 0 : 1;
+	usage(stderr);
+	return 2;
 }

@@ -16,7 +16,8 @@ BENCH_BIN      := $(BUILD)/bench/cycle $(BENCH_CORE_BIN) $(BENCH_IO_BIN)
 
 .PHONY: bench bench-bin bench-tools
 
-$(BENCH_CORE_BIN): $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(CORE_LIB)
+# The JSON they print goes through the one writer (gyr_json, from the adapters).
+$(BENCH_CORE_BIN): $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(BUILD)/obj/src/io/gyr_json.o $(CORE_LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS)
 
@@ -35,7 +36,7 @@ $(BUILD)/obj/gen/cantools/gyrod.o: $(CANTOOLS_GEN)/gyrod.c $(CANTOOLS_GEN)/gyrod
 	$(CC) -O2 -g -std=c11 -I$(CANTOOLS_GEN) -c $< -o $@
 $(BUILD)/obj/bench/cycle.o: $(CANTOOLS_GEN)/gyrod.h
 $(BUILD)/bench/cycle: $(BUILD)/obj/bench/cycle.o $(BUILD)/obj/bench/baseline.o \
-		$(BUILD)/obj/gen/cantools/gyrod.o $(CORE_LIB)
+		$(BUILD)/obj/gen/cantools/gyrod.o $(BUILD)/obj/src/io/gyr_json.o $(CORE_LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS)
 
