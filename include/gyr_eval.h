@@ -66,11 +66,18 @@ double gyr_eval_sine_duration(double f_hz);
 
 /* Plant parameters and body profile of a scenario (from
  * gyr_plant_params_default), disturbance step times on the tick grid of
- * rate_hz.  paper/rest/manoeuvre/vibration/combined are the definitions of
- * gyrosim (docs/gyrosim.md); the others are gyrosim's through this function.
+ * rate_hz.  The one definition of every scenario: gyrosim --scenario and
+ * gyroctl evaluate both call it (docs/gyrosim.md).
  * GYR_EVAL_OK or GYR_EVAL_EINVAL. */
 int gyr_eval_scenario_setup(const char *name, double rate_hz, struct gyr_plant_params *p,
 			    struct gyr_profile *prof);
+
+/* The measurement noise of gyrosim --noise and of the evaluation, one
+ * definition: std 2e-6 A of current (= 2.7e-5 rad/s of rate) and 2e-5 rad
+ * of hunting angle (the phase detector); quantise: also rounded to
+ * SENSOR's LSBs (1e-9 A, 1e-7 rad), as gyrosim sends them (the evaluation
+ * hands the values to the loop without the codec: false). */
+void gyr_eval_noise(bool quantise, struct gyr_plant_meas_cfg *m);
 
 /* ---- evaluation ---- */
 

@@ -58,11 +58,6 @@
 /* Recommended largest RK4 substep (rebalance loop poles at ~1257 rad/s). */
 #define SUBSTEP_MAX_S 2e-4
 
-/* --noise: std of the measurement noise (quantisation = the codec LSBs). */
-#define NOISE_I_STD     2.0e-6 /* A, = 2.7e-5 rad/s of rate */
-#define NOISE_GAMMA_STD 2.0e-5 /* rad, phase-detector noise of the hunting angle */
-#define NOISE_I_LSB     1.0e-9 /* A, SENSOR.tr_current LSB */
-#define NOISE_GAMMA_LSB 1.0e-7 /* rad, SENSOR.gamma LSB */
 
 #define TRUTH_BUF_BYTES (1u << 20)
 /* Truth rows kept in memory (~0.6 kB each); a longer run streams them. */
@@ -79,7 +74,7 @@ enum scenario {
 	SC_MANOEUVRE,
 	SC_VIBRATION,
 	SC_COMBINED,
-	SC_SCALE,       /* the rest are defined in the core: gyr_eval_scenario_setup */
+	SC_SCALE,       /* all are defined in the core: gyr_eval_scenario_setup */
 	SC_STEPS,
 	SC_SINE1,
 	SC_SINE2,
@@ -399,118 +394,19 @@ static int parse_options(int argc, char **argv, struct options *o)
 /* ------------------------------------------------------------------ */
 /* scenarios (pure: parameters and profile only)                       */
 
-/* A time rounded onto the tick grid (so that disturbance steps fall on a
- * substep boundary, where RK4 keeps its accuracy). */
-static double on_grid(double t, double rate_hz)
-{
-	return floor(t * rate_hz + 0.5) / rate_hz;
-}
-
-/* Sinusoidal body rates of "vibration": per axis 5, 12, 20 Hz with
- * amplitudes giving a peak w' = 2 pi f A of about 2.5 rad/s^2. */
-static const double vib_hz[3] = { 5.0, 12.0, 20.0 };
-static const double vib_amp[3] = { 0.08, 0.033, 0.02 }; /* rad/s */
-/* Motor torque ripple of "vibration": amplitude cN*cm, frequency, phase. */
-static const double ripple_amp[3] = { 0.02, 0.02, 0.02 };
-static const double ripple_hz[3] = { 10.0, 13.0, 16.0 };
-static const double ripple_phase[3] = { 0.0, 2.0943951023931957, 4.1887902047863905 };
-/* Small constant bearing friction of "manoeuvre" / "combined", cN*cm. */
-static const double friction[3] = { 0.010, 0.012, 0.008 };
-/* Manoeuvre: start, peak rate (rad/s), ramp length (s). */
-#define MAN_T0    0.5
-#define MAN_RATE  1.0
-#define MAN_RAMP  0.5
-/* Motor steps of "combined": amplitude cN*cm and time s. */
-static const double comb_step_amp[3] = { 0.12, -0.08, 0.10 };
-static const double comb_step_t[3] = { 1.0, 2.0, 3.0 };
-
+/* Every scenario is the core's (gyr_eval_scenario_setup), the definition
+ * gyroctl evaluate runs too; the body moves when the profile holds anything
+ * (paper and rest: NULL, the body at rest). */
 static int scenario_setup(enum scenario sc, double rate_hz, struct gyr_plant_params *p,
 			  struct gyr_profile *prof, bool *has_profile, char *why, size_t why_len)
 {
-	bool manoeuvre = false, vibration = false;
-	int rc;
-
-	rc = gyr_plant_params_default(p);
-	if (rc == GYR_PLANT_OK)
-		rc = gyr_profile_init(prof, NULL);
-	if (rc != GYR_PLANT_OK) {
-		snprintf(why, why_len, "default plant parameters rejected (%d)", rc);
-		return rc;
-	}
-	*has_profile = false;
-	switch (sc) {
-	case SC_PAPER:
-		for (unsigned j = 0; j < NCH; j++) {
-			p->dist[j].step_amp = GYR_MOTOR_PAPER_STEP_M;
-			p->dist[j].step_time = 0.0;
-		}
-		break;
-	case SC_REST:
-		break;
-	case SC_MANOEUVRE:
-		manoeuvre = true;
-		break;
-	case SC_VIBRATION:
-		vibration = true;
-		break;
-	case SC_COMBINED:
-		manoeuvre = true;
-		vibration = true;
-		for (unsigned j = 0; j < NCH; j++) {
-			p->dist[j].step_amp = comb_step_amp[j];
-			p->dist[j].step_time = on_grid(comb_step_t[j], rate_hz);
-		}
-		break;
-	case SC_SCALE:
-	case SC_STEPS:
-	case SC_SINE1:
-	case SC_SINE2:
-	case SC_SINE5:
-	case SC_SINE10:
-	case SC_SINE20:
-		/* The evaluation's scenarios (gyroctl evaluate), the same definition. */
-		if (gyr_eval_scenario_setup(scenario_names[sc], rate_hz, p, prof) != GYR_EVAL_OK) {
-			snprintf(why, why_len, "scenario %s rejected", scenario_names[sc]);
-			return GYR_PLANT_EINVAL;
-		}
-		*has_profile = true;
-		return GYR_PLANT_OK;
-	case SC_COUNT:
-		snprintf(why, why_len, "unknown scenario");
+	if ((unsigned)sc >= SC_COUNT ||
+	    gyr_eval_scenario_setup(scenario_names[sc], rate_hz, p, prof) != GYR_EVAL_OK) {
+		snprintf(why, why_len, "scenario rejected");
 		return GYR_PLANT_EINVAL;
 	}
-	if (manoeuvre) {
-		rc = gyr_profile_add_manoeuvre(prof, MAN_T0, MAN_RATE, MAN_RAMP);
-		if (rc != GYR_PLANT_OK) {
-			snprintf(why, why_len, "manoeuvre profile rejected (%d)", rc);
-			return rc;
-		}
-		for (unsigned j = 0; j < NCH; j++)
-			p->dist[j].friction = friction[j];
-		*has_profile = true;
-	}
-	if (vibration) {
-		for (unsigned a = 0; a < 3u; a++) {
-			rc = gyr_profile_add_sine(prof, a, vib_amp[a], vib_hz[a], 0.0);
-			if (rc != GYR_PLANT_OK) {
-				snprintf(why, why_len, "vibration profile rejected (%d)", rc);
-				return rc;
-			}
-		}
-		for (unsigned j = 0; j < NCH; j++) {
-			p->dist[j].ripple_amp = ripple_amp[j];
-			p->dist[j].ripple_hz = ripple_hz[j];
-			p->dist[j].ripple_phase = ripple_phase[j];
-		}
-		*has_profile = true;
-	}
-	rc = gyr_plant_params_validate(p);
-	if (rc == GYR_PLANT_OK)
-		rc = gyr_profile_validate(prof);
-	if (rc != GYR_PLANT_OK) {
-		snprintf(why, why_len, "scenario parameters rejected (%d)", rc);
-		return rc;
-	}
+	*has_profile = prof->n_ramps || prof->n_sines || fabs(prof->w0[0]) > 0.0 ||
+		       fabs(prof->w0[1]) > 0.0 || fabs(prof->w0[2]) > 0.0;
 	return GYR_PLANT_OK;
 }
 
@@ -1275,10 +1171,7 @@ static int setup(struct sim *s, int argc, char **argv)
 		die("plant state initialisation failed");
 	memset(&s->in, 0, sizeof s->in);
 	gyr_plant_rng_seed(&s->rng, s->opt.seed);
-	s->meas_cfg.i_std = NOISE_I_STD;
-	s->meas_cfg.gamma_std = NOISE_GAMMA_STD;
-	s->meas_cfg.i_lsb = NOISE_I_LSB;
-	s->meas_cfg.gamma_lsb = NOISE_GAMMA_LSB;
+	gyr_eval_noise(true, &s->meas_cfg); /* --noise: quantised to the codec's LSBs */
 	s->meas_ptr = s->opt.noise ? &s->meas_cfg : NULL;
 	gyr_hist_reset(&s->late_hist);
 	gyr_hist_reset(&s->rtt_hist);

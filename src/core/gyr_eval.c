@@ -12,9 +12,19 @@
 
 #define EVAL_PI 3.14159265358979323846
 
-/* gyrosim --noise (sim/gyrosim.c): std of the measurement noise. */
-#define NOISE_I_STD     2.0e-6 /* A */
-#define NOISE_GAMMA_STD 2.0e-5 /* rad */
+/* The measurement noise (gyr_eval_noise): std, and SENSOR's LSBs. */
+#define NOISE_I_STD     2.0e-6 /* A, = 2.7e-5 rad/s of rate */
+#define NOISE_GAMMA_STD 2.0e-5 /* rad, phase-detector noise of the hunting angle */
+#define NOISE_I_LSB     1.0e-9 /* A, SENSOR.tr_current LSB */
+#define NOISE_GAMMA_LSB 1.0e-7 /* rad, SENSOR.gamma LSB */
+
+void gyr_eval_noise(bool quantise, struct gyr_plant_meas_cfg *m)
+{
+	m->i_std = NOISE_I_STD;
+	m->gamma_std = NOISE_GAMMA_STD;
+	m->i_lsb = quantise ? NOISE_I_LSB : 0.0;
+	m->gamma_lsb = quantise ? NOISE_GAMMA_LSB : 0.0;
+}
 
 /* ---- scenarios ---- */
 
@@ -271,7 +281,7 @@ static int run_once(const struct setup *su, enum gyr_comp_mode mode, bool contro
 {
 	const struct gyr_eval_config *cfg = su->cfg;
 	const struct gyr_plant_params *p = &su->p;
-	const struct gyr_plant_meas_cfg noise = { NOISE_I_STD, NOISE_GAMMA_STD, 0.0, 0.0 };
+	struct gyr_plant_meas_cfg noise;
 	struct gyr_loop_config lc;
 	struct gyr_loop lp;
 	struct gyr_loop_output out;
@@ -283,6 +293,8 @@ static int run_once(const struct setup *su, enum gyr_comp_mode mode, bool contro
 	uint64_t stall_k0 = (uint64_t)llround(cfg->stall_at_s * rate_hz);
 	uint64_t stall_k1 = stall_k0 + cfg->stall_ticks;
 	int rc;
+
+	gyr_eval_noise(false, &noise);
 
 	memset(r, 0, sizeof *r);
 	lc = cfg->loop;
