@@ -36,7 +36,7 @@ measure() {
 	sleep 0.2
 	local simfd=()
 	case " $* " in *" --fd "*) simfd=(--fd) ;; esac
-	$(rt 70) "$BUILD/gyrosim" --iface vcan0 --mode realtime --rate 1000 --duration "$DUR" \
+	$(rt 70) "$BUILD/gyrosim" --iface vcan0 --mode timer --rate 1000 --duration "$DUR" \
 		--scenario paper --no-lcm "${simfd[@]}" --summary "$run/gyrosim.json" >/dev/null
 	kill -TERM "$gpid"
 	wait "$gpid" || true

@@ -43,7 +43,7 @@ cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
 trap 'cleanup; rm -rf "$RUN"' EXIT
 
 echo "demo: open loop (gyrosim alone, 1.5 s)" >&2
-"$BUILD/gyrosim" --iface vcan0 --mode realtime --rate "$RATE" --duration 1.5 \
+"$BUILD/gyrosim" --iface vcan0 --mode timer --rate "$RATE" --duration 1.5 \
 	--scenario paper --truth "$RUN/openloop_truth.csv" --summary "$RUN/openloop_gyrosim.json" \
 	--no-lcm "${FD[@]}" >/dev/null
 
@@ -64,7 +64,7 @@ sleep 0.5
 	--lcm-url "$URL" --summary "$RUN/gyrod.json" "${FD[@]}" "${GARGS[@]}" >/dev/null &
 gyrod_pid=$!
 sleep 0.2
-$(rt 70) "$BUILD/gyrosim" --iface vcan0 --mode realtime --rate "$RATE" --duration "$DUR" \
+$(rt 70) "$BUILD/gyrosim" --iface vcan0 --mode timer --rate "$RATE" --duration "$DUR" \
 	--scenario paper --truth "$RUN/truth.csv" --summary "$RUN/gyrosim.json" \
 	--lcm-url "$URL" --lcm-decimate 10 "${FD[@]}" >/dev/null
 # gyrod outlives the plant (it stops on SIGTERM, sending zero currents first)

@@ -26,7 +26,7 @@ sleep 0.5
 gpid=$!
 pids+=($gpid)
 sleep 0.2
-$(rt 70) "$BUILD/gyrosim" --iface vcan0 --mode realtime --scenario combined --duration "$DUR" \
+$(rt 70) "$BUILD/gyrosim" --iface vcan0 --mode timer --scenario combined --duration "$DUR" \
 	>/dev/null 2>&1 &
 spid=$!
 pids+=($spid)

@@ -5,10 +5,7 @@
 # JVM reads lcm-spy's channel table after a while: every gyrod channel must
 # be there, typed, receiving, with nothing undecodable.  A screenshot is kept
 # (docs/img/lcm-spy.png is one from this test).
-set -euo pipefail
-: "${BUILD:=build}" "${OUT:=out/vcan-test/guest_lcm_spy}"
-PY=${GYR_PYTHON:-/usr/bin/python3}
-mkdir -p "$OUT"
+. "$(dirname "$0")/lib.sh"
 URL="udpm://239.255.76.67:7667?ttl=0"
 pids=()
 # stopped and waited for: nothing of this test outlives it
@@ -22,7 +19,7 @@ taskset -c "$rest" Xvfb :42 -screen 0 1280x800x24 -nolisten tcp >/dev/null 2>&1 
 pids+=($!)
 taskset -c "$rest" "$BUILD/gyrod" --iface vcan0 --rate 500 --lcm-url "$URL" --lcm-split 25 >/dev/null 2>&1 &
 pids+=($!)
-taskset -c "$rest" "$BUILD/gyrosim" --iface vcan0 --mode realtime --rate 500 --duration 300 --scenario combined \
+taskset -c "$rest" "$BUILD/gyrosim" --iface vcan0 --mode timer --rate 500 --duration 300 --scenario combined \
 	--lcm-url "$URL" --lcm-decimate 10 >/dev/null 2>&1 &
 pids+=($!)
 # the probe runs lcm-spy exactly as scripts/lcm-spy.sh does, plus itself
@@ -47,25 +44,4 @@ DISPLAY=:42 timeout 420 taskset -c "$last" java -XX:TieredStopAtLevel=1 -XX:Erro
 		exit "$rc"
 	}
 echo "result: lcm-spy probe (ms since the JVM started): $(sed -n 's/^probe: //p' "$OUT/probe.err" | paste -sd ';' | sed 's/;/; /g')"
-"$PY" - "$OUT/probe.txt" <<'PYEOF'
-import sys
-rows = {}
-for line in open(sys.argv[1]):
-    if line.startswith("row: "):
-        f = line[5:].rstrip("\n").split("\t")
-        rows[f[0]] = f
-want = {"GYROD_CYCLE": "cycle_batch_t", "GYROD_RAW": "raw_t", "GYROD_OBSERVER": "observer_t",
-        "GYROD_COMMAND": "command_t", "GYROD_RATE": "rate_t", "GYROD_TIMING": "timing_t",
-        "GYROD_HEALTH": "health_t", "GYROSIM_TRUTH": "truth_t"}
-bad = []
-for ch, ty in want.items():
-    r = rows.get(ch)
-    # columns: Channel, Type, Num Msgs, Hz, 1/Hz, Jitter, Bandwidth, Undecodable
-    if not r or r[1] != ty or int(r[2]) < 5 or int(r[7]) != 0:
-        bad.append((ch, r))
-print("result: lcm-spy decoded %d of %d channels live (%s)%s" % (
-    len(want) - len(bad), len(want),
-    ", ".join("%s %s msgs" % (c, rows[c][2]) for c in want if c in rows),
-    "" if not bad else "; missing or undecodable: %s" % bad))
-sys.exit(1 if bad else 0)
-PYEOF
+"$PY" tests/vcan/summary.py lcm_spy "$OUT/probe.txt"

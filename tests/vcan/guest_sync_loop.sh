@@ -2,10 +2,7 @@
 # Sync mode over vcan: gyrosim (lockstep, paper scenario) drives gyrod with
 # SYNC frames; the trajectory must equal gyroctl's sampled-data run at the
 # same rate up to the codec's quantisation.
-set -euo pipefail
-: "${BUILD:=build}" "${OUT:=out/vcan-test/guest_sync_loop}"
-PY=${GYR_PYTHON:-/usr/bin/python3}
-mkdir -p "$OUT"
+. "$(dirname "$0")/lib.sh"
 "$BUILD/gyroctl" simulate --scenario paper --rate 1000 --csv "$OUT/ref.csv" --force >"$OUT/ref.json"
 "$BUILD/gyrod" --iface vcan0 --mode sync --rate 1000 --sync-timeout 3 \
 	--summary "$OUT/gyrod.json" >/dev/null &
@@ -13,23 +10,13 @@ gpid=$!
 # The comparison is of a lockstep run: gyrosim waits for every tick's
 # commands (up to 5 s; the default 100 ms is shorter than the emulated
 # guest's worst stalls, and a tick that times out runs on old commands).
-"$BUILD/gyrosim" --iface vcan0 --mode lockstep --rate 1000 --scenario paper --duration 1 \
-	--sync-timeout-ms 5000 --truth "$OUT/truth.csv" --summary "$OUT/gyrosim.json"
+"$BUILD/gyrosim" --iface vcan0 --mode sync --rate 1000 --scenario paper --duration 1 \
+	--sync-timeout 5 --truth "$OUT/truth.csv" --summary "$OUT/gyrosim.json"
 kill -TERM "$gpid" 2>/dev/null || true
 wait "$gpid"
 traj=0
 "$PY" tests/vcan/compare_traj.py "$OUT/truth.csv" "$OUT/ref.csv" || traj=$?
 # gyrod saw every tick's samples: no stale ticks, nothing rejected; and
 # gyrosim had every tick's commands in time (the run was lockstep)
-"$PY" - "$OUT/gyrod.json" "$OUT/gyrosim.json" <<'PYEOF'
-import json, sys
-s = json.load(open(sys.argv[1]))
-sim = json.load(open(sys.argv[2]))
-stale = sum(c["stale_ticks"] for c in s["channels"])
-rej = s["rx"]["bad_len"] + s["rx"]["bad_value"] + s["rx"]["seq_repeat"] + s["rx"]["unknown_id"]
-print("result: gyrod sync cycles %d, stale ticks %d, rejected %d; gyrosim command timeouts %d"
-      % (s["cycles"], stale, rej, sim["command_timeouts"]))
-sys.exit(0 if (s["cycles"] >= 1000 and stale == 0 and rej == 0
-               and sim["command_timeouts"] == 0) else 1)
-PYEOF
+"$PY" tests/vcan/summary.py sync_loop "$OUT/gyrod.json" "$OUT/gyrosim.json"
 exit "$traj"
