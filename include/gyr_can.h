@@ -39,67 +39,67 @@ extern "C" {
 
 /* ---- constants --------------------------------------------------------- */
 
-#define GYR_CAN_CHANNELS    3u      /* gyro/motor pairs in the sensor block */
-#define GYR_CAN_MAX_ID      0x7FFu  /* 11-bit (base format) identifiers only */
-#define GYR_CAN_MAX_DATA    64u     /* CAN FD maximum payload, bytes */
-#define GYR_CAN_CLASSIC_LEN 8u      /* payload of every classic data message */
-#define GYR_CAN_FD_LEN      24u     /* payload of SENSOR_FD / COMMAND_FD */
+#define GYR_CAN_CHANNELS 3u    /* gyro/motor pairs in the sensor block */
+#define GYR_CAN_MAX_ID 0x7FFu  /* 11-bit (base format) identifiers only */
+#define GYR_CAN_MAX_DATA 64u   /* CAN FD maximum payload, bytes */
+#define GYR_CAN_CLASSIC_LEN 8u /* payload of every classic data message */
+#define GYR_CAN_FD_LEN 24u     /* payload of SENSOR_FD / COMMAND_FD */
 
 /* Protocol version: the DBC's VERSION string ("gyrod-can-2") and its
  * ProtocolVersion attribute.  2: COMMAND packs the three channels' stator
  * currents into one classic frame, CORRECTION carries the correction
  * currents, RATE's LSB is 2.5e-6 rad/s; RATE, ACCEL, STATUS and
  * CORRECTION go out at their own rates (docs/can-protocol.md). */
-#define GYR_CAN_PROTOCOL_VERSION_N 2  /* bare, for the DBC text */
+#define GYR_CAN_PROTOCOL_VERSION_N 2 /* bare, for the DBC text */
 #define GYR_CAN_PROTOCOL_VERSION 2u
 
 /* Default identifiers (gyr_can_ids_default()). SENSOR_j: channel j adds j. */
-#define GYR_CAN_ID_SYNC       0x080u
-#define GYR_CAN_ID_SENSOR0    0x100u
-#define GYR_CAN_ID_SENSOR_FD  0x108u
-#define GYR_CAN_ID_COMMAND    0x110u
+#define GYR_CAN_ID_SYNC 0x080u
+#define GYR_CAN_ID_SENSOR0 0x100u
+#define GYR_CAN_ID_SENSOR_FD 0x108u
+#define GYR_CAN_ID_COMMAND 0x110u
 #define GYR_CAN_ID_CORRECTION 0x111u
 #define GYR_CAN_ID_COMMAND_FD 0x118u
-#define GYR_CAN_ID_RATE       0x120u
-#define GYR_CAN_ID_ACCEL      0x121u
-#define GYR_CAN_ID_STATUS     0x122u
+#define GYR_CAN_ID_RATE 0x120u
+#define GYR_CAN_ID_ACCEL 0x121u
+#define GYR_CAN_ID_STATUS 0x122u
 
 /* Counter moduli for gyr_can_seq_check(). */
-#define GYR_CAN_SEQ_MOD_U8 256u     /* SYNC, SENSOR, COMMAND_FD, STATUS */
-#define GYR_CAN_SEQ_MOD_U4 16u      /* COMMAND, CORRECTION, RATE, ACCEL */
+#define GYR_CAN_SEQ_MOD_U8 256u /* SYNC, SENSOR, COMMAND_FD, STATUS */
+#define GYR_CAN_SEQ_MOD_U4 16u  /* COMMAND, CORRECTION, RATE, ACCEL */
 
 /* COMMAND flags (struct gyr_can_command.flags): 3 bits per channel in
  * COMMAND; in COMMAND_FD bits 3..7 are reserved, 0. */
-#define GYR_CAN_CMD_VALID     0x01u /* channel valid / active */
+#define GYR_CAN_CMD_VALID 0x01u     /* channel valid / active */
 #define GYR_CAN_CMD_SATURATED 0x02u /* command was limited */
-#define GYR_CAN_CMD_DEGRADED  0x04u /* channel runs in degraded mode */
+#define GYR_CAN_CMD_DEGRADED 0x04u  /* channel runs in degraded mode */
 
 /* STATUS per-channel fault bits (struct gyr_can_status.ch_flags[j]).
  * Bit 7 reserved, 0. */
-#define GYR_CAN_CH_STALE      0x01u /* no fresh SENSOR frame this period */
-#define GYR_CAN_CH_REJECTED   0x02u /* a frame was rejected in the last period */
-#define GYR_CAN_CH_OBS_RESET  0x04u /* observer was reset */
-#define GYR_CAN_CH_SATURATED  0x08u /* command or estimate saturated */
-#define GYR_CAN_CH_NO_DATA    0x10u /* no data: never received, or none for hold_max_s */
-#define GYR_CAN_CH_UNTRUSTED  0x20u /* the sensor's data is not trusted: zero current */
-#define GYR_CAN_CH_SAFE       0x40u /* the loop's timing is not trusted: zero current */
+#define GYR_CAN_CH_STALE 0x01u     /* no fresh SENSOR frame this period */
+#define GYR_CAN_CH_REJECTED 0x02u  /* a frame was rejected in the last period */
+#define GYR_CAN_CH_OBS_RESET 0x04u /* observer was reset */
+#define GYR_CAN_CH_SATURATED 0x08u /* command or estimate saturated */
+#define GYR_CAN_CH_NO_DATA 0x10u   /* no data: never received, or none for hold_max_s */
+#define GYR_CAN_CH_UNTRUSTED 0x20u /* the sensor's data is not trusted: zero current */
+#define GYR_CAN_CH_SAFE 0x40u      /* the loop's timing is not trusted: zero current */
 
 /* STATUS.state values; decode rejects larger values (GYR_CAN_EBAD_VALUE). */
 enum gyr_can_state {
-    GYR_CAN_STATE_INIT = 0,
-    GYR_CAN_STATE_RUN = 1,
-    GYR_CAN_STATE_DEGRADED = 2,
-    GYR_CAN_STATE_FAULT = 3
+	GYR_CAN_STATE_INIT = 0,
+	GYR_CAN_STATE_RUN = 1,
+	GYR_CAN_STATE_DEGRADED = 2,
+	GYR_CAN_STATE_FAULT = 3
 };
 
 /* Error codes (all negative; 0 is success). */
-#define GYR_CAN_EINVAL       (-1)  /* NULL pointer, channel > 2, bad argument */
-#define GYR_CAN_EUNKNOWN_ID  (-2)  /* frame id matches no message */
-#define GYR_CAN_EBAD_LEN     (-3)  /* payload length differs from the message's */
-#define GYR_CAN_EBAD_FORMAT  (-4)  /* FD flag does not match the message */
-#define GYR_CAN_EBAD_VALUE   (-5)  /* a raw value outside the signal's [min,max] */
-#define GYR_CAN_EID_RANGE    (-6)  /* an identifier > 0x7FF */
-#define GYR_CAN_EID_DUP      (-7)  /* two messages share one identifier */
+#define GYR_CAN_EINVAL (-1)      /* NULL pointer, channel > 2, bad argument */
+#define GYR_CAN_EUNKNOWN_ID (-2) /* frame id matches no message */
+#define GYR_CAN_EBAD_LEN (-3)    /* payload length differs from the message's */
+#define GYR_CAN_EBAD_FORMAT (-4) /* FD flag does not match the message */
+#define GYR_CAN_EBAD_VALUE (-5)  /* a raw value outside the signal's [min,max] */
+#define GYR_CAN_EID_RANGE (-6)   /* an identifier > 0x7FF */
+#define GYR_CAN_EID_DUP (-7)     /* two messages share one identifier */
 
 /* ---- frames and identifiers ---------------------------------------------- */
 
@@ -107,24 +107,24 @@ enum gyr_can_state {
  * (classic 0..8; FD 0..8,12,16,20,24,32,48,64).  fd: true for a CAN FD frame.
  * Encoders zero data[len..63]. */
 struct gyr_can_frame {
-    uint32_t id;
-    uint8_t len;
-    bool fd;
-    uint8_t data[GYR_CAN_MAX_DATA];
+	uint32_t id;
+	uint8_t len;
+	bool fd;
+	uint8_t data[GYR_CAN_MAX_DATA];
 };
 
 /* Identifier assignment.  Every function taking `const struct gyr_can_ids *`
  * accepts NULL meaning the defaults. */
 struct gyr_can_ids {
-    uint32_t sync;
-    uint32_t sensor[GYR_CAN_CHANNELS];
-    uint32_t sensor_fd;
-    uint32_t command;
-    uint32_t correction;
-    uint32_t command_fd;
-    uint32_t rate;
-    uint32_t accel;
-    uint32_t status;
+	uint32_t sync;
+	uint32_t sensor[GYR_CAN_CHANNELS];
+	uint32_t sensor_fd;
+	uint32_t command;
+	uint32_t correction;
+	uint32_t command_fd;
+	uint32_t rate;
+	uint32_t accel;
+	uint32_t status;
 };
 
 /* Fill *ids with the default identifiers (0x080, 0x100+j, 0x108, 0x110,
@@ -139,9 +139,9 @@ int gyr_can_ids_validate(const struct gyr_can_ids *ids);
 
 /* SENSOR_j (SENSORBLOCK -> GYROD). */
 struct gyr_can_sensor {
-    double tr_current_A;   /* torque-rebalance current, 1e-9 A, -2.147483648..2.147483647 */
-    double gamma_rad;      /* rotor hunting angle, 1e-7 rad, -0.8388608..0.8388607 */
-    uint8_t counter;       /* sequence counter, mod 256 */
+	double tr_current_A; /* torque-rebalance current, 1e-9 A, -2.147483648..2.147483647 */
+	double gamma_rad;    /* rotor hunting angle, 1e-7 rad, -0.8388608..0.8388607 */
+	uint8_t counter;     /* sequence counter, mod 256 */
 };
 
 /* One channel's command (GYROD -> SENSORBLOCK).  COMMAND (classic, the
@@ -150,10 +150,10 @@ struct gyr_can_sensor {
  * goes in CORRECTION).  COMMAND_FD: stator 1e-6 A, -8.388608..8.388607,
  * correction 1e-9 A, -0.008388608..0.008388607, counter mod 256 each. */
 struct gyr_can_command {
-    double stator_current_A;     /* motor control current I */
-    double correction_current_A; /* torque-sensor extra winding (COMMAND_FD only) */
-    uint8_t flags;               /* GYR_CAN_CMD_* */
-    uint8_t counter;             /* sequence counter */
+	double stator_current_A;     /* motor control current I */
+	double correction_current_A; /* torque-sensor extra winding (COMMAND_FD only) */
+	uint8_t flags;               /* GYR_CAN_CMD_* */
+	uint8_t counter;             /* sequence counter */
 };
 
 /* RATE: v[] = w_xi, w_eta, w_zeta in rad/s (2.5e-6, -1.31072..1.3107175).
@@ -162,49 +162,49 @@ struct gyr_can_command {
  * -0.00524288..0.00524287).
  * counter: 4 bits on the wire; encode stores counter mod 16. */
 struct gyr_can_vec3 {
-    double v[3];
-    uint8_t counter;
+	double v[3];
+	uint8_t counter;
 };
 
 /* STATUS (GYROD -> VEHICLE). */
 struct gyr_can_status {
-    uint8_t state;                      /* enum gyr_can_state; encode clamps > 3 to 3 */
-    uint8_t ch_flags[GYR_CAN_CHANNELS]; /* GYR_CAN_CH_* */
-    uint32_t overruns;                  /* u16 on the wire, encode saturates at 65535 */
-    uint32_t rx_errors;                 /* u8 on the wire, encode saturates at 255 */
-    uint8_t counter;                    /* sequence counter, mod 256 */
+	uint8_t state;                      /* enum gyr_can_state; encode clamps > 3 to 3 */
+	uint8_t ch_flags[GYR_CAN_CHANNELS]; /* GYR_CAN_CH_* */
+	uint32_t overruns;                  /* u16 on the wire, encode saturates at 65535 */
+	uint32_t rx_errors;                 /* u8 on the wire, encode saturates at 255 */
+	uint8_t counter;                    /* sequence counter, mod 256 */
 };
 
 enum gyr_can_kind {
-    GYR_CAN_UNKNOWN = 0,
-    GYR_CAN_SYNC,
-    GYR_CAN_SENSOR,
-    GYR_CAN_SENSOR_FD,
-    GYR_CAN_COMMAND,
-    GYR_CAN_COMMAND_FD,
-    GYR_CAN_CORRECTION,
-    GYR_CAN_RATE,
-    GYR_CAN_ACCEL,
-    GYR_CAN_STATUS
+	GYR_CAN_UNKNOWN = 0,
+	GYR_CAN_SYNC,
+	GYR_CAN_SENSOR,
+	GYR_CAN_SENSOR_FD,
+	GYR_CAN_COMMAND,
+	GYR_CAN_COMMAND_FD,
+	GYR_CAN_CORRECTION,
+	GYR_CAN_RATE,
+	GYR_CAN_ACCEL,
+	GYR_CAN_STATUS
 };
 
 /* Decoded message.  channel: 0..2 for SENSOR, 0 otherwise.
  * The union member in use follows kind. */
 struct gyr_can_msg {
-    enum gyr_can_kind kind;
-    unsigned channel;
-    union {
-        uint8_t sync_counter;                          /* GYR_CAN_SYNC */
-        struct gyr_can_sensor sensor;                  /* GYR_CAN_SENSOR */
-        struct gyr_can_sensor sensor_fd[GYR_CAN_CHANNELS];   /* GYR_CAN_SENSOR_FD */
-        /* GYR_CAN_COMMAND (correction_current_A 0: not carried) and
-         * GYR_CAN_COMMAND_FD */
-        struct gyr_can_command commands[GYR_CAN_CHANNELS];
-        struct gyr_can_vec3 correction;                /* GYR_CAN_CORRECTION */
-        struct gyr_can_vec3 rate;                      /* GYR_CAN_RATE */
-        struct gyr_can_vec3 accel;                     /* GYR_CAN_ACCEL */
-        struct gyr_can_status status;                  /* GYR_CAN_STATUS */
-    } u;
+	enum gyr_can_kind kind;
+	unsigned channel;
+	union {
+		uint8_t sync_counter;                              /* GYR_CAN_SYNC */
+		struct gyr_can_sensor sensor;                      /* GYR_CAN_SENSOR */
+		struct gyr_can_sensor sensor_fd[GYR_CAN_CHANNELS]; /* GYR_CAN_SENSOR_FD */
+		/* GYR_CAN_COMMAND (correction_current_A 0: not carried) and
+		 * GYR_CAN_COMMAND_FD */
+		struct gyr_can_command commands[GYR_CAN_CHANNELS];
+		struct gyr_can_vec3 correction; /* GYR_CAN_CORRECTION */
+		struct gyr_can_vec3 rate;       /* GYR_CAN_RATE */
+		struct gyr_can_vec3 accel;      /* GYR_CAN_ACCEL */
+		struct gyr_can_status status;   /* GYR_CAN_STATUS */
+	} u;
 };
 
 /* ---- encoders --------------------------------------------------------------
@@ -213,31 +213,30 @@ struct gyr_can_msg {
  * were saturated to min/max or were NaN (encoded as 0); negative:
  * GYR_CAN_EINVAL (NULL pointer, ch > 2) or GYR_CAN_EID_RANGE (id > 0x7FF).
  * On a negative return *out is unspecified. */
-int gyr_can_encode_sync(const struct gyr_can_ids *ids, uint8_t counter,
-                        struct gyr_can_frame *out);
+int gyr_can_encode_sync(const struct gyr_can_ids *ids, uint8_t counter, struct gyr_can_frame *out);
 int gyr_can_encode_sensor(const struct gyr_can_ids *ids, unsigned ch,
-                          const struct gyr_can_sensor *s, struct gyr_can_frame *out);
+			  const struct gyr_can_sensor *s, struct gyr_can_frame *out);
 /* s[0..2] = channels 0..2, packed at byte offsets 0, 8, 16 of a 24-byte FD frame. */
 int gyr_can_encode_sensor_fd(const struct gyr_can_ids *ids,
-                             const struct gyr_can_sensor s[GYR_CAN_CHANNELS],
-                             struct gyr_can_frame *out);
+			     const struct gyr_can_sensor s[GYR_CAN_CHANNELS],
+			     struct gyr_can_frame *out);
 /* c[0..2] = channels 0..2 in one classic frame: stator currents and flags
  * (correction_current_A is not carried: gyr_can_encode_correction), the
  * counter is c[0].counter mod 16. */
 int gyr_can_encode_command(const struct gyr_can_ids *ids,
-                           const struct gyr_can_command c[GYR_CAN_CHANNELS],
-                           struct gyr_can_frame *out);
+			   const struct gyr_can_command c[GYR_CAN_CHANNELS],
+			   struct gyr_can_frame *out);
 int gyr_can_encode_correction(const struct gyr_can_ids *ids, const struct gyr_can_vec3 *ic,
-                              struct gyr_can_frame *out);
+			      struct gyr_can_frame *out);
 int gyr_can_encode_command_fd(const struct gyr_can_ids *ids,
-                              const struct gyr_can_command c[GYR_CAN_CHANNELS],
-                              struct gyr_can_frame *out);
+			      const struct gyr_can_command c[GYR_CAN_CHANNELS],
+			      struct gyr_can_frame *out);
 int gyr_can_encode_rate(const struct gyr_can_ids *ids, const struct gyr_can_vec3 *r,
-                        struct gyr_can_frame *out);
+			struct gyr_can_frame *out);
 int gyr_can_encode_accel(const struct gyr_can_ids *ids, const struct gyr_can_vec3 *a,
-                         struct gyr_can_frame *out);
+			 struct gyr_can_frame *out);
 int gyr_can_encode_status(const struct gyr_can_ids *ids, const struct gyr_can_status *st,
-                          struct gyr_can_frame *out);
+			  struct gyr_can_frame *out);
 
 /* ---- decoder ---------------------------------------------------------------
  * Classify and decode any frame.  ids: NULL = defaults (if ids has
@@ -250,20 +249,20 @@ int gyr_can_encode_status(const struct gyr_can_ids *ids, const struct gyr_can_st
  * out->kind/channel identify the message if the id was known, the payload
  * is zeroed. */
 int gyr_can_decode(const struct gyr_can_ids *ids, const struct gyr_can_frame *f,
-                   struct gyr_can_msg *out);
+		   struct gyr_can_msg *out);
 
 /* ---- sequence counters ----------------------------------------------------- */
 
 struct gyr_can_seq_state {
-    bool valid;     /* false: nothing received yet (or after a bad argument) */
-    uint8_t last;   /* last counter value seen */
+	bool valid;   /* false: nothing received yet (or after a bad argument) */
+	uint8_t last; /* last counter value seen */
 };
 
 enum gyr_can_seq {
-    GYR_CAN_SEQ_FIRST,   /* first counter after reset: accepted, no reference */
-    GYR_CAN_SEQ_OK,      /* counter == (last + 1) mod modulus (255 -> 0 is OK) */
-    GYR_CAN_SEQ_REPEAT,  /* counter == last (duplicate / stuck sender) */
-    GYR_CAN_SEQ_JUMP     /* anything else: frames lost or reordered */
+	GYR_CAN_SEQ_FIRST,  /* first counter after reset: accepted, no reference */
+	GYR_CAN_SEQ_OK,     /* counter == (last + 1) mod modulus (255 -> 0 is OK) */
+	GYR_CAN_SEQ_REPEAT, /* counter == last (duplicate / stuck sender) */
+	GYR_CAN_SEQ_JUMP    /* anything else: frames lost or reordered */
 };
 
 /* Reset to "nothing received".  NULL is ignored.  A zero-initialised
@@ -274,40 +273,39 @@ void gyr_can_seq_reset(struct gyr_can_seq_state *st);
  * (GYR_CAN_SEQ_MOD_U8 or GYR_CAN_SEQ_MOD_U4).  After a JUMP the new value is
  * the reference (resynchronise).  Bad arguments (NULL st, modulus out of
  * 2..256, counter >= modulus) return GYR_CAN_SEQ_JUMP and reset *st. */
-enum gyr_can_seq gyr_can_seq_check(struct gyr_can_seq_state *st, uint8_t counter,
-                                   unsigned modulus);
+enum gyr_can_seq gyr_can_seq_check(struct gyr_can_seq_state *st, uint8_t counter, unsigned modulus);
 
 /* ---- message table (read-only) -------------------------------------------- */
 
 struct gyr_can_signal {
-    const char *name;     /* DBC signal name */
-    uint16_t start_bit;   /* LSB position, Intel numbering (byte*8 + bit) */
-    uint8_t bit_len;      /* 1..32 */
-    bool is_signed;       /* two's complement */
-    bool wraps;           /* sequence counter: encoded mod 2^bit_len, never saturated */
-    double scale;         /* physical per raw LSB (DBC factor) */
-    double offset;        /* physical at raw 0 */
-    double min, max;      /* physical range; encode saturates to it */
-    const char *unit;     /* "" if dimensionless */
-    const char *comment;  /* DBC CM_ text (no double quotes) */
-    const char *const *value_names; /* NULL, or names of raw 0, 1, ...
+	const char *name;    /* DBC signal name */
+	uint16_t start_bit;  /* LSB position, Intel numbering (byte*8 + bit) */
+	uint8_t bit_len;     /* 1..32 */
+	bool is_signed;      /* two's complement */
+	bool wraps;          /* sequence counter: encoded mod 2^bit_len, never saturated */
+	double scale;        /* physical per raw LSB (DBC factor) */
+	double offset;       /* physical at raw 0 */
+	double min, max;     /* physical range; encode saturates to it */
+	const char *unit;    /* "" if dimensionless */
+	const char *comment; /* DBC CM_ text (no double quotes) */
+	const char *const *value_names; /* NULL, or names of raw 0, 1, ...
                                        (NULL-terminated), DBC VAL_ */
-    int64_t raw_min, raw_max;   /* raw limits: round((min|max - offset) / scale),
+	int64_t raw_min, raw_max;       /* raw limits: round((min|max - offset) / scale),
                                    the bit field's range for counters */
 };
 
 struct gyr_can_message_desc {
-    const char *name;          /* DBC message name, e.g. "SENSOR_1" */
-    enum gyr_can_kind kind;
-    uint8_t channel;           /* 0..2 for SENSOR, else 0 */
-    uint32_t default_id;
-    uint8_t len;               /* payload bytes */
-    bool fd;                   /* CAN FD frame */
-    const char *transmitter;   /* DBC node */
-    const char *receivers;     /* DBC node list, comma separated */
-    const char *comment;
-    size_t signal_count;
-    const struct gyr_can_signal *signals;
+	const char *name; /* DBC message name, e.g. "SENSOR_1" */
+	enum gyr_can_kind kind;
+	uint8_t channel; /* 0..2 for SENSOR, else 0 */
+	uint32_t default_id;
+	uint8_t len;             /* payload bytes */
+	bool fd;                 /* CAN FD frame */
+	const char *transmitter; /* DBC node */
+	const char *receivers;   /* DBC node list, comma separated */
+	const char *comment;
+	size_t signal_count;
+	const struct gyr_can_signal *signals;
 };
 
 /* Number of messages in the table (11: SYNC, SENSOR_0..2, SENSOR_FD,
@@ -317,11 +315,9 @@ size_t gyr_can_message_count(void);
 const struct gyr_can_message_desc *gyr_can_message(size_t i);
 /* The table entry for kind/channel (channel ignored unless SENSOR),
  * or NULL (GYR_CAN_UNKNOWN, channel > 2). */
-const struct gyr_can_message_desc *gyr_can_message_find(enum gyr_can_kind kind,
-                                                        unsigned channel);
+const struct gyr_can_message_desc *gyr_can_message_find(enum gyr_can_kind kind, unsigned channel);
 /* The identifier of message m under ids (NULL = defaults); m NULL -> 0. */
-uint32_t gyr_can_message_id(const struct gyr_can_ids *ids,
-                            const struct gyr_can_message_desc *m);
+uint32_t gyr_can_message_id(const struct gyr_can_ids *ids, const struct gyr_can_message_desc *m);
 
 /* Static string for a kind, e.g. "SENSOR"; never NULL. */
 const char *gyr_can_kind_name(enum gyr_can_kind kind);
@@ -344,14 +340,14 @@ size_t gyr_can_dbc_write_ids(const struct gyr_can_ids *ids, char *buf, size_t ca
  * for every channel.  Returns the number of arrays set (0 for any other
  * kind, or NULL arguments). */
 unsigned gyr_can_msg_currents(const struct gyr_can_msg *m, double stator_A[GYR_CAN_CHANNELS],
-                              double correction_A[GYR_CAN_CHANNELS]);
+			      double correction_A[GYR_CAN_CHANNELS]);
 
 /* Worst-case time on the bus of one frame of message m, s: classic frames
  * gyr_can_frame_bits_worst(len) / nominal_bps, FD frames
  * gyr_can_fd_frame_time_s(len, nominal_bps, data_bps).  Negative on bad
  * arguments (m NULL, a rate not > 0 where needed). */
 double gyr_can_message_time_s(const struct gyr_can_message_desc *m, double nominal_bps,
-                              double data_bps);
+			      double data_bps);
 
 /* ---- bus load helpers ------------------------------------------------------ */
 
@@ -372,8 +368,8 @@ unsigned gyr_can_frame_bits_worst(unsigned len);
  * It ignores the exact phase boundary inside the sample point and the
  * resynchronisation of stuff runs across the BRS bit. */
 struct gyr_can_fd_bits {
-    unsigned nominal_bits;  /* at the arbitration bit rate */
-    unsigned data_bits;     /* at the data bit rate */
+	unsigned nominal_bits; /* at the arbitration bit rate */
+	unsigned data_bits;    /* at the data bit rate */
 };
 /* true if len is a valid CAN FD payload length (0..8,12,16,20,24,32,48,64). */
 bool gyr_can_fd_len_valid(unsigned len);
