@@ -21,7 +21,7 @@
  *   k2 = 8/T^2 - m* /J* - 4 n* /(T J*) + n*^2/J*^2.
  * NOTE: the paper prints "- n^2/J^2" in k2 (eq. 20).  Expanding eq. 18 gives
  * "+ n^2/J^2"; the printed sign moves the poles off the standard form.  This
- * code implements the derived sign (see NOTES.md and docs/design.md).
+ * code implements the derived sign (docs/design.md).
  * The control closes the model's loop to s^2 + c1 s + c0 (eq. 22-23):
  *   p1 = (c0 J* - m*)/chi*,  p2 = (c1 J* - n*)/chi*.
  */
