@@ -9,6 +9,8 @@
 #   make cross-test the ARM build's unit tests under qemu-user (part of make test)
 #   make demo       the closed-loop demo on vcan (10 s at 1 kHz), outputs under out/demo/
 #   SANITIZE=1      build with -fsanitize=address,undefined
+#   SANITIZE=thread build with -fsanitize=thread (make tsan-test: the two
+#                threaded unit tests under ThreadSanitizer; not in make test)
 #   CROSS=aarch64-linux-gnu-  build for the flight computer's ARM CPU (Debian's
 #                cross gcc, arm64 multiarch libraries, liblcm from
 #                scripts/cross-sysroot.sh) into build-aarch64-linux-gnu/; the
@@ -44,6 +46,10 @@ ifeq ($(SANITIZE),1)
 CFLAGS  += -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
 LDFLAGS += -fsanitize=address,undefined
 endif
+ifeq ($(SANITIZE),thread)
+CFLAGS  += -fsanitize=thread -fno-omit-frame-pointer
+LDFLAGS += -fsanitize=thread
+endif
 
 CORE_SRC := $(sort $(wildcard src/core/*.c))
 IO_SRC   := $(sort $(wildcard src/io/*.c))
@@ -68,7 +74,7 @@ else
 UNIT_RUN := $(UNIT_BIN)
 endif
 
-.PHONY: all test unit coverage san-test valgrind-test fuzz-test vcan-test cross-test demo soak clean
+.PHONY: all test unit coverage san-test tsan-test valgrind-test fuzz-test vcan-test cross-test demo soak clean
 all: $(CORE_LIB) $(IO_LIB) $(PROGS) lcm-jar
 
 $(BUILD)/obj/%.o: %.c
@@ -98,6 +104,11 @@ $(BUILD)/tests/%: $(BUILD)/obj/tests/unit/%.o $(CORE_LIB)
 
 # The JSON writer's test links it from the adapters (pure otherwise).
 $(BUILD)/tests/test_json: $(BUILD)/obj/tests/unit/test_json.o $(BUILD)/obj/src/io/gyr_json.o
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) -lcmocka
+
+# So does the option parser's.
+$(BUILD)/tests/test_opt: $(BUILD)/obj/tests/unit/test_opt.o $(BUILD)/obj/src/io/gyr_opt.o
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) -lcmocka
 
@@ -139,6 +150,16 @@ coverage:
 # and the fuzzers for a bounded time: part of make test.
 san-test:
 	@$(MAKE) -s BUILD=$(BUILD)-san SANITIZE=1 unit | sed 's/^unit:/unit (asan+ubsan):/'
+
+# ThreadSanitizer over the unit tests that start threads (a build of its
+# own): test_ring (a producer and a consumer thread on the SPSC ring, the
+# telemetry path's) and test_lcm_memq (gyrod's LCM publisher thread).  Any
+# race report fails the run.
+TSAN_TESTS := test_ring test_lcm_memq
+tsan-test:
+	@$(MAKE) -s BUILD=$(BUILD)-tsan SANITIZE=thread $(TSAN_TESTS:%=$(BUILD)-tsan/tests/%)
+	@TSAN_OPTIONS="halt_on_error=1 exitcode=66 $${TSAN_OPTIONS:-}" \
+		scripts/run-unit-tests.sh $(TSAN_TESTS:%=$(BUILD)-tsan/tests/%)
 
 # memcheck: no error, no definite or indirect leak (tests/valgrind.supp holds
 # liblcm's one, with its stack); gyrod and gyrosim live: guest_valgrind.
