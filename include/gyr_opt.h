@@ -124,8 +124,8 @@ void gyr_opt_help(const struct gyr_opt_cmd *cmd, FILE *f);
 int gyr_opt_usage(const struct gyr_opt_cmd *cmd, const char *fmt, ...)
 	__attribute__((format(printf, 2, 3)));
 
-/* The one number parser: all of s a finite number in [lo, hi] (strtod:
- * decimal, exponent, hex float).  0, or -1 with the reason in why. */
+/* The one number parser: all of s (no leading blank) a finite number in
+ * [lo, hi] (strtod: decimal, exponent, hex float).  0, or -1 with the reason in why. */
 int gyr_opt_number(const char *s, double lo, double hi, double *v, char *why, size_t why_len);
 
 /* All of s a decimal integer in [lo, hi] (no sign).  0 or -1 with why. */

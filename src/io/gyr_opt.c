@@ -1,6 +1,7 @@
 /* gyr_opt.c - the one command-line parser (see gyr_opt.h). */
 #include "gyr_opt.h"
 
+#include <ctype.h>
 #include <errno.h>
 #include <float.h>
 #include <math.h>
@@ -23,7 +24,9 @@ int gyr_opt_number(const char *s, double lo, double hi, double *v, char *why, si
 
 	errno = 0;
 	x = s ? strtod(s, &end) : 0.0;
-	if (!s || errno || end == s || *end || !isfinite(x) || x < lo || x > hi) {
+	/* all of s: strtod would skip leading blanks */
+	if (!s || isspace((unsigned char)*s) || errno || end == s || *end || !isfinite(x) ||
+	    x < lo || x > hi) {
 		if (lo <= -DBL_MAX && hi >= DBL_MAX)
 			snprintf(why, why_len, "need a finite number, got '%s'", s ? s : "");
 		else
