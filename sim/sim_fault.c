@@ -1,12 +1,14 @@
 /* sim_fault.c - fault injection into gyrosim's sensor stream (sim_fault.h). */
 #include "sim_fault.h"
 
-#include <errno.h>
+#include <float.h>
 #include <inttypes.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include "gyr_opt.h"
 
 static const char *const kind_names[] = { "drop", "stall", "corrupt", "stuck", "burst" };
 static const char *const corrupt_names[] = { "len", "value", "fd" };
@@ -35,29 +37,24 @@ static int find_name(const char *s, const char *const *names, unsigned n)
 	return -1;
 }
 
-/* A plain decimal number of seconds, >= 0 and finite. */
+/* A plain decimal number of seconds (no hex, no blanks), >= 0 and finite:
+ * the programs' one number parser (gyr_opt) over that alphabet. */
 static int parse_seconds(const char *s, double *v)
 {
-	char *end;
+	char why[GYR_OPT_WHY_MAX];
 
 	if (!*s || strspn(s, "0123456789.eE+-") != strlen(s))
 		return -1;
-	errno = 0;
-	*v = strtod(s, &end);
-	return errno || *end || !isfinite(*v) || *v < 0.0 ? -1 : 0;
+	return gyr_opt_number(s, 0.0, DBL_MAX, v, why, sizeof why);
 }
 
 /* A decimal integer in [lo, hi]. */
 static int parse_uint(const char *s, unsigned lo, unsigned hi, unsigned *v)
 {
-	char *end;
-	unsigned long x;
+	char why[GYR_OPT_WHY_MAX];
+	uint64_t x;
 
-	if (!*s || strspn(s, "0123456789") != strlen(s))
-		return -1;
-	errno = 0;
-	x = strtoul(s, &end, 10);
-	if (errno || *end || x < lo || x > hi)
+	if (gyr_opt_integer(s, lo, hi, &x, why, sizeof why))
 		return -1;
 	*v = (unsigned)x;
 	return 0;
