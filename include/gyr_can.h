@@ -33,6 +33,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "gyr_err.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -92,14 +94,15 @@ enum gyr_can_state {
 	GYR_CAN_STATE_FAULT = 3
 };
 
-/* Error codes (all negative; 0 is success). */
-#define GYR_CAN_EINVAL (-1)      /* NULL pointer, channel > 2, bad argument */
-#define GYR_CAN_EUNKNOWN_ID (-2) /* frame id matches no message */
-#define GYR_CAN_EBAD_LEN (-3)    /* payload length differs from the message's */
-#define GYR_CAN_EBAD_FORMAT (-4) /* FD flag does not match the message */
-#define GYR_CAN_EBAD_VALUE (-5)  /* a raw value outside the signal's [min,max] */
-#define GYR_CAN_EID_RANGE (-6)   /* an identifier > 0x7FF */
-#define GYR_CAN_EID_DUP (-7)     /* two messages share one identifier */
+/* Error codes (all negative; 0 is success): the codec's block of
+ * gyr_err.h's one family. */
+#define GYR_CAN_EINVAL (GYR_E_CAN_BASE - 1)      /* NULL pointer, channel > 2, bad argument */
+#define GYR_CAN_EUNKNOWN_ID (GYR_E_CAN_BASE - 2) /* frame id matches no message */
+#define GYR_CAN_EBAD_LEN (GYR_E_CAN_BASE - 3)    /* payload length differs from the message's */
+#define GYR_CAN_EBAD_FORMAT (GYR_E_CAN_BASE - 4) /* FD flag does not match the message */
+#define GYR_CAN_EBAD_VALUE (GYR_E_CAN_BASE - 5)  /* a raw value outside the signal's [min,max] */
+#define GYR_CAN_EID_RANGE (GYR_E_CAN_BASE - 6)   /* an identifier > 0x7FF */
+#define GYR_CAN_EID_DUP (GYR_E_CAN_BASE - 7)     /* two messages share one identifier */
 
 /* ---- frames and identifiers ---------------------------------------------- */
 

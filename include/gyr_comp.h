@@ -69,8 +69,11 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "gyr_err.h"
+
+/* Return codes: the compensation's block of gyr_err.h's one family. */
 #define GYR_COMP_OK      0
-#define GYR_COMP_EINVAL (-1)
+#define GYR_COMP_EINVAL (GYR_E_COMP_BASE - 1)
 
 /* Codec limit of COMMAND.correction_current (A). */
 #define GYR_COMP_ICORR_MAX_A 0.008388607

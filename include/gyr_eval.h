@@ -27,10 +27,11 @@
 #include "gyr_loop.h"
 #include "gyr_plant.h"
 
+/* Return codes: the evaluation's block of gyr_err.h's one family. */
 #define GYR_EVAL_OK       0
-#define GYR_EVAL_EINVAL  (-1) /* bad config or unknown scenario */
-#define GYR_EVAL_EDESIGN (-2) /* the loop refused its config */
-#define GYR_EVAL_EPLANT  (-3) /* the plant refused or diverged */
+#define GYR_EVAL_EINVAL  (GYR_E_EVAL_BASE - 1) /* bad config or unknown scenario */
+#define GYR_EVAL_EDESIGN (GYR_E_EVAL_BASE - 2) /* the loop refused its config */
+#define GYR_EVAL_EPLANT  (GYR_E_EVAL_BASE - 3) /* the plant refused or diverged */
 
 #define GYR_EVAL_MAX_LEVELS 4u
 

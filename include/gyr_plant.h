@@ -33,14 +33,16 @@
 
 #include <stdint.h>
 
+#include "gyr_err.h"
 #include "gyr_motor.h"
 
+/* Return codes: the plant's block of gyr_err.h's one family. */
 #define GYR_PLANT_OK         0
-#define GYR_PLANT_EINVAL    (-1) /* NULL pointer or bad argument (h, substeps, axis) */
-#define GYR_PLANT_EPARAM    (-2) /* parameter out of range or not finite */
-#define GYR_PLANT_EUNSTABLE (-3) /* rebalance loop gains give an unstable loop */
-#define GYR_PLANT_ENOSPACE  (-4) /* profile has no free slot */
-#define GYR_PLANT_EDIVERGED (-5) /* integration produced a non-finite state */
+#define GYR_PLANT_EINVAL    (GYR_E_PLANT_BASE - 1) /* NULL pointer or bad argument (h, substeps, axis) */
+#define GYR_PLANT_EPARAM    (GYR_E_PLANT_BASE - 2) /* parameter out of range or not finite */
+#define GYR_PLANT_EUNSTABLE (GYR_E_PLANT_BASE - 3) /* rebalance loop gains give an unstable loop */
+#define GYR_PLANT_ENOSPACE  (GYR_E_PLANT_BASE - 4) /* profile has no free slot */
+#define GYR_PLANT_EDIVERGED (GYR_E_PLANT_BASE - 5) /* integration produced a non-finite state */
 
 /* ---- default parameter values (reasoning in docs/plant-model.md) ---- */
 /* Synchronous speed 24000 rpm (400 Hz supply, 2-pole hysteresis motor). */

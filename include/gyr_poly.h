@@ -11,15 +11,17 @@
 
 #include <stddef.h>
 
+#include "gyr_err.h"
+
 #define GYR_POLY_MAX_DEG 48
 
-/* Return codes shared by the design modules (0 is success). */
-#define GYR_OK        0
-#define GYR_EINVAL   (-1)  /* an argument is non-physical, NaN or out of range */
-#define GYR_ENOCONV  (-2)  /* an iteration did not converge */
-#define GYR_ESINGULAR (-3) /* a matrix that must be invertible is not */
-#define GYR_EUNSTABLE (-4) /* a design is unstable or lacks margin at the period */
-#define GYR_EPERIOD  (-5)  /* the loop period is too long for the poles */
+/* Return codes shared by the design modules (0 is success; the core block
+ * of gyr_err.h's one family). */
+#define GYR_EINVAL    (GYR_E_CORE_BASE - 1) /* an argument is non-physical, NaN or out of range */
+#define GYR_ENOCONV   (GYR_E_CORE_BASE - 2) /* an iteration did not converge */
+#define GYR_ESINGULAR (GYR_E_CORE_BASE - 3) /* a matrix that must be invertible is not */
+#define GYR_EUNSTABLE (GYR_E_CORE_BASE - 4) /* a design is unstable or lacks margin at the period */
+#define GYR_EPERIOD   (GYR_E_CORE_BASE - 5) /* the loop period is too long for the poles */
 
 /* Standard forms.  Each is a monic polynomial in s whose roots scale with a
  * frequency w0 (rad/s); forms of the 3rd order are given a time constant T

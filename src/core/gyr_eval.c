@@ -391,7 +391,7 @@ static int run_once(const struct setup *su, enum gyr_comp_mode mode, bool contro
 	}
 	if (rc != GYR_PLANT_OK) {
 		if (why)
-			snprintf(why, why_len, "plant failed (%d) in scenario %s", rc,
+			snprintf(why, why_len, "plant failed (%s) in scenario %s", gyr_strerror(rc),
 				 su->sc->name);
 		return GYR_EVAL_EPLANT;
 	}

@@ -231,7 +231,8 @@ int gyr_loop_init(struct gyr_loop *lp, const struct gyr_loop_config *cfg, char *
 	rc = gyr_loop_strides(cfg, d, &lp->strides);
 	if (rc != GYR_OK) {
 		if (why)
-			snprintf(why, why_len, "the supervisor's stride table failed (%d)", rc);
+			snprintf(why, why_len, "the supervisor's stride table failed: %s",
+				 gyr_strerror(rc));
 		return rc;
 	}
 	comp_config(cfg, &cc);
