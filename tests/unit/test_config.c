@@ -741,6 +741,67 @@ static void test_value_edges(void **state)
 	expect_error("[can]\ninterface = can\x7f\n", 2, "control character");
 }
 
+/* --set's text: split at the '=' and the last '.' before it, blanks around
+ * each part dropped (as a file line's key and value). */
+static void test_split_assignment(void **state)
+{
+	char sec[32], key[32], val[64];
+	struct gyr_config_error e;
+
+	(void)state;
+	assert_int_equal(gyr_config_split_assignment("channel.0.T = 0.04", sec, sizeof sec, key,
+						     sizeof key, val, sizeof val, &e),
+			 0);
+	assert_string_equal(sec, "channel.0");
+	assert_string_equal(key, "T");
+	assert_string_equal(val, "0.04");
+	assert_int_equal(gyr_config_split_assignment(" lcm . url =udpm://a=b ", sec, sizeof sec, key,
+						     sizeof key, val, sizeof val, &e),
+			 0);
+	assert_string_equal(sec, "lcm");
+	assert_string_equal(key, "url");
+	assert_string_equal(val, "udpm://a=b"); /* the first '=' splits */
+	for (const char *const *s = (const char *const[]){ "loop.rate_hz", "rate_hz=1", ".k=1",
+							  "loop.=1", "loop.k= ", NULL };
+	     *s; s++)
+		assert_int_equal(gyr_config_split_assignment(*s, sec, sizeof sec, key, sizeof key, val,
+							     sizeof val, &e),
+				 -1);
+	assert_int_equal(gyr_config_split_assignment("loop.k=123456789", sec, sizeof sec, key,
+						     sizeof key, val, 4, &e),
+			 -1); /* does not fit */
+}
+
+/* An override (line 0) is numbered; a cross-check error it causes names it
+ * (err.set), not the line of the file it collides with. */
+static void test_override_blamed(void **state)
+{
+	static const char text[] = "[can]\nid_sensor1 = 0x101\nid_sensor2 = 0x102\n";
+	static struct gyr_config c;
+	struct gyr_config_error e;
+
+	(void)state;
+	gyr_config_default(&c);
+	assert_int_equal(gyr_config_parse(&c, text, sizeof text - 1, &e), 0);
+	/* blanks around section, key and value are ignored */
+	assert_int_equal(gyr_config_set(&c, " loop ", " rate_hz ", " 500 ", 0, &e), 0);
+	assert_true(fabs(c.loop.rate_hz - 500.0) < 1e-12);
+	assert_int_equal(gyr_config_set(&c, "can", "id_sensor0", "0x101", 0, &e), 0);
+	assert_int_equal(c.set_by[GYR_CK_RATE_HZ], 1);
+	assert_int_equal(c.n_sets, 2);
+	assert_int_equal(gyr_config_finish(&c, NULL, &e), -1);
+	assert_int_equal(e.set, 2); /* the second override, not line 2 */
+	assert_int_equal(e.line, 0);
+	assert_non_null(strstr(e.reason, "id_sensor0: 0x101 is also id_sensor1"));
+	/* the same collision within the file blames the later line */
+	gyr_config_default(&c);
+	static const char dup[] = "[can]\nid_sensor1 = 0x101\nid_sensor2 = 0x101\n";
+	assert_int_equal(gyr_config_parse(&c, dup, sizeof dup - 1, &e), 0);
+	assert_int_equal(gyr_config_finish(&c, NULL, &e), -1);
+	assert_int_equal(e.set, 0);
+	assert_int_equal(e.line, 3);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -760,6 +821,8 @@ int main(void)
 		cmocka_unit_test(test_freshness_follows_rate),
 		cmocka_unit_test(test_value_edges),
 		cmocka_unit_test(test_bus_load),
+		cmocka_unit_test(test_split_assignment),
+		cmocka_unit_test(test_override_blamed),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }
