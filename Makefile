@@ -154,11 +154,12 @@ san-test:
 # ThreadSanitizer over the unit tests that start threads (a build of its
 # own): test_ring (a producer and a consumer thread on the SPSC ring, the
 # telemetry path's) and test_lcm_memq (gyrod's LCM publisher thread).  Any
-# race report fails the run.
+# race report fails the run; tests/tsan.supp ignores what is called from the
+# uninstrumented glib and liblcm.
 TSAN_TESTS := test_ring test_lcm_memq
 tsan-test:
 	@$(MAKE) -s BUILD=$(BUILD)-tsan SANITIZE=thread $(TSAN_TESTS:%=$(BUILD)-tsan/tests/%)
-	@TSAN_OPTIONS="halt_on_error=1 exitcode=66 $${TSAN_OPTIONS:-}" \
+	@TSAN_OPTIONS="halt_on_error=1 exitcode=66 suppressions=tests/tsan.supp $${TSAN_OPTIONS:-}" \
 		scripts/run-unit-tests.sh $(TSAN_TESTS:%=$(BUILD)-tsan/tests/%)
 
 # memcheck: no error, no definite or indirect leak (tests/valgrind.supp holds
