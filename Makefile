@@ -9,6 +9,8 @@
 #   make cross-test the ARM build's unit tests under qemu-user (part of make test)
 #   make demo       the closed-loop demo on vcan (10 s at 1 kHz), outputs under out/demo/
 #   SANITIZE=1      build with -fsanitize=address,undefined
+#   SANITIZE=thread build with -fsanitize=thread (make tsan-test: the two
+#                threaded unit tests under ThreadSanitizer; not in make test)
 #   CROSS=aarch64-linux-gnu-  build for the flight computer's ARM CPU (Debian's
 #                cross gcc, arm64 multiarch libraries, liblcm from
 #                scripts/cross-sysroot.sh) into build-aarch64-linux-gnu/; the
@@ -33,7 +35,9 @@ OUT     ?= out
 WARN := -Wall -Wextra -Werror -pedantic -Wconversion -Wsign-conversion \
         -Wdouble-promotion -Wfloat-equal -Wswitch-enum -Wundef -Wshadow \
         -Wstrict-prototypes -Wmissing-prototypes
-CPPFLAGS += -Iinclude -I$(BUILD)/gen -D_GNU_SOURCE -MMD -MP
+# The one version of gyrod, gyrosim and gyroctl (--version, the summaries).
+GYR_VERSION := 0.3.0
+CPPFLAGS += -Iinclude -I$(BUILD)/gen -D_GNU_SOURCE -MMD -MP -DGYR_VERSION='"$(GYR_VERSION)"'
 CFLAGS   ?= -O2 -g
 CFLAGS   += -std=c11 $(WARN)
 LDLIBS   += -lm
@@ -41,6 +45,10 @@ LDLIBS   += -lm
 ifeq ($(SANITIZE),1)
 CFLAGS  += -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
 LDFLAGS += -fsanitize=address,undefined
+endif
+ifeq ($(SANITIZE),thread)
+CFLAGS  += -fsanitize=thread -fno-omit-frame-pointer
+LDFLAGS += -fsanitize=thread
 endif
 
 CORE_SRC := $(sort $(wildcard src/core/*.c))
@@ -67,7 +75,7 @@ else
 UNIT_RUN := $(UNIT_BIN)
 endif
 
-.PHONY: all test unit coverage san-test valgrind-test fuzz-test vcan-test cross-test demo soak clean
+.PHONY: all test unit coverage san-test tsan-test valgrind-test fuzz-test vcan-test cross-test demo soak clean
 all: $(CORE_LIB) $(IO_LIB) $(PROGS) lcm-jar
 
 $(BUILD)/obj/%.o: %.c
@@ -100,6 +108,11 @@ $(BUILD)/tests/test_json: $(BUILD)/obj/tests/unit/test_json.o $(BUILD)/obj/src/i
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) -lcmocka
 
+# So does the option parser's.
+$(BUILD)/tests/test_opt: $(BUILD)/obj/tests/unit/test_opt.o $(BUILD)/obj/src/io/gyr_opt.o
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) -lcmocka
+
 # test_can writes its vectors (and a DBC that differs) into this build's
 # folder, where test_can_dbc.py reads them: any BUILD= works.
 unit: export GYR_CAN_VECTORS = $(BUILD)/tests/can_vectors.txt
@@ -112,6 +125,7 @@ unit: $(UNIT_BIN) $(PROGS)
 	@python3 tests/unit/test_candump_busload.py
 	@python3 tests/unit/test_design_output.py $(BUILD)
 	@python3 tests/unit/test_outputs.py $(BUILD)
+	@python3 tests/unit/test_cli.py $(BUILD)
 
 SPY_PROBE := $(BUILD)/tests/java/SpyProbe.class
 $(SPY_PROBE): tests/vcan/java/SpyProbe.java $(LCM_JAR)
@@ -137,6 +151,17 @@ coverage:
 # and the fuzzers for a bounded time: part of make test.
 san-test:
 	@$(MAKE) -s BUILD=$(BUILD)-san SANITIZE=1 unit | sed 's/^unit:/unit (asan+ubsan):/'
+
+# ThreadSanitizer over the unit tests that start threads (a build of its
+# own): test_ring (a producer and a consumer thread on the SPSC ring, the
+# telemetry path's) and test_lcm_memq (gyrod's LCM publisher thread).  Any
+# race report fails the run; tests/tsan.supp ignores what is called from the
+# uninstrumented glib and liblcm.
+TSAN_TESTS := test_ring test_lcm_memq
+tsan-test:
+	@$(MAKE) -s BUILD=$(BUILD)-tsan SANITIZE=thread $(TSAN_TESTS:%=$(BUILD)-tsan/tests/%)
+	@TSAN_OPTIONS="halt_on_error=1 exitcode=66 suppressions=tests/tsan.supp $${TSAN_OPTIONS:-}" \
+		scripts/run-unit-tests.sh $(TSAN_TESTS:%=$(BUILD)-tsan/tests/%)
 
 # memcheck: no error, no definite or indirect leak (tests/valgrind.supp holds
 # liblcm's one, with its stack); gyrod and gyrosim live: guest_valgrind.

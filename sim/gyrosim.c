@@ -17,7 +17,6 @@
  * stdio buffer).
  */
 #include <errno.h>
-#include <getopt.h>
 #include <inttypes.h>
 #include <math.h>
 #include <signal.h>
@@ -34,13 +33,13 @@
 #include "gyr_counters.h"
 #include "gyr_eval.h"
 #include "gyr_json.h"
+#include "gyr_opt.h"
 #include "gyr_lcm.h"
 #include "gyr_plant.h"
 #include "gyr_sched.h"
 #include "gyr_socketcan.h"
 #include "sim_fault.h"
 
-#define GYROSIM_VERSION "0.1.0"
 #define NCH 3u
 
 /* Exit codes. */
@@ -60,11 +59,6 @@
 /* Recommended largest RK4 substep (rebalance loop poles at ~1257 rad/s). */
 #define SUBSTEP_MAX_S 2e-4
 
-/* --noise: std of the measurement noise (quantisation = the codec LSBs). */
-#define NOISE_I_STD     2.0e-6 /* A, = 2.7e-5 rad/s of rate */
-#define NOISE_GAMMA_STD 2.0e-5 /* rad, phase-detector noise of the hunting angle */
-#define NOISE_I_LSB     1.0e-9 /* A, SENSOR.tr_current LSB */
-#define NOISE_GAMMA_LSB 1.0e-7 /* rad, SENSOR.gamma LSB */
 
 #define TRUTH_BUF_BYTES (1u << 20)
 /* Truth rows kept in memory (~0.6 kB each); a longer run streams them. */
@@ -81,7 +75,7 @@ enum scenario {
 	SC_MANOEUVRE,
 	SC_VIBRATION,
 	SC_COMBINED,
-	SC_SCALE,       /* the rest are defined in the core: gyr_eval_scenario_setup */
+	SC_SCALE,       /* all are defined in the core: gyr_eval_scenario_setup */
 	SC_STEPS,
 	SC_SINE1,
 	SC_SINE2,
@@ -108,7 +102,7 @@ struct options {
 	uint64_t seed;
 	const char *truth_path;
 	const char *summary_path;
-	unsigned sync_timeout_ms;
+	double sync_timeout_s;
 	unsigned start_timeout_s;
 	const char *lcm_url;       /* NULL: do not publish the truth */
 	unsigned lcm_decimate;     /* publish every N ticks */
@@ -269,198 +263,107 @@ static double us_from_ns(int64_t ns)
 /* ------------------------------------------------------------------ */
 /* command line                                                        */
 
-/* The options, one row each: the parser and --help both come from this
- * table.  Each row names the member of struct options it sets. */
-enum opt_kind {
-	OK_FLAG,     /* no argument: sets a bool */
-	OK_UNSET,    /* no argument: sets a string to NULL (--no-lcm) */
-	OK_STRING,   /* a string (a file name, a URL) */
-	OK_IFACE,    /* a string of 1..15 characters */
-	OK_DOUBLE,   /* a number in [lo, hi] */
-	OK_UNSIGNED, /* an unsigned integer in [min, max] */
-	OK_U64,      /* a uint64_t in [min, max] */
-	OK_CHOICE,   /* one of names[]: its index (an enum) */
-	OK_FAULT,    /* repeatable: the spec is kept for setup() */
-	OK_HELP,
-	OK_VERSION
-};
+/* The options, one row each (gyr_opt.h): the parser and --help both come
+ * from this table.  Each row names the member of struct options it sets. */
+static int opt_fault(void *dst, const struct gyr_opt *row, const char *v, char *why, size_t n)
+{
+	struct options *o = dst;
 
-struct opt_def {
-	const char *name, *arg, *help; /* arg NULL: no argument */
-	enum opt_kind kind;
-	size_t off;                    /* offsetof(struct options, member) */
-	double lo, hi;                 /* OK_DOUBLE */
-	uint64_t min, max;             /* OK_UNSIGNED, OK_U64 */
-	const char *const *names;      /* OK_CHOICE */
-	unsigned n_names;
-};
+	(void)row;
+	if (o->n_faults >= SIM_FAULT_MAX) {
+		snprintf(why, n, "at most %u faults", SIM_FAULT_MAX);
+		return -1;
+	}
+	o->fault_spec[o->n_faults++] = v;
+	return 0;
+}
 
-static const char *const mode_names[] = { "lockstep", "realtime" };
+static int opt_iface(void *dst, const struct gyr_opt *row, const char *v, char *why, size_t n)
+{
+	if (v[0] == '\0' || strlen(v) >= 16) {
+		snprintf(why, n, "need an interface name of 1..15 characters");
+		return -1;
+	}
+	((struct options *)dst)->iface = v;
+	(void)row;
+	return 0;
+}
+
+/* --sync-timeout-ms N, the old spelling of --sync-timeout S. */
+static int opt_sync_ms(void *dst, const struct gyr_opt *row, const char *v, char *why, size_t n)
+{
+	uint64_t ms;
+
+	(void)row;
+	if (gyr_opt_integer(v, 1, 60000, &ms, why, n))
+		return -1;
+	((struct options *)dst)->sync_timeout_s = (double)ms * 1e-3;
+	return 0;
+}
+
+/* gyrod's names (sync | timer), and the old ones beside them. */
+static const char *const mode_names[] = { "sync", "timer", "lockstep", "realtime" };
+static const unsigned mode_values[] = { MODE_LOCKSTEP, MODE_REALTIME, MODE_LOCKSTEP,
+					MODE_REALTIME };
 
 #define OFF(m) offsetof(struct options, m)
-static const struct opt_def opt_defs[] = {
-	{ "iface", "NAME", "CAN interface (vcan0)", .kind = OK_IFACE, .off = OFF(iface) },
-	{ "mode", "MODE", "lockstep | realtime (lockstep)", .kind = OK_CHOICE, .off = OFF(mode),
-	  .names = mode_names, .n_names = 2 },
-	{ "rate", "HZ", "tick rate (1000)", .kind = OK_DOUBLE, .off = OFF(rate_hz),
-	  .lo = 1.0, .hi = 1e5 },
-	{ "duration", "S", "simulated time (10)", .kind = OK_DOUBLE, .off = OFF(duration_s),
-	  .lo = 1e-6, .hi = 1e7 },
+static const struct gyr_opt opt_defs[] = {
+	{ "iface", "NAME", "CAN interface (vcan0)", GYR_OPT_CALL, .fn = opt_iface },
+	{ "mode", "MODE",
+	  "sync: per tick SENSOR frames + SYNC, then wait for\n"
+	  "the COMMAND frames (gyrod --mode sync; the default);\n"
+	  "timer: own fixed-rate loop, newest COMMAND per\n"
+	  "channel, no SYNC (gyrod --mode timer);\n"
+	  "lockstep and realtime are the old names",
+	  GYR_OPT_CHOICE, .off = OFF(mode), .names = mode_names, .values = mode_values, .n_names = 4 },
+	{ "rate", "HZ", "tick rate (1000)", GYR_OPT_DOUBLE, .off = OFF(rate_hz), .lo = 1.0, .hi = 1e5 },
+	{ "duration", "S", "simulated time (10)", GYR_OPT_DOUBLE, .off = OFF(duration_s), .lo = 1e-6,
+	  .hi = 1e7 },
 	{ "scenario", "NAME",
 	  "paper | rest | manoeuvre | vibration | combined | scale\n"
 	  "| steps | sine1 | sine2 | sine5 | sine10 | sine20 (paper)",
-	  .kind = OK_CHOICE, .off = OFF(scenario), .names = scenario_names, .n_names = SC_COUNT },
-	{ "substeps", "N", "RK4 substeps per tick (10)", .kind = OK_UNSIGNED, .off = OFF(substeps),
-	  .min = 1, .max = GYR_PLANT_MAX_SUBSTEPS },
-	{ "fd", NULL, "sensor data in one SENSOR_FD frame; expect COMMAND_FD",
-	  .kind = OK_FLAG, .off = OFF(fd) },
-	{ "noise", NULL, "measurement noise and quantisation (seeded)",
-	  .kind = OK_FLAG, .off = OFF(noise) },
-	{ "seed", "N", "noise and fault seed (1)", .kind = OK_U64, .off = OFF(seed), .max = UINT64_MAX },
-	{ "truth", "FILE", "CSV of the true state, one row per tick",
-	  .kind = OK_STRING, .off = OFF(truth_path) },
-	{ "summary", "FILE", "JSON summary at exit", .kind = OK_STRING, .off = OFF(summary_path) },
-	{ "sync-timeout-ms", "N", "lockstep: wait for a tick's commands (100)",
-	  .kind = OK_UNSIGNED, .off = OFF(sync_timeout_ms), .min = 1, .max = 60000 },
-	{ "start-timeout-s", "N", "lockstep: wait for gyrod at start-up (10)",
-	  .kind = OK_UNSIGNED, .off = OFF(start_timeout_s), .max = 86400 },
+	  GYR_OPT_CHOICE, .off = OFF(scenario), .names = scenario_names, .n_names = SC_COUNT },
+	{ "substeps", "N", "RK4 substeps per tick (10)", GYR_OPT_UNSIGNED, .off = OFF(substeps), .lo = 1,
+	  .hi = GYR_PLANT_MAX_SUBSTEPS },
+	{ "fd", NULL, "sensor data in one SENSOR_FD frame; expect COMMAND_FD", GYR_OPT_FLAG,
+	  .off = OFF(fd) },
+	{ "noise", NULL, "measurement noise and quantisation (seeded)", GYR_OPT_FLAG,
+	  .off = OFF(noise) },
+	{ "seed", "N", "noise and fault seed (1)", GYR_OPT_U64, .off = OFF(seed), .hi = 2e19 },
+	{ "truth", "FILE", "CSV of the true state, one row per tick", GYR_OPT_STRING,
+	  .off = OFF(truth_path) },
+	{ "summary", "FILE", "JSON summary at exit", GYR_OPT_STRING, .off = OFF(summary_path) },
+	{ "sync-timeout", "S", "sync mode: wait S s for a tick's commands (0.1)",
+	  GYR_OPT_DOUBLE, .off = OFF(sync_timeout_s), .lo = 1e-3, .hi = 60.0 },
+	{ "sync-timeout-ms", "N", NULL, GYR_OPT_CALL, .fn = opt_sync_ms, .hidden = true },
+	{ "start-timeout", "S", "sync mode: wait S s for gyrod at start-up (10)",
+	  GYR_OPT_UNSIGNED, .off = OFF(start_timeout_s), .hi = 86400 },
+	{ "start-timeout-s", "S", NULL, GYR_OPT_UNSIGNED, .off = OFF(start_timeout_s), .hi = 86400,
+	  .hidden = true },
 	{ "lcm-url", "URL",
 	  "publish the truth on GYROSIM_TRUTH (off by default;\ne.g. " GYR_LCM_URL_DEFAULT ")",
-	  .kind = OK_STRING, .off = OFF(lcm_url) },
-	{ "no-lcm", NULL, "do not publish (the default)", .kind = OK_UNSET, .off = OFF(lcm_url) },
-	{ "lcm-decimate", "N", "publish the truth every N ticks (1)",
-	  .kind = OK_UNSIGNED, .off = OFF(lcm_decimate), .min = 1, .max = 1000000 },
+	  GYR_OPT_STRING, .off = OFF(lcm_url) },
+	{ "no-lcm", NULL, "do not publish (the default)", GYR_OPT_CLEAR, .off = OFF(lcm_url) },
+	{ "lcm-decimate", "N", "publish the truth every N ticks (1)", GYR_OPT_UNSIGNED,
+	  .off = OFF(lcm_decimate), .lo = 1, .hi = 1000000, .needs = "lcm-url" },
 	{ "fault", "SPEC",
 	  "inject a fault into the sensor frames (repeatable):\n"
 	  "KIND:CHANNEL:START:DURATION[:PARAM], times in s;\n"
 	  "drop[:K/N|:P%] stall corrupt[:len|value|fd]\n"
 	  "stuck[:value|frame] burst[:N] (docs/gyrosim.md)",
-	  .kind = OK_FAULT },
-	{ "help", NULL, "this text", .kind = OK_HELP },
-	{ "version", NULL, "version", .kind = OK_VERSION },
+	  GYR_OPT_CALL, .fn = opt_fault, .excludes = "fd" },
 };
 #undef OFF
-#define N_OPTS (sizeof opt_defs / sizeof opt_defs[0])
 
-static void usage(FILE *f)
-{
-	fputs("usage: gyrosim [OPTIONS]\n"
-	      "Plant simulator for gyrod: three gyromotors + three rate gyros on SocketCAN.\n"
-	      "\n",
-	      f);
-	for (size_t i = 0; i < N_OPTS; i++) {
-		const struct opt_def *d = &opt_defs[i];
-		char left[40];
+static const struct gyr_opt_cmd opt_cmd = {
+	"gyrosim", "[OPTIONS]",
+	"Plant simulator for gyrod: three gyromotors + three rate gyros on SocketCAN.",
+	"Exit status 0 also after SIGINT/SIGTERM.",
+	opt_defs, GYR_OPT_N(opt_defs), 0, 0,
+};
 
-		snprintf(left, sizeof left, "%s--%s%s%s",
-			 d->kind == OK_HELP ? "-h, " : d->kind == OK_VERSION ? "-V, " : "", d->name,
-			 d->arg ? " " : "", d->arg ? d->arg : "");
-		fprintf(f, "  %-23s ", left);
-		for (const char *c = d->help; *c; c++) {
-			fputc(*c, f);
-			if (*c == '\n')
-				fprintf(f, "%26s", "");
-		}
-		fputc('\n', f);
-	}
-	fputs("\n"
-	      "lockstep: per tick SENSOR frames + SYNC, then wait for COMMAND frames;\n"
-	      "realtime: own fixed-rate loop, newest COMMAND per channel, no SYNC.\n"
-	      "Exit status: 0 ok (also after SIGINT/SIGTERM), 1 failure, 2 usage error.\n",
-	      f);
-}
-
-static double opt_double(const char *name, const char *s, double lo, double hi)
-{
-	char *end;
-	double v;
-
-	errno = 0;
-	v = strtod(s, &end);
-	if (errno || end == s || *end || !isfinite(v) || v < lo || v > hi)
-		usage_error("--%s: need a number in [%g, %g], got '%s'", name, lo, hi, s);
-	return v;
-}
-
-static uint64_t opt_u64(const char *name, const char *s, uint64_t lo, uint64_t hi)
-{
-	char *end;
-	unsigned long long v;
-
-	errno = 0;
-	if (*s == '-' || *s == '+' || *s == '\0')
-		usage_error("--%s: need an integer in [%" PRIu64 ", %" PRIu64 "], got '%s'",
-			    name, lo, hi, s);
-	v = strtoull(s, &end, 10);
-	if (errno || *end || (uint64_t)v < lo || (uint64_t)v > hi)
-		usage_error("--%s: need an integer in [%" PRIu64 ", %" PRIu64 "], got '%s'",
-			    name, lo, hi, s);
-	return (uint64_t)v;
-}
-
-static unsigned opt_choice(const struct opt_def *d, const char *s)
-{
-	char list[256] = "";
-
-	for (unsigned i = 0; i < d->n_names; i++)
-		if (strcmp(s, d->names[i]) == 0)
-			return i;
-	for (unsigned i = 0; i < d->n_names; i++) {
-		size_t n = strlen(list);
-
-		snprintf(list + n, sizeof list - n, "%s%s", i ? ", " : "", d->names[i]);
-	}
-	usage_error("--%s: one of %s; got '%s'", d->name, list, s);
-	return 0;
-}
-
-/* One option: its argument into the member the table names. */
-static void set_option(const struct opt_def *d, const char *arg, struct options *o)
-{
-	char *p = (char *)o + d->off;
-
-	switch (d->kind) {
-	case OK_FLAG:
-		*(bool *)(void *)p = true;
-		break;
-	case OK_UNSET:
-		*(const char **)(void *)p = NULL;
-		break;
-	case OK_IFACE:
-		if (arg[0] == '\0' || strlen(arg) >= 16)
-			usage_error("--%s: need an interface name of 1..15 characters", d->name);
-		*(const char **)(void *)p = arg;
-		break;
-	case OK_STRING:
-		*(const char **)(void *)p = arg;
-		break;
-	case OK_DOUBLE:
-		*(double *)(void *)p = opt_double(d->name, arg, d->lo, d->hi);
-		break;
-	case OK_UNSIGNED:
-		*(unsigned *)(void *)p = (unsigned)opt_u64(d->name, arg, d->min, d->max);
-		break;
-	case OK_U64:
-		*(uint64_t *)(void *)p = opt_u64(d->name, arg, d->min, d->max);
-		break;
-	case OK_CHOICE:
-		*(unsigned *)(void *)p = opt_choice(d, arg);
-		break;
-	case OK_FAULT:
-		if (o->n_faults >= SIM_FAULT_MAX)
-			usage_error("--%s: at most %u faults", d->name, SIM_FAULT_MAX);
-		o->fault_spec[o->n_faults++] = arg;
-		break;
-	case OK_HELP:
-		usage(stdout);
-		exit(EXIT_OK);
-	case OK_VERSION:
-		printf("gyrosim %s\n", GYROSIM_VERSION);
-		exit(EXIT_OK);
-	}
-}
-
-static void parse_options(int argc, char **argv, struct options *o)
+/* GYR_OPT_GO, GYR_OPT_DONE or GYR_OPT_USAGE (gyr_opt.h). */
+static int parse_options(int argc, char **argv, struct options *o)
 {
 	static const struct options defaults = {
 		.iface = "vcan0",
@@ -470,151 +373,40 @@ static void parse_options(int argc, char **argv, struct options *o)
 		.scenario = SC_PAPER,
 		.substeps = 10,
 		.seed = 1,
-		.sync_timeout_ms = 100,
+		.sync_timeout_s = 0.1,
 		.start_timeout_s = 10,
 		.lcm_decimate = 1,
 	};
-	static struct option longopts[N_OPTS + 1];
-	int c;
+	int rc;
 
-	for (size_t i = 0; i < N_OPTS; i++) {
-		longopts[i].name = opt_defs[i].name;
-		longopts[i].has_arg = opt_defs[i].arg ? required_argument : no_argument;
-		longopts[i].flag = NULL;
-		longopts[i].val = 256 + (int)i;
-	}
 	*o = defaults;
-	while ((c = getopt_long(argc, argv, "hV", longopts, NULL)) != -1) {
-		if (c == 'h' || c == 'V') {
-			for (size_t i = 0; i < N_OPTS; i++)
-				if (opt_defs[i].kind == (c == 'h' ? OK_HELP : OK_VERSION))
-					set_option(&opt_defs[i], NULL, o);
-		} else if (c >= 256 && (size_t)(c - 256) < N_OPTS) {
-			set_option(&opt_defs[c - 256], optarg, o);
-		} else { /* getopt_long has printed the reason */
-			fputs("Try 'gyrosim --help'.\n", stderr);
-			exit(EXIT_USAGE);
-		}
-	}
-	if (optind < argc)
-		usage_error("unexpected argument '%s'", argv[optind]);
+	rc = gyr_opt_parse(&opt_cmd, argc, argv, o, NULL);
+	if (rc != GYR_OPT_GO)
+		return rc;
+	if (o->mode == MODE_REALTIME &&
+	    (gyr_opt_given(&opt_cmd, "sync-timeout") || gyr_opt_given(&opt_cmd, "sync-timeout-ms") ||
+	     gyr_opt_given(&opt_cmd, "start-timeout") || gyr_opt_given(&opt_cmd, "start-timeout-s")))
+		return gyr_opt_usage(&opt_cmd, "--sync-timeout and --start-timeout are for "
+				     "--mode sync");
+	return GYR_OPT_GO;
 }
 
 /* ------------------------------------------------------------------ */
 /* scenarios (pure: parameters and profile only)                       */
 
-/* A time rounded onto the tick grid (so that disturbance steps fall on a
- * substep boundary, where RK4 keeps its accuracy). */
-static double on_grid(double t, double rate_hz)
-{
-	return floor(t * rate_hz + 0.5) / rate_hz;
-}
-
-/* Sinusoidal body rates of "vibration": per axis 5, 12, 20 Hz with
- * amplitudes giving a peak w' = 2 pi f A of about 2.5 rad/s^2. */
-static const double vib_hz[3] = { 5.0, 12.0, 20.0 };
-static const double vib_amp[3] = { 0.08, 0.033, 0.02 }; /* rad/s */
-/* Motor torque ripple of "vibration": amplitude cN*cm, frequency, phase. */
-static const double ripple_amp[3] = { 0.02, 0.02, 0.02 };
-static const double ripple_hz[3] = { 10.0, 13.0, 16.0 };
-static const double ripple_phase[3] = { 0.0, 2.0943951023931957, 4.1887902047863905 };
-/* Small constant bearing friction of "manoeuvre" / "combined", cN*cm. */
-static const double friction[3] = { 0.010, 0.012, 0.008 };
-/* Manoeuvre: start, peak rate (rad/s), ramp length (s). */
-#define MAN_T0    0.5
-#define MAN_RATE  1.0
-#define MAN_RAMP  0.5
-/* Motor steps of "combined": amplitude cN*cm and time s. */
-static const double comb_step_amp[3] = { 0.12, -0.08, 0.10 };
-static const double comb_step_t[3] = { 1.0, 2.0, 3.0 };
-
+/* Every scenario is the core's (gyr_eval_scenario_setup), the definition
+ * gyroctl evaluate runs too; the body moves when the profile holds anything
+ * (paper and rest: NULL, the body at rest). */
 static int scenario_setup(enum scenario sc, double rate_hz, struct gyr_plant_params *p,
 			  struct gyr_profile *prof, bool *has_profile, char *why, size_t why_len)
 {
-	bool manoeuvre = false, vibration = false;
-	int rc;
-
-	rc = gyr_plant_params_default(p);
-	if (rc == GYR_PLANT_OK)
-		rc = gyr_profile_init(prof, NULL);
-	if (rc != GYR_PLANT_OK) {
-		snprintf(why, why_len, "default plant parameters rejected (%d)", rc);
-		return rc;
-	}
-	*has_profile = false;
-	switch (sc) {
-	case SC_PAPER:
-		for (unsigned j = 0; j < NCH; j++) {
-			p->dist[j].step_amp = GYR_MOTOR_PAPER_STEP_M;
-			p->dist[j].step_time = 0.0;
-		}
-		break;
-	case SC_REST:
-		break;
-	case SC_MANOEUVRE:
-		manoeuvre = true;
-		break;
-	case SC_VIBRATION:
-		vibration = true;
-		break;
-	case SC_COMBINED:
-		manoeuvre = true;
-		vibration = true;
-		for (unsigned j = 0; j < NCH; j++) {
-			p->dist[j].step_amp = comb_step_amp[j];
-			p->dist[j].step_time = on_grid(comb_step_t[j], rate_hz);
-		}
-		break;
-	case SC_SCALE:
-	case SC_STEPS:
-	case SC_SINE1:
-	case SC_SINE2:
-	case SC_SINE5:
-	case SC_SINE10:
-	case SC_SINE20:
-		/* The evaluation's scenarios (gyroctl evaluate), the same definition. */
-		if (gyr_eval_scenario_setup(scenario_names[sc], rate_hz, p, prof) != GYR_EVAL_OK) {
-			snprintf(why, why_len, "scenario %s rejected", scenario_names[sc]);
-			return GYR_PLANT_EINVAL;
-		}
-		*has_profile = true;
-		return GYR_PLANT_OK;
-	case SC_COUNT:
-		snprintf(why, why_len, "unknown scenario");
+	if ((unsigned)sc >= SC_COUNT ||
+	    gyr_eval_scenario_setup(scenario_names[sc], rate_hz, p, prof) != GYR_EVAL_OK) {
+		snprintf(why, why_len, "scenario rejected");
 		return GYR_PLANT_EINVAL;
 	}
-	if (manoeuvre) {
-		rc = gyr_profile_add_manoeuvre(prof, MAN_T0, MAN_RATE, MAN_RAMP);
-		if (rc != GYR_PLANT_OK) {
-			snprintf(why, why_len, "manoeuvre profile rejected (%d)", rc);
-			return rc;
-		}
-		for (unsigned j = 0; j < NCH; j++)
-			p->dist[j].friction = friction[j];
-		*has_profile = true;
-	}
-	if (vibration) {
-		for (unsigned a = 0; a < 3u; a++) {
-			rc = gyr_profile_add_sine(prof, a, vib_amp[a], vib_hz[a], 0.0);
-			if (rc != GYR_PLANT_OK) {
-				snprintf(why, why_len, "vibration profile rejected (%d)", rc);
-				return rc;
-			}
-		}
-		for (unsigned j = 0; j < NCH; j++) {
-			p->dist[j].ripple_amp = ripple_amp[j];
-			p->dist[j].ripple_hz = ripple_hz[j];
-			p->dist[j].ripple_phase = ripple_phase[j];
-		}
-		*has_profile = true;
-	}
-	rc = gyr_plant_params_validate(p);
-	if (rc == GYR_PLANT_OK)
-		rc = gyr_profile_validate(prof);
-	if (rc != GYR_PLANT_OK) {
-		snprintf(why, why_len, "scenario parameters rejected (%d)", rc);
-		return rc;
-	}
+	*has_profile = prof->n_ramps || prof->n_sines || fabs(prof->w0[0]) > 0.0 ||
+		       fabs(prof->w0[1]) > 0.0 || fabs(prof->w0[2]) > 0.0;
 	return GYR_PLANT_OK;
 }
 
@@ -1082,7 +874,7 @@ static int run_lockstep(struct sim *s)
 		send_sensors(s);
 		send_sync(s, k);
 		t_sync = gyr_clock_mono_ns();
-		rc = wait_commands(s, t_sync + (int64_t)s->opt.sync_timeout_ms * 1000000LL);
+		rc = wait_commands(s, t_sync + ns_from_s(s->opt.sync_timeout_s));
 		if (rc < 0) {
 			s->status = "interrupted";
 			break;
@@ -1276,9 +1068,9 @@ static int write_summary(const struct sim *s, FILE *f)
 	j.num_fmt = "%.9g";
 	gyr_json_obj(&j, NULL);
 	gyr_json_str(&j, "program", "gyrosim");
-	gyr_json_str(&j, "version", GYROSIM_VERSION);
+	gyr_json_str(&j, "version", GYR_VERSION);
 	gyr_json_str(&j, "status", s->status);
-	gyr_json_str(&j, "mode", lock ? "lockstep" : "realtime");
+	gyr_json_str(&j, "mode", lock ? "sync" : "timer");
 	gyr_json_str(&j, "scenario", scenario_names[s->opt.scenario]);
 	gyr_json_str(&j, "iface", s->opt.iface);
 	gyr_json_bool(&j, "fd", s->opt.fd);
@@ -1312,7 +1104,7 @@ static void summary_line(const struct sim *s)
 	fprintf(stderr,
 		"gyrosim: %s %s %s: %" PRIu64 " ticks, %.3f s sim, %.3f s wall; "
 		"peak|gamma| %.3e %.3e %.3e rad; %" PRIu64 " cmd frames, ",
-		s->status, lock ? "lockstep" : "realtime", scenario_names[s->opt.scenario],
+		s->status, lock ? "sync" : "timer", scenario_names[s->opt.scenario],
 		s->ticks, (double)s->ticks * s->h,
 		(double)(s->t_end_ns - s->t_start_ns) * 1e-9, s->peak_gamma[0], s->peak_gamma[1],
 		s->peak_gamma[2], n->cmd_frames);
@@ -1343,7 +1135,8 @@ static FILE *open_output(const char *path, const char *what)
 	return f;
 }
 
-static void setup(struct sim *s, int argc, char **argv)
+/* GYR_OPT_GO, or GYR_OPT_DONE / GYR_OPT_USAGE from the command line. */
+static int setup(struct sim *s, int argc, char **argv)
 {
 	uint32_t filt[NCH + 1];
 	char why[256];
@@ -1351,10 +1144,10 @@ static void setup(struct sim *s, int argc, char **argv)
 	double ticks;
 	int rc;
 
-	parse_options(argc, argv, &s->opt);
+	rc = parse_options(argc, argv, &s->opt);
+	if (rc != GYR_OPT_GO)
+		return rc;
 	s->status = "ok";
-	if (s->opt.n_faults && s->opt.fd)
-		usage_error("--fault acts on the classic SENSOR_j frames, not with --fd");
 	for (unsigned i = 0; i < s->opt.n_faults; i++)
 		if (sim_fault_parse(&s->faults, s->opt.fault_spec[i], s->opt.rate_hz, s->opt.seed,
 				    why, sizeof why) != 0)
@@ -1384,10 +1177,7 @@ static void setup(struct sim *s, int argc, char **argv)
 		die("plant state initialisation failed");
 	memset(&s->in, 0, sizeof s->in);
 	gyr_plant_rng_seed(&s->rng, s->opt.seed);
-	s->meas_cfg.i_std = NOISE_I_STD;
-	s->meas_cfg.gamma_std = NOISE_GAMMA_STD;
-	s->meas_cfg.i_lsb = NOISE_I_LSB;
-	s->meas_cfg.gamma_lsb = NOISE_GAMMA_LSB;
+	gyr_eval_noise(true, &s->meas_cfg); /* --noise: quantised to the codec's LSBs */
 	s->meas_ptr = s->opt.noise ? &s->meas_cfg : NULL;
 	gyr_hist_reset(&s->late_hist);
 	gyr_hist_reset(&s->rtt_hist);
@@ -1430,6 +1220,7 @@ static void setup(struct sim *s, int argc, char **argv)
 	if (!gyr_socketcan_link_up(&s->can))
 		fprintf(stderr, "gyrosim: warning: %s is not up; sending will fail until it is\n",
 			s->opt.iface);
+	return GYR_OPT_GO;
 }
 
 int main(int argc, char **argv)
@@ -1437,7 +1228,9 @@ int main(int argc, char **argv)
 	struct sim *s = &g_sim;
 	int code;
 
-	setup(s, argc, argv);
+	code = setup(s, argc, argv);
+	if (code != GYR_OPT_GO)
+		return code == GYR_OPT_DONE ? EXIT_OK : EXIT_USAGE;
 	s->t_start_ns = gyr_clock_mono_ns();
 	if (s->opt.mode == MODE_LOCKSTEP)
 		code = run_lockstep(s);
