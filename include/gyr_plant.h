@@ -87,8 +87,10 @@ struct gyr_plant_gyro {
 /* Motor disturbance torque M_O,j(t), cN*cm:
  *   friction + (t >= step_time ? step_amp : 0)
  *            + ripple_amp * sin(2 pi ripple_hz t + ripple_phase)
- * All finite; ripple_hz >= 0.  The step is a true step (the paper's run);
- * put step_time on a substep boundary for full RK4 accuracy. */
+ * All finite; ripple_hz >= 0.  The step is a true step (the paper's run).
+ * gyr_plant_step holds the step's value from each substep's start for all
+ * four RK4 stages, so a step on a substep boundary keeps full RK4 accuracy;
+ * a step inside a substep acts from the nearest substep boundary. */
 struct gyr_plant_dist {
 	double friction;     /* constant bearing friction, cN*cm */
 	double step_amp;     /* cN*cm */
@@ -273,8 +275,9 @@ int gyr_plant_state_init(struct gyr_plant_state *s, double t0);
 
 /* Advance s from s->t to s->t + h (h > 0) with classical RK4 in `substeps`
  * equal substeps (1..GYR_PLANT_MAX_SUBSTEPS).  `in` is held over the whole
- * period (NULL = all zero); the profile (NULL = body at rest) and the motor
- * disturbances are evaluated at the RK4 stage times.  The rebalance loop's
+ * period (NULL = all zero); the profile (NULL = body at rest) and the
+ * disturbances' friction and ripple are evaluated at the RK4 stage times, the
+ * disturbance steps once per substep, at its start (see gyr_plant_dist).  The rebalance loop's
  * poles sit at |s| = omega (~1257 rad/s by default): keep h/substeps below
  * ~2e-4 s for accuracy (1 kHz loop: substeps >= 5).  On GYR_PLANT_EDIVERGED
  * the state is left at the last finite substep. */

@@ -476,16 +476,33 @@ static void body_eval(const struct gyr_profile *p, double t, double w[3],
 /* ------------------------------------------------------------------ */
 /* full plant                                                          */
 
-static double dist_torque(const struct gyr_plant_dist *d, double t)
+/* The disturbance's continuous part (friction + ripple) at t. */
+static double dist_smooth(const struct gyr_plant_dist *d, double t)
 {
 	double M = d->friction;
 
-	if (t >= d->step_time)
-		M += d->step_amp;
 	if (fabs(d->ripple_amp) > 0.0)
 		M += d->ripple_amp *
 		     sin(2.0 * PLANT_PI * d->ripple_hz * t + d->ripple_phase);
 	return M;
+}
+
+/* The whole disturbance at t, right-continuous at the step (the truth). */
+static double dist_torque(const struct gyr_plant_dist *d, double t)
+{
+	return dist_smooth(d, t) + (t >= d->step_time ? d->step_amp : 0.0);
+}
+
+/* The step's one-sided value over the substep [t, t + hs): held for all four
+ * RK4 stages, so that a step on a substep boundary is a constant input to
+ * each substep and keeps full RK4 accuracy (testing the step at each stage
+ * time let the last stage of the substep ending at the step see it, hs/6
+ * early).  The substep grid t0 + k hs is computed in floating point, so a
+ * step counts as on from the nearest boundary: step_time < t + hs/2.  A step
+ * inside a substep thus acts from the nearest boundary (at most hs/2 off). */
+static double dist_step_held(const struct gyr_plant_dist *d, double t, double hs)
+{
+	return d->step_time < t + 0.5 * hs ? d->step_amp : 0.0;
 }
 
 static double rebalance_current(const struct gyr_plant_gyro *g, double beta,
@@ -511,6 +528,7 @@ struct plant_ctx {
 	const struct gyr_profile *prof;
 	struct time_inputs tc[2];
 	unsigned tc_next;
+	double M_step[3]; /* the steps' held values over the current substep */
 };
 
 static const struct time_inputs *time_inputs(struct plant_ctx *c, double t)
@@ -526,7 +544,7 @@ static const struct time_inputs *time_inputs(struct plant_ctx *c, double t)
 	e->valid = true;
 	body_eval(c->prof, t, e->w, e->dw);
 	for (unsigned j = 0; j < 3u; j++)
-		e->M[j] = dist_torque(&c->p->dist[j], t);
+		e->M[j] = dist_smooth(&c->p->dist[j], t);
 	return e;
 }
 
@@ -549,7 +567,7 @@ static void plant_f(void *vctx, double t, const double *x, double *dx)
 		double gd = x[X_GAMMADOT + j];
 		double beta = x[X_BETA + j];
 		double bd = x[X_BETADOT + j];
-		double M = ti->M[j] + mp->J * dw[as];
+		double M = ti->M[j] + c->M_step[j] + mp->J * dw[as];
 		double i = rebalance_current(g, beta, bd, x[X_INTEG + j]);
 		double rhs;
 
@@ -658,6 +676,8 @@ int gyr_plant_step(const struct gyr_plant_params *p, struct gyr_plant_state *s,
 		double xk[X_N];
 
 		memcpy(xk, x, sizeof xk);
+		for (j = 0; j < 3u; j++)
+			c.M_step[j] = dist_step_held(&p->dist[j], t0 + (double)k * hs, hs);
 		rk4_substep(plant_f, &c, t0 + (double)k * hs, t0 + (double)(k + 1u) * hs, xk, X_N,
 			    hs);
 		if (!all_finite(xk, X_N)) {

@@ -129,6 +129,56 @@ static void test_plant_motor_matches_helper(void **state)
 	assert_true(fabs(s.gamma[0]) > 1e-3);
 }
 
+/* A disturbance step in the full plant against the closed form: motor 0 at
+ * rest, body at rest, step of 0.12 cN*cm at t_s; for t >= t_s,
+ * gamma = motor_exact(t - t_s).  The step is held from a substep's start
+ * for all four RK4 stages, so a step on a substep boundary keeps RK4's
+ * accuracy (1e-12 here), and one inside a substep acts from the nearest
+ * boundary.  Testing the step at every stage time made the last stage of the
+ * substep ending at t_s see it: gamma' off by hs/6 dM/J = 6.7e-5 rad/s. */
+static double plant_step_err(double t_s, double t_act)
+{
+	struct gyr_plant_params p;
+	struct gyr_plant_state s;
+	double worst = 0.0;
+	int k;
+
+	assert_int_equal(gyr_plant_params_default(&p), GYR_PLANT_OK);
+	p.dist[0].step_amp = 0.12;
+	p.dist[0].step_time = t_s;
+	assert_int_equal(gyr_plant_state_init(&s, 0.0), GYR_PLANT_OK);
+	for (k = 1; k <= 600; k++) {
+		double g = 0.0, gd = 0.0, t = 1e-3 * k;
+
+		assert_int_equal(gyr_plant_step(&p, &s, NULL, NULL, 1e-3, 10),
+		                 GYR_PLANT_OK);
+		if (t > t_act)
+			motor_exact(t - t_act, 0.12, &g, &gd);
+		/* gamma' scaled by 1/wn = 0.05 s to compare as an angle */
+		worst = fmax(worst, fmax(fabs(s.gamma[0] - g),
+		                         0.05 * fabs(s.gammadot[0] - gd)));
+	}
+	assert_true(fabs(s.gamma[0]) > 1e-3); /* the step really acted */
+	return worst;
+}
+
+static void test_plant_dist_step_closed_form(void **state)
+{
+	const double hs = 1e-4;
+
+	(void)state;
+	/* on a loop-period boundary (also a substep boundary) */
+	assert_true(plant_step_err(0.2, 0.2) < 1e-11);
+	/* on a substep boundary inside a loop period */
+	assert_true(plant_step_err(0.2 + 3.0 * hs, 0.2 + 3.0 * hs) < 1e-11);
+	/* inside a substep: acts from the nearest boundary */
+	assert_true(plant_step_err(0.2 + 0.3 * hs, 0.2) < 1e-11);
+	assert_true(plant_step_err(0.2 + 0.7 * hs, 0.2 + hs) < 1e-11);
+	/* sanity: a step taken one substep off is seen (1 substep of 0.12/0.03
+	 * rad/s^2 leaves gamma' off by 4e-4 rad/s, 2e-5 rad scaled) */
+	assert_true(plant_step_err(0.2, 0.2 + hs) > 1e-6);
+}
+
 /* ---------------------------------------------------------------- */
 
 static void run_plant(const struct gyr_plant_params *p,
@@ -705,6 +755,7 @@ int main(void)
 		cmocka_unit_test(test_motor_closed_form),
 		cmocka_unit_test(test_motor_rk4_order),
 		cmocka_unit_test(test_plant_motor_matches_helper),
+		cmocka_unit_test(test_plant_dist_step_closed_form),
 		cmocka_unit_test(test_gyro_steady_state),
 		cmocka_unit_test(test_gyro_hunting_scale_factor),
 		cmocka_unit_test(test_gyro_acceleration_terms),
