@@ -82,9 +82,9 @@ struct gyr_eval_config {
 	 * the friction mode and window, the gyros' calibration (the plant's),
 	 * stale_after_s / hold_max_s (1.5 periods). */
 	struct gyr_loop_config loop;
-	/* The true motors of all three channels (gyr_plant_params_default's,
-	 * the paper's): a model != plant is a mismatch under test. */
-	struct gyr_motor_params plant;
+	/* The true motor of each channel (gyr_plant_params_default's, the
+	 * paper's): a model != plant is a mismatch under test. */
+	struct gyr_motor_params plant[3];
 	unsigned substeps;   /* plant RK4 substeps per period (10) */
 	bool noise;          /* gyrosim --noise measurement noise (true) */
 	uint64_t seed;       /* noise and Monte-Carlo seed (1) */

@@ -30,6 +30,7 @@
  * Everything in the paper's units.
  */
 #include <complex.h>
+#include <stddef.h>
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -67,6 +68,7 @@ static void usage(FILE *f)
 	      "                        [design options as for gains] [plant options]\n"
 	      "  design options set the observer's model; the plant (true motor) is the\n"
 	      "  paper's unless --plant-J X --plant-n X --plant-m X --plant-chi X\n"
+	      "  (evaluate: X for all three channels, or X0,X1,X2 one each)\n"
 	      "  gains --rate: also the sampled loop's poles and its delay margin (periods of\n"
 	      "  command delay it tolerates); simulate --delay N: the motor gets each command\n"
 	      "  N periods late (needs --rate); simulate --skip N: each step comes a random\n"
@@ -669,11 +671,21 @@ static void print_json(struct gyr_json *j, const struct gyr_eval_result *r,
 	gyr_json_num(j, "m", c->loop.spec[0].model.m);
 	gyr_json_num(j, "chi", c->loop.spec[0].model.chi);
 	gyr_json_end(j);
-	gyr_json_obj(j, "plant");
-	gyr_json_num(j, "J", c->plant.J);
-	gyr_json_num(j, "n", c->plant.n);
-	gyr_json_num(j, "m", c->plant.m);
-	gyr_json_num(j, "chi", c->plant.chi);
+	gyr_json_obj(j, "plant"); /* channel 0's; plant_channels: all three */
+	gyr_json_num(j, "J", c->plant[0].J);
+	gyr_json_num(j, "n", c->plant[0].n);
+	gyr_json_num(j, "m", c->plant[0].m);
+	gyr_json_num(j, "chi", c->plant[0].chi);
+	gyr_json_end(j);
+	gyr_json_arr(j, "plant_channels");
+	for (unsigned ch = 0; ch < 3; ch++) {
+		gyr_json_obj(j, NULL);
+		gyr_json_num(j, "J", c->plant[ch].J);
+		gyr_json_num(j, "n", c->plant[ch].n);
+		gyr_json_num(j, "m", c->plant[ch].m);
+		gyr_json_num(j, "chi", c->plant[ch].chi);
+		gyr_json_end(j);
+	}
 	gyr_json_end(j);
 	gyr_json_arr(j, "axes");
 	for (unsigned a = 0; a < 3; a++) {
@@ -937,6 +949,53 @@ static int parse_list(const char *opt, const char *s, double *v, int n)
 	return k;
 }
 
+/* The true motor per channel: --plant-J X (all three channels) or
+ * --plant-J X0,X1,X2 (one each). */
+static const struct {
+	const char *opt;
+	size_t off;
+} plant_keys[] = {
+	{ "--plant-J", offsetof(struct gyr_motor_params, J) },
+	{ "--plant-n", offsetof(struct gyr_motor_params, n) },
+	{ "--plant-m", offsetof(struct gyr_motor_params, m) },
+	{ "--plant-chi", offsetof(struct gyr_motor_params, chi) },
+};
+#define PLANT_KEYS (sizeof plant_keys / sizeof plant_keys[0])
+
+/* 0, or -1 after a message. */
+static int parse_plant(const char *opt, const char *s, size_t key, struct gyr_motor_params plant[3])
+{
+	char buf[128], *p = buf;
+	double v[3];
+	int k = 0;
+
+	if (strlen(s) >= sizeof buf) {
+		fprintf(stderr, "gyroctl: %s: value too long\n", opt);
+		return -1;
+	}
+	strcpy(buf, s);
+	while (p) {
+		char *q = strchr(p, ',');
+
+		if (q)
+			*q++ = '\0';
+		if (k == 3) {
+			fprintf(stderr, "gyroctl: %s: one value or three (X or X0,X1,X2)\n", opt);
+			return -1;
+		}
+		if (parse_double(opt, p, &v[k++]))
+			return -1;
+		p = q;
+	}
+	if (k == 2) {
+		fprintf(stderr, "gyroctl: %s: one value or three (X or X0,X1,X2)\n", opt);
+		return -1;
+	}
+	for (unsigned j = 0; j < 3; j++)
+		*(double *)(void *)((char *)&plant[j] + plant_keys[key].off) = v[k == 1 ? 0 : j];
+	return 0;
+}
+
 static int parse_eval(int argc, char **argv, struct eval_opts *o, struct gyr_eval_config *cfg)
 {
 	memset(o, 0, sizeof *o);
@@ -944,19 +1003,13 @@ static int parse_eval(int argc, char **argv, struct eval_opts *o, struct gyr_eva
 	o->sweep_n = 13;
 	for (int i = 0; i < argc; i++) {
 		const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-		double x, y, n = 0.0, *plant = NULL;
-		size_t k;
+		double x, y, n = 0.0;
+		size_t k, plant = PLANT_KEYS;
 
 		for (k = 0; k < N_EVAL_KEYS && strcmp(a, eval_keys[k].opt); k++)
 			;
-		if (!strcmp(a, "--plant-J"))
-			plant = &cfg->plant.J;
-		else if (!strcmp(a, "--plant-n"))
-			plant = &cfg->plant.n;
-		else if (!strcmp(a, "--plant-m"))
-			plant = &cfg->plant.m;
-		else if (!strcmp(a, "--plant-chi"))
-			plant = &cfg->plant.chi;
+		for (plant = 0; plant < PLANT_KEYS && strcmp(a, plant_keys[plant].opt); plant++)
+			;
 		if (!strcmp(a, "--json") || !strcmp(a, "--no-noise") || !strcmp(a, "--force")) {
 			if (a[2] == 'j')
 				o->json = true;
@@ -975,8 +1028,8 @@ static int parse_eval(int argc, char **argv, struct eval_opts *o, struct gyr_eva
 			if (add_set(o, a, eval_keys[k].section, strlen(eval_keys[k].section),
 				    eval_keys[k].key, strlen(eval_keys[k].key), v))
 				return -1;
-		} else if (plant) {
-			if (parse_double(a, v, plant))
+		} else if (plant < PLANT_KEYS) {
+			if (parse_plant(a, v, plant, cfg->plant))
 				return -1;
 		} else if (!strcmp(a, "--set")) {
 			if (add_set_arg(o, v))

@@ -189,7 +189,8 @@ void gyr_eval_config_default(struct gyr_eval_config *cfg)
 	memset(cfg, 0, sizeof *cfg);
 	gyr_loop_config_default(&cfg->loop);
 	gyr_plant_params_default(&p);
-	cfg->plant = p.motor[0];
+	for (unsigned j = 0; j < 3; j++)
+		cfg->plant[j] = p.motor[j];
 	cfg->substeps = 10;
 	cfg->noise = true;
 	cfg->seed = 1;
@@ -449,7 +450,7 @@ int gyr_eval_run(const struct gyr_eval_config *cfg, const char *scenario,
 		}
 	}
 	for (unsigned j = 0; j < 3; j++)
-		su.p.motor[j] = cfg->plant;
+		su.p.motor[j] = cfg->plant[j];
 	if (gyr_plant_params_validate(&su.p) != GYR_PLANT_OK) {
 		if (why)
 			snprintf(why, why_len, "plant motor out of range");

@@ -170,10 +170,13 @@ static void test_model_and_plant_apart(void **state)
 	assert_memory_equal(r1.gammadot_peak[0], r2.gammadot_peak[0], sizeof r1.gammadot_peak[0]);
 	assert_true(fabs(r1.gammadot_peak[1][0] - r2.gammadot_peak[1][0]) > 1e-4);
 	config_quick(&cfg, false, 1.0);
-	cfg.plant.J *= 1.2;
+	cfg.plant[0].J *= 1.2;
 	assert_int_equal(gyr_eval_run(&cfg, "paper", &r2, why, sizeof why), GYR_EVAL_OK);
 	assert_true(fabs(r1.gammadot_peak[0][0] - r2.gammadot_peak[0][0]) > 1e-4);
-	cfg.plant.J = -1.0;
+	/* per channel: motor 0's plant alone changed, the motors are uncoupled
+	 * with the body at rest, so motors 1 and 2 run exactly as before */
+	assert_memory_equal(&r1.gammadot_peak[0][1], &r2.gammadot_peak[0][1], 2 * sizeof(double));
+	cfg.plant[2].J = -1.0;
 	assert_int_equal(gyr_eval_run(&cfg, "paper", &r2, NULL, 0), GYR_EVAL_EINVAL);
 }
 
