@@ -113,6 +113,8 @@ struct options {
 	unsigned lcm_decimate;     /* publish every N ticks */
 	const char *fault_spec[SIM_FAULT_MAX]; /* --fault, parsed in setup() */
 	unsigned n_faults;
+	double plant[4][3];        /* --plant-J/-n/-m/-chi per channel */
+	bool plant_set[4];         /* that option given (else the scenario's) */
 };
 
 /* ------------------------------------------------------------------ */
@@ -281,6 +283,7 @@ enum opt_kind {
 	OK_U64,      /* a uint64_t in [min, max] */
 	OK_CHOICE,   /* one of names[]: its index (an enum) */
 	OK_FAULT,    /* repeatable: the spec is kept for setup() */
+	OK_PLANT,    /* X or X0,X1,X2 into plant[param][channel], param = min */
 	OK_HELP,
 	OK_VERSION
 };
@@ -336,6 +339,12 @@ static const struct opt_def opt_defs[] = {
 	  "drop[:K/N|:P%] stall corrupt[:len|value|fd]\n"
 	  "stuck[:value|frame] burst[:N] (docs/gyrosim.md)",
 	  .kind = OK_FAULT },
+	{ "plant-J", "X[,X1,X2]", "true motor inertia J, all channels or each\n"
+	  "(the scenario's: 0.03; the model is gyrod's)", .kind = OK_PLANT, .min = 0 },
+	{ "plant-n", "X[,X1,X2]", "true motor damping n (0.2)", .kind = OK_PLANT, .min = 1 },
+	{ "plant-m", "X[,X1,X2]", "true motor stiffness m (12)", .kind = OK_PLANT, .min = 2 },
+	{ "plant-chi", "X[,X1,X2]", "true motor current gain chi (1)", .kind = OK_PLANT,
+	  .min = 3 },
 	{ "help", NULL, "this text", .kind = OK_HELP },
 	{ "version", NULL, "version", .kind = OK_VERSION },
 };
@@ -451,6 +460,30 @@ static void set_option(const struct opt_def *d, const char *arg, struct options 
 			usage_error("--%s: at most %u faults", d->name, SIM_FAULT_MAX);
 		o->fault_spec[o->n_faults++] = arg;
 		break;
+	case OK_PLANT: {
+		char buf[128], *q = buf;
+		unsigned k = 0;
+
+		if (strlen(arg) >= sizeof buf)
+			usage_error("--%s: value too long", d->name);
+		strcpy(buf, arg);
+		while (q) {
+			char *next = strchr(q, ',');
+
+			if (next)
+				*next++ = '\0';
+			if (k == NCH)
+				usage_error("--%s: one value or three (X or X0,X1,X2)", d->name);
+			o->plant[d->min][k++] = opt_double(d->name, q, -1e6, 1e6);
+			q = next;
+		}
+		if (k == 2)
+			usage_error("--%s: one value or three (X or X0,X1,X2)", d->name);
+		for (; k < NCH; k++)
+			o->plant[d->min][k] = o->plant[d->min][0];
+		o->plant_set[d->min] = true;
+		break;
+	}
 	case OK_HELP:
 		usage(stdout);
 		exit(EXIT_OK);
@@ -1251,6 +1284,16 @@ static int write_summary(const struct sim *s, FILE *f)
 	gyr_json_u64(&j, "seed", s->opt.seed);
 	gyr_json_num(&j, "rate_hz", s->opt.rate_hz);
 	gyr_json_u64(&j, "substeps", s->opt.substeps);
+	gyr_json_arr(&j, "plant"); /* the true motors */
+	for (unsigned k = 0; k < NCH; k++) {
+		gyr_json_obj(&j, NULL);
+		gyr_json_num(&j, "J", s->par.motor[k].J);
+		gyr_json_num(&j, "n", s->par.motor[k].n);
+		gyr_json_num(&j, "m", s->par.motor[k].m);
+		gyr_json_num(&j, "chi", s->par.motor[k].chi);
+		gyr_json_end(&j);
+	}
+	gyr_json_end(&j);
 	gyr_json_u64(&j, "ticks", s->ticks);
 	gyr_json_num(&j, "duration_s", (double)s->ticks * s->h);
 	gyr_json_num(&j, "wall_s", (double)(s->t_end_ns - s->t_start_ns) * 1e-9);
@@ -1373,6 +1416,16 @@ static void setup(struct sim *s, int argc, char **argv)
 			    sizeof why);
 	if (rc != GYR_PLANT_OK)
 		die("scenario %s: %s", scenario_names[s->opt.scenario], why);
+	for (unsigned j = 0; j < NCH; j++) {
+		double *v[4] = { &s->par.motor[j].J, &s->par.motor[j].n, &s->par.motor[j].m,
+				 &s->par.motor[j].chi };
+
+		for (unsigned q = 0; q < 4; q++)
+			if (s->opt.plant_set[q])
+				*v[q] = s->opt.plant[q][j];
+	}
+	if (gyr_plant_params_validate(&s->par) != GYR_PLANT_OK)
+		usage_error("--plant-*: the motor is out of range (J > 0, n >= 0, m > 0, chi != 0)");
 	s->prof_ptr = has_profile ? &s->prof : NULL;
 	if (gyr_plant_state_init(&s->st, 0.0) != GYR_PLANT_OK)
 		die("plant state initialisation failed");
