@@ -103,6 +103,11 @@ struct gyr_eval_config {
 	 * The loop's restart after it follows loop.restart_x3_tau_s. */
 	unsigned stall_ch, stall_ticks;
 	double stall_at_s;
+	/* Called at every tick of the CONTROL/ALGO run (the configured model)
+	 * with the loop's output, after the step (NULL: none): what gyrod
+	 * would log (gyroctl evaluate --log). */
+	void (*tick_fn)(void *ctx, const struct gyr_loop_output *out);
+	void *tick_ctx;
 };
 
 void gyr_eval_config_default(struct gyr_eval_config *cfg);

@@ -14,6 +14,10 @@
  *                    [design options] [plant options]
  *                    [--config FILE] [--set S.K=V] [--accel x3|fused]
  *                    [--fuse-order N] [--fuse-tau S] [--fuse-x3 K] [--track-tau S]
+ *                    [--log FILE [--force]]  (the CONTROL run as gyrod's LCM log)
+ *   gyroctl identify LOG [--channel J] [--json] [--config FILE]
+ *                    (each motor's n/J, m/J, chi/J, M/J fitted from a gyrod log,
+ *                    the model and the design they give; gyr_ident.h)
  *
  * Outputs (gyr_output.h): an existing file is overwritten only with --force,
  * the input never; "-" is stdout.
@@ -32,6 +36,7 @@
 #include <complex.h>
 #include <stddef.h>
 #include <errno.h>
+#include <inttypes.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -49,10 +54,14 @@
 #include "gyr_design_json.h"
 #include "gyr_eval.h"
 #include "gyr_file.h"
+#include "gyr_ident.h"
 #include "gyr_json.h"
+#include "gyr_lcm.h"
 #include "gyr_lcmcsv.h"
 #include "gyr_output.h"
 #include "gyr_sim.h"
+#include "gyr_telemetry.h"
+#include "lcmtypes/gyrod_cycle_batch_t.h"
 
 #define CHANNELS 3
 
@@ -92,7 +101,13 @@ static void usage(FILE *f)
 	      "  --sweep: the control/compensated ratio over N (13) log-spaced frequencies;\n"
 	      "  --plot DIR: DIR/sweep.csv and DIR/sweep.png (kept if present, unless --force);\n"
 	      "  --stall CH:AT_S:TICKS: sensor CH silent TICKS ticks from AT_S, and the\n"
-	      "  second after it measured\n"
+	      "  second after it measured; --log FILE [--force]: the closed-loop run of one\n"
+	      "  --scenario written as gyrod's LCM log (GYROD_CYCLE), for identify\n"
+	      "       gyroctl identify LOG [--channel J] [--json] [--config FILE]\n"
+	      "  fits each motor's n/J, m/J, chi/J and load M/J (only ratios to J are\n"
+	      "  identifiable) from GYROD_CYCLE's gamma and applied current: 95 % intervals,\n"
+	      "  the residual, a warning when the motor is not excited enough, the model at\n"
+	      "  FILE's J (INI lines and --set lines), its gains and poles\n"
 	      "Units are the paper's: cN*cm, s, rad, A.  Forms: paper binomial butterworth itae.\n",
 	      f);
 }
@@ -876,7 +891,7 @@ struct eval_set {
 };
 
 struct eval_opts {
-	const char *scenario, *config, *plot;
+	const char *scenario, *config, *plot, *log;
 	bool json, force, sweep, draws_given;
 	double sweep_f1, sweep_f2;
 	unsigned sweep_n;
@@ -1040,6 +1055,8 @@ static int parse_eval(int argc, char **argv, struct eval_opts *o, struct gyr_eva
 			o->scenario = v;
 		} else if (!strcmp(a, "--plot")) {
 			o->plot = v;
+		} else if (!strcmp(a, "--log")) {
+			o->log = v;
 		} else if (!strcmp(a, "--sine")) {
 			double fa[2] = { 0.0, cfg->sine_dw };
 
@@ -1313,8 +1330,68 @@ static int eval_sweep(const struct eval_opts *o, struct gyr_eval_config *cfg,
 	return 0;
 }
 
+/* evaluate --log FILE: the CONTROL run's cycles as gyrod logs them
+ * (GYROD_CYCLE batches of LOG_BATCH), for gyroctl identify offline. */
+#define LOG_BATCH 10
+struct eval_log {
+	lcm_eventlog_t *log;
+	struct gyr_telemetry t;
+	gyrod_cycle_t cycle[LOG_BATCH];
+	int n;
+	int64_t period_ns, eventnum;
+	bool failed;
+};
+
+static void eval_log_flush(struct eval_log *l)
+{
+	static uint8_t buf[LOG_BATCH * GYR_LCM_SLOT_BYTES];
+	gyrod_cycle_batch_t b;
+	lcm_eventlog_event_t ev;
+	int len;
+
+	if (l->n == 0)
+		return;
+	b.utime = l->cycle[l->n - 1].utime;
+	b.n = l->n;
+	b.cycle = l->cycle;
+	len = gyrod_cycle_batch_t_encode(buf, 0, (int)sizeof buf, &b);
+	l->n = 0;
+	if (len < 0) {
+		l->failed = true;
+		return;
+	}
+	memset(&ev, 0, sizeof ev);
+	ev.eventnum = l->eventnum++;
+	ev.timestamp = b.utime;
+	ev.channellen = (int32_t)strlen(GYR_LCM_CH_CYCLE);
+	ev.channel = (char *)GYR_LCM_CH_CYCLE;
+	ev.datalen = len;
+	ev.data = buf;
+	if (lcm_eventlog_write_event(l->log, &ev) != 0)
+		l->failed = true;
+}
+
+static void eval_log_tick(void *ctx, const struct gyr_loop_output *out)
+{
+	struct eval_log *l = ctx;
+	int64_t utime = (int64_t)out->tick * l->period_ns / 1000;
+
+	gyr_telemetry_fill_cycle(&l->t, out, utime);
+	memset(&l->t.timing, 0, sizeof l->t.timing);
+	l->t.timing.utime = utime;
+	l->t.timing.tick = (int64_t)out->tick;
+	l->t.timing.period_ns = l->period_ns;
+	l->t.timing.nominal_period_ns = l->period_ns;
+	l->t.timing.cycles = (int64_t)out->tick + 1;
+	gyr_telemetry_fill_aggregate(&l->t);
+	l->cycle[l->n++] = l->t.cycle;
+	if (l->n == LOG_BATCH)
+		eval_log_flush(l);
+}
+
 static int cmd_evaluate(int argc, char **argv)
 {
+	static struct eval_log elog;
 	static struct gyr_eval_result res;
 	static struct eval_opts o;
 	struct gyr_eval_config cfg;
@@ -1332,6 +1409,26 @@ static int cmd_evaluate(int argc, char **argv)
 	}
 	if (o.sweep)
 		return eval_sweep(&o, &cfg, &res);
+	if (o.log) {
+		if (!strcmp(o.scenario, "all")) {
+			fprintf(stderr, "gyroctl: evaluate: --log needs one --scenario\n");
+			return 2;
+		}
+		if (gyr_output_check(o.log, NULL, 0, o.force, why, sizeof why) != 0 ||
+		    !strcmp(o.log, "-")) {
+			fprintf(stderr, "gyroctl: evaluate: --log: %s\n",
+				strcmp(o.log, "-") ? why : "a log goes to a file, not stdout");
+			return 2;
+		}
+		elog.log = lcm_eventlog_create(o.log, "w");
+		if (!elog.log) {
+			fprintf(stderr, "gyroctl: evaluate: cannot write %s\n", o.log);
+			return 1;
+		}
+		elog.period_ns = (int64_t)llround(1e9 / cfg.loop.rate_hz);
+		cfg.tick_fn = eval_log_tick;
+		cfg.tick_ctx = &elog;
+	}
 	if (strcmp(o.scenario, "all") != 0 && strcmp(o.scenario, "sine") != 0 &&
 	    !gyr_eval_scenario_find(o.scenario)) {
 		fprintf(stderr, "gyroctl: evaluate: unknown scenario '%s'; one of:", o.scenario);
@@ -1376,7 +1473,380 @@ static int cmd_evaluate(int argc, char **argv)
 		if (gyr_json_finish(&j) != 0)
 			return 1;
 	}
+	if (elog.log) {
+		eval_log_flush(&elog);
+		lcm_eventlog_destroy(elog.log);
+		if (elog.failed) {
+			fprintf(stderr, "gyroctl: evaluate: writing %s failed\n", o.log);
+			return 1;
+		}
+	}
 	return 0;
+}
+
+/* ------------------------------------------------------------------ */
+/* identify: fit each motor's ratios to J from a gyrod log             */
+
+/* One channel's data from the log, per tick of the longest run of
+ * consecutive ticks that each advanced one period. */
+struct ident_log {
+	double *gamma[CHANNELS], *current[CHANNELS];
+	int64_t *tick;
+	size_t n, cap;
+	int64_t nominal_ns;
+	size_t cycles, runs, stale[CHANNELS];
+	int64_t first_tick, last_tick; /* of the run used */
+	bool saw_excite;               /* a cycle flagged GYR_CAN_CH_EXCITE */
+};
+
+static int ident_push(struct ident_log *l, const gyrod_cycle_t *c)
+{
+	if (l->n == l->cap) {
+		size_t cap = l->cap ? 2 * l->cap : 16384;
+		int64_t *t = realloc(l->tick, cap * sizeof *t);
+
+		if (!t)
+			return -1;
+		l->tick = t;
+		for (unsigned j = 0; j < CHANNELS; j++) {
+			double *g = realloc(l->gamma[j], cap * sizeof *g);
+			double *i;
+
+			if (!g)
+				return -1;
+			l->gamma[j] = g;
+			i = realloc(l->current[j], cap * sizeof *i);
+			if (!i)
+				return -1;
+			l->current[j] = i;
+		}
+		l->cap = cap;
+	}
+	l->tick[l->n] = c->tick;
+	for (unsigned j = 0; j < CHANNELS; j++) {
+		bool ok = c->raw.fresh[j] && isfinite(c->raw.gamma[j]);
+
+		l->gamma[j][l->n] = ok ? c->raw.gamma[j] : (double)NAN;
+		l->current[j][l->n] = c->observer.current[j];
+		if (!ok)
+			l->stale[j]++;
+#ifdef GYR_CAN_CH_EXCITE
+		if (c->raw.ch_flags[j] & GYR_CAN_CH_EXCITE)
+			l->saw_excite = true;
+#endif
+	}
+	l->n++;
+	return 0;
+}
+
+/* Read every GYROD_CYCLE cycle of path, keep the longest run of
+ * consecutive ticks (one period each).  0, or -1 after a message. */
+static int ident_read(const char *path, struct ident_log *l)
+{
+	lcm_eventlog_t *log = lcm_eventlog_create(path, "r");
+	lcm_eventlog_event_t *ev;
+	size_t best0 = 0, bestn = 0, run0 = 0;
+	int64_t last = 0;
+	int rc = 0;
+
+	if (!log) {
+		fprintf(stderr, "gyroctl: identify: cannot read the LCM log %s\n", path);
+		return -1;
+	}
+	while (rc == 0 && (ev = lcm_eventlog_read_next_event(log)) != NULL) {
+		if (!strcmp(ev->channel, GYR_LCM_CH_CYCLE)) {
+			gyrod_cycle_batch_t b;
+			gyrod_cycle_t one;
+
+			if (gyrod_cycle_batch_t_decode(ev->data, 0, ev->datalen, &b) >= 0) {
+				for (int i = 0; rc == 0 && i < b.n; i++) {
+					const gyrod_cycle_t *c = &b.cycle[i];
+					bool cont = l->n > 0 && c->tick == last + 1 && c->raw.periods == 1;
+
+					if (!l->nominal_ns)
+						l->nominal_ns = c->timing.nominal_period_ns;
+					if (l->n > 0 && !cont) { /* a new run starts here */
+						if (l->n - run0 > bestn) {
+							best0 = run0;
+							bestn = l->n - run0;
+						}
+						run0 = l->n;
+						l->runs++;
+					}
+					last = c->tick;
+					l->cycles++;
+					rc = ident_push(l, c);
+				}
+				gyrod_cycle_batch_t_decode_cleanup(&b);
+			} else if (gyrod_cycle_t_decode(ev->data, 0, ev->datalen, &one) >= 0) {
+				if (!l->nominal_ns)
+					l->nominal_ns = one.timing.nominal_period_ns;
+				if (l->n > 0 && !(one.tick == last + 1 && one.raw.periods == 1)) {
+					if (l->n - run0 > bestn) {
+						best0 = run0;
+						bestn = l->n - run0;
+					}
+					run0 = l->n;
+					l->runs++;
+				}
+				last = one.tick;
+				l->cycles++;
+				rc = ident_push(l, &one);
+				gyrod_cycle_t_decode_cleanup(&one);
+			}
+		}
+		lcm_eventlog_free_event(ev);
+	}
+	lcm_eventlog_destroy(log);
+	if (rc != 0) {
+		fprintf(stderr, "gyroctl: identify: out of memory\n");
+		return -1;
+	}
+	if (l->n == 0) {
+		fprintf(stderr, "gyroctl: identify: no %s cycle in %s\n", GYR_LCM_CH_CYCLE, path);
+		return -1;
+	}
+	l->runs++;
+	if (l->n - run0 > bestn) {
+		best0 = run0;
+		bestn = l->n - run0;
+	}
+	/* the longest run to the front */
+	memmove(l->tick, l->tick + best0, bestn * sizeof *l->tick);
+	for (unsigned j = 0; j < CHANNELS; j++) {
+		memmove(l->gamma[j], l->gamma[j] + best0, bestn * sizeof(double));
+		memmove(l->current[j], l->current[j] + best0, bestn * sizeof(double));
+	}
+	l->n = bestn;
+	l->first_tick = l->tick[0];
+	l->last_tick = l->tick[bestn - 1];
+	return 0;
+}
+
+static void ident_free(struct ident_log *l)
+{
+	free(l->tick);
+	for (unsigned j = 0; j < CHANNELS; j++) {
+		free(l->gamma[j]);
+		free(l->current[j]);
+	}
+}
+
+static const char *const ident_names[GYR_IDENT_NP] = { "n/J", "m/J", "chi/J", "M/J",
+							"gamma0", "gammadot0" };
+static const char *const ident_keys[GYR_IDENT_NP] = { "n_J", "m_J", "chi_J", "M_J",
+						       "gamma0", "gammadot0" };
+static const char *const ident_units[GYR_IDENT_NP] = { "1/s", "1/s^2", "rad/(s^2 A)",
+							"rad/s^2", "rad", "rad/s" };
+
+static int cmd_identify(int argc, char **argv)
+{
+	static struct gyr_config c;
+	static char text[1u << 20];
+	struct gyr_config_error err;
+	struct ident_log l;
+	const char *path = NULL, *config = NULL;
+	int channel = -1, status = 0;
+	bool json = false;
+	double h, rate_log;
+	struct gyr_json j;
+
+	for (int i = 0; i < argc; i++) {
+		const char *a = argv[i];
+
+		if (!strcmp(a, "--json")) {
+			json = true;
+		} else if (!strcmp(a, "--channel") && i + 1 < argc) {
+			char *end;
+			long v = strtol(argv[++i], &end, 10);
+
+			if (*end || end == argv[i] || v < 0 || v >= CHANNELS) {
+				fprintf(stderr, "gyroctl: identify: --channel: 0, 1 or 2\n");
+				return 2;
+			}
+			channel = (int)v;
+		} else if (!strcmp(a, "--config") && i + 1 < argc) {
+			config = argv[++i];
+		} else if (a[0] != '-' && !path) {
+			path = a;
+		} else {
+			fprintf(stderr, "gyroctl: usage: gyroctl identify LOG [--channel J] [--json] "
+					"[--config FILE]\n");
+			return 2;
+		}
+	}
+	if (!path) {
+		fprintf(stderr, "gyroctl: usage: gyroctl identify LOG [--channel J] [--json] "
+				"[--config FILE]\n");
+		return 2;
+	}
+	gyr_config_default(&c);
+	if (config) {
+		long n = read_text(config, text, sizeof text);
+
+		if (n < 0)
+			return 2;
+		if (gyr_config_parse(&c, text, (size_t)n, &err)) {
+			fprintf(stderr, "gyroctl: %s:%u: %s\n", config, err.line, err.reason);
+			return 2;
+		}
+	}
+	if (gyr_config_finish(&c, NULL, &err)) {
+		fprintf(stderr, "gyroctl: identify: %s\n", err.reason);
+		return 2;
+	}
+	memset(&l, 0, sizeof l);
+	if (ident_read(path, &l) != 0) {
+		ident_free(&l);
+		return 1;
+	}
+	h = l.nominal_ns > 0 ? (double)l.nominal_ns * 1e-9 : 1.0 / c.loop.rate_hz;
+	rate_log = 1.0 / h;
+	if (fabs(rate_log / c.loop.rate_hz - 1.0) > 1e-6)
+		fprintf(stderr, "gyroctl: identify: the log ran at %g Hz, the configuration "
+				"at %g Hz: fitted at the log's, designed at the configuration's\n",
+			rate_log, c.loop.rate_hz);
+	gyr_json_begin(&j, stdout, true);
+	j.num_fmt = "%.8g";
+	if (json) {
+		gyr_json_obj(&j, NULL);
+		gyr_json_str(&j, "log", path);
+		gyr_json_num(&j, "rate_hz", rate_log);
+		gyr_json_u64(&j, "cycles", l.cycles);
+		gyr_json_u64(&j, "runs", l.runs);
+		gyr_json_i64(&j, "first_tick", l.first_tick);
+		gyr_json_i64(&j, "last_tick", l.last_tick);
+		gyr_json_str(&j, "identifiable",
+			     "ratios to J only: n/J, m/J, chi/J, M/J (J is the configured model's)");
+		gyr_json_arr(&j, "channels");
+	} else {
+		printf("%s: %zu cycles at %g Hz; fitted on the longest run of consecutive ticks, "
+		       "%" PRId64 "..%" PRId64 " (%zu ticks, %.3f s; %zu run%s in the log)\n",
+		       path, l.cycles, rate_log, l.first_tick, l.last_tick, l.n,
+		       (double)l.n * h, l.runs, l.runs == 1 ? "" : "s");
+		printf("From gamma and the current only the ratios to J are identifiable: n/J, "
+		       "m/J, chi/J and the load M/J.\nThe model below keeps the configured J.\n");
+	}
+	for (unsigned ch = 0; ch < CHANNELS; ch++) {
+		struct gyr_ident_data d = { l.gamma[ch], l.current[ch], l.n, h };
+		struct gyr_design_spec spec = c.loop.spec[ch];
+		struct gyr_ident_result r;
+		struct gyr_motor_params fit;
+		struct gyr_gains g;
+		struct gyr_discrete dd;
+		char why[256];
+		int rc, drc;
+
+		if (channel >= 0 && (unsigned)channel != ch)
+			continue;
+		rc = gyr_ident_fit(&d, &spec.model, &r, why, sizeof why);
+		if (rc != GYR_IDENT_OK) {
+			fprintf(stderr, "gyroctl: identify: channel %u: %s\n", ch, why);
+			status = 1;
+			if (json) {
+				gyr_json_obj(&j, NULL);
+				gyr_json_u64(&j, "channel", ch);
+				gyr_json_str(&j, "error", why);
+				gyr_json_end(&j);
+			}
+			continue;
+		}
+		if (gyr_ident_motor(&r, spec.model.J, &fit) != 0) {
+			fprintf(stderr, "gyroctl: identify: channel %u: the fit is not a physical "
+					"motor (n < 0, m <= 0 or chi = 0)\n", ch);
+			status = 1;
+			continue;
+		}
+		spec.model = fit;
+		rc = gyr_design_gains(&spec, &g, why, sizeof why);
+		drc = rc == GYR_OK ? gyr_design_discretize(&spec, &g, 1.0 / c.loop.rate_hz, &dd,
+							   why, sizeof why)
+				   : rc;
+		if (json) {
+			gyr_json_obj(&j, NULL);
+			gyr_json_u64(&j, "channel", ch);
+			gyr_json_u64(&j, "samples", r.used);
+			gyr_json_u64(&j, "stale", l.stale[ch]);
+			gyr_json_num(&j, "residual_rms_rad", r.rms_residual);
+			gyr_json_u64(&j, "iterations", r.iterations);
+			gyr_json_bool(&j, "weak_excitation", r.weak);
+			for (unsigned q = 0; q < GYR_IDENT_NP; q++) {
+				gyr_json_obj(&j, ident_keys[q]);
+				gyr_json_num(&j, "value", r.p[q]);
+				gyr_json_num(&j, "ci95", r.ci95[q]);
+				if (q < 4)
+					gyr_json_bool(&j, "weak", r.weak_p[q]);
+				gyr_json_end(&j);
+			}
+			gyr_json_num(&j, "zeta", r.zeta);
+			gyr_json_num(&j, "wn_rad_s", r.wn);
+			gyr_json_obj(&j, "model");
+			gyr_json_num(&j, "J", fit.J);
+			gyr_json_num(&j, "n", fit.n);
+			gyr_json_num(&j, "m", fit.m);
+			gyr_json_num(&j, "chi", fit.chi);
+			gyr_json_end(&j);
+			if (rc == GYR_OK) {
+				gyr_json_obj(&j, "gains");
+				gyr_json_num(&j, "k1", g.k1);
+				gyr_json_num(&j, "k2", g.k2);
+				gyr_json_num(&j, "k3", g.k3);
+				gyr_json_num(&j, "p1", g.p1);
+				gyr_json_num(&j, "p2", g.p2);
+				gyr_json_end(&j);
+				if (drc == GYR_OK)
+					gyr_json_num(&j, "sampled_rho", dd.rho);
+			} else {
+				gyr_json_str(&j, "design_error", why);
+			}
+			gyr_json_end(&j);
+			continue;
+		}
+		printf("\nchannel %u: %zu samples (%zu without a fresh gamma), residual rms %.3g rad, "
+		       "%u iterations\n", ch, r.used, l.stale[ch], r.rms_residual, r.iterations);
+		for (unsigned q = 0; q < GYR_IDENT_NP; q++)
+			printf("  %-10s = %12.6g %-12s +- %.3g (95 %%, %.2g %%)%s\n", ident_names[q],
+			       r.p[q], ident_units[q], r.ci95[q],
+			       fabs(r.p[q]) > 0.0 ? 100.0 * r.ci95[q] / fabs(r.p[q]) : (double)INFINITY,
+			       q < 4 && r.weak_p[q] ? "  weak" : "");
+		printf("  zeta = %.4g, wn = %.4g rad/s\n", r.zeta, r.wn);
+		if (r.weak)
+			printf("  warning: the data do not excite the motor enough: an interval above "
+			       "%.0f %% of its value (longer log, the start-up transient, or [ident] "
+			       "excitation)\n", 100.0 * GYR_IDENT_WEAK_REL);
+		if (r.rms_residual > 10.0 * 2.0e-5)
+			printf("  warning: the residual is far above the sensor's noise: the motor "
+			       "may not follow the model (saturation, a load that varies)\n");
+		printf("  [channel.%u]\n  J = %.8g\n  n = %.8g\n  m = %.8g\n  chi = %.8g\n", ch, fit.J,
+		       fit.n, fit.m, fit.chi);
+		printf("  --set channel.%u.n=%.8g --set channel.%u.m=%.8g --set channel.%u.chi=%.8g\n",
+		       ch, fit.n, ch, fit.m, ch, fit.chi);
+		if (rc != GYR_OK) {
+			printf("  design: %s\n", why);
+			status = 1;
+			continue;
+		}
+		printf("  gains: k1 = %.6g 1/s, k2 = %.6g 1/s^2, k3 = %.6g 1/s^3, p1 = %.6g A/rad, "
+		       "p2 = %.6g A*s/rad\n", g.k1, g.k2, g.k3, g.p1, g.p2);
+		printf("  observer poles:");
+		for (unsigned q = 0; q < 3; q++)
+			printf(" %.4g%+.4gj", creal(g.observer_poles[q]), cimag(g.observer_poles[q]));
+		printf("\n  control poles:");
+		for (unsigned q = 0; q < 2; q++)
+			printf(" %.4g%+.4gj", creal(g.control_poles[q]), cimag(g.control_poles[q]));
+		if (drc == GYR_OK)
+			printf("\n  sampled loop at %g Hz: max |z| = %.6f\n", c.loop.rate_hz, dd.rho);
+		else
+			printf("\n  sampled loop at %g Hz: %s\n", c.loop.rate_hz, why);
+	}
+	if (json) {
+		gyr_json_end(&j);
+		gyr_json_end(&j);
+		if (gyr_json_finish(&j) != 0)
+			status = 1;
+	}
+	ident_free(&l);
+	return status;
 }
 
 int main(int argc, char **argv)
@@ -1395,6 +1865,8 @@ int main(int argc, char **argv)
 		return cmd_log2csv(argc - 2, argv + 2);
 	if (!strcmp(argv[1], "evaluate"))
 		return cmd_evaluate(argc - 2, argv + 2);
+	if (!strcmp(argv[1], "identify"))
+		return cmd_identify(argc - 2, argv + 2);
 	fprintf(stderr, "gyroctl: unknown command '%s'\n", argv[1]);
 	usage(stderr);
 	return 2;

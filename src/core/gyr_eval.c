@@ -346,6 +346,8 @@ static int run_once(const struct setup *su, enum gyr_comp_mode mode, bool contro
 		}
 		if (!control)
 			in.I_ctl[0] = in.I_ctl[1] = in.I_ctl[2] = 0.0;
+		else if (cfg->tick_fn && !model && mode == GYR_COMP_ALGORITHMIC)
+			cfg->tick_fn(cfg->tick_ctx, &out);
 		for (unsigned j = 0; j < 3; j++)
 			r->gd_peak[j] = fmax(r->gd_peak[j], fabs(tr.gammadot[j]));
 		if (cfg->stall_ticks && k >= stall_k1 && (double)(k - stall_k1) < rate_hz) {
