@@ -83,6 +83,7 @@ extern "C" {
 #define GYR_CAN_CH_NO_DATA    0x10u /* no data: never received, or none for hold_max_s */
 #define GYR_CAN_CH_UNTRUSTED  0x20u /* the sensor's data is not trusted: zero current */
 #define GYR_CAN_CH_SAFE       0x40u /* the loop's timing is not trusted: zero current */
+#define GYR_CAN_CH_EXCITE     0x80u /* identification excitation added to the command */
 
 /* STATUS.state values; decode rejects larger values (GYR_CAN_EBAD_VALUE). */
 enum gyr_can_state {

@@ -146,6 +146,12 @@ struct gyr_loop_config {
 	double gamma_rate_max_rad_s; /* the largest plausible |gamma'|: a sample
 	                          further from the last than the rotor can turn
 	                          is gated (2 rad/s; the hunting peaks at 0.25) */
+	double excite_A;       /* identification excitation: a pseudo-random
+	                          binary +-excite_A added to every stator command
+	                          (0: off, the default; <= i_limit_A), flag
+	                          GYR_CAN_CH_EXCITE */
+	double excite_hold_s;  /* each of its bits held this long (> 0; 0.1 s),
+	                          rounded to whole periods (at least one) */
 	double H_nom[GYR_LOOP_CHANNELS];  /* nominal angular momentum, cN*cm*s */
 	double k_d[GYR_LOOP_CHANNELS];    /* torque-sensor gain, cN*cm/A */
 	struct gyr_can_ids ids;
@@ -254,6 +260,7 @@ struct gyr_loop {
 	int64_t stale_us, hold_us; /* stale_after_s, hold_max_s in whole us */
 	unsigned loss_max;      /* the counter jump lost frames explain (a hold's) */
 	double settle_ticks[GYR_LOOP_CHANNELS]; /* 5 T of samples: settled */
+	uint64_t excite_hold;   /* excite_hold_s in whole periods (>= 1) */
 };
 
 struct gyr_loop_output {

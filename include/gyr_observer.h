@@ -36,6 +36,10 @@ struct gyr_observer {
 	double x[3];        /* estimates: gamma (rad), gamma' (rad/s), X3 = M/J (rad/s^2) */
 	double innovation;  /* gamma[k] - x1[k] of the last update, rad */
 	bool inhibit;       /* apply 0 A (the supervisor's safe output) */
+	double excite;      /* A added to the command before the limit (the
+	                       identification excitation, set by gyr_loop each
+	                       tick; 0 normally).  The observer is fed the sum,
+	                       the current the motor gets. */
 };
 
 struct gyr_observer_out {

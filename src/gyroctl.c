@@ -1497,7 +1497,29 @@ struct ident_log {
 	size_t cycles, runs, stale[CHANNELS];
 	int64_t first_tick, last_tick; /* of the run used */
 	bool saw_excite;               /* a cycle flagged GYR_CAN_CH_EXCITE */
+	bool fd;                       /* the commands went in COMMAND_FD */
 };
+
+/* The currents as the motor got them: through the COMMAND frame's
+ * quantisation (4e-5 A classic), as the log holds the unquantised ones. */
+static void ident_as_sent(bool fd, const double in[CHANNELS], double out[CHANNELS])
+{
+	struct gyr_can_command cmd[GYR_CAN_CHANNELS];
+	struct gyr_can_frame f;
+	struct gyr_can_msg msg;
+	double ic[CHANNELS];
+
+	memset(cmd, 0, sizeof cmd);
+	for (unsigned j = 0; j < CHANNELS; j++) {
+		cmd[j].stator_current_A = in[j];
+		out[j] = in[j];
+	}
+	if ((fd ? gyr_can_encode_command_fd(NULL, cmd, &f) : gyr_can_encode_command(NULL, cmd, &f)) <
+		    0 ||
+	    gyr_can_decode(NULL, &f, &msg) != 0)
+		return; /* beyond the frame's range: as logged */
+	gyr_can_msg_currents(&msg, out, ic);
+}
 
 static int ident_push(struct ident_log *l, const gyrod_cycle_t *c)
 {
@@ -1522,18 +1544,19 @@ static int ident_push(struct ident_log *l, const gyrod_cycle_t *c)
 		}
 		l->cap = cap;
 	}
+	double sent[CHANNELS];
+
+	ident_as_sent(l->fd, c->observer.current, sent);
 	l->tick[l->n] = c->tick;
 	for (unsigned j = 0; j < CHANNELS; j++) {
 		bool ok = c->raw.fresh[j] && isfinite(c->raw.gamma[j]);
 
 		l->gamma[j][l->n] = ok ? c->raw.gamma[j] : (double)NAN;
-		l->current[j][l->n] = c->observer.current[j];
+		l->current[j][l->n] = sent[j];
 		if (!ok)
 			l->stale[j]++;
-#ifdef GYR_CAN_CH_EXCITE
 		if (c->raw.ch_flags[j] & GYR_CAN_CH_EXCITE)
 			l->saw_excite = true;
-#endif
 	}
 	l->n++;
 	return 0;
@@ -1696,6 +1719,7 @@ static int cmd_identify(int argc, char **argv)
 		return 2;
 	}
 	memset(&l, 0, sizeof l);
+	l.fd = c.loop.fd;
 	if (ident_read(path, &l) != 0) {
 		ident_free(&l);
 		return 1;
@@ -1714,6 +1738,7 @@ static int cmd_identify(int argc, char **argv)
 		gyr_json_num(&j, "rate_hz", rate_log);
 		gyr_json_u64(&j, "cycles", l.cycles);
 		gyr_json_u64(&j, "runs", l.runs);
+		gyr_json_bool(&j, "excitation", l.saw_excite);
 		gyr_json_i64(&j, "first_tick", l.first_tick);
 		gyr_json_i64(&j, "last_tick", l.last_tick);
 		gyr_json_str(&j, "identifiable",
@@ -1724,6 +1749,8 @@ static int cmd_identify(int argc, char **argv)
 		       "%" PRId64 "..%" PRId64 " (%zu ticks, %.3f s; %zu run%s in the log)\n",
 		       path, l.cycles, rate_log, l.first_tick, l.last_tick, l.n,
 		       (double)l.n * h, l.runs, l.runs == 1 ? "" : "s");
+		printf("Identification excitation: %s\n",
+		       l.saw_excite ? "on (flag EXCITE in the log)" : "off (start-up and control only)");
 		printf("From gamma and the current only the ratios to J are identifiable: n/J, "
 		       "m/J, chi/J and the load M/J.\nThe model below keeps the configured J.\n");
 	}

@@ -110,7 +110,8 @@ static const char *const state_names[] = { "init", "run", "degraded", "fault", N
 
 #define CH_FLAGS_TEXT ": bit0 stale, bit1 frame rejected in last period, bit2 observer reset, " \
                       "bit3 saturated, bit4 no data, bit5 untrusted data (zero current), " \
-                      "bit6 safe output: loop timing untrusted (zero current)"
+                      "bit6 safe output: loop timing untrusted (zero current), " \
+                      "bit7 identification excitation on"
 static const struct gyr_can_signal sig_status[] = {
     { "state", 0, 8, false, false, 1.0, 0.0, 0.0, 3.0, "",
       "gyrod state: 0 init, 1 run, 2 degraded, 3 fault", state_names, 0, 3 },

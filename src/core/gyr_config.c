@@ -59,6 +59,8 @@ static const struct keydef keys[GYR_CK_COUNT] = {
 	[GYR_CK_RESTART_X3_TAU_S] = { "restart_x3_tau_s", S_LOOP, T_REAL, 0.0, 1000.0, false, "s" },
 	[GYR_CK_GAMMA_RATE_MAX_RAD_S] = { "gamma_rate_max_rad_s", S_LOOP, T_REAL, 0.0, 1000.0, true,
 					  "rad/s" },
+	[GYR_CK_EXCITE_A] = { "excite_A", S_LOOP, T_REAL, 0.0, 8.388607, false, "A" },
+	[GYR_CK_EXCITE_HOLD_S] = { "excite_hold_s", S_LOOP, T_REAL, 0.0, 10.0, true, "s" },
 	[GYR_CK_J] = { "J", S_CHANNEL, T_REAL, 0.0, 1e6, true, "cN*cm*s^2" },
 	[GYR_CK_N] = { "n", S_CHANNEL, T_REAL, 0.0, 1e6, false, "cN*cm*s" },
 	[GYR_CK_M] = { "m", S_CHANNEL, T_REAL, 0.0, 1e6, true, "cN*cm/rad" },
@@ -231,6 +233,8 @@ static double *real_field(struct gyr_config *c, enum gyr_config_key k, unsigned 
 	case GYR_CK_STUCK_AFTER_S: return &c->loop.stuck_after_s;
 	case GYR_CK_RESTART_X3_TAU_S: return &c->loop.restart_x3_tau_s;
 	case GYR_CK_GAMMA_RATE_MAX_RAD_S: return &c->loop.gamma_rate_max_rad_s;
+	case GYR_CK_EXCITE_A: return &c->loop.excite_A;
+	case GYR_CK_EXCITE_HOLD_S: return &c->loop.excite_hold_s;
 	case GYR_CK_J: return &s->model.J;
 	case GYR_CK_N: return &s->model.n;
 	case GYR_CK_M: return &s->model.m;
@@ -283,6 +287,7 @@ static uint32_t *id_field(struct gyr_can_ids *ids, enum gyr_config_key k)
 	case GYR_CK_HOLD_MAX_S:
 	case GYR_CK_SYNC_TIMEOUT_S: case GYR_CK_INNOVATION_MAX_RAD: case GYR_CK_STUCK_AFTER_S: case GYR_CK_J: case GYR_CK_N: case GYR_CK_M:
 	case GYR_CK_SUPERVISE: case GYR_CK_RESTART_X3_TAU_S: case GYR_CK_GAMMA_RATE_MAX_RAD_S:
+	case GYR_CK_EXCITE_A: case GYR_CK_EXCITE_HOLD_S:
 	case GYR_CK_CHI: case GYR_CK_OBSERVER_FORM: case GYR_CK_T: case GYR_CK_CONTROL_FORM:
 	case GYR_CK_W0: case GYR_CK_H_NOM: case GYR_CK_K_D: case GYR_CK_INTERFACE:
 	case GYR_CK_FD: case GYR_CK_LCM_URL: case GYR_CK_LCM_DECIMATE: case GYR_CK_LCM_SPLIT:
@@ -856,6 +861,10 @@ int gyr_config_finish_warn(struct gyr_config *c, struct gyr_discrete d[GYR_LOOP_
 		warn->n = 0;
 	if (finish_freshness(c, err, warn))
 		return -1;
+	if (!(c->loop.excite_A <= c->loop.i_limit_A))
+		return fail(err, key_line(c, GYR_CK_EXCITE_A),
+			    "excite_A %g A is above i_limit_A %g A", c->loop.excite_A,
+			    c->loop.i_limit_A);
 	/* Distinct ids: the later of two equal ones is the error. */
 	for (unsigned i = 0; i < N_IDS; i++)
 		id[i] = id_field(&c->loop.ids, (enum gyr_config_key)(GYR_CK_ID_SYNC + i));

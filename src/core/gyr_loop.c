@@ -24,6 +24,8 @@ void gyr_loop_config_default(struct gyr_loop_config *cfg)
 	cfg->supervise = true;
 	cfg->restart_x3_tau_s = 1.0;
 	cfg->gamma_rate_max_rad_s = 2.0;
+	cfg->excite_A = 0.0;
+	cfg->excite_hold_s = 0.1;
 	gyr_can_ids_default(&cfg->ids);
 	cfg->fd = false;
 	cfg->tx_hz[GYR_LOOP_TX_CORRECTION] = GYR_LOOP_TX_CORRECTION_HZ;
@@ -75,6 +77,31 @@ static void derive(struct gyr_loop *lp)
 	/* an observer has settled after 5 T of samples */
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
 		lp->settle_ticks[j] = 5.0 * lp->cfg.spec[j].T * lp->cfg.rate_hz;
+	{
+		long long n = llround(lp->cfg.excite_hold_s * lp->cfg.rate_hz);
+
+		lp->excite_hold = n < 1 ? 1u : (uint64_t)n;
+	}
+}
+
+/* The identification excitation of channel j at tick: +-excite_A, a new
+ * pseudo-random bit every excite_hold ticks.  The bit is a hash (the
+ * splitmix64 finaliser) of the bit's index and the channel, not a shift
+ * register's state: the same at every tick of the block, uncorrelated
+ * between channels, and a function of the tick alone, so that a replay of
+ * the log reproduces it from any tick, and a coast over missed periods
+ * costs nothing (no register to step through them). */
+static double excite_value(const struct gyr_loop *lp, unsigned j, uint64_t tick)
+{
+	uint64_t z;
+
+	if (!(lp->cfg.excite_A > 0.0))
+		return 0.0;
+	z = (tick / lp->excite_hold) * 3u + j + UINT64_C(0x9E3779B97F4A7C15);
+	z = (z ^ (z >> 30)) * UINT64_C(0xBF58476D1CE4E5B9);
+	z = (z ^ (z >> 27)) * UINT64_C(0x94D049BB133111EB);
+	z ^= z >> 31;
+	return (z >> 63) ? lp->cfg.excite_A : -lp->cfg.excite_A;
 }
 
 /* The compensation's calibration with the loop's own H_nom and k_d. */
@@ -153,7 +180,9 @@ int gyr_loop_prepare(const struct gyr_loop_config *cfg, struct gyr_discrete d[GY
 	    !(cfg->innovation_max_rad > 0.0) || !isfinite(cfg->innovation_max_rad) ||
 	    !(cfg->stuck_after_s >= 0.0) || !isfinite(cfg->stuck_after_s) ||
 	    !(cfg->restart_x3_tau_s >= 0.0) || !isfinite(cfg->restart_x3_tau_s) ||
-	    !(cfg->gamma_rate_max_rad_s > 0.0) || !isfinite(cfg->gamma_rate_max_rad_s)) {
+	    !(cfg->gamma_rate_max_rad_s > 0.0) || !isfinite(cfg->gamma_rate_max_rad_s) ||
+	    !(cfg->excite_A >= 0.0) || !(cfg->excite_A <= cfg->i_limit_A) ||
+	    !(cfg->excite_hold_s > 0.0) || !isfinite(cfg->excite_hold_s)) {
 		if (why)
 			snprintf(why, why_len, "loop settings out of range (rate, limits, timeouts)");
 		return GYR_EINVAL;
@@ -571,6 +600,7 @@ static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns, uint32
 	}
 	/* The supervisor's safe output: 0 A applied, and fed to the observer. */
 	c->obs.inhibit = lp->cfg.supervise && (lp->safe || c->untrusted);
+	c->obs.excite = excite_value(lp, j, lp->n.ticks);
 	if (c->have_sample && within_stale) {
 		if (c->dead) {
 			/* Data is back after an outage.  The observer predicted
@@ -641,6 +671,8 @@ static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns, uint32
 	}
 	if (lp->cfg.supervise && lp->safe)
 		flags |= GYR_CAN_CH_SAFE;
+	if (fabs(c->obs.excite) > 0.0 && !c->obs.inhibit && !c->dead)
+		flags |= GYR_CAN_CH_EXCITE;
 	c->i_applied = out->current[j];
 	c->quiet_periods = out->fresh[j] ? 0u : c->quiet_periods + periods;
 	c->have_sample = false;

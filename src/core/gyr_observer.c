@@ -8,6 +8,7 @@ void gyr_observer_init(struct gyr_observer *obs, const struct gyr_discrete *d, d
 	obs->d = *d;
 	obs->i_limit = (i_limit > 0.0) ? i_limit : (double)INFINITY;
 	obs->inhibit = false;
+	obs->excite = 0.0;
 	gyr_observer_reset(obs);
 }
 
@@ -24,7 +25,7 @@ void gyr_observer_reset(struct gyr_observer *obs)
 
 static double command(const struct gyr_observer *obs, struct gyr_observer_out *out)
 {
-	double i = obs->d.p1 * obs->x[0] + obs->d.p2 * obs->x[1];
+	double i = obs->d.p1 * obs->x[0] + obs->d.p2 * obs->x[1] + obs->excite;
 
 	out->saturated = !(fabs(i) <= obs->i_limit);
 	if (out->saturated)

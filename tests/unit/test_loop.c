@@ -1261,9 +1261,107 @@ static void test_lsb_below_noise(void **state)
 	assert_true(sd_c >= 9.5 * 1e-8);
 }
 
+/* Identification excitation: +-excite_A added to the command, held for
+ * excite_hold_s, flagged EXCITE, and fed to the observer as part of the
+ * current the motor gets.  On the model's own motor (RK4, driven by the
+ * applied current) the observer then keeps tracking gamma: its innovation
+ * stays at what the sampled measurement leaves (the observer holds gamma
+ * over the period) - ten times below that of a loop whose motor gets the
+ * same excitation behind the observer's back. */
+static double excite_seq[4000];
+
+static double excite_run(bool known, double *peak)
+{
+	struct gyr_loop_config cfg;
+	struct gyr_motor_params mp = { 0.03, 0.2, 12.0, 1.0 }; /* the default model */
+	double x[2] = { 0.0, 0.0 }, worst = 0.0;
+	char why[200];
+
+	config_status_every_tick(&cfg);
+	cfg.excite_A = known ? 0.01 : 0.0;
+	cfg.excite_hold_s = 0.02;
+	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
+	*peak = 0.0;
+	for (unsigned k = 0; k < 4000; k++) {
+		double I;
+
+		for (unsigned j = 0; j < 3; j++)
+			send_sensor(j, j == 0 ? x[0] : 0.0, (uint8_t)k, k * MS);
+		gyr_loop_step(&lp, k * MS, &out);
+		if (known)
+			excite_seq[k] = lp.ch[0].obs.excite;
+		if (k > 500)
+			worst = fmax(worst, fabs(out.obs[0].innovation));
+		*peak = fmax(*peak, fabs(x[0]));
+		I = out.current[0] + (known ? 0.0 : excite_seq[k]);
+		assert_int_equal(gyr_plant_motor_step_rk4(&mp, x, 0.0, I, 1e-3, 10), GYR_PLANT_OK);
+	}
+	return worst;
+}
+
+static void test_excitation(void **state)
+{
+	struct gyr_loop_config cfg;
+	double prev[3] = { 0, 0, 0 }, peak, peak_b, known, unknown;
+	unsigned plus = 0, blocks = 0, differ = 0;
+	char why[200];
+	const unsigned hold = 20;
+
+	(void)state;
+	config_status_every_tick(&cfg);
+	cfg.excite_A = 0.01;
+	cfg.excite_hold_s = 0.02;
+	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
+	for (unsigned k = 0; k < 4000; k++) {
+		for (unsigned j = 0; j < 3; j++)
+			send_sensor(j, 0.0, (uint8_t)k, k * MS);
+		gyr_loop_step(&lp, k * MS, &out);
+		if (k == 0) /* zero estimates: the command is the excitation alone */
+			for (unsigned j = 0; j < 3; j++)
+				assert_true(fabs(fabs(out.current[j]) - 0.01) < 1e-15);
+		for (unsigned j = 0; j < 3; j++) {
+			assert_true(status_flags(j) & GYR_CAN_CH_EXCITE);
+			assert_true(fabs(fabs(lp.ch[j].obs.excite) - 0.01) < 1e-15);
+		}
+		if (k % hold == 0) {
+			plus += lp.ch[0].obs.excite > 0.0;
+			differ += (lp.ch[0].obs.excite > 0.0) != (lp.ch[1].obs.excite > 0.0);
+			blocks++;
+		} else {
+			for (unsigned j = 0; j < 3; j++) /* constant within a block */
+				assert_true(fabs(lp.ch[j].obs.excite - prev[j]) < 1e-300);
+		}
+		for (unsigned j = 0; j < 3; j++)
+			prev[j] = lp.ch[j].obs.excite;
+	}
+	/* balanced and uncorrelated between channels: 200 blocks, 5 sigma */
+	assert_true(fabs((double)plus - 0.5 * blocks) < 5.0 * sqrt(0.25 * blocks));
+	assert_true(fabs((double)differ - 0.5 * blocks) < 5.0 * sqrt(0.25 * blocks));
+	/* the excitation moves the motor (10 mA against the controlled loop's
+	 * static stiffness m + chi p1 = 12 + 90 cN*cm/rad: ~1e-4 rad); the
+	 * observer fed it follows, one not fed it does not */
+	known = excite_run(true, &peak);
+	unknown = excite_run(false, &peak_b);
+	assert_true(peak > 5e-5 && peak_b > 5e-5);
+	assert_true(known < 0.05 * peak);
+	assert_true(unknown > 10.0 * known);
+	/* off: no flag, nothing added */
+	config_status_every_tick(&cfg);
+	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
+	for (unsigned j = 0; j < 3; j++)
+		send_sensor(j, 0.0, 0, 0);
+	gyr_loop_step(&lp, 0, &out);
+	assert_false(status_flags(0) & GYR_CAN_CH_EXCITE);
+	assert_true(fabs(out.current[0]) < 1e-300);
+	/* above the current limit: refused */
+	cfg.excite_A = 2.0 * cfg.i_limit_A;
+	assert_int_not_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
+		cmocka_unit_test(test_excitation),
 		cmocka_unit_test(test_closed_loop_through_codec_matches_offline),
 		cmocka_unit_test(test_stale_predict_then_zero_then_recover),
 		cmocka_unit_test(test_hold_judged_on_the_logged_age),
