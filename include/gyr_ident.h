@@ -80,6 +80,17 @@ struct gyr_ident_result {
 int gyr_ident_fit(const struct gyr_ident_data *d, const struct gyr_motor_params *guess,
 		  struct gyr_ident_result *r, char *why, size_t why_len);
 
+/* Combine fits of separate runs of one motor (a log with gaps: each run
+ * has its own initial state, the ratios are shared): each of n/J, m/J,
+ * chi/J, M/J is the inverse-variance weighted mean of the runs' (weights
+ * (1.96 / ci95)^2), its half-width 1.96 / sqrt(sum of weights); the
+ * correlations between the parameters are left out of the weighting (an
+ * approximation: the mean stays consistent).  The initial states are the
+ * first run's; used, iterations are summed, the residual is the rms over
+ * all samples; weak flags, zeta and wn follow from the combination.
+ * 0, or -1 (n == 0, a half-width not > 0). */
+int gyr_ident_combine(const struct gyr_ident_result *r, unsigned n, struct gyr_ident_result *out);
+
 /* The motor whose ratios r estimates, at inertia J (> 0, e.g. the
  * configured model's: only the ratios are known).  0, or -1 (bad J, or a
  * fit outside the physical range n >= 0, m > 0, chi != 0). */

@@ -1494,8 +1494,8 @@ struct ident_log {
 	int64_t *tick;
 	size_t n, cap;
 	int64_t nominal_ns;
-	size_t cycles, runs, stale[CHANNELS];
-	int64_t first_tick, last_tick; /* of the run used */
+	size_t cycles, stale[CHANNELS];
+	size_t *run, runs, run_cap;    /* each run's first index */
 	bool saw_excite;               /* a cycle flagged GYR_CAN_CH_EXCITE */
 	bool fd;                       /* the commands went in COMMAND_FD */
 };
@@ -1562,13 +1562,40 @@ static int ident_push(struct ident_log *l, const gyrod_cycle_t *c)
 	return 0;
 }
 
-/* Read every GYROD_CYCLE cycle of path, keep the longest run of
- * consecutive ticks (one period each).  0, or -1 after a message. */
+/* A new run starts at cycle c (not the tick after the last, or the loop
+ * advanced more than one period). */
+static int ident_run_start(struct ident_log *l)
+{
+	if (l->runs == l->run_cap) {
+		size_t cap = l->run_cap ? 2 * l->run_cap : 64;
+		size_t *r = realloc(l->run, cap * sizeof *r);
+
+		if (!r)
+			return -1;
+		l->run = r;
+		l->run_cap = cap;
+	}
+	l->run[l->runs++] = l->n;
+	return 0;
+}
+
+static int ident_cycle(struct ident_log *l, const gyrod_cycle_t *c, int64_t *last)
+{
+	if (!l->nominal_ns)
+		l->nominal_ns = c->timing.nominal_period_ns;
+	if ((l->n == 0 || c->tick != *last + 1 || c->raw.periods != 1) && ident_run_start(l) != 0)
+		return -1;
+	*last = c->tick;
+	l->cycles++;
+	return ident_push(l, c);
+}
+
+/* Read every GYROD_CYCLE cycle of path, split into runs of consecutive
+ * ticks (one period each; a log loses batches).  0, or -1 after a message. */
 static int ident_read(const char *path, struct ident_log *l)
 {
 	lcm_eventlog_t *log = lcm_eventlog_create(path, "r");
 	lcm_eventlog_event_t *ev;
-	size_t best0 = 0, bestn = 0, run0 = 0;
 	int64_t last = 0;
 	int rc = 0;
 
@@ -1582,39 +1609,11 @@ static int ident_read(const char *path, struct ident_log *l)
 			gyrod_cycle_t one;
 
 			if (gyrod_cycle_batch_t_decode(ev->data, 0, ev->datalen, &b) >= 0) {
-				for (int i = 0; rc == 0 && i < b.n; i++) {
-					const gyrod_cycle_t *c = &b.cycle[i];
-					bool cont = l->n > 0 && c->tick == last + 1 && c->raw.periods == 1;
-
-					if (!l->nominal_ns)
-						l->nominal_ns = c->timing.nominal_period_ns;
-					if (l->n > 0 && !cont) { /* a new run starts here */
-						if (l->n - run0 > bestn) {
-							best0 = run0;
-							bestn = l->n - run0;
-						}
-						run0 = l->n;
-						l->runs++;
-					}
-					last = c->tick;
-					l->cycles++;
-					rc = ident_push(l, c);
-				}
+				for (int i = 0; rc == 0 && i < b.n; i++)
+					rc = ident_cycle(l, &b.cycle[i], &last);
 				gyrod_cycle_batch_t_decode_cleanup(&b);
 			} else if (gyrod_cycle_t_decode(ev->data, 0, ev->datalen, &one) >= 0) {
-				if (!l->nominal_ns)
-					l->nominal_ns = one.timing.nominal_period_ns;
-				if (l->n > 0 && !(one.tick == last + 1 && one.raw.periods == 1)) {
-					if (l->n - run0 > bestn) {
-						best0 = run0;
-						bestn = l->n - run0;
-					}
-					run0 = l->n;
-					l->runs++;
-				}
-				last = one.tick;
-				l->cycles++;
-				rc = ident_push(l, &one);
+				rc = ident_cycle(l, &one, &last);
 				gyrod_cycle_t_decode_cleanup(&one);
 			}
 		}
@@ -1629,25 +1628,12 @@ static int ident_read(const char *path, struct ident_log *l)
 		fprintf(stderr, "gyroctl: identify: no %s cycle in %s\n", GYR_LCM_CH_CYCLE, path);
 		return -1;
 	}
-	l->runs++;
-	if (l->n - run0 > bestn) {
-		best0 = run0;
-		bestn = l->n - run0;
-	}
-	/* the longest run to the front */
-	memmove(l->tick, l->tick + best0, bestn * sizeof *l->tick);
-	for (unsigned j = 0; j < CHANNELS; j++) {
-		memmove(l->gamma[j], l->gamma[j] + best0, bestn * sizeof(double));
-		memmove(l->current[j], l->current[j] + best0, bestn * sizeof(double));
-	}
-	l->n = bestn;
-	l->first_tick = l->tick[0];
-	l->last_tick = l->tick[bestn - 1];
 	return 0;
 }
 
 static void ident_free(struct ident_log *l)
 {
+	free(l->run);
 	free(l->tick);
 	for (unsigned j = 0; j < CHANNELS; j++) {
 		free(l->gamma[j]);
@@ -1672,6 +1658,8 @@ static int cmd_identify(int argc, char **argv)
 	int channel = -1, status = 0;
 	bool json = false;
 	double h, rate_log;
+	size_t min_run, fitted_runs = 0, fitted_ticks = 0;
+	struct gyr_ident_result *runfit;
 	struct gyr_json j;
 
 	for (int i = 0; i < argc; i++) {
@@ -1726,6 +1714,24 @@ static int cmd_identify(int argc, char **argv)
 	}
 	h = l.nominal_ns > 0 ? (double)l.nominal_ns * 1e-9 : 1.0 / c.loop.rate_hz;
 	rate_log = 1.0 / h;
+	/* runs of at least half a second (and the fit's minimum) */
+	min_run = (size_t)llround(0.5 * rate_log);
+	if (min_run < GYR_IDENT_MIN_SAMPLES)
+		min_run = GYR_IDENT_MIN_SAMPLES;
+	for (size_t q = 0; q < l.runs; q++) {
+		size_t len = (q + 1 < l.runs ? l.run[q + 1] : l.n) - l.run[q];
+
+		if (len >= min_run) {
+			fitted_runs++;
+			fitted_ticks += len;
+		}
+	}
+	runfit = calloc(fitted_runs ? fitted_runs : 1, sizeof *runfit);
+	if (!runfit) {
+		fprintf(stderr, "gyroctl: identify: out of memory\n");
+		ident_free(&l);
+		return 1;
+	}
 	if (fabs(rate_log / c.loop.rate_hz - 1.0) > 1e-6)
 		fprintf(stderr, "gyroctl: identify: the log ran at %g Hz, the configuration "
 				"at %g Hz: fitted at the log's, designed at the configuration's\n",
@@ -1739,23 +1745,23 @@ static int cmd_identify(int argc, char **argv)
 		gyr_json_u64(&j, "cycles", l.cycles);
 		gyr_json_u64(&j, "runs", l.runs);
 		gyr_json_bool(&j, "excitation", l.saw_excite);
-		gyr_json_i64(&j, "first_tick", l.first_tick);
-		gyr_json_i64(&j, "last_tick", l.last_tick);
+		gyr_json_u64(&j, "runs_fitted", fitted_runs);
+		gyr_json_u64(&j, "ticks_fitted", fitted_ticks);
 		gyr_json_str(&j, "identifiable",
 			     "ratios to J only: n/J, m/J, chi/J, M/J (J is the configured model's)");
 		gyr_json_arr(&j, "channels");
 	} else {
-		printf("%s: %zu cycles at %g Hz; fitted on the longest run of consecutive ticks, "
-		       "%" PRId64 "..%" PRId64 " (%zu ticks, %.3f s; %zu run%s in the log)\n",
-		       path, l.cycles, rate_log, l.first_tick, l.last_tick, l.n,
-		       (double)l.n * h, l.runs, l.runs == 1 ? "" : "s");
+		printf("%s: %zu cycles at %g Hz in %zu run%s of consecutive ticks; fitted: the "
+		       "%zu of at least %zu ticks (%zu ticks, %.3f s), each with its own initial "
+		       "state, combined\n",
+		       path, l.cycles, rate_log, l.runs, l.runs == 1 ? "" : "s", fitted_runs,
+		       min_run, fitted_ticks, (double)fitted_ticks * h);
 		printf("Identification excitation: %s\n",
 		       l.saw_excite ? "on (flag EXCITE in the log)" : "off (start-up and control only)");
 		printf("From gamma and the current only the ratios to J are identifiable: n/J, "
 		       "m/J, chi/J and the load M/J.\nThe model below keeps the configured J.\n");
 	}
 	for (unsigned ch = 0; ch < CHANNELS; ch++) {
-		struct gyr_ident_data d = { l.gamma[ch], l.current[ch], l.n, h };
 		struct gyr_design_spec spec = c.loop.spec[ch];
 		struct gyr_ident_result r;
 		struct gyr_motor_params fit;
@@ -1766,7 +1772,32 @@ static int cmd_identify(int argc, char **argv)
 
 		if (channel >= 0 && (unsigned)channel != ch)
 			continue;
-		rc = gyr_ident_fit(&d, &spec.model, &r, why, sizeof why);
+		{
+			unsigned ok = 0;
+
+			rc = GYR_IDENT_EINVAL;
+			snprintf(why, sizeof why, "no run of consecutive ticks of at least %zu ticks",
+				 min_run);
+			for (size_t q = 0; q < l.runs; q++) {
+				size_t a = l.run[q], b = q + 1 < l.runs ? l.run[q + 1] : l.n;
+				struct gyr_ident_data d = { l.gamma[ch] + a, l.current[ch] + a, b - a,
+							    h };
+
+				if (b - a < min_run)
+					continue;
+				rc = gyr_ident_fit(&d, &spec.model, &runfit[ok], why, sizeof why);
+				if (rc == GYR_IDENT_OK)
+					ok++;
+				else
+					fprintf(stderr, "gyroctl: identify: channel %u: run at tick %"
+						PRId64 " left out: %s\n", ch, l.tick[a], why);
+			}
+			if (ok > 0)
+				rc = gyr_ident_combine(runfit, ok, &r) == 0 ? GYR_IDENT_OK
+									    : GYR_IDENT_ESINGULAR;
+			if (ok > 0 && rc != GYR_IDENT_OK)
+				snprintf(why, sizeof why, "the runs' fits do not combine");
+		}
 		if (rc != GYR_IDENT_OK) {
 			fprintf(stderr, "gyroctl: identify: channel %u: %s\n", ch, why);
 			status = 1;
@@ -1872,6 +1903,7 @@ static int cmd_identify(int argc, char **argv)
 		if (gyr_json_finish(&j) != 0)
 			status = 1;
 	}
+	free(runfit);
 	ident_free(&l);
 	return status;
 }

@@ -21,6 +21,8 @@
 #define GRID_MJ_SPAN 2.0 /* m/J in [guess / 2, guess * 2] (wn +-41 %) */
 #define LM_MAX_ITER 200u
 
+static void flag_weak(struct gyr_ident_result *r);
+
 static void say(char *why, size_t len, const char *msg)
 {
 	if (why && len)
@@ -299,18 +301,60 @@ int gyr_ident_fit(const struct gyr_ident_data *d, const struct gyr_motor_params 
 			res.ci95[i] = 1.96 * sqrt(fmax(col[i], 0.0) * s2);
 		}
 	}
-	for (unsigned i = 0; i < 4; i++) {
-		double scale = i == GYR_IDENT_LOADJ
-				       ? fmax(fabs(p[i]), 1e-4 * p[GYR_IDENT_MJ])
-				       : fabs(p[i]);
-
-		res.weak_p[i] = !(res.ci95[i] <= GYR_IDENT_WEAK_REL * scale);
-		res.weak = res.weak || res.weak_p[i];
-	}
-	res.wn = sqrt(p[GYR_IDENT_MJ]);
-	res.zeta = p[GYR_IDENT_NJ] / (2.0 * res.wn);
+	flag_weak(&res);
 	*r = res;
 	return GYR_IDENT_OK;
+}
+
+static void flag_weak(struct gyr_ident_result *r)
+{
+	r->weak = false;
+	for (unsigned i = 0; i < 4; i++) {
+		double scale = i == GYR_IDENT_LOADJ
+				       ? fmax(fabs(r->p[i]), 1e-4 * r->p[GYR_IDENT_MJ])
+				       : fabs(r->p[i]);
+
+		r->weak_p[i] = !(r->ci95[i] <= GYR_IDENT_WEAK_REL * scale);
+		r->weak = r->weak || r->weak_p[i];
+	}
+	r->wn = sqrt(r->p[GYR_IDENT_MJ]);
+	r->zeta = r->p[GYR_IDENT_NJ] / (2.0 * r->wn);
+}
+
+int gyr_ident_combine(const struct gyr_ident_result *r, unsigned n, struct gyr_ident_result *out)
+{
+	struct gyr_ident_result c;
+	double ss = 0.0;
+
+	if (!r || !out || n == 0)
+		return -1;
+	c = r[0];
+	c.used = 0;
+	c.iterations = 0;
+	for (unsigned i = 0; i < 4; i++) {
+		double sw = 0.0, swp = 0.0;
+
+		for (unsigned k = 0; k < n; k++) {
+			double w;
+
+			if (!(r[k].ci95[i] > 0.0) || !isfinite(r[k].ci95[i]))
+				return -1;
+			w = (1.96 / r[k].ci95[i]) * (1.96 / r[k].ci95[i]);
+			sw += w;
+			swp += w * r[k].p[i];
+		}
+		c.p[i] = swp / sw;
+		c.ci95[i] = 1.96 / sqrt(sw);
+	}
+	for (unsigned k = 0; k < n; k++) {
+		c.used += r[k].used;
+		c.iterations += r[k].iterations;
+		ss += r[k].rms_residual * r[k].rms_residual * (double)r[k].used;
+	}
+	c.rms_residual = c.used ? sqrt(ss / (double)c.used) : 0.0;
+	flag_weak(&c);
+	*out = c;
+	return 0;
 }
 
 int gyr_ident_motor(const struct gyr_ident_result *r, double J, struct gyr_motor_params *out)

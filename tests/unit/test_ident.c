@@ -169,6 +169,60 @@ static void test_plant_noisy(void **state)
 	assert_true(r.weak);
 }
 
+/* Two halves fitted apart and combined against the whole: the combination
+ * is within the intervals of the whole's fit, its half-widths close to the
+ * whole's (the information adds up), and the second half's initial state
+ * is its own. */
+static void test_combine_runs(void **state)
+{
+	const double J = 0.024, n = 0.23, m = 10.0, chi = 1.2, std = 2e-5;
+	const struct gyr_plant_meas_cfg mc = { 0.0, std, 0.0, 0.0 };
+	struct gyr_plant_params p;
+	struct gyr_plant_state s;
+	struct gyr_plant_input in;
+	struct gyr_plant_rng rng;
+	struct gyr_ident_data whole = { g_gamma, g_cur, 6000, 1e-3 };
+	struct gyr_ident_data half[2] = { { g_gamma, g_cur, 3000, 1e-3 },
+					  { g_gamma + 3000, g_cur + 3000, 3000, 1e-3 } };
+	struct gyr_ident_result rw, rh[2], rc;
+	char why[128];
+
+	(void)state;
+	gyr_plant_params_default(&p);
+	p.motor[0].J = J;
+	p.motor[0].n = n;
+	p.motor[0].m = m;
+	p.motor[0].chi = chi;
+	p.dist[0].step_amp = 0.12;
+	gyr_plant_state_init(&s, 0.0);
+	memset(&in, 0, sizeof in);
+	gyr_plant_rng_seed(&rng, 11);
+	for (size_t k = 0; k < whole.n; k++) {
+		struct gyr_plant_meas me;
+
+		assert_int_equal(gyr_plant_measure(&p, &s, &mc, &rng, &me), GYR_PLANT_OK);
+		g_gamma[k] = me.gamma[0];
+		g_cur[k] = in.I_ctl[0] = prbs((unsigned)k, 50, 0.01);
+		assert_int_equal(gyr_plant_step(&p, &s, &in, NULL, 1e-3, 10), GYR_PLANT_OK);
+	}
+	assert_int_equal(gyr_ident_fit(&whole, NULL, &rw, why, sizeof why), GYR_IDENT_OK);
+	for (unsigned h = 0; h < 2; h++)
+		assert_int_equal(gyr_ident_fit(&half[h], NULL, &rh[h], why, sizeof why),
+				 GYR_IDENT_OK);
+	assert_int_equal(gyr_ident_combine(rh, 2, &rc), 0);
+	for (unsigned i = 0; i < 4; i++) {
+		assert_true(fabs(rc.p[i] - rw.p[i]) < rw.ci95[i]);
+		assert_true(rc.ci95[i] < 1.3 * rw.ci95[i] && rc.ci95[i] > 0.7 * rw.ci95[i]);
+		assert_true(rc.ci95[i] < rh[0].ci95[i] && rc.ci95[i] < rh[1].ci95[i]);
+	}
+	assert_int_equal(rc.used, 6000);
+	/* the second half starts where the plant was at t = 3 s */
+	assert_true(fabs(rh[1].p[GYR_IDENT_G0] - g_gamma[3000]) < 5.0 * std);
+	assert_int_equal(gyr_ident_combine(rh, 0, &rc), -1);
+	rh[1].ci95[0] = 0.0;
+	assert_int_equal(gyr_ident_combine(rh, 2, &rc), -1);
+}
+
 static void test_bad_input(void **state)
 {
 	struct truth tr = { 6.0, 400.0, 30.0, 4.0, 0.0, 0.0 };
@@ -219,6 +273,7 @@ int main(void)
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_exact_data),
 		cmocka_unit_test(test_plant_noisy),
+		cmocka_unit_test(test_combine_runs),
 		cmocka_unit_test(test_bad_input),
 	};
 
