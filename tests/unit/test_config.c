@@ -460,6 +460,9 @@ static void test_cross_errors(void **state)
 	/* ... or the rate when the channels are the defaults */
 	expect_error("# slow\n[loop]\nrate_hz = 20\n", 3, "channel.0: design rejected at 20 Hz");
 	expect_error("[channel.2]\nT = 0.0005\n", 1, "channel.2: design rejected at 1000 Hz");
+	/* an excitation above the current limit: its line */
+	expect_error("[loop]\ni_limit_A = 0.5\nexcite_A = 0.6\n", 3,
+		     "excite_A 0.6 A is above i_limit_A 0.5 A");
 	/* a design without stability margin at the rate (slow poles, long period) */
 	expect_error("[loop]\nrate_hz = 50\n[channel.0]\nT = 0.2\nw0 = 10\n[channel.1]\n"
 		     "T = 0.5\nw0 = 5\n",
