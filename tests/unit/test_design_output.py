@@ -21,7 +21,10 @@ numbers are checked against formulas written from the paper, not from the C:
 - simulate: --J sets the observer's model only, --plant-J the true motor,
   whose open-loop peak hunting rate is the closed form of J g'' + n g' + m g
   = M; evaluate: the design from --config FILE, --set and the options
-  alike, the plant apart, the sweep's plot kept unless --force.
+  alike, the plant apart, the sweep's plot kept unless --force;
+- identify: from evaluate --log of a plant off the model per channel, the
+  plant's ratios to J within the printed intervals, and the fitted model's
+  gains placing the control poles (eqs. 22-23).
 
 usage: python3 tests/unit/test_design_output.py [BUILD_DIR]
 GYR_TEST_RUNNER (e.g. qemu-aarch64 -L SYSROOT) runs programs built for
@@ -241,6 +244,46 @@ class SimulateEvaluateOptions(unittest.TestCase):
         rc, _, err = run("gyroctl", "evaluate", "--set", "comp.fuse_order=3")
         self.assertEqual(rc, 2)
         self.assertIn("fuse_order", err)
+
+    def test_identify_against_the_plant(self):
+        """evaluate --log of a plant off the model per channel, identify: each
+        ratio within 2 of its 95 % half-widths of the plant's (J, n, m, chi
+        as given; M/J = 0.12/J from the paper scenario's step), the model at
+        the configured J has those ratios, the design's gains follow the
+        paper's closed forms for it, and the log is not overwritten."""
+        J, n, m, chi = (0.036, 0.024, 0.03), (0.16, 0.24, 0.2), (14.4, 9.6, 12.0), (0.8, 1.2, 1.0)
+        with tempfile.TemporaryDirectory() as d:
+            log = os.path.join(d, "id.lcm")
+            args = ["evaluate", "--scenario", "paper", "--duration", "5", "--draws", "0",
+                    "--set", "loop.excite_A=0.02", "--log", log,
+                    "--plant-J", ",".join(map(str, J)), "--plant-n", ",".join(map(str, n)),
+                    "--plant-m", ",".join(map(str, m)), "--plant-chi", ",".join(map(str, chi))]
+            rc, _, err = run("gyroctl", *args)
+            self.assertEqual(rc, 0, err)
+            rc, _, err = run("gyroctl", *args)
+            self.assertEqual(rc, 2)
+            self.assertIn("--force", err)
+            rc, out, err = run("gyroctl", "identify", log, "--json")
+            self.assertEqual(rc, 0, err)
+        fit = json.loads(out)
+        self.assertTrue(fit["excitation"])
+        self.assertEqual(len(fit["channels"]), 3)
+        for c in fit["channels"]:
+            j = c["channel"]
+            true = dict(n_J=n[j] / J[j], m_J=m[j] / J[j], chi_J=chi[j] / J[j], M_J=0.12 / J[j])
+            for k, v in true.items():
+                self.assertLess(abs(c[k]["value"] - v), 2 * c[k]["ci95"], (j, k))
+                self.assertLess(c[k]["ci95"], 0.01 * v, (j, k))
+            self.assertFalse(c["weak_excitation"])
+            mod = c["model"]
+            self.assertEqual(mod["J"], PAPER["J"])
+            self.assertAlmostEqual(mod["n"] / mod["J"], c["n_J"]["value"], places=5)
+            self.assertAlmostEqual(mod["chi"] / mod["J"], c["chi_J"]["value"], places=4)
+            # eq. 22-23: (m + chi p1)/J = w0^2, (n + chi p2)/J = 2 w0 (binomial)
+            g = c["gains"]
+            w0 = PAPER["w0"]
+            self.assertAlmostEqual((mod["m"] + mod["chi"] * g["p1"]) / mod["J"] / w0 ** 2, 1, 6)
+            self.assertAlmostEqual((mod["n"] + mod["chi"] * g["p2"]) / mod["J"] / (2 * w0), 1, 6)
 
     def test_sweep_plot_not_overwritten(self):
         with tempfile.TemporaryDirectory() as d:
