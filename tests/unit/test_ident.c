@@ -33,9 +33,10 @@ static double prbs(unsigned k, unsigned hold, double amp)
 		last = 0;
 	}
 	while (last < step) {
-		uint16_t bit = (uint16_t)(((lfsr >> 0) ^ (lfsr >> 2) ^ (lfsr >> 3) ^ (lfsr >> 5)) & 1u);
+		unsigned v = lfsr;
+		unsigned bit = ((v >> 0) ^ (v >> 2) ^ (v >> 3) ^ (v >> 5)) & 1u;
 
-		lfsr = (uint16_t)((lfsr >> 1) | (bit << 15));
+		lfsr = (uint16_t)((v >> 1) | (bit << 15));
 		last++;
 	}
 	return (lfsr & 1u) ? amp : -amp;
