@@ -90,9 +90,9 @@ struct gyr_eval_config {
 	 * the friction mode and window, the gyros' calibration (the plant's),
 	 * stale_after_s / hold_max_s (1.5 periods). */
 	struct gyr_loop_config loop;
-	/* The true motors of all three channels (gyr_plant_params_default's,
-	 * the paper's): a model != plant is a mismatch under test. */
-	struct gyr_motor_params plant;
+	/* The true motor of each channel (gyr_plant_params_default's, the
+	 * paper's): a model != plant is a mismatch under test. */
+	struct gyr_motor_params plant[3];
 	unsigned substeps;   /* plant RK4 substeps per period (10) */
 	bool noise;          /* gyrosim --noise measurement noise (true) */
 	uint64_t seed;       /* noise and Monte-Carlo seed (1) */
@@ -111,6 +111,11 @@ struct gyr_eval_config {
 	 * The loop's restart after it follows loop.restart_x3_tau_s. */
 	unsigned stall_ch, stall_ticks;
 	double stall_at_s;
+	/* Called at every tick of the CONTROL/ALGO run (the configured model)
+	 * with the loop's output, after the step (NULL: none): what gyrod
+	 * would log (gyroctl evaluate --log). */
+	void (*tick_fn)(void *ctx, const struct gyr_loop_output *out);
+	void *tick_ctx;
 };
 
 void gyr_eval_config_default(struct gyr_eval_config *cfg);

@@ -108,6 +108,8 @@ struct options {
 	unsigned lcm_decimate;     /* publish every N ticks */
 	const char *fault_spec[SIM_FAULT_MAX]; /* --fault, parsed in setup() */
 	unsigned n_faults;
+	double plant[4][3];        /* --plant-J/-n/-m/-chi per channel */
+	bool plant_set[4];         /* that option given (else the scenario's) */
 };
 
 /* ------------------------------------------------------------------ */
@@ -301,6 +303,41 @@ static int opt_sync_ms(void *dst, const struct gyr_opt *row, const char *v, char
 	return 0;
 }
 
+/* --plant-J/-n/-m/-chi X or X0,X1,X2: plant[row->data][channel]. */
+static int opt_plant(void *dst, const struct gyr_opt *row, const char *v, char *why, size_t n)
+{
+	struct options *o = dst;
+	unsigned q = (unsigned)(row->data[0] - '0'), k = 0;
+	char buf[128], *p = buf;
+
+	if (strlen(v) >= sizeof buf) {
+		snprintf(why, n, "value too long");
+		return -1;
+	}
+	strcpy(buf, v);
+	while (p) {
+		char *next = strchr(p, ',');
+
+		if (next)
+			*next++ = '\0';
+		if (k == NCH) {
+			snprintf(why, n, "one value or three (X or X0,X1,X2)");
+			return -1;
+		}
+		if (gyr_opt_number(p, -1e6, 1e6, &o->plant[q][k++], why, n))
+			return -1;
+		p = next;
+	}
+	if (k == 2) {
+		snprintf(why, n, "one value or three (X or X0,X1,X2)");
+		return -1;
+	}
+	for (; k < NCH; k++)
+		o->plant[q][k] = o->plant[q][0];
+	o->plant_set[q] = true;
+	return 0;
+}
+
 /* gyrod's names (sync | timer), and the old ones beside them. */
 static const char *const mode_names[] = { "sync", "timer", "lockstep", "realtime" };
 static const unsigned mode_values[] = { MODE_LOCKSTEP, MODE_REALTIME, MODE_LOCKSTEP,
@@ -352,6 +389,15 @@ static const struct gyr_opt opt_defs[] = {
 	  "drop[:K/N|:P%] stall corrupt[:len|value|fd]\n"
 	  "stuck[:value|frame] burst[:N] (docs/gyrosim.md)",
 	  GYR_OPT_CALL, .fn = opt_fault, .excludes = "fd" },
+	{ "plant-J", "X[,X1,X2]", "true motor inertia J, all channels or each\n"
+	  "(the scenario's: 0.03; the model is gyrod's)", GYR_OPT_CALL, .fn = opt_plant,
+	  .data = "0" },
+	{ "plant-n", "X[,X1,X2]", "true motor damping n (0.2)", GYR_OPT_CALL, .fn = opt_plant,
+	  .data = "1" },
+	{ "plant-m", "X[,X1,X2]", "true motor stiffness m (12)", GYR_OPT_CALL, .fn = opt_plant,
+	  .data = "2" },
+	{ "plant-chi", "X[,X1,X2]", "true motor current gain chi (1)", GYR_OPT_CALL,
+	  .fn = opt_plant, .data = "3" },
 };
 #undef OFF
 
@@ -1078,6 +1124,16 @@ static int write_summary(const struct sim *s, FILE *f)
 	gyr_json_u64(&j, "seed", s->opt.seed);
 	gyr_json_num(&j, "rate_hz", s->opt.rate_hz);
 	gyr_json_u64(&j, "substeps", s->opt.substeps);
+	gyr_json_arr(&j, "plant"); /* the true motors */
+	for (unsigned k = 0; k < NCH; k++) {
+		gyr_json_obj(&j, NULL);
+		gyr_json_num(&j, "J", s->par.motor[k].J);
+		gyr_json_num(&j, "n", s->par.motor[k].n);
+		gyr_json_num(&j, "m", s->par.motor[k].m);
+		gyr_json_num(&j, "chi", s->par.motor[k].chi);
+		gyr_json_end(&j);
+	}
+	gyr_json_end(&j);
 	gyr_json_u64(&j, "ticks", s->ticks);
 	gyr_json_num(&j, "duration_s", (double)s->ticks * s->h);
 	gyr_json_num(&j, "wall_s", (double)(s->t_end_ns - s->t_start_ns) * 1e-9);
@@ -1172,6 +1228,16 @@ static int setup(struct sim *s, int argc, char **argv)
 			    sizeof why);
 	if (rc != GYR_PLANT_OK)
 		die("scenario %s: %s", scenario_names[s->opt.scenario], why);
+	for (unsigned j = 0; j < NCH; j++) {
+		double *v[4] = { &s->par.motor[j].J, &s->par.motor[j].n, &s->par.motor[j].m,
+				 &s->par.motor[j].chi };
+
+		for (unsigned q = 0; q < 4; q++)
+			if (s->opt.plant_set[q])
+				*v[q] = s->opt.plant[q][j];
+	}
+	if (gyr_plant_params_validate(&s->par) != GYR_PLANT_OK)
+		usage_error("--plant-*: the motor is out of range (J > 0, n >= 0, m > 0, chi != 0)");
 	s->prof_ptr = has_profile ? &s->prof : NULL;
 	if (gyr_plant_state_init(&s->st, 0.0) != GYR_PLANT_OK)
 		die("plant state initialisation failed");

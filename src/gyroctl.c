@@ -16,6 +16,10 @@
  *                    [--fuse-order N] [--fuse-tau S] [--fuse-x3 K] [--fuse-lead L]
  *                    [--gate-noise S] [--gate-factor B] [--gate-tau S] [--gate-band HZ]
  *                    [--track-tau S]
+ *                    [--log FILE [--force]]  (the CONTROL run as gyrod's LCM log)
+ *   gyroctl identify LOG [--channel J] [--json] [--config FILE]
+ *                    (each motor's n/J, m/J, chi/J, M/J fitted from a gyrod log,
+ *                    the model and the design they give; gyr_ident.h)
  *
  * Outputs (gyr_output.h): an existing file is overwritten only with --force,
  * the input never; "-" is stdout.
@@ -32,8 +36,10 @@
  * Everything in the paper's units.
  */
 #include <complex.h>
+#include <stddef.h>
 #include <errno.h>
 #include <float.h>
+#include <inttypes.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -51,11 +57,15 @@
 #include "gyr_design_json.h"
 #include "gyr_eval.h"
 #include "gyr_file.h"
+#include "gyr_ident.h"
 #include "gyr_json.h"
+#include "gyr_lcm.h"
 #include "gyr_lcmcsv.h"
 #include "gyr_opt.h"
 #include "gyr_output.h"
 #include "gyr_sim.h"
+#include "gyr_telemetry.h"
+#include "lcmtypes/gyrod_cycle_batch_t.h"
 
 #define CHANNELS 3
 
@@ -664,11 +674,21 @@ static void print_json(struct gyr_json *j, const struct gyr_eval_result *r,
 	gyr_json_num(j, "m", c->loop.spec[0].model.m);
 	gyr_json_num(j, "chi", c->loop.spec[0].model.chi);
 	gyr_json_end(j);
-	gyr_json_obj(j, "plant");
-	gyr_json_num(j, "J", c->plant.J);
-	gyr_json_num(j, "n", c->plant.n);
-	gyr_json_num(j, "m", c->plant.m);
-	gyr_json_num(j, "chi", c->plant.chi);
+	gyr_json_obj(j, "plant"); /* channel 0's; plant_channels: all three */
+	gyr_json_num(j, "J", c->plant[0].J);
+	gyr_json_num(j, "n", c->plant[0].n);
+	gyr_json_num(j, "m", c->plant[0].m);
+	gyr_json_num(j, "chi", c->plant[0].chi);
+	gyr_json_end(j);
+	gyr_json_arr(j, "plant_channels");
+	for (unsigned ch = 0; ch < 3; ch++) {
+		gyr_json_obj(j, NULL);
+		gyr_json_num(j, "J", c->plant[ch].J);
+		gyr_json_num(j, "n", c->plant[ch].n);
+		gyr_json_num(j, "m", c->plant[ch].m);
+		gyr_json_num(j, "chi", c->plant[ch].chi);
+		gyr_json_end(j);
+	}
 	gyr_json_end(j);
 	gyr_json_arr(j, "axes");
 	for (unsigned a = 0; a < 3; a++) {
@@ -841,7 +861,7 @@ struct eval_set {
 
 struct eval_opts {
 	struct gyr_eval_config *cfg;
-	const char *scenario, *config, *plot;
+	const char *scenario, *config, *plot, *log;
 	bool json, force, sweep, no_noise;
 	double sweep_f1, sweep_f2;
 	unsigned sweep_n;
@@ -898,7 +918,7 @@ static int opt_eval_set(void *dst, const struct gyr_opt *row, const char *v, cha
 
 /* "A[:B[:C]]": up to n numbers separated by ':' (at least one); how many, or
  * -1 with why. */
-static int parse_list(const char *s, double *v, int n, char *why, size_t why_len)
+static int parse_list_sep(const char *s, char sep, double *v, int n, char *why, size_t why_len)
 {
 	char buf[128], *p = buf;
 	int k = 0;
@@ -909,7 +929,7 @@ static int parse_list(const char *s, double *v, int n, char *why, size_t why_len
 	}
 	strcpy(buf, s);
 	while (p) {
-		char *q = strchr(p, ':');
+		char *q = strchr(p, sep);
 
 		if (q)
 			*q++ = '\0';
@@ -924,13 +944,32 @@ static int parse_list(const char *s, double *v, int n, char *why, size_t why_len
 	return k;
 }
 
+/* F1:F2[:N] and the like. */
+static int parse_list(const char *s, double *v, int n, char *why, size_t why_len)
+{
+	return parse_list_sep(s, ':', v, n, why, why_len);
+}
+
+/* --plant-J/-n/-m/-chi X (all three channels) or X0,X1,X2 (one each). */
 static int opt_plant(void *dst, const struct gyr_opt *row, const char *v, char *why, size_t n)
 {
-	struct gyr_motor_params *pl = &((struct eval_opts *)dst)->cfg->plant;
-	double *to = row->data[0] == 'J' ? &pl->J : row->data[0] == 'n' ? &pl->n
-			: row->data[0] == 'm' ? &pl->m : &pl->chi;
+	struct gyr_motor_params *pl = ((struct eval_opts *)dst)->cfg->plant;
+	size_t off = row->data[0] == 'J' ? offsetof(struct gyr_motor_params, J)
+		     : row->data[0] == 'n' ? offsetof(struct gyr_motor_params, n)
+		     : row->data[0] == 'm' ? offsetof(struct gyr_motor_params, m)
+					   : offsetof(struct gyr_motor_params, chi);
+	double x[3];
+	int k = parse_list_sep(v, ',', x, 3, why, n);
 
-	return gyr_opt_number(v, -DBL_MAX, DBL_MAX, to, why, n);
+	if (k < 0)
+		return -1;
+	if (k == 2) {
+		snprintf(why, n, "one value or three (X or X0,X1,X2)");
+		return -1;
+	}
+	for (unsigned j = 0; j < 3; j++)
+		*(double *)(void *)((char *)&pl[j] + off) = x[k == 1 ? 0 : j];
+	return 0;
 }
 
 static int opt_sine(void *dst, const struct gyr_opt *row, const char *v, char *why, size_t n)
@@ -1015,8 +1054,11 @@ static const struct gyr_opt eval_opts_table[] = {
 	  .fn = opt_sweep, .excludes = "scenario" },
 	{ "plot", "DIR", "with --sweep: DIR/sweep.csv and DIR/sweep.png (kept if\n"
 	  "present, unless --force)", GYR_OPT_STRING, .off = OFF(plot), .needs = "sweep" },
-	{ "force", NULL, "--plot may overwrite its files", GYR_OPT_FLAG, .off = OFF(force),
-	  .needs = "plot" },
+	{ "force", NULL, "--plot or --log may overwrite its files", GYR_OPT_FLAG,
+	  .off = OFF(force) },
+	{ "log", "FILE", "the CONTROL run of one --scenario as gyrod's LCM log\n"
+	  "(GYROD_CYCLE), for identify (a new file unless --force)", GYR_OPT_STRING,
+	  .off = OFF(log), .excludes = "sweep" },
 	{ "json", NULL, "the results as JSON", GYR_OPT_FLAG, .off = OFF(json) },
 	{ "seed", "N", "noise and Monte-Carlo seed (1)", GYR_OPT_CALL, .fn = opt_eval_num,
 	  .data = "seed", .lo = 0.0, .hi = 1e15 },
@@ -1080,6 +1122,8 @@ static int parse_eval(int argc, char **argv, struct eval_opts *o, struct gyr_eva
 	rc = gyr_opt_parse(&evaluate_cmd, argc, argv, o, NULL);
 	if (rc != GYR_OPT_GO)
 		return rc == GYR_OPT_DONE ? -1 : rc;
+	if (o->force && !o->plot && !o->log)
+		return gyr_opt_usage(&evaluate_cmd, "--force needs --plot or --log");
 	if (o->no_noise)
 		cfg->noise = false;
 	return GYR_OPT_GO;
@@ -1299,8 +1343,68 @@ static int eval_sweep(const struct eval_opts *o, struct gyr_eval_config *cfg,
 	return 0;
 }
 
+/* evaluate --log FILE: the CONTROL run's cycles as gyrod logs them
+ * (GYROD_CYCLE batches of LOG_BATCH), for gyroctl identify offline. */
+#define LOG_BATCH 10
+struct eval_log {
+	lcm_eventlog_t *log;
+	struct gyr_telemetry t;
+	gyrod_cycle_t cycle[LOG_BATCH];
+	int n;
+	int64_t period_ns, eventnum;
+	bool failed;
+};
+
+static void eval_log_flush(struct eval_log *l)
+{
+	static uint8_t buf[LOG_BATCH * GYR_LCM_SLOT_BYTES];
+	gyrod_cycle_batch_t b;
+	lcm_eventlog_event_t ev;
+	int len;
+
+	if (l->n == 0)
+		return;
+	b.utime = l->cycle[l->n - 1].utime;
+	b.n = l->n;
+	b.cycle = l->cycle;
+	len = gyrod_cycle_batch_t_encode(buf, 0, (int)sizeof buf, &b);
+	l->n = 0;
+	if (len < 0) {
+		l->failed = true;
+		return;
+	}
+	memset(&ev, 0, sizeof ev);
+	ev.eventnum = l->eventnum++;
+	ev.timestamp = b.utime;
+	ev.channellen = (int32_t)strlen(GYR_LCM_CH_CYCLE);
+	ev.channel = (char *)GYR_LCM_CH_CYCLE;
+	ev.datalen = len;
+	ev.data = buf;
+	if (lcm_eventlog_write_event(l->log, &ev) != 0)
+		l->failed = true;
+}
+
+static void eval_log_tick(void *ctx, const struct gyr_loop_output *out)
+{
+	struct eval_log *l = ctx;
+	int64_t utime = (int64_t)out->tick * l->period_ns / 1000;
+
+	gyr_telemetry_fill_cycle(&l->t, out, utime);
+	memset(&l->t.timing, 0, sizeof l->t.timing);
+	l->t.timing.utime = utime;
+	l->t.timing.tick = (int64_t)out->tick;
+	l->t.timing.period_ns = l->period_ns;
+	l->t.timing.nominal_period_ns = l->period_ns;
+	l->t.timing.cycles = (int64_t)out->tick + 1;
+	gyr_telemetry_fill_aggregate(&l->t);
+	l->cycle[l->n++] = l->t.cycle;
+	if (l->n == LOG_BATCH)
+		eval_log_flush(l);
+}
+
 static int cmd_evaluate(int argc, char **argv)
 {
+	static struct eval_log elog;
 	static struct gyr_eval_result res;
 	static struct eval_opts o;
 	struct gyr_eval_config cfg;
@@ -1322,6 +1426,26 @@ static int cmd_evaluate(int argc, char **argv)
 	}
 	if (o.sweep)
 		return eval_sweep(&o, &cfg, &res);
+	if (o.log) {
+		if (!strcmp(o.scenario, "all")) {
+			fprintf(stderr, "gyroctl: evaluate: --log needs one --scenario\n");
+			return 2;
+		}
+		if (gyr_output_check(o.log, NULL, 0, o.force, why, sizeof why) != 0 ||
+		    !strcmp(o.log, "-")) {
+			fprintf(stderr, "gyroctl: evaluate: --log: %s\n",
+				strcmp(o.log, "-") ? why : "a log goes to a file, not stdout");
+			return 2;
+		}
+		elog.log = lcm_eventlog_create(o.log, "w");
+		if (!elog.log) {
+			fprintf(stderr, "gyroctl: evaluate: cannot write %s\n", o.log);
+			return 1;
+		}
+		elog.period_ns = (int64_t)llround(1e9 / cfg.loop.rate_hz);
+		cfg.tick_fn = eval_log_tick;
+		cfg.tick_ctx = &elog;
+	}
 	if (strcmp(o.scenario, "all") != 0 && strcmp(o.scenario, "sine") != 0 &&
 	    !gyr_eval_scenario_find(o.scenario)) {
 		fprintf(stderr, "gyroctl: evaluate: unknown scenario '%s'; one of:", o.scenario);
@@ -1366,7 +1490,456 @@ static int cmd_evaluate(int argc, char **argv)
 		if (gyr_json_finish(&j) != 0)
 			return 1;
 	}
+	if (elog.log) {
+		eval_log_flush(&elog);
+		lcm_eventlog_destroy(elog.log);
+		if (elog.failed) {
+			fprintf(stderr, "gyroctl: evaluate: writing %s failed\n", o.log);
+			return 1;
+		}
+	}
 	return 0;
+}
+
+/* ------------------------------------------------------------------ */
+/* identify: fit each motor's ratios to J from a gyrod log             */
+
+/* One channel's data from the log, per tick of the longest run of
+ * consecutive ticks that each advanced one period. */
+struct ident_log {
+	double *gamma[CHANNELS], *current[CHANNELS];
+	int64_t *tick;
+	size_t n, cap;
+	int64_t nominal_ns;
+	size_t cycles, stale[CHANNELS];
+	size_t *run, runs, run_cap;    /* each run's first index */
+	bool saw_excite;               /* a cycle flagged GYR_CAN_CH_EXCITE */
+	bool fd;                       /* the commands went in COMMAND_FD */
+};
+
+/* The currents as the motor got them: through the COMMAND frame's
+ * quantisation (4e-5 A classic), as the log holds the unquantised ones. */
+static void ident_as_sent(bool fd, const double in[CHANNELS], double out[CHANNELS])
+{
+	struct gyr_can_command cmd[GYR_CAN_CHANNELS];
+	struct gyr_can_frame f;
+	struct gyr_can_msg msg;
+	double ic[CHANNELS];
+
+	memset(cmd, 0, sizeof cmd);
+	for (unsigned j = 0; j < CHANNELS; j++) {
+		cmd[j].stator_current_A = in[j];
+		out[j] = in[j];
+	}
+	if ((fd ? gyr_can_encode_command_fd(NULL, cmd, &f) : gyr_can_encode_command(NULL, cmd, &f)) <
+		    0 ||
+	    gyr_can_decode(NULL, &f, &msg) != 0)
+		return; /* beyond the frame's range: as logged */
+	gyr_can_msg_currents(&msg, out, ic);
+}
+
+static int ident_push(struct ident_log *l, const gyrod_cycle_t *c)
+{
+	if (l->n == l->cap) {
+		size_t cap = l->cap ? 2 * l->cap : 16384;
+		int64_t *t = realloc(l->tick, cap * sizeof *t);
+
+		if (!t)
+			return -1;
+		l->tick = t;
+		for (unsigned j = 0; j < CHANNELS; j++) {
+			double *g = realloc(l->gamma[j], cap * sizeof *g);
+			double *i;
+
+			if (!g)
+				return -1;
+			l->gamma[j] = g;
+			i = realloc(l->current[j], cap * sizeof *i);
+			if (!i)
+				return -1;
+			l->current[j] = i;
+		}
+		l->cap = cap;
+	}
+	double sent[CHANNELS];
+
+	ident_as_sent(l->fd, c->observer.current, sent);
+	l->tick[l->n] = c->tick;
+	for (unsigned j = 0; j < CHANNELS; j++) {
+		bool ok = c->raw.fresh[j] && isfinite(c->raw.gamma[j]);
+
+		l->gamma[j][l->n] = ok ? c->raw.gamma[j] : (double)NAN;
+		l->current[j][l->n] = sent[j];
+		if (!ok)
+			l->stale[j]++;
+		if (c->raw.ch_flags[j] & GYR_CAN_CH_EXCITE)
+			l->saw_excite = true;
+	}
+	l->n++;
+	return 0;
+}
+
+/* A new run starts at cycle c (not the tick after the last, or the loop
+ * advanced more than one period). */
+static int ident_run_start(struct ident_log *l)
+{
+	if (l->runs == l->run_cap) {
+		size_t cap = l->run_cap ? 2 * l->run_cap : 64;
+		size_t *r = realloc(l->run, cap * sizeof *r);
+
+		if (!r)
+			return -1;
+		l->run = r;
+		l->run_cap = cap;
+	}
+	l->run[l->runs++] = l->n;
+	return 0;
+}
+
+static int ident_cycle(struct ident_log *l, const gyrod_cycle_t *c, int64_t *last)
+{
+	if (!l->nominal_ns)
+		l->nominal_ns = c->timing.nominal_period_ns;
+	if ((l->n == 0 || c->tick != *last + 1 || c->raw.periods != 1) && ident_run_start(l) != 0)
+		return -1;
+	*last = c->tick;
+	l->cycles++;
+	return ident_push(l, c);
+}
+
+/* Read every GYROD_CYCLE cycle of path, split into runs of consecutive
+ * ticks (one period each; a log loses batches).  0, or -1 after a message. */
+static int ident_read(const char *path, struct ident_log *l)
+{
+	lcm_eventlog_t *log = lcm_eventlog_create(path, "r");
+	lcm_eventlog_event_t *ev;
+	int64_t last = 0;
+	int rc = 0;
+
+	if (!log) {
+		fprintf(stderr, "gyroctl: identify: cannot read the LCM log %s\n", path);
+		return -1;
+	}
+	while (rc == 0 && (ev = lcm_eventlog_read_next_event(log)) != NULL) {
+		if (!strcmp(ev->channel, GYR_LCM_CH_CYCLE)) {
+			gyrod_cycle_batch_t b;
+			gyrod_cycle_t one;
+
+			if (gyrod_cycle_batch_t_decode(ev->data, 0, ev->datalen, &b) >= 0) {
+				for (int i = 0; rc == 0 && i < b.n; i++)
+					rc = ident_cycle(l, &b.cycle[i], &last);
+				gyrod_cycle_batch_t_decode_cleanup(&b);
+			} else if (gyrod_cycle_t_decode(ev->data, 0, ev->datalen, &one) >= 0) {
+				rc = ident_cycle(l, &one, &last);
+				gyrod_cycle_t_decode_cleanup(&one);
+			}
+		}
+		lcm_eventlog_free_event(ev);
+	}
+	lcm_eventlog_destroy(log);
+	if (rc != 0) {
+		fprintf(stderr, "gyroctl: identify: out of memory\n");
+		return -1;
+	}
+	if (l->n == 0) {
+		fprintf(stderr, "gyroctl: identify: no %s cycle in %s\n", GYR_LCM_CH_CYCLE, path);
+		return -1;
+	}
+	return 0;
+}
+
+static void ident_free(struct ident_log *l)
+{
+	free(l->run);
+	free(l->tick);
+	for (unsigned j = 0; j < CHANNELS; j++) {
+		free(l->gamma[j]);
+		free(l->current[j]);
+	}
+}
+
+static const char *const ident_names[GYR_IDENT_NP] = { "n/J", "m/J", "chi/J", "M/J",
+							"gamma0", "gammadot0" };
+static const char *const ident_keys[GYR_IDENT_NP] = { "n_J", "m_J", "chi_J", "M_J",
+						       "gamma0", "gammadot0" };
+static const char *const ident_units[GYR_IDENT_NP] = { "1/s", "1/s^2", "rad/(s^2 A)",
+							"rad/s^2", "rad", "rad/s" };
+
+struct identify_opts {
+	int channel;
+	bool json;
+	const char *config;
+};
+
+static int opt_channel(void *dst, const struct gyr_opt *row, const char *v, char *why, size_t n)
+{
+	uint64_t ch;
+
+	(void)row;
+	if (gyr_opt_integer(v, 0, CHANNELS - 1, &ch, why, n))
+		return -1;
+	((struct identify_opts *)dst)->channel = (int)ch;
+	return 0;
+}
+
+static const struct gyr_opt identify_opts[] = {
+	{ "channel", "J", "fit channel J only (0, 1 or 2; all by default)", GYR_OPT_CALL,
+	  .fn = opt_channel },
+	{ "json", NULL, "the result as JSON", GYR_OPT_FLAG,
+	  .off = offsetof(struct identify_opts, json) },
+	{ "config", "FILE", "gyrod's configuration: the model's J, the rate, FD", GYR_OPT_STRING,
+	  .off = offsetof(struct identify_opts, config) },
+};
+static const struct gyr_opt_cmd identify_cmd = {
+	"gyroctl identify", "LOG [OPTIONS]",
+	"Each motor's n/J, m/J, chi/J and load M/J fitted from a gyrod log's GYROD_CYCLE\n"
+	"(gamma and the applied current; only ratios to J are identifiable): 95 % intervals,\n"
+	"the residual, a warning when the motor is not excited enough, the model at the\n"
+	"configured J (INI and --set lines), its gains and poles.",
+	NULL, identify_opts, GYR_OPT_N(identify_opts), 1, 1,
+};
+
+static int cmd_identify(int argc, char **argv)
+{
+	static struct gyr_config c;
+	static char text[1u << 20];
+	struct gyr_config_error err;
+	struct ident_log l;
+	const char *path = NULL, *config = NULL;
+	int channel = -1, status = 0;
+	bool json = false;
+	double h, rate_log;
+	size_t min_run, fitted_runs = 0, fitted_ticks = 0;
+	struct gyr_ident_result *runfit;
+	struct gyr_json j;
+
+	{
+		struct identify_opts io = { -1, false, NULL };
+		struct gyr_opt_args args;
+		int prc = gyr_opt_parse(&identify_cmd, argc, argv, &io, &args);
+
+		if (prc != GYR_OPT_GO)
+			return prc == GYR_OPT_DONE ? 0 : 2;
+		channel = io.channel;
+		json = io.json;
+		config = io.config;
+		path = args.v[0];
+	}
+	gyr_config_default(&c);
+	if (config) {
+		long n = read_text(config, text, sizeof text);
+
+		if (n < 0)
+			return 2;
+		if (gyr_config_parse(&c, text, (size_t)n, &err)) {
+			fprintf(stderr, "gyroctl: %s:%u: %s\n", config, err.line, err.reason);
+			return 2;
+		}
+	}
+	if (gyr_config_finish(&c, NULL, &err)) {
+		fprintf(stderr, "gyroctl: identify: %s\n", err.reason);
+		return 2;
+	}
+	memset(&l, 0, sizeof l);
+	l.fd = c.loop.fd;
+	if (ident_read(path, &l) != 0) {
+		ident_free(&l);
+		return 1;
+	}
+	h = l.nominal_ns > 0 ? (double)l.nominal_ns * 1e-9 : 1.0 / c.loop.rate_hz;
+	rate_log = 1.0 / h;
+	/* runs of at least half a second (and the fit's minimum) */
+	min_run = (size_t)llround(0.5 * rate_log);
+	if (min_run < GYR_IDENT_MIN_SAMPLES)
+		min_run = GYR_IDENT_MIN_SAMPLES;
+	for (size_t q = 0; q < l.runs; q++) {
+		size_t len = (q + 1 < l.runs ? l.run[q + 1] : l.n) - l.run[q];
+
+		if (len >= min_run) {
+			fitted_runs++;
+			fitted_ticks += len;
+		}
+	}
+	runfit = calloc(fitted_runs ? fitted_runs : 1, sizeof *runfit);
+	if (!runfit) {
+		fprintf(stderr, "gyroctl: identify: out of memory\n");
+		ident_free(&l);
+		return 1;
+	}
+	if (fabs(rate_log / c.loop.rate_hz - 1.0) > 1e-6)
+		fprintf(stderr, "gyroctl: identify: the log ran at %g Hz, the configuration "
+				"at %g Hz: fitted at the log's, designed at the configuration's\n",
+			rate_log, c.loop.rate_hz);
+	gyr_json_begin(&j, stdout, true);
+	j.num_fmt = "%.8g";
+	if (json) {
+		gyr_json_obj(&j, NULL);
+		gyr_json_str(&j, "log", path);
+		gyr_json_num(&j, "rate_hz", rate_log);
+		gyr_json_u64(&j, "cycles", l.cycles);
+		gyr_json_u64(&j, "runs", l.runs);
+		gyr_json_bool(&j, "excitation", l.saw_excite);
+		gyr_json_u64(&j, "runs_fitted", fitted_runs);
+		gyr_json_u64(&j, "ticks_fitted", fitted_ticks);
+		gyr_json_str(&j, "identifiable",
+			     "ratios to J only: n/J, m/J, chi/J, M/J (J is the configured model's)");
+		gyr_json_arr(&j, "channels");
+	} else {
+		printf("%s: %zu cycles at %g Hz in %zu run%s of consecutive ticks; fitted: the "
+		       "%zu of at least %zu ticks (%zu ticks, %.3f s), each with its own initial "
+		       "state, combined\n",
+		       path, l.cycles, rate_log, l.runs, l.runs == 1 ? "" : "s", fitted_runs,
+		       min_run, fitted_ticks, (double)fitted_ticks * h);
+		printf("Identification excitation: %s\n",
+		       l.saw_excite ? "on (flag EXCITE in the log)" : "off (start-up and control only)");
+		printf("From gamma and the current only the ratios to J are identifiable: n/J, "
+		       "m/J, chi/J and the load M/J.\nThe model below keeps the configured J.\n");
+	}
+	for (unsigned ch = 0; ch < CHANNELS; ch++) {
+		struct gyr_design_spec spec = c.loop.spec[ch];
+		struct gyr_ident_result r;
+		struct gyr_motor_params fit;
+		struct gyr_gains g;
+		struct gyr_discrete dd;
+		char why[256];
+		int rc, drc;
+
+		if (channel >= 0 && (unsigned)channel != ch)
+			continue;
+		{
+			unsigned ok = 0;
+
+			rc = GYR_IDENT_EINVAL;
+			snprintf(why, sizeof why, "no run of consecutive ticks of at least %zu ticks",
+				 min_run);
+			for (size_t q = 0; q < l.runs; q++) {
+				size_t a = l.run[q], b = q + 1 < l.runs ? l.run[q + 1] : l.n;
+				struct gyr_ident_data d = { l.gamma[ch] + a, l.current[ch] + a, b - a,
+							    h };
+
+				if (b - a < min_run)
+					continue;
+				rc = gyr_ident_fit(&d, &spec.model, &runfit[ok], why, sizeof why);
+				if (rc == GYR_IDENT_OK)
+					ok++;
+				else
+					fprintf(stderr, "gyroctl: identify: channel %u: run at tick %"
+						PRId64 " left out: %s\n", ch, l.tick[a], why);
+			}
+			if (ok > 0)
+				rc = gyr_ident_combine(runfit, ok, &r) == 0 ? GYR_IDENT_OK
+									    : GYR_IDENT_ESINGULAR;
+			if (ok > 0 && rc != GYR_IDENT_OK)
+				snprintf(why, sizeof why, "the runs' fits do not combine");
+		}
+		if (rc != GYR_IDENT_OK) {
+			fprintf(stderr, "gyroctl: identify: channel %u: %s\n", ch, why);
+			status = 1;
+			if (json) {
+				gyr_json_obj(&j, NULL);
+				gyr_json_u64(&j, "channel", ch);
+				gyr_json_str(&j, "error", why);
+				gyr_json_end(&j);
+			}
+			continue;
+		}
+		if (gyr_ident_motor(&r, spec.model.J, &fit) != 0) {
+			fprintf(stderr, "gyroctl: identify: channel %u: the fit is not a physical "
+					"motor (n < 0, m <= 0 or chi = 0)\n", ch);
+			status = 1;
+			continue;
+		}
+		spec.model = fit;
+		rc = gyr_design_gains(&spec, &g, why, sizeof why);
+		drc = rc == GYR_OK ? gyr_design_discretize(&spec, &g, 1.0 / c.loop.rate_hz, &dd,
+							   why, sizeof why)
+				   : rc;
+		if (json) {
+			gyr_json_obj(&j, NULL);
+			gyr_json_u64(&j, "channel", ch);
+			gyr_json_u64(&j, "samples", r.used);
+			gyr_json_u64(&j, "stale", l.stale[ch]);
+			gyr_json_num(&j, "residual_rms_rad", r.rms_residual);
+			gyr_json_u64(&j, "iterations", r.iterations);
+			gyr_json_bool(&j, "weak_excitation", r.weak);
+			for (unsigned q = 0; q < GYR_IDENT_NP; q++) {
+				gyr_json_obj(&j, ident_keys[q]);
+				gyr_json_num(&j, "value", r.p[q]);
+				gyr_json_num(&j, "ci95", r.ci95[q]);
+				if (q < 4)
+					gyr_json_bool(&j, "weak", r.weak_p[q]);
+				gyr_json_end(&j);
+			}
+			gyr_json_num(&j, "zeta", r.zeta);
+			gyr_json_num(&j, "wn_rad_s", r.wn);
+			gyr_json_obj(&j, "model");
+			gyr_json_num(&j, "J", fit.J);
+			gyr_json_num(&j, "n", fit.n);
+			gyr_json_num(&j, "m", fit.m);
+			gyr_json_num(&j, "chi", fit.chi);
+			gyr_json_end(&j);
+			if (rc == GYR_OK) {
+				gyr_json_obj(&j, "gains");
+				gyr_json_num(&j, "k1", g.k1);
+				gyr_json_num(&j, "k2", g.k2);
+				gyr_json_num(&j, "k3", g.k3);
+				gyr_json_num(&j, "p1", g.p1);
+				gyr_json_num(&j, "p2", g.p2);
+				gyr_json_end(&j);
+				if (drc == GYR_OK)
+					gyr_json_num(&j, "sampled_rho", dd.rho);
+			} else {
+				gyr_json_str(&j, "design_error", why);
+			}
+			gyr_json_end(&j);
+			continue;
+		}
+		printf("\nchannel %u: %zu samples (%zu without a fresh gamma), residual rms %.3g rad, "
+		       "%u iterations\n", ch, r.used, l.stale[ch], r.rms_residual, r.iterations);
+		for (unsigned q = 0; q < GYR_IDENT_NP; q++)
+			printf("  %-10s = %12.6g %-12s +- %.3g (95 %%, %.2g %%)%s\n", ident_names[q],
+			       r.p[q], ident_units[q], r.ci95[q],
+			       fabs(r.p[q]) > 0.0 ? 100.0 * r.ci95[q] / fabs(r.p[q]) : (double)INFINITY,
+			       q < 4 && r.weak_p[q] ? "  weak" : "");
+		printf("  zeta = %.4g, wn = %.4g rad/s\n", r.zeta, r.wn);
+		if (r.weak)
+			printf("  warning: the data do not excite the motor enough: an interval above "
+			       "%.0f %% of its value (longer log, the start-up transient, or [ident] "
+			       "excitation)\n", 100.0 * GYR_IDENT_WEAK_REL);
+		if (r.rms_residual > 10.0 * 2.0e-5)
+			printf("  warning: the residual is far above the sensor's noise: the motor "
+			       "may not follow the model (saturation, a load that varies)\n");
+		printf("  [channel.%u]\n  J = %.8g\n  n = %.8g\n  m = %.8g\n  chi = %.8g\n", ch, fit.J,
+		       fit.n, fit.m, fit.chi);
+		printf("  --set channel.%u.n=%.8g --set channel.%u.m=%.8g --set channel.%u.chi=%.8g\n",
+		       ch, fit.n, ch, fit.m, ch, fit.chi);
+		if (rc != GYR_OK) {
+			printf("  design: %s\n", why);
+			status = 1;
+			continue;
+		}
+		printf("  gains: k1 = %.6g 1/s, k2 = %.6g 1/s^2, k3 = %.6g 1/s^3, p1 = %.6g A/rad, "
+		       "p2 = %.6g A*s/rad\n", g.k1, g.k2, g.k3, g.p1, g.p2);
+		printf("  observer poles:");
+		for (unsigned q = 0; q < 3; q++)
+			printf(" %.4g%+.4gj", creal(g.observer_poles[q]), cimag(g.observer_poles[q]));
+		printf("\n  control poles:");
+		for (unsigned q = 0; q < 2; q++)
+			printf(" %.4g%+.4gj", creal(g.control_poles[q]), cimag(g.control_poles[q]));
+		if (drc == GYR_OK)
+			printf("\n  sampled loop at %g Hz: max |z| = %.6f\n", c.loop.rate_hz, dd.rho);
+		else
+			printf("\n  sampled loop at %g Hz: %s\n", c.loop.rate_hz, why);
+	}
+	if (json) {
+		gyr_json_end(&j);
+		gyr_json_end(&j);
+		if (gyr_json_finish(&j) != 0)
+			status = 1;
+	}
+	free(runfit);
+	ident_free(&l);
+	return status;
 }
 
 static const struct {
@@ -1379,6 +1952,7 @@ static const struct {
 	{ "dbc", cmd_dbc, "the DBC text of the CAN protocol" },
 	{ "log2csv", cmd_log2csv, "one channel of an LCM log as CSV" },
 	{ "evaluate", cmd_evaluate, "the block's closed loop offline (rate compensation)" },
+	{ "identify", cmd_identify, "each motor's ratios to J fitted from a gyrod log" },
 };
 #define N_COMMANDS (sizeof commands / sizeof commands[0])
 

@@ -199,7 +199,8 @@ void gyr_eval_config_default(struct gyr_eval_config *cfg)
 	memset(cfg, 0, sizeof *cfg);
 	gyr_loop_config_default(&cfg->loop);
 	gyr_plant_params_default(&p);
-	cfg->plant = p.motor[0];
+	for (unsigned j = 0; j < 3; j++)
+		cfg->plant[j] = p.motor[j];
 	cfg->substeps = 10;
 	cfg->noise = true;
 	cfg->seed = 1;
@@ -357,6 +358,8 @@ static int run_once(const struct setup *su, enum gyr_comp_mode mode, bool contro
 		}
 		if (!control)
 			in.I_ctl[0] = in.I_ctl[1] = in.I_ctl[2] = 0.0;
+		else if (cfg->tick_fn && !model && mode == GYR_COMP_ALGORITHMIC)
+			cfg->tick_fn(cfg->tick_ctx, &out);
 		for (unsigned j = 0; j < 3; j++)
 			r->gd_peak[j] = fmax(r->gd_peak[j], fabs(tr.gammadot[j]));
 		if (cfg->stall_ticks && k >= stall_k1 && (double)(k - stall_k1) < rate_hz) {
@@ -461,7 +464,7 @@ int gyr_eval_run(const struct gyr_eval_config *cfg, const char *scenario,
 		}
 	}
 	for (unsigned j = 0; j < 3; j++)
-		su.p.motor[j] = cfg->plant;
+		su.p.motor[j] = cfg->plant[j];
 	if (gyr_plant_params_validate(&su.p) != GYR_PLANT_OK) {
 		if (why)
 			snprintf(why, why_len, "plant motor out of range");
