@@ -149,8 +149,11 @@ coverage:
 
 # The unit tests again under AddressSanitizer and UBSan (a build of its own),
 # and the fuzzers for a bounded time: part of make test.
+# The status is the sanitizer build's own (a pipe into sed would hide it).
 san-test:
-	@$(MAKE) -s BUILD=$(BUILD)-san SANITIZE=1 unit | sed 's/^unit:/unit (asan+ubsan):/'
+	@mkdir -p $(BUILD)
+	@$(MAKE) -s BUILD=$(BUILD)-san SANITIZE=1 unit >$(BUILD)/san-test.log 2>&1; rc=$$?; \
+		sed 's/^unit:/unit (asan+ubsan):/' $(BUILD)/san-test.log; exit $$rc
 
 # ThreadSanitizer over the unit tests that start threads (a build of its
 # own): test_ring (a producer and a consumer thread on the SPSC ring, the
