@@ -94,10 +94,14 @@ static int64_t mono_ns(void)
 	return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
 }
 
-/* A hunting-like input: two sines per channel, different per loop. */
+/* A hunting-like input: two sines per channel, different per loop.  Their
+ * frequencies are whole cycles over the RING periods (1, 2 and 9 cycles in
+ * 256 ms: 3.9, 7.8 and 35.2 Hz), so the input repeats without a jump: a
+ * jump of gamma at the wrap is a sample gyrod's step gate rejects (the
+ * baseline takes it), and the two would no longer compute the same thing. */
 static void make_inputs(void)
 {
-	const double pi = 3.14159265358979323846;
+	const double pi = 3.14159265358979323846, f0 = 1.0 / (RING * 1e-3);
 
 	for (unsigned l = 0; l < MAX_LOOPS; l++)
 		for (unsigned k = 0; k < RING; k++)
@@ -105,9 +109,9 @@ static void make_inputs(void)
 				double t = (double)k * 1e-3;
 				double ph = (double)(l * 3u + j) * 0.7;
 				struct gyr_can_sensor s = {
-					.tr_current_A = 2e-4 * sin(2.0 * pi * 3.0 * t + ph),
-					.gamma_rad = 8e-3 * sin(2.0 * pi * 5.0 * t + ph) +
-						     1.5e-3 * sin(2.0 * pi * 37.0 * t),
+					.tr_current_A = 2e-4 * sin(2.0 * pi * f0 * t + ph),
+					.gamma_rad = 8e-3 * sin(2.0 * pi * 2.0 * f0 * t + ph) +
+						     1.5e-3 * sin(2.0 * pi * 9.0 * f0 * t),
 					.counter = (uint8_t)k,
 				};
 				if (gyr_can_encode_sensor(NULL, j, &s, &ring[l][k][j]) < 0)
