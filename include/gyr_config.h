@@ -10,7 +10,7 @@
  *   - blank lines and lines whose first non-blank character is '#' or ';'
  *     are comments; a '#' or ';' preceded by a blank starts a trailing
  *     comment on a key line;
- *   - "[section]" opens one of: loop, can, lcm, rt, channel.0, channel.1,
+ *   - "[section]" opens one of: loop, can, lcm, log, rt, comp, channel.0, channel.1,
  *     channel.2 (each at most once);
  *   - "key = value" inside a section; the key must be one of that
  *     section's (see etc/gyrod.ini), at most once per section; the value
@@ -39,6 +39,7 @@
 /* = GYR_LCM_BATCH_MAX (gyr_lcm.h asserts it) */
 #define GYR_CONFIG_LCM_BATCH_MAX 32
 #define GYR_CONFIG_URL_MAX   256u
+#define GYR_CONFIG_PATH_MAX  256u  /* [log] dir, with the NUL */
 #define GYR_CONFIG_LINE_MAX  1024u
 #define GYR_CONFIG_REASON_MAX 256u
 #define GYR_CONFIG_WARN_MAX  4u
@@ -65,6 +66,8 @@ enum gyr_config_key {
 	GYR_CK_TX_RATE_HZ, GYR_CK_TX_ACCEL_HZ, GYR_CK_TX_STATUS_HZ,
 	/* [lcm] */
 	GYR_CK_LCM_URL, GYR_CK_LCM_DECIMATE, GYR_CK_LCM_SPLIT, GYR_CK_LCM_SLOTS, GYR_CK_LCM_BATCH,
+	/* [log] */
+	GYR_CK_LOG_DIR, GYR_CK_LOG_MAX_SIZE_MB, GYR_CK_LOG_MAX_AGE_S, GYR_CK_LOG_KEEP,
 	/* [rt] */
 	GYR_CK_RT_PRIORITY, GYR_CK_RT_CPU, GYR_CK_RT_MLOCK,
 	/* [comp] */
@@ -75,7 +78,7 @@ enum gyr_config_key {
 
 enum gyr_config_section {
 	GYR_CS_LOOP, GYR_CS_CAN, GYR_CS_LCM, GYR_CS_RT, GYR_CS_COMP, GYR_CS_CHANNEL0,
-	GYR_CS_CHANNEL1, GYR_CS_CHANNEL2, GYR_CS_COUNT
+	GYR_CS_CHANNEL1, GYR_CS_CHANNEL2, GYR_CS_LOG, GYR_CS_COUNT
 };
 
 struct gyr_config {
@@ -90,6 +93,11 @@ struct gyr_config {
 	unsigned lcm_split;           /* per-type channels every N cycles, 0 = never */
 	unsigned lcm_slots;           /* ring slots, a power of two */
 	unsigned lcm_batch;           /* GYROD_CYCLE cycles per message, 1..GYR_CONFIG_LCM_BATCH_MAX */
+	/* [log]: gyrod's own LCM event log (docs/lcm.md, "gyrod's own log") */
+	char log_dir[GYR_CONFIG_PATH_MAX]; /* "" = off ("none"); "auto" = $STATE_DIRECTORY if set, else off */
+	double log_max_size_mb;       /* a new file after this many MB (1e6 bytes) */
+	double log_max_age_s;         /* a new file after this long */
+	unsigned log_keep;            /* gyrod's own files kept in dir, the current one included */
 	int rt_priority;              /* SCHED_FIFO priority, 0 = normal scheduling */
 	int rt_cpu;                   /* CPU to pin to, -1 = none */
 	bool rt_mlock;

@@ -30,6 +30,7 @@
 
 #include <lcm/lcm.h>
 
+#include "gyr_flightlog.h"
 #include "gyr_ring.h"
 #include "lcmtypes/gyrod_command_t.h"
 #include "lcmtypes/gyrod_cycle_batch_t.h"
@@ -54,6 +55,7 @@
 #define GYR_LCM_CH_HEALTH   "GYROD_HEALTH"
 #define GYR_LCM_CH_TRUTH    "GYROSIM_TRUTH"
 #define GYR_LCM_CH_CYCLE    "GYROD_CYCLE"
+#define GYR_LCM_CH_CONFIG   "GYROD_CONFIG" /* config_t: not through the ring (gyr_lcm_pub_config) */
 
 /* Channel index: ring channel id and index of the health_t lcm_* arrays. */
 enum gyr_lcm_chan {
@@ -117,6 +119,15 @@ struct gyr_lcm_pub {
 	gyrod_cycle_t *batch_cycles; /* [batch] */
 	unsigned char *batch_buf;   /* encoded batch */
 	int batch_buf_len;
+	/* gyrod's own log, written by the drainer (gyr_flightlog.h) */
+	struct gyr_flightlog flog;
+	bool flog_on;
+	/* GYROD_CONFIG handed over by a control thread: the drainer publishes
+	 * it, and logs it first in every file (config_lock guards config_*) */
+	pthread_mutex_t config_lock;
+	unsigned char *config_msg;  /* encoded, malloc'd; NULL: nothing new */
+	size_t config_len;
+	atomic_uint_least64_t configs; /* drainer: GYROD_CONFIG messages published */
 };
 
 /* Create the lcm_t for url (NULL: GYR_LCM_URL_DEFAULT), allocate and
@@ -132,6 +143,21 @@ struct gyr_lcm_pub {
  * -errno of pthread_create; on error nothing is left allocated. */
 int gyr_lcm_pub_start(struct gyr_lcm_pub *pub, const char *url, unsigned slots,
 		      unsigned batch);
+
+/* gyr_lcm_pub_start, and the drainer writes every message it publishes
+ * into gyrod's own log too (log NULL or log->dir "": no log).  -EINVAL
+ * also for a bad log configuration. */
+int gyr_lcm_pub_start_log(struct gyr_lcm_pub *pub, const char *url, unsigned slots,
+			  unsigned batch, const struct gyr_flightlog_config *log);
+
+/* From a control thread (never the cycle): hand an encoded GYROD_CONFIG
+ * message (copied) to the drainer, which publishes it and makes it the
+ * first message of every log file (and writes it into the open one).  A
+ * message not yet taken is replaced.  0, -EINVAL, -ENOMEM. */
+int gyr_lcm_pub_config(struct gyr_lcm_pub *pub, const void *msg, size_t len);
+
+/* The log's counters (all zero when there is no log). */
+void gyr_lcm_pub_log_stats(const struct gyr_lcm_pub *pub, struct gyr_flightlog_stats *out);
 
 /* Stop: the drainer publishes what is still in the ring, exits and is
  * joined; the lcm_t is destroyed and the storage freed.  The producer must
@@ -164,7 +190,8 @@ int gyr_lcm_pub_cycle(struct gyr_lcm_pub *pub, const gyrod_cycle_t *msg);
 void gyr_lcm_pub_stats(const struct gyr_lcm_pub *pub, unsigned chan, struct gyr_lcm_stats *out);
 
 /* Fill h->lcm_published, lcm_dropped and lcm_errors (= rejected +
- * publish_errors) for every channel; the other fields are untouched. */
+ * publish_errors) for every channel, and the log_* fields; the other
+ * fields are untouched. */
 void gyr_lcm_pub_fill_health(const struct gyr_lcm_pub *pub, gyrod_health_t *h);
 
 /* Print a per-channel table of the counters and the ring's high water mark

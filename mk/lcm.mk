@@ -33,7 +33,8 @@ LCM_GEN_CFLAGS ?= -O2 -g -std=gnu11 -w
 # Objects that may include generated headers wait for them (order-only; the
 # -MMD .d files then track the real dependencies).  Core objects never do.
 LCM_USER_OBJ := $(IO_OBJ) $(PROG_SRC:%.c=$(BUILD)/obj/%.o) \
-                $(BUILD)/obj/tests/unit/test_lcm_memq.o $(BUILD)/obj/tests/unit/test_replay.o
+                $(BUILD)/obj/tests/unit/test_lcm_memq.o $(BUILD)/obj/tests/unit/test_replay.o \
+                $(BUILD)/obj/tests/unit/test_flightlog.o
 # Programs that link the publisher.
 LCM_PROGS ?= $(BUILD)/gyrod $(BUILD)/gyrosim
 
@@ -72,6 +73,7 @@ $(LCM_USER_OBJ): | $(LCM_GEN_H)
 
 # The publisher needs liblcm's compile flags (harmless if they are empty).
 $(BUILD)/obj/src/io/gyr_lcm.o $(BUILD)/obj/tests/unit/test_lcm_memq.o \
+$(BUILD)/obj/src/io/gyr_flightlog.o $(BUILD)/obj/tests/unit/test_flightlog.o \
 $(BUILD)/obj/tests/unit/test_replay.o: CPPFLAGS += $(LCM_CFLAGS)
 
 # Programs linking libgyrio.a link the generated types and liblcm after it
@@ -85,7 +87,14 @@ $(BUILD)/tests/test_ring: LDLIBS += -pthread
 # The memq test publishes through gyr_lcm.o and liblcm (explicit rule: it
 # takes precedence over the main Makefile's core-only test pattern rule).
 $(BUILD)/tests/test_lcm_memq: $(BUILD)/obj/tests/unit/test_lcm_memq.o \
-		$(BUILD)/obj/src/io/gyr_lcm.o $(LCM_LIB) $(CORE_LIB)
+		$(BUILD)/obj/src/io/gyr_lcm.o $(BUILD)/obj/src/io/gyr_flightlog.o $(LCM_LIB) $(CORE_LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) $(LCM_LIBS) -lcmocka
+
+# gyrod's own log: files in a temporary directory, failures made real
+# (a file as the directory, RLIMIT_FSIZE), read back with liblcm.
+$(BUILD)/tests/test_flightlog: $(BUILD)/obj/tests/unit/test_flightlog.o \
+		$(BUILD)/obj/src/io/gyr_flightlog.o $(LCM_LIB) $(CORE_LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) $(LCM_LIBS) -lcmocka
 
@@ -93,6 +102,7 @@ $(BUILD)/tests/test_lcm_memq: $(BUILD)/obj/tests/unit/test_lcm_memq.o \
 # gyr_telemetry.o, the generated types and liblcm's eventlog).
 $(BUILD)/tests/test_replay: $(BUILD)/obj/tests/unit/test_replay.o \
 		$(BUILD)/obj/src/io/gyr_replay.o $(BUILD)/obj/src/io/gyr_telemetry.o \
-		$(BUILD)/obj/src/io/gyr_lcm.o $(BUILD)/obj/src/io/gyr_json.o $(LCM_LIB) $(CORE_LIB)
+		$(BUILD)/obj/src/io/gyr_lcm.o $(BUILD)/obj/src/io/gyr_flightlog.o \
+		$(BUILD)/obj/src/io/gyr_json.o $(LCM_LIB) $(CORE_LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) $(LCM_LIBS) -pthread -lcmocka

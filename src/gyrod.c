@@ -101,6 +101,7 @@ static struct {
 	unsigned n_pend;
 	struct gyr_lcm_pub pub;
 	bool lcm_on;
+	int log_state_told; /* the log's state in the last STATUS */
 	struct gyr_telemetry tm;
 	int64_t last_wake_ns, max_late_ns, max_exec_ns, hk_next_ns, status_next_ns;
 	uint64_t rx_netdown, rx_other_err, sync_timeouts;
@@ -661,6 +662,9 @@ static const char *needs_restart(const struct gyr_config *a, const struct gyr_co
 	    a->lcm_split != b->lcm_split || a->lcm_slots != b->lcm_slots ||
 	    a->lcm_batch != b->lcm_batch)
 		return "[lcm]";
+	if (strcmp(a->log_dir, b->log_dir) || differ(a->log_max_size_mb, b->log_max_size_mb) ||
+	    differ(a->log_max_age_s, b->log_max_age_s) || a->log_keep != b->log_keep)
+		return "[log]";
 	if (a->rt_priority != b->rt_priority || a->rt_cpu != b->rt_cpu ||
 	    a->rt_mlock != b->rt_mlock)
 		return "[rt]";
@@ -881,16 +885,26 @@ static void housekeeping(int64_t now)
 	if (N.watchdog_ns)
 		notify("WATCHDOG=1");
 	link_check(now);
-	if (N.fd >= 0 && now >= G.status_next_ns && !G.link.down) {
-		char msg[160];
+	/* a change of the log's state is told at once, not at the next 10 s */
+	int log_state = G.lcm_on ? atomic_load_explicit(&G.pub.flog.state, memory_order_relaxed) : 0;
+	if (N.fd >= 0 && (now >= G.status_next_ns || log_state != G.log_state_told) &&
+	    !G.link.down) {
+		char msg[224], logtxt[64] = "";
 		G.status_next_ns = now + 10000000000LL;
+		G.log_state_told = log_state;
+		if (log_state == GYR_FLIGHTLOG_FAILING)
+			snprintf(logtxt, sizeof logtxt, "; LOG FAILING (errno %d), retrying",
+				 atomic_load_explicit(&G.pub.flog.last_errno, memory_order_relaxed));
+		else if (log_state == GYR_FLIGHTLOG_WRITING)
+			snprintf(logtxt, sizeof logtxt, "; logging");
 		snprintf(msg, sizeof msg,
-			 "STATUS=running: %llu cycles, %llu overruns, %llu samples, %llu rejected",
+			 "STATUS=running: %llu cycles, %llu overruns, %llu samples, %llu rejected%s",
 			 (unsigned long long)G.sched.cycles, (unsigned long long)G.sched.overruns,
 			 (unsigned long long)G.loop.n.rx_samples,
 			 (unsigned long long)(G.loop.n.rx_unknown_id + G.loop.n.rx_bad_len +
 					      G.loop.n.rx_bad_format + G.loop.n.rx_bad_value +
-					      G.loop.n.rx_seq_repeat + G.loop.n.rx_stuck));
+					      G.loop.n.rx_seq_repeat + G.loop.n.rx_stuck),
+			 logtxt);
 		notify(msg);
 	}
 }
@@ -1165,6 +1179,21 @@ static int write_summary(FILE *f)
 			gyr_json_end(&j);
 		}
 		gyr_json_end(&j);
+		/* gyrod's own log ([log], gyr_flightlog.h) */
+		struct gyr_flightlog_stats ls;
+		gyr_lcm_pub_log_stats(&G.pub, &ls);
+		gyr_json_obj(&j, "flight_log");
+		gyr_json_str(&j, "dir", G.pub.flog.cfg.dir);
+		gyr_json_str(&j, "state", gyr_flightlog_state_name(ls.state));
+		gyr_json_u64(&j, "events", ls.events);
+		gyr_json_u64(&j, "bytes", ls.bytes);
+		gyr_json_u64(&j, "files", ls.files);
+		gyr_json_u64(&j, "deleted", ls.deleted);
+		gyr_json_u64(&j, "dropped", ls.dropped);
+		gyr_json_u64(&j, "write_errors", ls.write_errors);
+		gyr_json_u64(&j, "open_failures", ls.open_failures);
+		gyr_json_i64(&j, "last_errno", ls.last_errno);
+		gyr_json_end(&j);
 	}
 	gyr_json_obj(&j, "supervisor");
 	gyr_json_bool(&j, "on", G.cfg.loop.supervise);
@@ -1294,12 +1323,27 @@ int main(int argc, char **argv)
 	/* The publisher's and the helper's threads start before the real-time
 	 * options, so that they keep normal priority and no CPU pinning. */
 	if (G.cfg.lcm_url[0]) {
-		rc = gyr_lcm_pub_start(&G.pub, G.cfg.lcm_url, G.cfg.lcm_slots, G.cfg.lcm_batch);
+		struct gyr_flightlog_config lc;
+		if (gyr_flightlog_config_from(&lc, G.cfg.log_dir, G.cfg.log_max_size_mb,
+					      G.cfg.log_max_age_s, G.cfg.log_keep,
+					      getenv("STATE_DIRECTORY")) != 0) {
+			fprintf(stderr, "gyrod: [log] dir '%s': too long\n", G.cfg.log_dir);
+			return 1;
+		}
+		rc = gyr_lcm_pub_start_log(&G.pub, G.cfg.lcm_url, G.cfg.lcm_slots, G.cfg.lcm_batch,
+					   &lc);
 		if (rc != 0) {
 			fprintf(stderr, "gyrod: LCM %s: %s\n", G.cfg.lcm_url, strerror(-rc));
 			return 1;
 		}
 		G.lcm_on = true;
+		if (lc.dir[0])
+			fprintf(stderr, "gyrod: logging to %s/gyrod-NNNNNN.lcm (%g MB, %g s a file, "
+					"keeping %u)\n",
+				lc.dir, G.cfg.log_max_size_mb, G.cfg.log_max_age_s, G.cfg.log_keep);
+	} else if (strcmp(G.cfg.log_dir, "auto") && G.cfg.log_dir[0]) {
+		fprintf(stderr, "gyrod: [log] dir needs [lcm] url (memq:// logs without a "
+				"network); not logging\n");
 	}
 	helper_cfg = G.cfg;
 	gyr_ring_init(&rt_log_ring, rt_log_storage, RT_LOG_SLOTS, RT_LOG_BYTES);

@@ -12,7 +12,7 @@
 #include "gyr_can.h"
 #include "gyr_poly.h"
 
-enum sec { S_LOOP, S_CHANNEL, S_CAN, S_LCM, S_RT, S_COMP };
+enum sec { S_LOOP, S_CHANNEL, S_CAN, S_LCM, S_RT, S_COMP, S_LOG };
 
 enum type {
 	T_REAL,    /* finite double in [lo, hi] (lo excluded when lo_open) */
@@ -28,6 +28,7 @@ enum type {
 	T_MODE,
 	T_IFACE,
 	T_URL,
+	T_PATH,    /* a directory: "none", "auto" or a path without control characters */
 	T_COMP_MODE, /* none | algorithmic | circuit */
 	T_FRICTION,  /* startup | config */
 	T_ACCEL      /* x3 | fused */
@@ -93,6 +94,10 @@ static const struct keydef keys[GYR_CK_COUNT] = {
 	[GYR_CK_LCM_SPLIT] = { "split", S_LCM, T_UINT, 0, 1e6, false, "" },
 	[GYR_CK_LCM_SLOTS] = { "slots", S_LCM, T_POW2, 2, 1048576, false, "" },
 	[GYR_CK_LCM_BATCH] = { "batch", S_LCM, T_UINT, 1, GYR_CONFIG_LCM_BATCH_MAX, false, "" },
+	[GYR_CK_LOG_DIR] = { "dir", S_LOG, T_PATH, 0, 0, false, "" },
+	[GYR_CK_LOG_MAX_SIZE_MB] = { "max_size_mb", S_LOG, T_REAL, 0.001, 1e6, false, "MB" },
+	[GYR_CK_LOG_MAX_AGE_S] = { "max_age_s", S_LOG, T_REAL, 1.0, 1e7, false, "s" },
+	[GYR_CK_LOG_KEEP] = { "keep", S_LOG, T_UINT, 1, 100000, false, "" },
 	[GYR_CK_RT_PRIORITY] = { "priority", S_RT, T_INT, 0, 99, false, "" },
 	[GYR_CK_RT_CPU] = { "cpu", S_RT, T_INT, -1, 1023, false, "" },
 	[GYR_CK_RT_MLOCK] = { "mlock", S_RT, T_BOOL, 0, 0, false, "" },
@@ -105,7 +110,7 @@ static const struct keydef keys[GYR_CK_COUNT] = {
 	[GYR_CK_COMP_FUSE_X3] = { "fuse_x3", S_COMP, T_REAL, 0.0, 1.0, false, "" },
 };
 
-static const char *const sec_names[] = { "loop", "channel", "can", "lcm", "rt", "comp" };
+static const char *const sec_names[] = { "loop", "channel", "can", "lcm", "rt", "comp", "log" };
 
 const char *gyr_config_key_name(enum gyr_config_key k)
 {
@@ -149,6 +154,10 @@ void gyr_config_default(struct gyr_config *c)
 	c->lcm_split = 100;
 	c->lcm_slots = 8192;
 	c->lcm_batch = 10;
+	snprintf(c->log_dir, sizeof c->log_dir, "auto");
+	c->log_max_size_mb = 64.0;
+	c->log_max_age_s = 3600.0;
+	c->log_keep = 48;
 	c->rt_priority = 0;
 	c->rt_cpu = -1;
 	c->rt_mlock = false;
@@ -244,6 +253,8 @@ static double *real_field(struct gyr_config *c, enum gyr_config_key k, unsigned 
 	case GYR_CK_COMP_FUSE_X3: return &c->loop.comp.fuse_x3;
 	case GYR_CK_BITRATE: return &c->can_bitrate;
 	case GYR_CK_DATA_BITRATE: return &c->can_data_bitrate;
+	case GYR_CK_LOG_MAX_SIZE_MB: return &c->log_max_size_mb;
+	case GYR_CK_LOG_MAX_AGE_S: return &c->log_max_age_s;
 	case GYR_CK_TX_CORRECTION_HZ: return &c->loop.tx_hz[GYR_LOOP_TX_CORRECTION];
 	case GYR_CK_TX_RATE_HZ: return &c->loop.tx_hz[GYR_LOOP_TX_RATE];
 	case GYR_CK_TX_ACCEL_HZ: return &c->loop.tx_hz[GYR_LOOP_TX_ACCEL];
@@ -251,7 +262,7 @@ static double *real_field(struct gyr_config *c, enum gyr_config_key k, unsigned 
 	case GYR_CK_COMP_MODE: case GYR_CK_COMP_FRICTION: case GYR_CK_COMP_ACCEL:
 	case GYR_CK_COMP_FUSE_ORDER:
 	case GYR_CK_MODE: case GYR_CK_OBSERVER_FORM: case GYR_CK_CONTROL_FORM:
-	case GYR_CK_SUPERVISE:
+	case GYR_CK_SUPERVISE: case GYR_CK_LOG_DIR: case GYR_CK_LOG_KEEP:
 	case GYR_CK_INTERFACE: case GYR_CK_FD: case GYR_CK_ID_SYNC: case GYR_CK_ID_SENSOR0:
 	case GYR_CK_ID_SENSOR1: case GYR_CK_ID_SENSOR2: case GYR_CK_ID_SENSOR_FD:
 	case GYR_CK_ID_COMMAND: case GYR_CK_ID_CORRECTION:
@@ -291,7 +302,9 @@ static uint32_t *id_field(struct gyr_can_ids *ids, enum gyr_config_key k)
 	case GYR_CK_COMP_TRACK_TAU_S: case GYR_CK_COMP_ACCEL: case GYR_CK_COMP_FUSE_ORDER:
 	case GYR_CK_COMP_FUSE_TAU_S: case GYR_CK_COMP_FUSE_X3: case GYR_CK_BITRATE:
 	case GYR_CK_DATA_BITRATE: case GYR_CK_TX_CORRECTION_HZ: case GYR_CK_TX_RATE_HZ:
-	case GYR_CK_TX_ACCEL_HZ: case GYR_CK_TX_STATUS_HZ: case GYR_CK_COUNT:
+	case GYR_CK_TX_ACCEL_HZ: case GYR_CK_TX_STATUS_HZ: case GYR_CK_LOG_DIR:
+	case GYR_CK_LOG_MAX_SIZE_MB: case GYR_CK_LOG_MAX_AGE_S: case GYR_CK_LOG_KEEP:
+	case GYR_CK_COUNT:
 		break;
 	}
 	return NULL;
@@ -471,6 +484,8 @@ static int store(struct gyr_config *c, enum gyr_config_key k, unsigned ch, const
 			c->lcm_slots = (unsigned)iv;
 		else if (k == GYR_CK_LCM_BATCH)
 			c->lcm_batch = (unsigned)iv;
+		else if (k == GYR_CK_LOG_KEEP)
+			c->log_keep = (unsigned)iv;
 		else if (k == GYR_CK_COMP_FUSE_ORDER)
 			c->loop.comp.fuse_order = (unsigned)iv;
 		else if (k == GYR_CK_RT_PRIORITY)
@@ -555,6 +570,14 @@ static int store(struct gyr_config *c, enum gyr_config_key k, unsigned ch, const
 		snprintf(c->iface, sizeof c->iface, "%s", v);
 		break;
 	}
+	case T_PATH:
+		if (strlen(v) >= GYR_CONFIG_PATH_MAX)
+			return fail(err, line, "dir: longer than %u characters", GYR_CONFIG_PATH_MAX - 1);
+		if (!strcmp(v, "none"))
+			c->log_dir[0] = '\0';
+		else
+			snprintf(c->log_dir, sizeof c->log_dir, "%s", v);
+		break;
 	case T_URL: {
 		const char *why = strcmp(v, "none") ? url_problem(v) : NULL;
 		if (strlen(v) >= GYR_CONFIG_URL_MAX)
@@ -690,13 +713,14 @@ static int parse_line(struct gyr_config *c, char *s, size_t n, unsigned line, en
 		key = trim(s + 1, &kn);
 		if (!find_section(key, &sec, &ch) || ch == GYR_LOOP_CHANNELS)
 			return fail(err, line,
-				    "unknown section [%s] (loop, can, lcm, rt, comp, channel.0..channel.%u)",
+				    "unknown section [%s] (loop, can, lcm, log, rt, comp, channel.0..channel.%u)",
 				    key, GYR_LOOP_CHANNELS - 1);
 		idx = sec == S_CHANNEL ? GYR_CS_CHANNEL0 + ch
 		      : sec == S_LOOP  ? GYR_CS_LOOP
 		      : sec == S_CAN   ? GYR_CS_CAN
 		      : sec == S_LCM   ? GYR_CS_LCM
 		      : sec == S_COMP  ? GYR_CS_COMP
+		      : sec == S_LOG   ? GYR_CS_LOG
 				       : GYR_CS_RT;
 		if (c->section_line[idx])
 			return fail(err, line, "duplicate section [%s] (first on line %u)", key,

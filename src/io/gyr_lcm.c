@@ -181,6 +181,13 @@ static int64_t mono_ns(void)
 	return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
 }
 
+/* Into gyrod's own log too, whether the network took it or not. */
+static void log_one(struct gyr_lcm_pub *pub, const char *channel, const void *buf, size_t len)
+{
+	if (pub->flog_on)
+		gyr_flightlog_write(&pub->flog, channel, buf, len, gyr_lcm_utime_now(), mono_ns());
+}
+
 static void publish_one(struct gyr_lcm_pub *pub, unsigned chan, const void *buf, size_t len)
 {
 	if (chan >= GYR_LCM_NCHAN)
@@ -189,6 +196,7 @@ static void publish_one(struct gyr_lcm_pub *pub, unsigned chan, const void *buf,
 		count_one(&pub->published[chan]);
 	else
 		count_one(&pub->publish_errors[chan]);
+	log_one(pub, chans[chan].name, buf, len);
 }
 
 /* Publish the gathered cycles as one gyrod_cycle_batch_t. */
@@ -210,6 +218,29 @@ static void flush_batch(struct gyr_lcm_pub *pub)
 	} else {
 		count_add(&pub->publish_errors[GYR_LCM_CYCLE], n);
 	}
+	if (len >= 0)
+		log_one(pub, GYR_LCM_CH_CYCLE, pub->batch_buf, (size_t)len);
+}
+
+/* A GYROD_CONFIG handed over by gyr_lcm_pub_config: publish it, and make
+ * it the log's header.  The lock is held only to take the pointer. */
+static void take_config(struct gyr_lcm_pub *pub)
+{
+	unsigned char *msg;
+	size_t len;
+
+	pthread_mutex_lock(&pub->config_lock);
+	msg = pub->config_msg;
+	len = pub->config_len;
+	pub->config_msg = NULL;
+	pthread_mutex_unlock(&pub->config_lock);
+	if (!msg)
+		return;
+	if (lcm_publish(pub->lcm, GYR_LCM_CH_CONFIG, msg, (unsigned)len) == 0)
+		count_one(&pub->configs);
+	if (pub->flog_on)
+		gyr_flightlog_set_header(&pub->flog, GYR_LCM_CH_CONFIG, msg, len);
+	free(msg);
 }
 
 /* One popped message: GYROD_CYCLE is gathered, the rest published. */
@@ -244,6 +275,7 @@ static void *drain_main(void *arg)
 		unsigned chan;
 		size_t len;
 
+		take_config(pub);
 		/* cap = slot size, so pop never returns -EMSGSIZE */
 		while (gyr_ring_pop(&pub->ring, &chan, buf, sizeof(buf), &len) == 1) {
 			dispatch(pub, chan, buf, len);
@@ -252,6 +284,9 @@ static void *drain_main(void *arg)
 		if (pub->batch_n &&
 		    (stopping || mono_ns() - pub->batch_t0_ns >= GYR_LCM_BATCH_AGE_NS))
 			flush_batch(pub);
+		/* one fflush per drained batch; rotation by size and age */
+		if (pub->flog_on)
+			gyr_flightlog_flush(&pub->flog, mono_ns());
 		if (n == 0) {
 			if (stopping)
 				break;
@@ -358,16 +393,32 @@ static void free_storage(struct gyr_lcm_pub *pub)
 	pub->batch_cycles = NULL;
 	free(pub->batch_buf);
 	pub->batch_buf = NULL;
+	free(pub->config_msg);
+	pub->config_msg = NULL;
 }
 
 int gyr_lcm_pub_start(struct gyr_lcm_pub *pub, const char *url, unsigned slots,
 		      unsigned batch)
 {
+	return gyr_lcm_pub_start_log(pub, url, slots, batch, NULL);
+}
+
+int gyr_lcm_pub_start_log(struct gyr_lcm_pub *pub, const char *url, unsigned slots,
+			  unsigned batch, const struct gyr_flightlog_config *log)
+{
+	struct gyr_flightlog_config off;
 	int rc;
 
 	if (!pub)
 		return -EINVAL;
 	memset(pub, 0, sizeof(*pub));
+	memset(&off, 0, sizeof off);
+	rc = gyr_flightlog_init(&pub->flog, log ? log : &off);
+	if (rc)
+		return rc;
+	pub->flog_on = log && log->dir[0];
+	pthread_mutex_init(&pub->config_lock, NULL);
+	atomic_init(&pub->configs, 0u);
 	atomic_init(&pub->stop, false);
 	for (unsigned c = 0; c < GYR_LCM_NCHAN; c++) {
 		atomic_init(&pub->rejected[c], 0u);
@@ -427,10 +478,37 @@ int gyr_lcm_pub_stop(struct gyr_lcm_pub *pub)
 	atomic_store_explicit(&pub->stop, true, memory_order_release);
 	pthread_join(pub->thread, NULL);
 	pub->started = false;
+	take_config(pub); /* one handed over as the thread stopped */
+	if (pub->flog_on)
+		gyr_flightlog_close(&pub->flog);
 	lcm_destroy(pub->lcm);
 	pub->lcm = NULL;
 	free_storage(pub);
 	return 0;
+}
+
+int gyr_lcm_pub_config(struct gyr_lcm_pub *pub, const void *msg, size_t len)
+{
+	unsigned char *copy, *old;
+
+	if (!pub || !pub->started || !msg || len == 0 || len > (1u << 26))
+		return -EINVAL;
+	copy = malloc(len);
+	if (!copy)
+		return -ENOMEM;
+	memcpy(copy, msg, len);
+	pthread_mutex_lock(&pub->config_lock);
+	old = pub->config_msg;
+	pub->config_msg = copy;
+	pub->config_len = len;
+	pthread_mutex_unlock(&pub->config_lock);
+	free(old);
+	return 0;
+}
+
+void gyr_lcm_pub_log_stats(const struct gyr_lcm_pub *pub, struct gyr_flightlog_stats *out)
+{
+	gyr_flightlog_stats(pub ? &pub->flog : NULL, out);
 }
 
 lcm_t *gyr_lcm_pub_lcm(struct gyr_lcm_pub *pub)
@@ -472,6 +550,16 @@ void gyr_lcm_pub_fill_health(const struct gyr_lcm_pub *pub, gyrod_health_t *h)
 		h->lcm_dropped[c] = as_i64(st.dropped);
 		h->lcm_errors[c] = as_i64(st.rejected + st.publish_errors);
 	}
+	struct gyr_flightlog_stats ls;
+	gyr_flightlog_stats(&pub->flog, &ls);
+	h->log_state = (int8_t)ls.state;
+	h->log_events = as_i64(ls.events);
+	h->log_bytes = as_i64(ls.bytes);
+	h->log_dropped = as_i64(ls.dropped);
+	h->log_write_errors = as_i64(ls.write_errors);
+	h->log_open_failures = as_i64(ls.open_failures);
+	h->log_files = as_i64(ls.files);
+	h->log_errno = ls.last_errno;
 }
 
 void gyr_lcm_pub_summary(const struct gyr_lcm_pub *pub, FILE *f)
@@ -492,4 +580,15 @@ void gyr_lcm_pub_summary(const struct gyr_lcm_pub *pub, FILE *f)
 		   " batches of up to %u cycles\n",
 		pub->slots, GYR_LCM_SLOT_BYTES, gyr_ring_high_water(&pub->ring), GYR_LCM_CH_CYCLE,
 		counter(&pub->batches), pub->batch);
+	if (pub->flog_on) {
+		struct gyr_flightlog_stats ls;
+		gyr_flightlog_stats(&pub->flog, &ls);
+		fprintf(f, "log: %s in %s: %" PRIu64 " events, %" PRIu64 " bytes, %" PRIu64
+			   " files (%" PRIu64 " old ones deleted); %" PRIu64 " dropped, %" PRIu64
+			   " write errors, %" PRIu64 " open failures%s%s\n",
+			gyr_flightlog_state_name(ls.state), pub->flog.cfg.dir, ls.events, ls.bytes,
+			ls.files, ls.deleted, ls.dropped, ls.write_errors, ls.open_failures,
+			ls.last_errno ? "; last error: " : "",
+			ls.last_errno ? strerror(ls.last_errno) : "");
+	}
 }

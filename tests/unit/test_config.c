@@ -286,6 +286,10 @@ static void test_example_file(void **state)
 	assert_int_equal(c.lcm_split, def.lcm_split);
 	assert_int_equal(c.lcm_slots, def.lcm_slots);
 	assert_int_equal(c.lcm_batch, def.lcm_batch);
+	assert_string_equal(c.log_dir, def.log_dir);
+	assert_int_equal(c.log_keep, def.log_keep);
+	assert_memory_equal(&c.log_max_size_mb, &def.log_max_size_mb, sizeof(double));
+	assert_memory_equal(&c.log_max_age_s, &def.log_max_age_s, sizeof(double));
 	assert_int_equal(c.rt_priority, def.rt_priority);
 	assert_int_equal(c.rt_cpu, def.rt_cpu);
 	assert_int_equal(c.rt_mlock, def.rt_mlock);
@@ -297,6 +301,36 @@ static void test_example_file(void **state)
 		if (!seen)
 			fail_msg("etc/gyrod.ini lacks %s", gyr_config_key_name((enum gyr_config_key)k));
 	}
+}
+
+/* [log]: dir none / auto / a path, the limits' ranges. */
+static void test_log_section(void **state)
+{
+	struct gyr_config c;
+	struct gyr_config_error e;
+	const char *text = "[log]\ndir = /var/log/gyrod\nmax_size_mb = 0.5\nmax_age_s = 60\n"
+			   "keep = 3\n";
+	(void)state;
+
+	gyr_config_default(&c);
+	assert_string_equal(c.log_dir, "auto");
+	assert_int_equal(gyr_config_parse(&c, text, strlen(text), &e), 0);
+	assert_string_equal(c.log_dir, "/var/log/gyrod");
+	assert_true(c.log_max_size_mb > 0.49 && c.log_max_size_mb < 0.51);
+	assert_true(c.log_max_age_s > 59.9 && c.log_max_age_s < 60.1);
+	assert_int_equal(c.log_keep, 3);
+	assert_int_equal(c.section_line[GYR_CS_LOG], 1);
+	assert_int_equal(gyr_config_set(&c, "log", "dir", "none", 0, &e), 0);
+	assert_string_equal(c.log_dir, "");
+	assert_int_equal(gyr_config_set(&c, "log", "keep", "0", 0, &e), -1);
+	assert_non_null(strstr(e.reason, "out of range"));
+	assert_int_equal(gyr_config_set(&c, "log", "max_age_s", "0.5", 0, &e), -1);
+	assert_int_equal(gyr_config_set(&c, "log", "size", "1", 0, &e), -1);
+	assert_non_null(strstr(e.reason, "unknown key"));
+	gyr_config_default(&c);
+	text = "[log]\nkeep = 2\n[log]\n";
+	assert_int_equal(gyr_config_parse(&c, text, strlen(text), &e), -1);
+	assert_int_equal(e.line, 3);
 }
 
 /* Command-line overrides: line 0, never duplicates, "channel" = all. */
@@ -750,6 +784,7 @@ int main(void)
 		cmocka_unit_test(test_timer_mode_delay),
 		cmocka_unit_test(test_example_file),
 		cmocka_unit_test(test_overrides),
+		cmocka_unit_test(test_log_section),
 		cmocka_unit_test(test_syntax_errors),
 		cmocka_unit_test(test_value_errors),
 		cmocka_unit_test(test_cross_errors),
