@@ -55,7 +55,7 @@
 #define GYR_LCM_CH_HEALTH   "GYROD_HEALTH"
 #define GYR_LCM_CH_TRUTH    "GYROSIM_TRUTH"
 #define GYR_LCM_CH_CYCLE    "GYROD_CYCLE"
-#define GYR_LCM_CH_CONFIG   "GYROD_CONFIG" /* config_t: not through the ring (gyr_lcm_pub_config) */
+#define GYR_LCM_CH_CONFIG   "GYROD_CONFIG" /* config_t: not through the ring (gyr_lcm_pub_config); = GYR_CONFIGMSG_CHANNEL */
 
 /* Channel index: ring channel id and index of the health_t lcm_* arrays. */
 enum gyr_lcm_chan {

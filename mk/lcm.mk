@@ -34,7 +34,7 @@ LCM_GEN_CFLAGS ?= -O2 -g -std=gnu11 -w
 # -MMD .d files then track the real dependencies).  Core objects never do.
 LCM_USER_OBJ := $(IO_OBJ) $(PROG_SRC:%.c=$(BUILD)/obj/%.o) \
                 $(BUILD)/obj/tests/unit/test_lcm_memq.o $(BUILD)/obj/tests/unit/test_replay.o \
-                $(BUILD)/obj/tests/unit/test_flightlog.o
+                $(BUILD)/obj/tests/unit/test_flightlog.o $(BUILD)/obj/tests/unit/test_configmsg.o
 # Programs that link the publisher.
 LCM_PROGS ?= $(BUILD)/gyrod $(BUILD)/gyrosim
 
@@ -74,6 +74,7 @@ $(LCM_USER_OBJ): | $(LCM_GEN_H)
 # The publisher needs liblcm's compile flags (harmless if they are empty).
 $(BUILD)/obj/src/io/gyr_lcm.o $(BUILD)/obj/tests/unit/test_lcm_memq.o \
 $(BUILD)/obj/src/io/gyr_flightlog.o $(BUILD)/obj/tests/unit/test_flightlog.o \
+$(BUILD)/obj/src/io/gyr_configmsg.o $(BUILD)/obj/tests/unit/test_configmsg.o \
 $(BUILD)/obj/tests/unit/test_replay.o: CPPFLAGS += $(LCM_CFLAGS)
 
 # Programs linking libgyrio.a link the generated types and liblcm after it
@@ -88,6 +89,12 @@ $(BUILD)/tests/test_ring: LDLIBS += -pthread
 # takes precedence over the main Makefile's core-only test pattern rule).
 $(BUILD)/tests/test_lcm_memq: $(BUILD)/obj/tests/unit/test_lcm_memq.o \
 		$(BUILD)/obj/src/io/gyr_lcm.o $(BUILD)/obj/src/io/gyr_flightlog.o $(LCM_LIB) $(CORE_LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) $(LCM_LIBS) -lcmocka
+
+# GYROD_CONFIG: built, encoded, written to a log, found and loaded back.
+$(BUILD)/tests/test_configmsg: $(BUILD)/obj/tests/unit/test_configmsg.o \
+		$(BUILD)/obj/src/io/gyr_configmsg.o $(LCM_LIB) $(CORE_LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) $(LCM_LIBS) -lcmocka
 

@@ -6,7 +6,8 @@ the types.  Used by `gyroctl log2csv` (build time only; output under build/).
 usage: lcm-csv-gen.py OUT.c TYPE.lcm...
 Understands the subset the project uses: one struct per file, scalar and
 fixed-size 1-D array fields of primitive types or of the package's other
-structs (flattened as struct.field columns), const declarations.  A struct
+structs (flattened as struct.field columns), strings (quoted as CSV quotes,
+"" inside), const declarations.  A struct
 with a variable-length array of another struct (`T x[n]`, a batch such as
 cycle_batch_t) prints one row per element, with the element type's columns;
 its other fields are not printed."""
@@ -49,7 +50,7 @@ def columns(types, name, expr, prefix, path):
         for i in (range(n) if n else [None]):
             e = "%s.%s" % (expr, f) + ("[%d]" % i if i is not None else "")
             c = prefix + f + ("%d" % i if i is not None else "")
-            if t in PRIM:
+            if t in PRIM or t == "string":
                 cols.append((c, e, t))
             elif t in types:
                 cols += columns(types, t, e, c + ".", path)
@@ -69,6 +70,11 @@ def emit_type(w, c, cols, count=None):
     if count:
         w("\tfor (int i = 0; i < m.%s; i++) {\n" % count)
     for i, (_, e, t) in enumerate(cols):
+        if t == "string":
+            if i:
+                w("%sfputc(',', f);\n" % ind)
+            w("%scsv_str(f, %s);\n" % (ind, e))
+            continue
         cast = {"int64_t": "(long long)", "byte": "(unsigned)", "int8_t": "(int)",
                 "int16_t": "(int)", "int32_t": "(int)", "boolean": "(int)"}.get(t, "")
         w('%sfprintf(f, "%s%s", %s%s);\n' % (ind, "" if i == 0 else ",", PRIM[t], cast, e))
@@ -86,6 +92,11 @@ def emit(out, parsed):
     w("#include <stdio.h>\n#include <string.h>\n#include \"gyr_lcmcsv.h\"\n")
     for pkg, name, _ in parsed:
         w('#include "lcmtypes/%s_%s.h"\n' % (pkg, name))
+    if any(t == "string" for _, _, fields in parsed for t, _, _ in fields):
+        w("\n/* a string as one CSV field: quoted, a quote doubled */\n"
+          "static void csv_str(FILE *f, const char *s)\n{\n\tfputc('\"', f);\n"
+          "\tfor (; s && *s; s++) {\n\t\tif (*s == '\"')\n\t\t\tfputc('\"', f);\n"
+          "\t\tfputc(*s, f);\n\t}\n\tfputc('\"', f);\n}\n")
     for pkg, name, fields in parsed:
         c = "%s_%s" % (pkg, name)
         var = [(t, f, n) for t, f, n in fields if isinstance(n, str)]

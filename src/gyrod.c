@@ -40,6 +40,7 @@
 
 #include "gyr_clock.h"
 #include "gyr_config.h"
+#include "gyr_configmsg.h"
 #include "gyr_file.h"
 #include "gyr_design_json.h"
 #include "gyr_json.h"
@@ -102,6 +103,7 @@ static struct {
 	struct gyr_lcm_pub pub;
 	bool lcm_on;
 	int log_state_told; /* the log's state in the last STATUS */
+	uint64_t configs_sent; /* GYROD_CONFIG reloads (the helper's) */
 	struct gyr_telemetry tm;
 	int64_t last_wake_ns, max_late_ns, max_exec_ns, hk_next_ns, status_next_ns;
 	uint64_t rx_netdown, rx_other_err, sync_timeouts;
@@ -404,6 +406,11 @@ static int parse_args(int argc, char **argv, struct options *o)
  * cross-checks and the designs.  0, or -1 with "FILE:LINE: reason" in why.
  * Warnings go to stderr as "FILE:LINE: warning: ...", and into warn (may
  * be NULL). */
+/* The text of the configuration file last loaded successfully (for
+ * GYROD_CONFIG), and the one being loaded; owned by the loading thread
+ * (main, then the helper). */
+static char *loaded_text, *loading_text;
+
 static int load_config(const char *path, const struct options *o, struct gyr_config *c,
 		       struct gyr_discrete d[GYR_LOOP_CHANNELS], struct gyr_config_warnings *warn,
 		       char *why, size_t why_len)
@@ -412,6 +419,8 @@ static int load_config(const char *path, const struct options *o, struct gyr_con
 	struct gyr_config_warnings local;
 
 	gyr_config_default(c);
+	free(loading_text);
+	loading_text = NULL;
 	if (path) {
 		size_t len = 0;
 		char *text = gyr_file_read(path, CONFIG_MAX_BYTES, &len, why, why_len);
@@ -420,6 +429,13 @@ static int load_config(const char *path, const struct options *o, struct gyr_con
 		if (!text)
 			return -1;
 		rc = gyr_config_parse(c, text, len, &err);
+		/* kept as a string when it is one (a NUL inside fails the parse) */
+		char *kept = rc ? NULL : malloc(len + 1);
+		if (kept) {
+			memcpy(kept, text, len);
+			kept[len] = '\0';
+		}
+		loading_text = kept;
 		free(text);
 		if (rc) {
 			snprintf(why, why_len, "%s:%u: %s", path, err.line, err.reason);
@@ -719,6 +735,96 @@ static void rt_log_flush(void)
 	}
 }
 
+/* GYROD_CONFIG (lcmtypes/config_t.lcm): the configuration just loaded
+ * (loading_text, which becomes loaded_text), the command line's overrides
+ * and the designs, handed to the publisher's thread, which publishes it and
+ * writes it first in each of its log files.  Off the cycle (main, helper). */
+static void publish_config(const struct gyr_config *c, const struct gyr_discrete *d,
+			   int32_t seq)
+{
+	gyrod_config_t m;
+	char ovr[MAX_OVERRIDES * (GYR_CONFIG_URL_MAX + 48)];
+	size_t used = 0, len = 0;
+	unsigned char *buf;
+
+	free(loaded_text);
+	loaded_text = loading_text;
+	loading_text = NULL;
+	if (!G.lcm_on)
+		return;
+	ovr[0] = '\0';
+	for (unsigned i = 0; i < G.opt.n_ov && used < sizeof ovr; i++) {
+		int n = snprintf(ovr + used, sizeof ovr - used, "%s.%s=%s\n", G.opt.ov[i].section,
+				 G.opt.ov[i].key, G.opt.ov[i].value);
+		used += n > 0 ? (size_t)n : 0u;
+	}
+	gyr_configmsg_fill(&m, c, d, seq, gyr_lcm_utime_now(), GYROD_VERSION,
+			   G.opt.config ? G.opt.config : "built-in defaults", loaded_text, ovr);
+	buf = gyr_configmsg_encode(&m, &len);
+	if (!buf || gyr_lcm_pub_config(&G.pub, buf, len) != 0)
+		fprintf(stderr, "gyrod: GYROD_CONFIG %d could not be handed over\n", (int)seq);
+	free(buf);
+}
+
+/* --replay without --config: the design from the log's first GYROD_CONFIG
+ * when it has one (its text and overrides, then this command line's
+ * options on top), else the current behaviour (the built-in defaults and
+ * the options).  0, or -1 with why. */
+static int replay_config_from_log(struct gyr_discrete d[GYR_LOOP_CHANNELS], char *why,
+				  size_t why_len)
+{
+	gyrod_config_t m;
+	struct gyr_config_error err;
+	struct gyr_config c;
+	unsigned count = 0;
+	char chk[300];
+	int found;
+
+	found = gyr_configmsg_find(G.opt.replay, &m, &count);
+	if (G.opt.config) { /* an explicit file wins */
+		if (found > 0) {
+			fprintf(stderr, "gyrod: replay: the design from --config %s, not from the "
+					"log's %s\n",
+				G.opt.config, GYR_CONFIGMSG_CHANNEL);
+			gyrod_config_t_decode_cleanup(&m);
+		}
+		return 0;
+	}
+	if (found <= 0) {
+		if (found == 0)
+			fprintf(stderr, "gyrod: replay: %s has no %s: the design from the "
+					"built-in defaults and the command line\n",
+				G.opt.replay, GYR_CONFIGMSG_CHANNEL);
+		return 0; /* unreadable: gyr_replay_run says why */
+	}
+	int rc = gyr_configmsg_load(&m, &c, why, why_len);
+	for (unsigned i = 0; rc == 0 && i < G.opt.n_ov; i++) {
+		const struct override *ov = &G.opt.ov[i];
+		if (gyr_config_set(&c, ov->section, ov->key, ov->value, 0, &err)) {
+			snprintf(why, why_len, "%s %s.%s=%s: %s", ov->option, ov->section, ov->key,
+				 ov->value, err.reason);
+			rc = -1;
+		}
+	}
+	if (rc == 0 && gyr_config_finish(&c, d, &err)) {
+		snprintf(why, why_len, "the log's %s: %s", GYR_CONFIGMSG_CHANNEL, err.reason);
+		rc = -1;
+	}
+	if (rc == 0) {
+		G.cfg = c;
+		fprintf(stderr, "gyrod: replay: the design from the log's %s (gyrod %s, %s, seq %d)"
+				"%s; %u in the log%s\n",
+			GYR_CONFIGMSG_CHANNEL, m.version, m.source, (int)m.seq,
+			G.opt.n_ov ? " with this command line's options on top" : "", count,
+			count > 1 ? ": the reloads after the first are not replayed" : "");
+		if (gyr_configmsg_check(&m, &c, d, chk, sizeof chk) != 0)
+			fprintf(stderr, "gyrod: replay: the design differs from the logged one: %s\n",
+				chk);
+	}
+	gyrod_config_t_decode_cleanup(&m);
+	return rc;
+}
+
 /* Parse, validate and design here; the cycle only copies the result in. */
 static void reload(struct gyr_config *running)
 {
@@ -761,6 +867,7 @@ static void reload(struct gyr_config *running)
 	G.swap_strides = strides;
 	atomic_store_explicit(&G.swap_ready, 1, memory_order_release);
 	*running = nc;
+	publish_config(&nc, d, (int32_t)++G.configs_sent);
 	fprintf(stderr, "gyrod: reloaded %s: new design handed to the loop\n", G.opt.config);
 	notify("READY=1\nSTATUS=running; configuration reloaded");
 }
@@ -1277,6 +1384,10 @@ int main(int argc, char **argv)
 			fprintf(stderr, "gyrod: --replay-out %s\n", why);
 			return 1;
 		}
+		if (replay_config_from_log(d, why, sizeof why) != 0) {
+			fprintf(stderr, "gyrod: replay: %s\n", why);
+			return 1;
+		}
 		if (gyr_replay_run(G.opt.replay, G.opt.replay_out, &G.cfg.loop, &rep, why,
 				   sizeof why)) {
 			fprintf(stderr, "gyrod: replay: %s\n", why);
@@ -1341,6 +1452,7 @@ int main(int argc, char **argv)
 			fprintf(stderr, "gyrod: logging to %s/gyrod-NNNNNN.lcm (%g MB, %g s a file, "
 					"keeping %u)\n",
 				lc.dir, G.cfg.log_max_size_mb, G.cfg.log_max_age_s, G.cfg.log_keep);
+		publish_config(&G.cfg, d, 0);
 	} else if (strcmp(G.cfg.log_dir, "auto") && G.cfg.log_dir[0]) {
 		fprintf(stderr, "gyrod: [log] dir needs [lcm] url (memq:// logs without a "
 				"network); not logging\n");
