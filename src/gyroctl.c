@@ -8,6 +8,7 @@
  *   gyroctl dbc [--config FILE]  (the DBC text of the CAN protocol, from the
  *                    codec's table; with FILE's identifiers)
  *   gyroctl log2csv LOG CHANNEL [--out FILE|-] [--force]  (one channel of an LCM log as CSV)
+ *   gyroctl log2csv LOG [--all DIR [--force]]  (its channels; every channel as CSV)
  *   gyroctl evaluate [--scenario NAME|all | --sine F[:AMP] | --sweep F1:F2[:N]
  *                    [--plot DIR [--force]]] [--json] [--seed N] [--draws N]
  *                    [--no-noise] [--duration S] [--stall CH:AT_S:TICKS]
@@ -77,6 +78,8 @@ static void usage(FILE *f)
 	      "  --csv -: the CSV on stdout, the summary on stderr\n"
 	      "       gyroctl dbc [--config FILE]   (FILE's [can] identifiers)\n"
 	      "       gyroctl log2csv LOG CHANNEL [--out FILE|-] [--force]\n"
+	      "       gyroctl log2csv LOG   (the channels: messages and type of each)\n"
+	      "       gyroctl log2csv LOG --all DIR [--force]   (DIR/CHANNEL.csv for each)\n"
 	      "  Existing output files are overwritten only with --force, an input never.\n"
 	      "       gyroctl evaluate [--scenario NAME|all | --sine F[:AMP] |\n"
 	      "                        --sweep F1:F2[:N] [--plot DIR [--force]]]\n"
@@ -542,6 +545,178 @@ static const struct gyr_lcmcsv_type *type_of(const uint8_t *data, int len)
 	return NULL;
 }
 
+/* The channels of a log: name, messages, the type of the first that
+ * decodes (NULL: none known), whether others differ. */
+#define LOG2CSV_MAX_CHANNELS 256
+struct log_channel {
+	char name[128];
+	unsigned long messages, rows, bad;
+	const struct gyr_lcmcsv_type *type;
+	bool mixed;
+	FILE *out;
+	char path[1024];
+};
+
+static int scan_channels(const char *path, struct log_channel *ch, unsigned *n_ch)
+{
+	lcm_eventlog_t *log = lcm_eventlog_create(path, "r");
+	lcm_eventlog_event_t *ev;
+	unsigned long skipped = 0;
+
+	*n_ch = 0;
+	if (!log) {
+		fprintf(stderr, "gyroctl: cannot read the LCM log %s\n", path);
+		return -1;
+	}
+	while ((ev = lcm_eventlog_read_next_event(log)) != NULL) {
+		const struct gyr_lcmcsv_type *t = type_of(ev->data, ev->datalen);
+		unsigned i;
+
+		for (i = 0; i < *n_ch && strcmp(ch[i].name, ev->channel); i++)
+			;
+		if (i == *n_ch) {
+			if (*n_ch == LOG2CSV_MAX_CHANNELS || strlen(ev->channel) >= sizeof ch[i].name) {
+				skipped++;
+				lcm_eventlog_free_event(ev);
+				continue;
+			}
+			memset(&ch[i], 0, sizeof ch[i]);
+			snprintf(ch[i].name, sizeof ch[i].name, "%s", ev->channel);
+			(*n_ch)++;
+		}
+		ch[i].messages++;
+		if (t && !ch[i].type)
+			ch[i].type = t;
+		else if (ch[i].type && t != ch[i].type)
+			ch[i].mixed = true;
+		lcm_eventlog_free_event(ev);
+	}
+	lcm_eventlog_destroy(log);
+	if (skipped)
+		fprintf(stderr, "gyroctl: %lu messages on channels past %u or with names over %zu "
+				"characters: not counted\n",
+			skipped, LOG2CSV_MAX_CHANNELS, sizeof ch[0].name - 1);
+	return 0;
+}
+
+/* gyroctl log2csv LOG: the channels, their message counts and types. */
+static int list_channels(const char *path)
+{
+	static struct log_channel ch[LOG2CSV_MAX_CHANNELS];
+	unsigned n;
+
+	if (scan_channels(path, ch, &n))
+		return 1;
+	printf("channel,messages,type\n");
+	for (unsigned i = 0; i < n; i++)
+		printf("%s,%lu,%s%s\n", ch[i].name, ch[i].messages,
+		       ch[i].type ? ch[i].type->name : "unknown", ch[i].mixed ? "+others" : "");
+	return 0;
+}
+
+/* A channel name as a file name: letters, digits, '_', '-', '.' (not
+ * first); anything else is not exported. */
+static bool file_safe(const char *s)
+{
+	if (!s[0] || s[0] == '.')
+		return false;
+	for (; *s; s++)
+		if (!((*s >= 'A' && *s <= 'Z') || (*s >= 'a' && *s <= 'z') ||
+		      (*s >= '0' && *s <= '9') || *s == '_' || *s == '-' || *s == '.'))
+			return false;
+	return true;
+}
+
+/* gyroctl log2csv LOG --all DIR: DIR/CHANNEL.csv for every channel of a
+ * known type; every output checked before any is written. */
+static int export_all(const char *path, const char *dir, bool force)
+{
+	static struct log_channel ch[LOG2CSV_MAX_CHANNELS];
+	const char *inputs[1] = { path };
+	lcm_eventlog_t *log;
+	lcm_eventlog_event_t *ev;
+	unsigned n, files = 0;
+	char why[1200];
+	int rc = 0;
+
+	if (scan_channels(path, ch, &n))
+		return 1;
+	if (mkdir(dir, 0777) != 0 && errno != EEXIST) {
+		fprintf(stderr, "gyroctl: log2csv --all %s: %s\n", dir, strerror(errno));
+		return 1;
+	}
+	for (unsigned i = 0; i < n; i++) {
+		if (!ch[i].type)
+			continue;
+		if (!file_safe(ch[i].name)) {
+			fprintf(stderr, "gyroctl: log2csv --all: channel '%s' is not a file name; "
+					"not exported (export it alone with --out)\n",
+				ch[i].name);
+			ch[i].type = NULL;
+			continue;
+		}
+		if (snprintf(ch[i].path, sizeof ch[i].path, "%s/%s.csv", dir, ch[i].name) >=
+		    (int)sizeof ch[i].path) {
+			fprintf(stderr, "gyroctl: log2csv --all %s: the path is too long\n", dir);
+			return 1;
+		}
+		if (gyr_output_check(ch[i].path, inputs, 1, force, why, sizeof why)) {
+			fprintf(stderr, "gyroctl: log2csv: %s\n", why);
+			return 1;
+		}
+	}
+	log = lcm_eventlog_create(path, "r");
+	if (!log) {
+		fprintf(stderr, "gyroctl: cannot read the LCM log %s\n", path);
+		return 1;
+	}
+	while ((ev = lcm_eventlog_read_next_event(log)) != NULL) {
+		unsigned i;
+
+		for (i = 0; i < n && strcmp(ch[i].name, ev->channel); i++)
+			;
+		if (i < n && ch[i].type) {
+			const struct gyr_lcmcsv_type *t = type_of(ev->data, ev->datalen);
+			if (!ch[i].out) {
+				ch[i].out = gyr_output_open(ch[i].path, inputs, 1, force, why,
+							    sizeof why);
+				if (!ch[i].out) {
+					fprintf(stderr, "gyroctl: log2csv: %s\n", why);
+					ch[i].type = NULL;
+					rc = 1;
+				} else {
+					ch[i].type->header(ch[i].out);
+					files++;
+				}
+			}
+			int r = (ch[i].out && t == ch[i].type)
+					? t->row(ch[i].out, ev->data, ev->datalen)
+					: -1;
+			if (r >= 0)
+				ch[i].rows += (unsigned long)r;
+			else
+				ch[i].bad++;
+		}
+		lcm_eventlog_free_event(ev);
+	}
+	lcm_eventlog_destroy(log);
+	for (unsigned i = 0; i < n; i++) {
+		if (ch[i].out) {
+			if (gyr_output_close(ch[i].out) != 0) {
+				fprintf(stderr, "gyroctl: %s: write failed\n", ch[i].path);
+				rc = 1;
+			}
+			fprintf(stderr, "gyroctl: %s: %lu rows of %s, %lu messages skipped\n",
+				ch[i].path, ch[i].rows, ch[i].type->name, ch[i].bad);
+		} else if (!ch[i].path[0]) {
+			fprintf(stderr, "gyroctl: %s: %lu messages of no known type: not exported\n",
+				ch[i].name, ch[i].messages);
+		}
+	}
+	fprintf(stderr, "gyroctl: %u channels exported into %s\n", files, dir);
+	return rc;
+}
+
 static int cmd_log2csv(int argc, char **argv)
 {
 	const struct gyr_lcmcsv_type *type = NULL;
@@ -554,19 +729,31 @@ static int cmd_log2csv(int argc, char **argv)
 	char why[600];
 	FILE *out;
 
+	const char *all_dir = NULL;
+	bool out_given = false;
+
 	for (int i = 0; i < argc; i++) {
-		if (!strcmp(argv[i], "--out") && i + 1 < argc)
+		if (!strcmp(argv[i], "--out") && i + 1 < argc) {
 			out_path = argv[++i];
-		else if (!strcmp(argv[i], "--force"))
+			out_given = true;
+		} else if (!strcmp(argv[i], "--all") && i + 1 < argc) {
+			all_dir = argv[++i];
+		} else if (!strcmp(argv[i], "--force")) {
 			force = true;
-		else if (argv[i][0] != '-' && n_pos < 2)
+		} else if (argv[i][0] != '-' && n_pos < 2) {
 			pos[n_pos++] = argv[i];
-		else
+		} else {
 			n_pos = 3;
+		}
 	}
-	if (n_pos != 2) {
-		fprintf(stderr,
-			"gyroctl: usage: gyroctl log2csv LOG CHANNEL [--out FILE|-] [--force]\n");
+	if (n_pos == 1 && !all_dir && !out_given)
+		return list_channels(pos[0]);
+	if (n_pos == 1 && all_dir && !out_given)
+		return export_all(pos[0], all_dir, force);
+	if (n_pos != 2 || all_dir) {
+		fprintf(stderr, "gyroctl: usage: gyroctl log2csv LOG CHANNEL [--out FILE|-] [--force]\n"
+				"       gyroctl log2csv LOG                (its channels, counts, types)\n"
+				"       gyroctl log2csv LOG --all DIR [--force]  (DIR/CHANNEL.csv each)\n");
 		return 2;
 	}
 	log = lcm_eventlog_create(pos[0], "r");

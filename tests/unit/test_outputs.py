@@ -136,6 +136,38 @@ class Outputs(Temp):
         rc, out, err = run("gyroctl", "log2csv", log, "GYROD_CYCLE", "--out")
         self.assertEqual(rc, 2)
 
+    def test_log2csv_channels_and_all(self):
+        log = self.log_copy()
+        # the fixture (test_replay.c): 300 ticks in batches of 10, one
+        # 16-byte GYROD_HEALTH of no known type
+        rc, out, err = run("gyroctl", "log2csv", log)
+        self.assertEqual(rc, 0, err)
+        self.assertEqual(out.splitlines(), ["channel,messages,type",
+                                            "GYROD_CYCLE,30,cycle_batch_t",
+                                            "GYROD_HEALTH,1,unknown"])
+        d = self.path("all")
+        rc, out, err = run("gyroctl", "log2csv", log, "--all", d)
+        self.assertEqual(rc, 0, err)
+        self.assertEqual(sorted(os.listdir(d)), ["GYROD_CYCLE.csv"])
+        rc, one, err = run("gyroctl", "log2csv", log, "GYROD_CYCLE", "--out", "-")
+        with open(os.path.join(d, "GYROD_CYCLE.csv")) as f:
+            exported = f.read()
+        self.assertEqual(exported, one)
+        self.assertEqual(len(exported.splitlines()), 301)
+        with open(os.path.join(d, "GYROD_CYCLE.csv"), "w") as f:
+            f.write("keep me\n")
+        rc, out, err = run("gyroctl", "log2csv", log, "--all", d)
+        self.assertEqual(rc, 1)
+        self.assertIn("exists", err)
+        with open(os.path.join(d, "GYROD_CYCLE.csv")) as f:
+            self.assertEqual(f.read(), "keep me\n")
+        rc, out, err = run("gyroctl", "log2csv", log, "--all", d, "--force")
+        self.assertEqual(rc, 0, err)
+        with open(os.path.join(d, "GYROD_CYCLE.csv")) as f:
+            self.assertEqual(f.read(), one)
+        rc, out, err = run("gyroctl", "log2csv", log, "--all", d, "--out", "x")
+        self.assertEqual(rc, 2)
+
     def test_simulate_csv_exists(self):
         csv = self.path("paper.csv")
         with open(csv, "w") as f:
