@@ -30,9 +30,11 @@
  * Failures (a missing or read-only dir, ENOSPC, EFBIG, EIO): counted; the
  * file is closed (what was written stays readable up to the failed
  * batch's first event, which may be cut); no file is open until the next
- * attempt, after a backoff of retry_min_ns doubling to retry_max_ns; the
- * messages meanwhile are counted as dropped.  Logging resumes in a new
- * file when the attempt succeeds.
+ * attempt, after a backoff of retry_min_ns doubling to retry_max_ns (reset
+ * by the first flush that reaches a file: on a full disk the open succeeds
+ * and the write fails); the messages meanwhile are counted as dropped.  A
+ * file an attempt created but could not write a byte into is removed.
+ * Logging resumes in a new file when an attempt succeeds.
  *
  * Threads: everything from ONE thread (the publisher's), except
  * gyr_flightlog_stats, from any thread.

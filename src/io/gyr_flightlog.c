@@ -191,10 +191,17 @@ static void fail(struct gyr_flightlog *fl, int err, int64_t now_ns, bool opening
 	atomic_store_explicit(&fl->last_errno, err, memory_order_relaxed);
 	atomic_store_explicit(&fl->state, GYR_FLIGHTLOG_FAILING, memory_order_relaxed);
 	if (fl->log) {
+		struct stat st;
+		bool empty = fstat(fileno(fl->log->f), &st) == 0 && st.st_size == 0;
+
 		count_add(&fl->dropped, fl->pending_events);
 		fl->pending_events = fl->pending_bytes = 0;
 		lcm_eventlog_destroy(fl->log); /* fclose: its own flush fails again */
 		fl->log = NULL;
+		/* a file this attempt created and could not put a byte in (a full
+		 * disk): removed, so that retrying does not leave a trail of them */
+		if (empty && unlink(fl->path) == 0)
+			count_add(&fl->deleted, 1);
 		free(fl->iobuf);
 		fl->iobuf = NULL;
 		fl->path[0] = '\0';
@@ -273,7 +280,8 @@ static int open_next(struct gyr_flightlog *fl, int64_t now_ns)
 		fprintf(stderr, "gyrod: log: resumed in %s\n", fl->path);
 	fl->file_bytes = 0;
 	fl->opened_ns = now_ns;
-	fl->backoff_ns = fl->cfg.retry_min_ns;
+	/* the backoff is reset by the first good flush, not by the open: on a
+	 * full disk the open succeeds and the writes fail */
 	atomic_store_explicit(&fl->state, GYR_FLIGHTLOG_WRITING, memory_order_relaxed);
 	prune(fl, fl->next_index);
 	fl->next_index++;
@@ -355,6 +363,7 @@ void gyr_flightlog_flush(struct gyr_flightlog *fl, int64_t now_ns)
 		count_add(&fl->events, fl->pending_events);
 		count_add(&fl->bytes, fl->pending_bytes);
 		fl->pending_events = fl->pending_bytes = 0;
+		fl->backoff_ns = fl->cfg.retry_min_ns;
 	}
 	if (fl->file_bytes >= fl->cfg.max_bytes || now_ns - fl->opened_ns >= fl->cfg.max_age_ns)
 		close_file(fl, now_ns); /* the next message opens the next file */

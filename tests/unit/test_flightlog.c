@@ -8,6 +8,7 @@
  * file-size limit (RLIMIT_FSIZE: the write fails with EFBIG as on a full
  * disk) counted, backed off and recovered from.
  */
+#include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <setjmp.h>
@@ -380,6 +381,56 @@ static void test_write_failure_resumes(void **state)
 	assert_int_equal(read_back(path_of(2), ks, 256), 1);
 }
 
+/* A disk that stays full (RLIMIT_FSIZE 0: every write fails): each
+ * attempt opens a file and fails its first flush; the backoff doubles from
+ * 0.1 s to the 1 s cap all the same (an open is not a success), and the
+ * empty files are removed, not left behind one per attempt. */
+static void test_full_disk_backoff(void **state)
+{
+	struct gyr_flightlog fl;
+	struct gyr_flightlog_config c;
+	struct gyr_flightlog_stats st;
+	struct rlimit old, lim;
+	unsigned attempts = 0, left = 0;
+	struct dirent *e;
+	DIR *d;
+	(void)state;
+
+	signal(SIGXFSZ, SIG_IGN);
+	assert_int_equal(getrlimit(RLIMIT_FSIZE, &old), 0);
+	cfg_in(&c, tmp, 1000000, 3600 * S, 10);
+	assert_int_equal(gyr_flightlog_init(&fl, &c), 0);
+	lim = old;
+	lim.rlim_cur = 0;
+	assert_int_equal(setrlimit(RLIMIT_FSIZE, &lim), 0);
+	/* 10 s in 10 ms steps */
+	for (int64_t t = 0; t <= 10 * S; t += S / 100) {
+		uint64_t before;
+		gyr_flightlog_stats(&fl, &st);
+		before = st.write_errors;
+		write_k(&fl, 0, t);
+		gyr_flightlog_flush(&fl, t);
+		gyr_flightlog_stats(&fl, &st);
+		attempts += (unsigned)(st.write_errors - before);
+	}
+	assert_int_equal(setrlimit(RLIMIT_FSIZE, &old), 0);
+	gyr_flightlog_stats(&fl, &st);
+	/* attempts at 0, 0.1, 0.3, 0.7, 1.5, then every 1 s: 2.5 .. 9.5 */
+	assert_int_equal(attempts, 5 + 8);
+	assert_int_equal(st.files, 13);
+	assert_int_equal(st.deleted, 13);
+	assert_int_equal(st.events, 0);
+	assert_int_equal(st.dropped, 1001);
+	assert_int_equal(st.last_errno, EFBIG);
+	d = opendir(tmp);
+	assert_non_null(d);
+	while ((e = readdir(d)) != NULL)
+		left += strncmp(e->d_name, "gyrod-", 6) == 0;
+	closedir(d);
+	assert_int_equal(left, 0);
+	gyr_flightlog_close(&fl);
+}
+
 static void test_config_from(void **state)
 {
 	struct gyr_flightlog_config c;
@@ -422,6 +473,7 @@ int main(void)
 		cmocka_unit_test_setup_teardown(test_missing_dir_backoff, setup, teardown),
 		cmocka_unit_test_setup_teardown(test_file_as_dir, setup, teardown),
 		cmocka_unit_test_setup_teardown(test_write_failure_resumes, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_full_disk_backoff, setup, teardown),
 		cmocka_unit_test(test_config_from),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
