@@ -99,6 +99,11 @@ $(BUILD)/tests/test_json: $(BUILD)/obj/tests/unit/test_json.o $(BUILD)/obj/src/i
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) -lcmocka
 
+# The journal-priority filter's test links it from the adapters (pure functions).
+$(BUILD)/tests/test_journal: $(BUILD)/obj/tests/unit/test_journal.o $(BUILD)/obj/src/io/gyr_journal.o
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS) -lcmocka
+
 # test_can writes its vectors (and a DBC that differs) into this build's
 # folder, where test_can_dbc.py reads them: any BUILD= works.
 unit: export GYR_CAN_VECTORS = $(BUILD)/tests/can_vectors.txt

@@ -43,6 +43,7 @@
 #include "gyr_configmsg.h"
 #include "gyr_file.h"
 #include "gyr_design_json.h"
+#include "gyr_journal.h"
 #include "gyr_json.h"
 #include "gyr_lcm.h"
 #include "gyr_loop.h"
@@ -153,7 +154,7 @@ static void notify_open(void)
 		return;
 	n = strlen(path);
 	if ((path[0] != '/' && path[0] != '@') || n >= sizeof N.addr.sun_path) {
-		fprintf(stderr, "gyrod: NOTIFY_SOCKET '%s' not supported; not notifying\n", path);
+		fprintf(stderr, GYR_LOG_WARN "gyrod: NOTIFY_SOCKET '%s' not supported; not notifying\n", path);
 		return;
 	}
 	memset(&N.addr, 0, sizeof N.addr);
@@ -164,7 +165,7 @@ static void notify_open(void)
 	N.len = (socklen_t)(offsetof(struct sockaddr_un, sun_path) + n);
 	N.fd = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
 	if (N.fd < 0) {
-		fprintf(stderr, "gyrod: notify socket: %s; not notifying\n", strerror(errno));
+		fprintf(stderr, GYR_LOG_WARN "gyrod: notify socket: %s; not notifying\n", strerror(errno));
 		return;
 	}
 	if (wd && (!wpid || strtol(wpid, NULL, 10) == (long)getpid())) {
@@ -461,9 +462,10 @@ static int load_config(const char *path, const struct options *o, struct gyr_con
 	}
 	for (unsigned i = 0; i < warn->n; i++) {
 		if (path && warn->w[i].line)
-			fprintf(stderr, "%s:%u: %s\n", path, warn->w[i].line, warn->w[i].reason);
+			fprintf(stderr, GYR_LOG_WARN "%s:%u: %s\n", path, warn->w[i].line,
+				warn->w[i].reason);
 		else
-			fprintf(stderr, "gyrod: %s\n", warn->w[i].reason);
+			fprintf(stderr, GYR_LOG_WARN "gyrod: %s\n", warn->w[i].reason);
 	}
 	return 0;
 }
@@ -624,21 +626,21 @@ static int print_check(FILE *f, const char *path, const struct gyr_config *c,
 static void apply_rt_options(const struct gyr_config *c)
 {
 	if (c->rt_mlock && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
-		fprintf(stderr, "gyrod: mlockall: %s; continuing without locked memory\n",
+		fprintf(stderr, GYR_LOG_WARN "gyrod: mlockall: %s; continuing without locked memory\n",
 			strerror(errno));
 	if (c->rt_cpu >= 0) {
 		cpu_set_t set;
 		CPU_ZERO(&set);
 		CPU_SET((size_t)c->rt_cpu, &set);
 		if (sched_setaffinity(0, sizeof set, &set) != 0)
-			fprintf(stderr, "gyrod: CPU affinity %d: %s; continuing unpinned\n",
+			fprintf(stderr, GYR_LOG_WARN "gyrod: CPU affinity %d: %s; continuing unpinned\n",
 				c->rt_cpu, strerror(errno));
 	}
 	if (c->rt_priority > 0) {
 		struct sched_param sp = { .sched_priority = c->rt_priority };
 		if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0)
 			fprintf(stderr,
-				"gyrod: SCHED_FIFO priority %d: %s; continuing with normal "
+				GYR_LOG_WARN "gyrod: SCHED_FIFO priority %d: %s; continuing with normal "
 				"scheduling\n",
 				c->rt_priority, strerror(errno));
 	}
@@ -762,7 +764,7 @@ static void publish_config(const struct gyr_config *c, const struct gyr_discrete
 			   G.opt.config ? G.opt.config : "built-in defaults", loaded_text, ovr);
 	buf = gyr_configmsg_encode(&m, &len);
 	if (!buf || gyr_lcm_pub_config(&G.pub, buf, len) != 0)
-		fprintf(stderr, "gyrod: GYROD_CONFIG %d could not be handed over\n", (int)seq);
+		fprintf(stderr, GYR_LOG_WARN "gyrod: GYROD_CONFIG %d could not be handed over\n", (int)seq);
 	free(buf);
 }
 
@@ -818,7 +820,7 @@ static int replay_config_from_log(struct gyr_discrete d[GYR_LOOP_CHANNELS], char
 			G.opt.n_ov ? " with this command line's options on top" : "", count,
 			count > 1 ? ": the reloads after the first are not replayed" : "");
 		if (gyr_configmsg_check(&m, &c, d, chk, sizeof chk) != 0)
-			fprintf(stderr, "gyrod: replay: the design differs from the logged one: %s\n",
+			fprintf(stderr, GYR_LOG_WARN "gyrod: replay: the design differs from the logged one: %s\n",
 				chk);
 	}
 	gyrod_config_t_decode_cleanup(&m);
@@ -838,7 +840,7 @@ static void reload(struct gyr_config *running)
 		 (long long)(gyr_clock_mono_ns() / 1000));
 	notify(msg);
 	if (!G.opt.config) {
-		fprintf(stderr, "gyrod: SIGHUP: no --config file; nothing to reload\n");
+		fprintf(stderr, GYR_LOG_WARN "gyrod: SIGHUP: no --config file; nothing to reload\n");
 		notify("READY=1\nSTATUS=running (no config file to reload)");
 		return;
 	}
@@ -853,7 +855,7 @@ static void reload(struct gyr_config *running)
 	}
 	if (why[0]) {
 		G.reloads_refused++;
-		fprintf(stderr, "gyrod: reload refused: %s; the running configuration stays\n",
+		fprintf(stderr, GYR_LOG_WARN "gyrod: reload refused: %s; the running configuration stays\n",
 			why);
 		snprintf(msg, sizeof msg, "READY=1\nSTATUS=running; reload refused: %.500s", why);
 		notify(msg);
@@ -868,7 +870,7 @@ static void reload(struct gyr_config *running)
 	atomic_store_explicit(&G.swap_ready, 1, memory_order_release);
 	*running = nc;
 	publish_config(&nc, d, (int32_t)++G.configs_sent);
-	fprintf(stderr, "gyrod: reloaded %s: new design handed to the loop\n", G.opt.config);
+	fprintf(stderr, GYR_LOG_NOTICE "gyrod: reloaded %s: new design handed to the loop\n", G.opt.config);
 	notify("READY=1\nSTATUS=running; configuration reloaded");
 }
 
@@ -949,7 +951,7 @@ static void link_check(int64_t now)
 			G.link.down = true;
 			G.link.down_events++;
 			G.link.down_since_ns = now;
-			rt_log("gyrod: CAN %s is down; running on, retrying every %lld ms "
+			rt_log(GYR_LOG_WARN "gyrod: CAN %s is down; running on, retrying every %lld ms "
 				"(samples accepted so far: %llu)\n",
 				G.cfg.iface, HOUSEKEEPING_NS / 1000000,
 				(unsigned long long)G.loop.n.rx_samples);
@@ -967,7 +969,7 @@ static void link_check(int64_t now)
 			}
 			return;
 		}
-		rt_log("gyrod: CAN %s was re-created; socket reopened (samples accepted so far: "
+		rt_log(GYR_LOG_WARN "gyrod: CAN %s was re-created; socket reopened (samples accepted so far: "
 			"%llu)\n",
 			G.cfg.iface, (unsigned long long)G.loop.n.rx_samples);
 	}
@@ -975,7 +977,7 @@ static void link_check(int64_t now)
 		G.link.down = false;
 		G.link.recoveries++;
 		G.link.down_total_ns += now - G.link.down_since_ns;
-		rt_log("gyrod: CAN %s is back after %.3f s (samples accepted so far: %llu)\n",
+		rt_log(GYR_LOG_NOTICE "gyrod: CAN %s is back after %.3f s (samples accepted so far: %llu)\n",
 			G.cfg.iface, (double)(now - G.link.down_since_ns) * 1e-9,
 			(unsigned long long)G.loop.n.rx_samples);
 		notify("STATUS=running; CAN link recovered");
@@ -1348,6 +1350,7 @@ int main(int argc, char **argv)
 	char why[600];
 	int rc;
 
+	gyr_journal_init(); /* "<N>" priorities: to the journal, else dropped */
 	if (parse_args(argc, argv, &G.opt))
 		return 2;
 	if (G.opt.check) {
@@ -1363,7 +1366,7 @@ int main(int argc, char **argv)
 		return 0;
 	}
 	if (load_config(G.opt.config, &G.opt, &G.cfg, d, NULL, why, sizeof why)) {
-		fprintf(stderr, "gyrod: %s\n", why);
+		fprintf(stderr, GYR_LOG_ERR "gyrod: %s\n", why);
 		return 1;
 	}
 	if (!G.opt.replay)
@@ -1405,7 +1408,7 @@ int main(int argc, char **argv)
 		return 0;
 	}
 	if (gyr_loop_init(&G.loop, &G.cfg.loop, why, sizeof why) != GYR_OK) {
-		fprintf(stderr, "gyrod: design rejected: %s\n", why);
+		fprintf(stderr, GYR_LOG_ERR "gyrod: design rejected: %s\n", why);
 		return 1;
 	}
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
@@ -1414,7 +1417,7 @@ int main(int argc, char **argv)
 	ids[n_ids++] = G.cfg.loop.ids.sync;
 	if (gyr_socketcan_open(&G.can, G.cfg.iface, ids, n_ids, G.cfg.loop.fd, why,
 			       sizeof why) != 0) {
-		fprintf(stderr, "gyrod: %s\n", why);
+		fprintf(stderr, GYR_LOG_ERR "gyrod: %s\n", why);
 		return 1;
 	}
 	notify_open();
@@ -1438,13 +1441,13 @@ int main(int argc, char **argv)
 		if (gyr_flightlog_config_from(&lc, G.cfg.log_dir, G.cfg.log_max_size_mb,
 					      G.cfg.log_max_age_s, G.cfg.log_keep,
 					      getenv("STATE_DIRECTORY")) != 0) {
-			fprintf(stderr, "gyrod: [log] dir '%s': too long\n", G.cfg.log_dir);
+			fprintf(stderr, GYR_LOG_ERR "gyrod: [log] dir '%s': too long\n", G.cfg.log_dir);
 			return 1;
 		}
 		rc = gyr_lcm_pub_start_log(&G.pub, G.cfg.lcm_url, G.cfg.lcm_slots, G.cfg.lcm_batch,
 					   &lc);
 		if (rc != 0) {
-			fprintf(stderr, "gyrod: LCM %s: %s\n", G.cfg.lcm_url, strerror(-rc));
+			fprintf(stderr, GYR_LOG_ERR "gyrod: LCM %s: %s\n", G.cfg.lcm_url, strerror(-rc));
 			return 1;
 		}
 		G.lcm_on = true;
@@ -1454,14 +1457,14 @@ int main(int argc, char **argv)
 				lc.dir, G.cfg.log_max_size_mb, G.cfg.log_max_age_s, G.cfg.log_keep);
 		publish_config(&G.cfg, d, 0);
 	} else if (strcmp(G.cfg.log_dir, "auto") && G.cfg.log_dir[0]) {
-		fprintf(stderr, "gyrod: [log] dir needs [lcm] url (memq:// logs without a "
+		fprintf(stderr, GYR_LOG_WARN "gyrod: [log] dir needs [lcm] url (memq:// logs without a "
 				"network); not logging\n");
 	}
 	helper_cfg = G.cfg;
 	gyr_ring_init(&rt_log_ring, rt_log_storage, RT_LOG_SLOTS, RT_LOG_BYTES);
 	rc = pthread_create(&G.helper, NULL, helper_main, &helper_cfg);
 	if (rc != 0)
-		fprintf(stderr, "gyrod: reload thread: %s; SIGHUP will be ignored\n", strerror(rc));
+		fprintf(stderr, GYR_LOG_WARN "gyrod: reload thread: %s; SIGHUP will be ignored\n", strerror(rc));
 	G.helper_on = rc == 0;
 	sigemptyset(&stops);
 	sigaddset(&stops, SIGINT);

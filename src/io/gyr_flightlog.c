@@ -183,9 +183,10 @@ static void fail(struct gyr_flightlog *fl, int err, int64_t now_ns, bool opening
 	count_add(opening ? &fl->open_failures : &fl->write_errors, 1);
 	if (!err)
 		err = EIO;
-	/* said once per outage (stderr may block: this is not the cycle) */
+	/* said once per outage (stderr may block: this is not the cycle), with
+	 * its journal priority (gyr_journal.h: a warning) */
 	if (atomic_load_explicit(&fl->state, memory_order_relaxed) != GYR_FLIGHTLOG_FAILING)
-		fprintf(stderr, "gyrod: log: %s %s: %s; not logging, retrying\n",
+		fprintf(stderr, "<4>gyrod: log: %s %s: %s; not logging, retrying\n",
 			opening ? "cannot create a file in" : "write failed on",
 			opening || !fl->path[0] ? fl->cfg.dir : fl->path, strerror(err));
 	atomic_store_explicit(&fl->last_errno, err, memory_order_relaxed);
@@ -277,7 +278,7 @@ static int open_next(struct gyr_flightlog *fl, int64_t now_ns)
 	}
 	count_add(&fl->files, 1);
 	if (atomic_load_explicit(&fl->state, memory_order_relaxed) == GYR_FLIGHTLOG_FAILING)
-		fprintf(stderr, "gyrod: log: resumed in %s\n", fl->path);
+		fprintf(stderr, "<5>gyrod: log: resumed in %s\n", fl->path);
 	fl->file_bytes = 0;
 	fl->opened_ns = now_ns;
 	/* the backoff is reset by the first good flush, not by the open: on a

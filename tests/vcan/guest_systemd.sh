@@ -23,6 +23,11 @@
 #   - a start with an invalid config fails in ExecStartPre;
 #   - [rt] priority and mlock work for the DynamicUser under the unit's
 #     LimitRTPRIO / LimitMEMLOCK (a third start, at 250 Hz);
+#   - gyrod's own log in StateDirectory=gyrod, GYROD_CONFIG first;
+#   - a CAN interface that appears late: the unit keeps retrying (no start
+#     limit) and runs once it is there;
+#   - journal priorities: `journalctl -p warning` has the refused reload,
+#     not the applied one (a notice);
 #   - `systemctl exit N` ends the manager with status N (N = 0 when every
 #     check passed).
 # Needs real root (not a user namespace) and cgroup2: the vcan-run.sh guest.
@@ -71,6 +76,9 @@ rm -f "$OUT"/*.log "$OUT"/*.txt
 mount -t tmpfs -o mode=0755 tmpfs /run
 mkdir -p /run/lock && chmod 1777 /run/lock
 mount -t tmpfs -o mode=0755 tmpfs "$PREFIX"
+# StateDirectory=gyrod (gyrod's own log) needs a writable /var/lib: the
+# guest's root is the host's, read-only
+mount -t tmpfs -o mode=0755 tmpfs /var/lib
 
 # The real install (mk/install.mk alone: it only needs the binaries in
 # $BUILD, so nothing is rebuilt here).
@@ -328,6 +336,35 @@ check "[rt] priority = 10 under LimitRTPRIO=99: the loop runs SCHED_FIFO 10 ($rt
 check "[rt] mlock = true under LimitMEMLOCK=infinity: memory locked (VmLck ${rt_lck:-?} kB)" \
     test "${rt_lck:-0}" -gt 0
 
+# ---- gyrod's own log in its StateDirectory ([log] dir = auto), GYROD_CONFIG first
+logs=$(ins sh -c 'ls /var/lib/gyrod/ 2>/dev/null' | tr '\n' ' ')
+first_ch=$(ins sh -c "'$PREFIX/bin/gyroctl' log2csv /var/lib/gyrod/gyrod-000001.lcm" 2>/dev/null |
+    sed -n 2p | cut -d, -f1)
+check "own log in StateDirectory /var/lib/gyrod (${logs:-none})" test -n "$logs"
+check "own log starts with GYROD_CONFIG (${first_ch:-?})" test "$first_ch" = GYROD_CONFIG
+
+# ---- a CAN interface that appears late: the unit retries every second,
+# for ever (StartLimitIntervalSec=0), and the loop starts once it is there
+sed -i 's/^interface = .*/interface = vcan9/' "$CONF"
+ip link del vcan9 2>/dev/null || true
+sctl reset-failed gyrod.service 2>/dev/null || true
+sctl start --no-block gyrod.service
+sleep 6
+show gyrod.service ActiveState SubState NRestarts
+late_wait=${P[ActiveState]}/${P[SubState]} late_restarts=${P[NRestarts]}
+check "no interface for 6 s: still retrying ($late_wait, NRestarts $late_restarts), not failed" \
+    test "${P[ActiveState]}" != failed -a "${P[NRestarts]:-0}" -ge 2
+t_link=$(now_ms)
+ip link add vcan9 type vcan && ip link set vcan9 up
+running() { show gyrod.service ActiveState SubState && test "${P[ActiveState]}/${P[SubState]}" = active/running; }
+late_ok=0
+wait_for 15 "gyrod active once vcan9 exists" running && late_ok=1
+late_ms=$(($(now_ms) - t_link))
+check "vcan9 created: active/running ${late_ms} ms later" test "$late_ok" = 1
+sctl stop gyrod.service || true
+ip link del vcan9 2>/dev/null || true
+sed -i 's/^interface = .*/interface = vcan0/' "$CONF"
+
 # ---- the journal: gyrod's stderr and stdout (its summary at the end)
 journal -u gyrod.service >"$OUT/journal-gyrod.txt" 2>&1 || true
 ins journalctl --no-pager -b -o short-monotonic >"$OUT/journal.txt" 2>&1 || true
@@ -335,6 +372,14 @@ check "journal: ExecStartPre's FILE:LINE on the invalid start" \
     test "$(grep -F -- "$bad" "$OUT/journal-gyrod.txt" | grep -vc 'reload refused')" -ge 1
 check "journal: no [rt] fallback message" \
     test "$(grep -cE 'gyrod: (mlockall|SCHED_FIFO priority)' "$OUT/journal-gyrod.txt")" = 0
+# priorities: sd-daemon "<N>" prefixes on gyrod's stderr (gyr_journal.h)
+journal -u gyrod.service -p warning >"$OUT/journal-gyrod-warning.txt" 2>&1 || true
+check "journalctl -p warning: the refused reload is there" \
+    grep -qF "gyrod: reload refused: $bad" "$OUT/journal-gyrod-warning.txt"
+check "journalctl -p warning: the applied reload (a notice) is not" \
+    test "$(grep -cF "$applied" "$OUT/journal-gyrod-warning.txt")" = 0
+check "journalctl -p err: the missing vcan9 (an error) is there" \
+    test "$(journal -u gyrod.service -p err | grep -c 'vcan9')" -ge 1
 check "journal: no watchdog timeout" test "$(grep -c 'gyrod.service: Watchdog timeout' "$OUT/journal.txt")" = 0
 # gyrod's summary (stdout) when the first run's loop ended: the two reloads
 # as the loop counted them, and the cycles it ran.
@@ -369,5 +414,7 @@ echo "result: systemd: reload refused: StatusText '$status2' ($note2); journal '
 echo "result: systemd: watchdog $wd kicked for $up_ms ms, NRestarts $nrestarts; summary $reloads, ${cycles:-no} cycles"
 echo "result: systemd: stop $sd_stop_ms ms (systemctl stop $stop_ms ms): $stopped, ExecMainCode $mcode ExecMainStatus $mstatus; invalid config: start refused (status $bad_start)"
 echo "result: systemd: [rt] priority 10 + mlock as DynamicUser: ${rt_sched:-not started}, VmLck ${rt_lck:-?} kB"
+echo "result: systemd: own log in /var/lib/gyrod: ${logs:-none}(first ${first_ch:-?}); late vcan9: $late_wait with NRestarts $late_restarts after 6 s, active ${late_ms} ms after the link appeared"
+echo "result: systemd: journalctl -p warning: $(wc -l <"$OUT/journal-gyrod-warning.txt") lines"
 echo "result: systemd: systemctl exit $code: manager exit status $sdrc; total $((T_END - T0)) ms"
 exit "$code"
