@@ -126,6 +126,8 @@ struct tick_truth {
 	double gamma_wire[NCH];         /* gamma sent in SENSOR_j, as decoded, rad */
 	double tr_wire[NCH];            /* tr_current sent in SENSOR_j, as decoded, A */
 	unsigned fresh;                 /* channels with a new command this tick */
+	bool sent;                      /* SENSOR frames went out this tick (false:
+	                                   a realtime catch-up tick after a stall) */
 };
 
 struct counters {
@@ -150,6 +152,8 @@ struct counters {
 	uint64_t handshake_syncs;  /* lockstep: tick-0 SYNCs sent */
 	uint64_t ticks_no_cmd;     /* realtime: I/O ticks without any new command */
 	uint64_t catchup_ticks;    /* realtime: ticks integrated without I/O */
+	uint64_t stalls;           /* realtime: wake-ups after which ticks were caught up */
+	uint64_t longest_stall;    /* realtime: the most ticks caught up at once */
 };
 
 struct sim {
@@ -913,7 +917,7 @@ static void csv_header(FILE *f)
 	for (size_t g = 0; g < sizeof groups / sizeof groups[0]; g++)
 		for (unsigned j = 0; j < NCH; j++)
 			fprintf(f, ",%s%u", groups[g], j);
-	fputs(",fresh\n", f);
+	fputs(",fresh,sent\n", f);
 }
 
 static void csv_vec(FILE *f, const double v[NCH])
@@ -943,7 +947,7 @@ static void csv_row(FILE *f, const struct tick_truth *r)
 	csv_vec(f, t->e_out);
 	csv_vec(f, t->e_spin);
 	csv_vec(f, t->e_h);
-	fprintf(f, ",%u\n", r->fresh);
+	fprintf(f, ",%u,%d\n", r->fresh, r->sent ? 1 : 0);
 }
 
 /* The one place every tick's truth goes through: statistics, the CSV
@@ -971,6 +975,8 @@ static void publish_truth(struct sim *s, uint64_t tick, const struct tick_truth 
 		m->utime = gyr_lcm_utime_now();
 		m->tick = (int64_t)tick;
 		m->t = t->t;
+		m->sensors_sent = truth->sent;
+		m->catchup_ticks = (int64_t)s->n.catchup_ticks;
 		for (unsigned j = 0; j < NCH; j++) {
 			m->gamma[j] = t->gamma[j];
 			m->gammadot[j] = t->gammadot[j];
@@ -992,12 +998,13 @@ static void publish_truth(struct sim *s, uint64_t tick, const struct tick_truth 
 
 /* Hand on tick k's truth with the inputs held over [t_k, t_k+1) and
  * integrate the plant one period.  0, or a GYR_PLANT_E* code. */
-static int finish_tick(struct sim *s, uint64_t k, unsigned fresh)
+static int finish_tick(struct sim *s, uint64_t k, unsigned fresh, bool sent)
 {
 	int rc;
 
 	s->row.in = s->in;
 	s->row.fresh = fresh;
+	s->row.sent = sent;
 	publish_truth(s, k, &s->row);
 	rc = gyr_plant_step(&s->par, &s->st, &s->in, s->prof_ptr, s->h, s->opt.substeps);
 	if (rc != GYR_PLANT_OK)
@@ -1069,7 +1076,7 @@ static int run_lockstep(struct sim *s)
 		return EXIT_OK;
 	}
 	s->n.cmd_sets++;
-	rc = finish_tick(s, 0, apply_commands(s));
+	rc = finish_tick(s, 0, apply_commands(s), true);
 	if (rc != GYR_PLANT_OK) {
 		plant_failed(s, 0, rc);
 		return EXIT_FAIL;
@@ -1111,7 +1118,7 @@ static int run_lockstep(struct sim *s)
 				s->n.cmd_partial++;
 		}
 		fresh = apply_commands(s);
-		rc = finish_tick(s, k, fresh);
+		rc = finish_tick(s, k, fresh, true);
 		if (rc != GYR_PLANT_OK) {
 			plant_failed(s, k, rc);
 			return EXIT_FAIL;
@@ -1178,7 +1185,7 @@ static int run_realtime(struct sim *s)
 
 		/* Then the work: truth (buffered CSV), integration, next
 		 * measurement, so that the next wake-up only does I/O. */
-		rc = finish_tick(s, k, fresh);
+		rc = finish_tick(s, k, fresh, true);
 		if (rc == GYR_PLANT_OK && ++k < s->n_ticks)
 			rc = prepare_tick(s, k);
 		if (rc != GYR_PLANT_OK) {
@@ -1188,9 +1195,15 @@ static int run_realtime(struct sim *s)
 		/* Deadlines already missed: integrate them without I/O so the
 		 * plant stays on wall time (counted as catch-up ticks). */
 		missed = gyr_sched_before_sleep(&s->sched, gyr_clock_mono_ns());
+		if (missed && k < s->n_ticks) {
+			s->n.stalls++;
+			if (missed > s->n.longest_stall)
+				s->n.longest_stall = missed;
+		}
 		while (missed-- > 0 && k < s->n_ticks) {
+			/* flagged, not silent: truth sent = 0, counted */
 			s->n.catchup_ticks++;
-			rc = finish_tick(s, k, 0);
+			rc = finish_tick(s, k, 0, false);
 			if (rc == GYR_PLANT_OK && ++k < s->n_ticks)
 				rc = prepare_tick(s, k);
 			if (rc != GYR_PLANT_OK) {
@@ -1290,6 +1303,8 @@ static int write_summary(const struct sim *s, FILE *f)
 		gyr_json_u64(&j, "ticks_without_new_command", n->ticks_no_cmd);
 		gyr_json_u64(&j, "overruns", s->sched.overruns);
 		gyr_json_u64(&j, "catchup_ticks", n->catchup_ticks);
+		gyr_json_u64(&j, "stalls", n->stalls);
+		gyr_json_u64(&j, "longest_stall_ticks", n->longest_stall);
 		json_hist(&j, "lateness_us", &s->late_hist);
 	}
 	sim_faults_json(&s->faults, &j);
@@ -1318,10 +1333,12 @@ static void summary_line(const struct sim *s)
 		")", rx_decode_errors(s), n->tx.other + n->tx.netdown + n->tx_encode_errors,
 		n->tx.enobufs);
 	if (!lock)
-		fprintf(stderr, "; late p50/p99/max %.0f/%.0f/%.0f us, %" PRIu64 " catch-up ticks",
+		fprintf(stderr, "; late p50/p99/max %.0f/%.0f/%.0f us, %" PRIu64 " catch-up ticks "
+			"without sensor frames (%" PRIu64 " stalls, the longest %" PRIu64 " ticks)",
 			us_from_ns(gyr_hist_quantile_ns(&s->late_hist, 0.5)),
 			us_from_ns(gyr_hist_quantile_ns(&s->late_hist, 0.99)),
-			us_from_ns(s->late_hist.max_ns), n->catchup_ticks);
+			us_from_ns(s->late_hist.max_ns), n->catchup_ticks, n->stalls,
+			n->longest_stall);
 	fputc('\n', stderr);
 }
 

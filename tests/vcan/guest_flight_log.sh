@@ -10,7 +10,9 @@
 #      counted, no crash, the loop keeps its cycles; space freed during the
 #      run: logging resumes in a new file;
 #   4. a read-only directory (a read-only bind mount): open failures
-#      counted, state failing, the loop runs on.
+#      counted, state failing, the loop runs on; in the same run gyrosim is
+#      stopped for 0.3 s (SIGSTOP): the ticks it caught up without sending
+#      are flagged sent=0 in its truth and counted in its summary.
 # Results on "result:" lines; the evidence stays in $OUT.
 set -euo pipefail
 : "${BUILD:=build}" "${OUT:=out/vcan-test/guest_flight_log}"
@@ -38,7 +40,16 @@ run() {
 	local gpid=$!
 	sleep 0.3
 	$(rt 70) "$BUILD/gyrosim" --iface vcan0 --mode realtime --duration "$DUR" \
-		--scenario combined --no-lcm >/dev/null 2>&1
+		--scenario combined --no-lcm --truth "$RUN/$name.truth.csv" \
+		--summary "$RUN/$name.sim.json" >/dev/null 2>"$RUN/$name.sim.err" &
+	local spid=$!
+	if [ -n "${STALL_SIM:-}" ]; then # a stall of the plant: SIGSTOP for 0.3 s
+		sleep 1
+		kill -STOP "$spid"
+		sleep 0.3
+		kill -CONT "$spid"
+	fi
+	wait "$spid"
 	kill -TERM "$gpid"
 	wait "$gpid"
 }
@@ -81,7 +92,7 @@ mkdir "$RUN/ro"
 mount --bind "$RUN/ro" "$RUN/ro"
 mounts+=("$RUN/ro")
 mount -o remount,ro,bind "$RUN/ro"
-run ro --set log.dir="$RUN/ro"
+STALL_SIM=1 run ro --set log.dir="$RUN/ro"
 
 cp "$RUN"/*.json "$RUN"/*.err "$OUT"/
 cp "$RUN/cycle.csv" "$OUT"/
@@ -151,5 +162,13 @@ print("result: read-only dir: %d open failures (errno %d), state %s, %d dropped;
 check(R["open_failures"] >= 1 and R["last_errno"] == 30 and R["state"] == "failing",
       "EROFS counted")
 check(g["ro"]["cycles"] >= 0.9 * L["cycles"], "the loop ran on")
+sim = json.load(open(os.path.join(run, "ro.sim.json")))
+tr = list(csv.DictReader(open(os.path.join(run, "ro.truth.csv"))))
+unsent = sum(1 for r in tr if r["sent"] == "0")
+cu = sim.get("catchup_ticks", -1)
+print("result: gyrosim stopped 0.3 s: %d truth rows sent=0, summary catchup_ticks %d, stalls %d, "
+      "longest %d ticks" % (unsent, cu, sim.get("stalls", -1), sim.get("longest_stall_ticks", -1)))
+check(unsent == cu and cu >= 200 and sim.get("stalls", 0) >= 1
+      and sim.get("longest_stall_ticks", 0) >= 200, "gyrosim flags and counts its catch-up ticks")
 sys.exit(0 if ok else 1)
 PYEOF
