@@ -50,6 +50,18 @@ def main(out):
         elif st.get("published"):
             lcm[ch]["fraction_of_published"] = len(rows) / st["published"]
 
+    # gyrod's own log (written by its publisher thread), beside lcm-logger's
+    own_path = os.path.join(out, "own_GYROD_CYCLE.csv")
+    own = None
+    if os.path.exists(own_path):
+        ticks = {int(r["tick"]) for r in load_csv(own_path)}
+        fl = g.get("flight_log", {})
+        own = {"cycles_logged": len(ticks),
+               "fraction_of_cycles": len(ticks) / cycles if cycles else 0.0,
+               "missing_ticks": cycles - len(ticks),
+               "events": fl.get("events"), "dropped": fl.get("dropped"),
+               "write_errors": fl.get("write_errors"), "files": fl.get("files")}
+
     cyc = load_csv(os.path.join(out, "GYROD_CYCLE.csv"))
     last = [r for r in cyc if int(r["tick"]) == g["last_tick"]]
     log_vs_gyrod = (max(abs(float(last[0]["observer.x3_est%d" % j]) - g["channels"][j]["x3_est"])
@@ -67,6 +79,7 @@ def main(out):
         "x3_est_final": [c["x3_est"] for c in g["channels"]],
         "gyrosim": sim,
         "lcm": lcm,
+        "own_log": own,
         "replay": rep,
         "log2csv_vs_gyrod_final_x3": log_vs_gyrod,
     }
@@ -94,6 +107,14 @@ def main(out):
                        if v.get("fraction_of_published") is not None else ""))
         print("  lcm %-15s %6d logged%s, %s dropped in the ring" %
               (ch, v["logged"], extra, v["dropped"] if v["dropped"] is not None else "-"))
+    if own is not None:
+        lf = lcm["GYROD_CYCLE"].get("fraction_of_cycles")
+        print("  own log     GYROD_CYCLE %d of %d cycles (%.5f; >= 0.9999 %s), %s dropped, "
+              "%s write errors; lcm-logger beside it: %s" % (
+                  own["cycles_logged"], cycles, own["fraction_of_cycles"],
+                  "met" if own["fraction_of_cycles"] >= 0.9999 else "NOT MET",
+                  own["dropped"], own["write_errors"],
+                  "%.5f" % lf if lf is not None else "none"))
     print("  replay      %d ticks compared, max |d gamma_est| %.3g, |d x3_est| %.3g, "
           "|d rate| %.3g (%d resyncs over %d ticks missing from the log)" %
           (rep["compared"], rep["max_diff_gamma"], rep["max_diff_x3"],

@@ -5,7 +5,8 @@
 #      the bus): the open-loop hunting, measured on the same bus;
 #   2. gyrod (timer mode, 1 kHz) and gyrosim (real-time, 1 kHz) for 10 s,
 #      recorded by lcm-logger (GYROD_CYCLE every cycle, the per-type
-#      channels at 10 Hz, the truth at 100 Hz) and candump;
+#      channels at 10 Hz, the truth at 100 Hz), by gyrod's own log
+#      (OUT/gyrod-000001.lcm) and candump;
 #   3. the log exported with gyroctl log2csv, replayed with gyrod --replay,
 #      plotted, and summarised in OUT/summary.json;
 #   4. the bus: candump's frames counted at their worst case
@@ -60,8 +61,11 @@ pids+=($!)
 stdbuf -oL canbusload vcan0@1000000 >"$RUN/canbusload.txt" 2>&1 &
 pids+=($!)
 sleep 0.5
+# gyrod also records its own log (docs/lcm.md, "gyrod's own log") into the
+# run's directory: OUT/gyrod-000001.lcm afterwards, beside lcm-logger's
 "$BUILD/gyrod" --iface vcan0 --mode timer --rate "$RATE" --rt-prio 80 --mlock \
-	--lcm-url "$URL" --summary "$RUN/gyrod.json" "${FD[@]}" "${GARGS[@]}" >/dev/null &
+	--lcm-url "$URL" --summary "$RUN/gyrod.json" --set log.dir="$RUN" "${FD[@]}" "${GARGS[@]}" \
+	>/dev/null 2>"$RUN/gyrod.err" &
 gyrod_pid=$!
 sleep 0.2
 $(rt 70) "$BUILD/gyrosim" --iface vcan0 --mode realtime --rate "$RATE" --duration "$DUR" \
@@ -80,6 +84,10 @@ for ch in GYROD_CYCLE GYROD_RAW GYROD_OBSERVER GYROD_COMMAND GYROD_RATE GYROD_TI
 	GYROSIM_TRUTH; do
 	"$BUILD/gyroctl" log2csv "$OUT/demo.lcm" "$ch" --out "$OUT/$ch.csv" 2>>"$OUT/log2csv.err"
 done
+# gyrod's own log: its cycles, for the share beside lcm-logger's
+"$BUILD/gyroctl" log2csv "$OUT/gyrod-000001.lcm" >"$OUT/own_channels.csv"
+"$BUILD/gyroctl" log2csv "$OUT/gyrod-000001.lcm" GYROD_CYCLE --out "$OUT/own_GYROD_CYCLE.csv" \
+	2>>"$OUT/log2csv.err"
 "$BUILD/gyrod" --replay "$OUT/demo.lcm" --replay-out "$OUT/replay.lcm" --rate "$RATE" \
 	"${FD[@]}" "${GARGS[@]}" \
 	>"$OUT/replay.json"
