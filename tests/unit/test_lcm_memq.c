@@ -13,11 +13,13 @@
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
 #include <cmocka.h>
+#include <lcm/eventlog.h>
 
 #include "gyr_lcm.h"
 
@@ -290,6 +292,90 @@ static void test_roundtrip(void **state)
 	assert_int_equal(gyr_lcm_pub_stop(&pub), 0);
 	assert_null(gyr_lcm_pub_lcm(&pub));
 	assert_int_equal(gyr_lcm_pub_stop(&pub), -EINVAL);
+}
+
+/* ---- gyrod's own log, written by the drainer ---- */
+
+/* The publisher with a log into a temporary directory: every message
+ * pushed is in the log, byte for byte and in order, the config handed
+ * over first; a second config (a reload) lands in the open file; the
+ * log's counters add up.  No subscriber: the log does not need one.  (A
+ * config handed over before the first file opens is replaced by a newer
+ * one: a file starts with the config current when it opens.) */
+static void test_flight_log(void **state)
+{
+	static struct gyr_lcm_pub pub;
+	struct gyr_flightlog_config lc;
+	struct gyr_flightlog_stats ls;
+	char dir[] = "/tmp/test_lcm_memq.XXXXXX", path[128], cmd[160];
+	unsigned char a[GYR_LCM_SLOT_BYTES];
+	lcm_eventlog_event_t *ev;
+	int64_t next_raw = 0;
+	unsigned configs = 0, raws = 0, n = 0;
+	(void)state;
+
+	assert_non_null(mkdtemp(dir));
+	assert_int_equal(gyr_flightlog_config_from(&lc, dir, 64, 3600, 4, NULL), 0);
+	assert_int_equal(gyr_lcm_pub_start_log(&pub, "memq://", 1024, 0, &lc), 0);
+	assert_int_equal(gyr_lcm_pub_config(&pub, "CONFIG-0", 8), 0);
+	for (int64_t k = 0; k < TICKS; k++) {
+		gyrod_raw_t raw;
+		make_raw(k, &raw);
+		assert_int_equal(gyr_lcm_pub_raw(&pub, &raw), 0);
+		/* the file opens with the first message, with the config then
+		 * current first: wait for it, so that it is CONFIG-0 */
+		for (int i = 0; k == 0 && i < 400; i++) {
+			struct timespec ts = { 0, 5000000 };
+			gyr_lcm_pub_log_stats(&pub, &ls);
+			if (ls.events >= 2)
+				break;
+			nanosleep(&ts, NULL);
+		}
+		if (k == TICKS / 2)
+			assert_int_equal(gyr_lcm_pub_config(&pub, "CONFIG-1", 8), 0);
+	}
+	assert_int_equal(gyr_lcm_pub_stop(&pub), 0);
+	gyr_lcm_pub_log_stats(&pub, &ls);
+	assert_int_equal(ls.state, GYR_FLIGHTLOG_WRITING);
+	assert_int_equal(ls.files, 1);
+	assert_int_equal(ls.dropped + ls.write_errors + ls.open_failures, 0);
+	snprintf(path, sizeof path, "%s/gyrod-000001.lcm", dir);
+	lcm_eventlog_t *l = lcm_eventlog_create(path, "r");
+	assert_non_null(l);
+	while ((ev = lcm_eventlog_read_next_event(l)) != NULL) {
+		if (n == 0) /* first: the config */
+			assert_string_equal(ev->channel, GYR_LCM_CH_CONFIG);
+		if (!strcmp(ev->channel, GYR_LCM_CH_CONFIG)) {
+			char want[9];
+			snprintf(want, sizeof want, "CONFIG-%u", configs++);
+			assert_int_equal(ev->datalen, 8);
+			assert_memory_equal(ev->data, want, 8);
+		} else {
+			gyrod_raw_t raw;
+			assert_string_equal(ev->channel, GYR_LCM_CH_RAW);
+			make_raw(next_raw++, &raw);
+			int len = gyrod_raw_t_encode(a, 0, (int)sizeof a, &raw);
+			assert_int_equal(ev->datalen, len);
+			assert_memory_equal(ev->data, a, (size_t)len);
+			raws++;
+		}
+		n++;
+		lcm_eventlog_free_event(ev);
+	}
+	lcm_eventlog_destroy(l);
+	assert_int_equal(configs, 2);
+	assert_int_equal(raws, TICKS);
+	assert_int_equal(ls.events, TICKS + 2);
+
+	/* the health fields carry the log's counters */
+	gyrod_health_t h;
+	memset(&h, 0, sizeof h);
+	gyr_lcm_pub_fill_health(&pub, &h);
+	assert_int_equal(h.log_events, TICKS + 2);
+	assert_int_equal(h.log_files, 1);
+	assert_int_equal(h.log_state, GYR_FLIGHTLOG_WRITING);
+	snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+	assert_int_equal(system(cmd), 0);
 }
 
 /* ---- drops: a burst into a small ring ---- */
@@ -581,6 +667,7 @@ int main(void)
 {
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_roundtrip),
+		cmocka_unit_test(test_flight_log),
 		cmocka_unit_test(test_burst_drops_counted),
 		cmocka_unit_test(test_cycle_batches),
 		cmocka_unit_test(test_stop_flushes),
