@@ -193,7 +193,6 @@ static void fail(struct gyr_flightlog *fl, int err, int64_t now_ns, bool opening
 	atomic_store_explicit(&fl->state, GYR_FLIGHTLOG_FAILING, memory_order_relaxed);
 	if (fl->log) {
 		struct stat st;
-		bool empty = fstat(fileno(fl->log->f), &st) == 0 && st.st_size == 0;
 
 		count_add(&fl->dropped, fl->pending_events);
 		fl->pending_events = fl->pending_bytes = 0;
@@ -201,7 +200,8 @@ static void fail(struct gyr_flightlog *fl, int err, int64_t now_ns, bool opening
 		fl->log = NULL;
 		/* a file this attempt created and could not put a byte in (a full
 		 * disk): removed, so that retrying does not leave a trail of them */
-		if (empty && unlink(fl->path) == 0)
+		if (lstat(fl->path, &st) == 0 && S_ISREG(st.st_mode) && st.st_size == 0 &&
+		    unlink(fl->path) == 0)
 			count_add(&fl->deleted, 1);
 		free(fl->iobuf);
 		fl->iobuf = NULL;
