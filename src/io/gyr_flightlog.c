@@ -277,13 +277,10 @@ static int open_next(struct gyr_flightlog *fl, int64_t now_ns)
 		return -1;
 	}
 	count_add(&fl->files, 1);
-	if (atomic_load_explicit(&fl->state, memory_order_relaxed) == GYR_FLIGHTLOG_FAILING)
-		fprintf(stderr, "<5>gyrod: log: resumed in %s\n", fl->path);
 	fl->file_bytes = 0;
 	fl->opened_ns = now_ns;
-	/* the backoff is reset by the first good flush, not by the open: on a
-	 * full disk the open succeeds and the writes fail */
-	atomic_store_explicit(&fl->state, GYR_FLIGHTLOG_WRITING, memory_order_relaxed);
+	/* the backoff, the state and "resumed" wait for the first good flush,
+	 * not the open: on a full disk the open succeeds and the writes fail */
 	prune(fl, fl->next_index);
 	fl->next_index++;
 	if (fl->header && !put(fl, fl->header_channel, fl->header, fl->header_len, utime_now())) {
@@ -365,6 +362,12 @@ void gyr_flightlog_flush(struct gyr_flightlog *fl, int64_t now_ns)
 		count_add(&fl->bytes, fl->pending_bytes);
 		fl->pending_events = fl->pending_bytes = 0;
 		fl->backoff_ns = fl->cfg.retry_min_ns;
+		if (atomic_load_explicit(&fl->state, memory_order_relaxed) ==
+		    GYR_FLIGHTLOG_FAILING) {
+			fprintf(stderr, "<5>gyrod: log: resumed in %s\n", fl->path);
+			atomic_store_explicit(&fl->state, GYR_FLIGHTLOG_WRITING,
+					      memory_order_relaxed);
+		}
 	}
 	if (fl->file_bytes >= fl->cfg.max_bytes || now_ns - fl->opened_ns >= fl->cfg.max_age_ns)
 		close_file(fl, now_ns); /* the next message opens the next file */

@@ -422,6 +422,7 @@ static void test_full_disk_backoff(void **state)
 	assert_int_equal(st.events, 0);
 	assert_int_equal(st.dropped, 1001);
 	assert_int_equal(st.last_errno, EFBIG);
+	assert_int_equal(st.state, GYR_FLIGHTLOG_FAILING); /* an open is not a recovery */
 	d = opendir(tmp);
 	assert_non_null(d);
 	while ((e = readdir(d)) != NULL)
