@@ -1456,6 +1456,8 @@ int main(int argc, char **argv)
 					"keeping %u)\n",
 				lc.dir, G.cfg.log_max_size_mb, G.cfg.log_max_age_s, G.cfg.log_keep);
 		publish_config(&G.cfg, d, 0);
+		/* STATUS tells a change of the log's state, not its start */
+		G.log_state_told = atomic_load(&G.pub.flog.state);
 	} else if (strcmp(G.cfg.log_dir, "auto") && G.cfg.log_dir[0]) {
 		fprintf(stderr, GYR_LOG_WARN "gyrod: [log] dir needs [lcm] url (memq:// logs without a "
 				"network); not logging\n");
