@@ -592,6 +592,10 @@ static int scan_channels(const char *path, struct log_channel *ch, unsigned *n_c
 		lcm_eventlog_free_event(ev);
 	}
 	lcm_eventlog_destroy(log);
+	if (*n_ch == 0 && !skipped) {
+		fprintf(stderr, "gyroctl: %s: no LCM events (empty, or not an LCM log)\n", path);
+		return -1;
+	}
 	if (skipped)
 		fprintf(stderr, "gyroctl: %lu messages on channels past %u or with names over %zu "
 				"characters: not counted\n",

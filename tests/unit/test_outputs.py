@@ -167,6 +167,10 @@ class Outputs(Temp):
             self.assertEqual(f.read(), one)
         rc, out, err = run("gyroctl", "log2csv", log, "--all", d, "--out", "x")
         self.assertEqual(rc, 2)
+        # not an LCM log: said, not an empty listing
+        rc, out, err = run("gyroctl", "log2csv", os.path.join(d, "GYROD_CYCLE.csv"))
+        self.assertEqual(rc, 1)
+        self.assertIn("no LCM events", err)
 
     def test_simulate_csv_exists(self):
         csv = self.path("paper.csv")
