@@ -350,10 +350,14 @@ ip link del vcan9 2>/dev/null || true
 sctl reset-failed gyrod.service 2>/dev/null || true
 sctl start --no-block gyrod.service
 sleep 6
-show gyrod.service ActiveState SubState NRestarts
+show gyrod.service ActiveState SubState NRestarts StartLimitIntervalUSec
 late_wait=${P[ActiveState]}/${P[SubState]} late_restarts=${P[NRestarts]}
+late_limit=${P[StartLimitIntervalUSec]}
+# (an attempt takes ~3 s in the emulated guest: too few in 6 s to reach the
+# default start limit, 5 in 10 s, so the property itself is checked too)
 check "no interface for 6 s: still retrying ($late_wait, NRestarts $late_restarts), not failed" \
-    test "${P[ActiveState]}" != failed -a "${P[NRestarts]:-0}" -ge 2
+    test "${P[ActiveState]}" != failed -a "${P[NRestarts]:-0}" -ge 1
+check "no start limit to give up at (StartLimitIntervalUSec=$late_limit)" test "$late_limit" = 0
 t_link=$(now_ms)
 ip link add vcan9 type vcan && ip link set vcan9 up
 running() { show gyrod.service ActiveState SubState && test "${P[ActiveState]}/${P[SubState]}" = active/running; }
