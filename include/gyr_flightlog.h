@@ -20,9 +20,10 @@
  * The header message (GYROD_CONFIG) is written first in each file, and
  * again whenever it changes (gyr_flightlog_set_header).
  *
- * Durability (docs/lcm.md): events are buffered by stdio (a 64 KiB buffer)
- * and fflush()ed once per batch the publisher drains (at most every
- * GYR_LCM_DRAIN_SLEEP_NS); fdatasync() when a file is closed (rotation,
+ * Durability (docs/lcm.md): events are buffered by stdio (a 64 KiB buffer,
+ * written by stdio when full) and fflush()ed once the oldest unflushed one
+ * is flush_ns old (gyrod: 100 ms, so about ten write calls a second, not
+ * one per drained batch); fdatasync() when a file is closed (rotation,
  * stop).  No O_DIRECT: it needs block-aligned buffers and sizes, bypasses
  * the page cache the kernel would use to absorb a slow card, and buys
  * nothing for a file that is appended and fdatasync()ed at its end.
@@ -52,6 +53,9 @@
 #define GYR_FLIGHTLOG_PATH_MAX 512u
 #define GYR_FLIGHTLOG_RETRY_MIN_NS 250000000LL   /* 0.25 s */
 #define GYR_FLIGHTLOG_RETRY_MAX_NS 8000000000LL  /* 8 s */
+/* gyrod's flush interval (gyr_flightlog_config_from): the oldest event
+ * waits at most this long in the stdio buffer */
+#define GYR_FLIGHTLOG_FLUSH_NS 100000000LL       /* 100 ms */
 
 struct gyr_flightlog_config {
 	char dir[GYR_FLIGHTLOG_PATH_MAX]; /* "" = off */
@@ -59,6 +63,8 @@ struct gyr_flightlog_config {
 	int64_t max_age_ns;               /* a new file when this old (>= 1) */
 	unsigned keep;                    /* gyrod's own files kept, >= 1 */
 	int64_t retry_min_ns, retry_max_ns; /* 0: the defaults above */
+	int64_t flush_ns;                 /* fflush once the oldest unflushed event is
+					     this old; 0: at every gyr_flightlog_flush */
 };
 
 enum gyr_flightlog_state {
@@ -90,6 +96,7 @@ struct gyr_flightlog {
 	int64_t opened_ns;
 	int64_t retry_at_ns, backoff_ns;
 	uint64_t pending_events, pending_bytes; /* written since the last good flush */
+	int64_t first_pending_ns;  /* when the oldest of them was written */
 	char header_channel[64];
 	unsigned char *header;     /* written first in each file */
 	size_t header_len;

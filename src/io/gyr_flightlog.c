@@ -141,6 +141,7 @@ int gyr_flightlog_config_from(struct gyr_flightlog_config *out, const char *dir,
 	out->max_bytes = (uint64_t)(max_mb * 1e6);
 	out->max_age_ns = (int64_t)(max_age_s * 1e9);
 	out->keep = keep;
+	out->flush_ns = GYR_FLIGHTLOG_FLUSH_NS;
 	return 0;
 }
 
@@ -162,7 +163,7 @@ int gyr_flightlog_init(struct gyr_flightlog *fl, const struct gyr_flightlog_conf
 		return -EINVAL;
 	if (!cfg->dir[0])
 		return 0;
-	if (cfg->max_bytes == 0 || cfg->max_age_ns <= 0 || cfg->keep == 0 ||
+	if (cfg->max_bytes == 0 || cfg->max_age_ns <= 0 || cfg->keep == 0 || cfg->flush_ns < 0 ||
 	    cfg->retry_min_ns < 0 || cfg->retry_max_ns < cfg->retry_min_ns)
 		return -EINVAL;
 	fl->cfg = *cfg;
@@ -213,7 +214,7 @@ static void fail(struct gyr_flightlog *fl, int err, int64_t now_ns, bool opening
 }
 
 static bool put(struct gyr_flightlog *fl, const char *channel, const void *data, size_t len,
-		int64_t utime)
+		int64_t utime, int64_t now_ns)
 {
 	lcm_eventlog_event_t ev;
 	size_t cl = strlen(channel);
@@ -227,7 +228,8 @@ static bool put(struct gyr_flightlog *fl, const char *channel, const void *data,
 	errno = 0;
 	if (lcm_eventlog_write_event(fl->log, &ev) != 0 || ferror(fl->log->f))
 		return false;
-	fl->pending_events++;
+	if (fl->pending_events++ == 0)
+		fl->first_pending_ns = now_ns;
 	fl->pending_bytes += EVENT_OVERHEAD + cl + len;
 	fl->file_bytes += EVENT_OVERHEAD + cl + len;
 	return true;
@@ -283,7 +285,8 @@ static int open_next(struct gyr_flightlog *fl, int64_t now_ns)
 	 * not the open: on a full disk the open succeeds and the writes fail */
 	prune(fl, fl->next_index);
 	fl->next_index++;
-	if (fl->header && !put(fl, fl->header_channel, fl->header, fl->header_len, utime_now())) {
+	if (fl->header &&
+	    !put(fl, fl->header_channel, fl->header, fl->header_len, utime_now(), now_ns)) {
 		fail(fl, errno, now_ns, false);
 		return -1;
 	}
@@ -326,10 +329,12 @@ int gyr_flightlog_set_header(struct gyr_flightlog *fl, const char *channel, cons
 	fl->header_len = len;
 	snprintf(fl->header_channel, sizeof fl->header_channel, "%s", channel);
 	/* into the open file now; a file opened later starts with it */
-	if (fl->log && !put(fl, fl->header_channel, fl->header, fl->header_len, utime_now())) {
+	if (fl->log) {
 		struct timespec ts;
 		clock_gettime(CLOCK_MONOTONIC, &ts);
-		fail(fl, errno, (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec, false);
+		int64_t now_ns = (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+		if (!put(fl, fl->header_channel, fl->header, fl->header_len, utime_now(), now_ns))
+			fail(fl, errno, now_ns, false);
 	}
 	return 0;
 }
@@ -343,7 +348,7 @@ void gyr_flightlog_write(struct gyr_flightlog *fl, const char *channel, const vo
 		count_add(&fl->dropped, 1);
 		return;
 	}
-	if (!put(fl, channel, data, len, utime)) {
+	if (!put(fl, channel, data, len, utime, now_ns)) {
 		count_add(&fl->dropped, 1);
 		fail(fl, errno, now_ns, false);
 	}
@@ -353,7 +358,9 @@ void gyr_flightlog_flush(struct gyr_flightlog *fl, int64_t now_ns)
 {
 	if (!fl || !fl->log)
 		return;
-	if (fl->pending_events) {
+	/* flush_ns 0: every batch; else once the oldest event not yet
+	 * flushed is that old (the stdio buffer writes by itself when full) */
+	if (fl->pending_events && now_ns - fl->first_pending_ns >= fl->cfg.flush_ns) {
 		if (fflush(fl->log->f) != 0) {
 			fail(fl, errno, now_ns, false);
 			return;

@@ -156,6 +156,38 @@ static void test_one_file(void **state)
 		assert_int_equal(ks[k + 1], (k * 7u) & 0xFFu);
 }
 
+/* flush_ns 100 ms: the oldest unflushed event waits up to that long in the
+ * stdio buffer, then all go out in one write. */
+static void test_flush_interval(void **state)
+{
+	struct gyr_flightlog fl;
+	struct gyr_flightlog_config c;
+	struct gyr_flightlog_stats st;
+	(void)state;
+
+	cfg_in(&c, tmp, 1000000, 3600 * S, 10);
+	c.flush_ns = S / 10;
+	assert_int_equal(gyr_flightlog_init(&fl, &c), 0);
+	write_k(&fl, 0, S);
+	write_k(&fl, 1, S + S / 20);
+	gyr_flightlog_flush(&fl, S + S / 20); /* the oldest is 50 ms old: kept */
+	gyr_flightlog_stats(&fl, &st);
+	assert_int_equal(st.events, 0);
+	assert_int_equal(size_of(path_of(1)), 0);
+	gyr_flightlog_flush(&fl, S + S / 10); /* 100 ms: both written */
+	gyr_flightlog_stats(&fl, &st);
+	assert_int_equal(st.events, 2);
+	assert_int_equal(size_of(path_of(1)), 2 * 104);
+	write_k(&fl, 2, S + S / 10 + 1); /* a new oldest: its own 100 ms */
+	gyr_flightlog_flush(&fl, 2 * S / 10 + S);
+	gyr_flightlog_stats(&fl, &st);
+	assert_int_equal(st.events, 2);
+	gyr_flightlog_close(&fl); /* close writes what is left */
+	gyr_flightlog_stats(&fl, &st);
+	assert_int_equal(st.events, 3);
+	assert_int_equal(size_of(path_of(1)), 3 * 104);
+}
+
 /* Size: 104-byte events, 1000-byte files, a flush after each: a file is
  * closed at its 10th event (1040 >= 1000), so 35 events make 4 files of
  * 10, 10, 10 and 5, each starting with the 34-byte header; keep 3 deletes
@@ -468,6 +500,7 @@ int main(void)
 {
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test_setup_teardown(test_one_file, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_flush_interval, setup, teardown),
 		cmocka_unit_test_setup_teardown(test_rotate_size_and_keep, setup, teardown),
 		cmocka_unit_test_setup_teardown(test_rotate_age, setup, teardown),
 		cmocka_unit_test_setup_teardown(test_never_overwrite, setup, teardown),
