@@ -20,7 +20,10 @@
  * object, the STATUS sums and test_counters (which parses
  * lcmtypes/health_t.lcm against this list) all come from here.  Adding a
  * counter: one line here, the field in health_t.lcm at the same place, and
- * for a D counter its line in gyrod_counters.
+ * for a D counter its line in gyrod_counters.  Not in the list: the LCM
+ * publisher's own block at the end of health_t (lcm_* per channel, and the
+ * own log's log_*), which the publisher's thread fills
+ * (gyr_lcm_pub_fill_health) from the counters it keeps.
  */
 #ifndef GYR_COUNTERS_H
 #define GYR_COUNTERS_H
@@ -148,7 +151,9 @@ struct gyr_counter_info {
 	X(LOCK, sync_retries, "frames", "gyrosim send_sync", "SYNCs sent again after a full TX queue (ENOBUFS/EAGAIN)") \
 	X(RT, ticks_without_new_command, "ticks", "gyrosim realtime", "I/O ticks without any new command") \
 	S(RT, overruns) \
-	X(RT, catchup_ticks, "ticks", "gyrosim realtime", "ticks integrated without I/O (catching up)")
+	X(RT, catchup_ticks, "ticks", "gyrosim realtime", "ticks integrated without I/O (catching up; flagged in the truth's sent column)") \
+	X(RT, stalls, "events", "gyrosim realtime", "wake-ups that found ticks to catch up") \
+	X(RT, longest_stall_ticks, "ticks", "gyrosim realtime", "the most ticks caught up at one wake-up")
 
 #define GYR_SIM_COUNTERS_S_(when, name) uint64_t name;
 #define GYR_SIM_COUNTERS_X_(when, name, unit, who, meaning) uint64_t name;

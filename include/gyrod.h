@@ -57,6 +57,8 @@ struct gyrod {
 	struct gyr_notify notify;   /* gyr_notify_init'ed at least */
 	struct gyr_lcm_pub pub;
 	bool lcm_on;
+	int log_state_told;     /* the own log's state in the last STATUS */
+	uint64_t configs_sent;  /* GYROD_CONFIG reloads (the helper's) */
 	const volatile sig_atomic_t *stop; /* set by a signal handler; may be NULL */
 
 	/* the cycle's */

@@ -8,6 +8,7 @@
  *   gyroctl dbc [--config FILE]  (the DBC text of the CAN protocol, from the
  *                    codec's table; with FILE's identifiers)
  *   gyroctl log2csv LOG CHANNEL [--out FILE|-] [--force]  (one channel of an LCM log as CSV)
+ *   gyroctl log2csv LOG [--all DIR [--force]]  (its channels; every channel as CSV)
  *   gyroctl evaluate [--scenario NAME|all | --sine F[:AMP] | --sweep F1:F2[:N]
  *                    [--plot DIR [--force]]] [--json] [--seed N] [--draws N]
  *                    [--no-noise] [--duration S] [--stall CH:AT_S:TICKS]
@@ -532,20 +533,201 @@ static const struct gyr_lcmcsv_type *type_of(const uint8_t *data, int len)
 	return NULL;
 }
 
+/* The channels of a log: name, messages, the type of the first that
+ * decodes (NULL: none known), whether others differ. */
+#define LOG2CSV_MAX_CHANNELS 256
+struct log_channel {
+	char name[128];
+	unsigned long messages, rows, bad;
+	const struct gyr_lcmcsv_type *type;
+	bool mixed;
+	FILE *out;
+	char path[1024];
+};
+
+static int scan_channels(const char *path, struct log_channel *ch, unsigned *n_ch)
+{
+	lcm_eventlog_t *log = lcm_eventlog_create(path, "r");
+	lcm_eventlog_event_t *ev;
+	unsigned long skipped = 0;
+
+	*n_ch = 0;
+	if (!log) {
+		fprintf(stderr, "gyroctl: cannot read the LCM log %s\n", path);
+		return -1;
+	}
+	while ((ev = lcm_eventlog_read_next_event(log)) != NULL) {
+		const struct gyr_lcmcsv_type *t = type_of(ev->data, ev->datalen);
+		unsigned i;
+
+		for (i = 0; i < *n_ch && strcmp(ch[i].name, ev->channel); i++)
+			;
+		if (i == *n_ch) {
+			if (*n_ch == LOG2CSV_MAX_CHANNELS || strlen(ev->channel) >= sizeof ch[i].name) {
+				skipped++;
+				lcm_eventlog_free_event(ev);
+				continue;
+			}
+			memset(&ch[i], 0, sizeof ch[i]);
+			snprintf(ch[i].name, sizeof ch[i].name, "%s", ev->channel);
+			(*n_ch)++;
+		}
+		ch[i].messages++;
+		if (t && !ch[i].type)
+			ch[i].type = t;
+		else if (ch[i].type && t != ch[i].type)
+			ch[i].mixed = true;
+		lcm_eventlog_free_event(ev);
+	}
+	lcm_eventlog_destroy(log);
+	if (*n_ch == 0 && !skipped) {
+		fprintf(stderr, "gyroctl: %s: no LCM events (empty, or not an LCM log)\n", path);
+		return -1;
+	}
+	if (skipped)
+		fprintf(stderr, "gyroctl: %lu messages on channels past %u or with names over %zu "
+				"characters: not counted\n",
+			skipped, LOG2CSV_MAX_CHANNELS, sizeof ch[0].name - 1);
+	return 0;
+}
+
+/* gyroctl log2csv LOG: the channels, their message counts and types. */
+static int list_channels(const char *path)
+{
+	static struct log_channel ch[LOG2CSV_MAX_CHANNELS];
+	unsigned n;
+
+	if (scan_channels(path, ch, &n))
+		return 1;
+	printf("channel,messages,type\n");
+	for (unsigned i = 0; i < n; i++)
+		printf("%s,%lu,%s%s\n", ch[i].name, ch[i].messages,
+		       ch[i].type ? ch[i].type->name : "unknown", ch[i].mixed ? "+others" : "");
+	return 0;
+}
+
+/* A channel name as a file name: letters, digits, '_', '-', '.' (not
+ * first); anything else is not exported. */
+static bool file_safe(const char *s)
+{
+	if (!s[0] || s[0] == '.')
+		return false;
+	for (; *s; s++)
+		if (!((*s >= 'A' && *s <= 'Z') || (*s >= 'a' && *s <= 'z') ||
+		      (*s >= '0' && *s <= '9') || *s == '_' || *s == '-' || *s == '.'))
+			return false;
+	return true;
+}
+
+/* gyroctl log2csv LOG --all DIR: DIR/CHANNEL.csv for every channel of a
+ * known type; every output checked before any is written. */
+static int export_all(const char *path, const char *dir, bool force)
+{
+	static struct log_channel ch[LOG2CSV_MAX_CHANNELS];
+	const char *inputs[1] = { path };
+	lcm_eventlog_t *log;
+	lcm_eventlog_event_t *ev;
+	unsigned n, files = 0;
+	char why[1200];
+	int rc = 0;
+
+	if (scan_channels(path, ch, &n))
+		return 1;
+	if (mkdir(dir, 0777) != 0 && errno != EEXIST) {
+		fprintf(stderr, "gyroctl: log2csv --all %s: %s\n", dir, strerror(errno));
+		return 1;
+	}
+	for (unsigned i = 0; i < n; i++) {
+		if (!ch[i].type)
+			continue;
+		if (!file_safe(ch[i].name)) {
+			fprintf(stderr, "gyroctl: log2csv --all: channel '%s' is not a file name; "
+					"not exported (export it alone with --out)\n",
+				ch[i].name);
+			ch[i].type = NULL;
+			continue;
+		}
+		if (snprintf(ch[i].path, sizeof ch[i].path, "%s/%s.csv", dir, ch[i].name) >=
+		    (int)sizeof ch[i].path) {
+			fprintf(stderr, "gyroctl: log2csv --all %s: the path is too long\n", dir);
+			return 1;
+		}
+		if (gyr_output_check(ch[i].path, inputs, 1, force, why, sizeof why)) {
+			fprintf(stderr, "gyroctl: log2csv: %s\n", why);
+			return 1;
+		}
+	}
+	log = lcm_eventlog_create(path, "r");
+	if (!log) {
+		fprintf(stderr, "gyroctl: cannot read the LCM log %s\n", path);
+		return 1;
+	}
+	while ((ev = lcm_eventlog_read_next_event(log)) != NULL) {
+		unsigned i;
+
+		for (i = 0; i < n && strcmp(ch[i].name, ev->channel); i++)
+			;
+		if (i < n && ch[i].type) {
+			const struct gyr_lcmcsv_type *t = type_of(ev->data, ev->datalen);
+			if (!ch[i].out) {
+				ch[i].out = gyr_output_open(ch[i].path, inputs, 1, force, why,
+							    sizeof why);
+				if (!ch[i].out) {
+					fprintf(stderr, "gyroctl: log2csv: %s\n", why);
+					ch[i].type = NULL;
+					rc = 1;
+				} else {
+					ch[i].type->header(ch[i].out);
+					files++;
+				}
+			}
+			int r = (ch[i].out && t == ch[i].type)
+					? t->row(ch[i].out, ev->data, ev->datalen)
+					: -1;
+			if (r >= 0)
+				ch[i].rows += (unsigned long)r;
+			else
+				ch[i].bad++;
+		}
+		lcm_eventlog_free_event(ev);
+	}
+	lcm_eventlog_destroy(log);
+	for (unsigned i = 0; i < n; i++) {
+		if (ch[i].out) {
+			if (gyr_output_close(ch[i].out) != 0) {
+				fprintf(stderr, "gyroctl: %s: write failed\n", ch[i].path);
+				rc = 1;
+			}
+			fprintf(stderr, "gyroctl: %s: %lu rows of %s, %lu messages skipped\n",
+				ch[i].path, ch[i].rows, ch[i].type->name, ch[i].bad);
+		} else if (!ch[i].path[0]) {
+			fprintf(stderr, "gyroctl: %s: %lu messages of no known type: not exported\n",
+				ch[i].name, ch[i].messages);
+		}
+	}
+	fprintf(stderr, "gyroctl: %u channels exported into %s\n", files, dir);
+	return rc;
+}
+
 struct log2csv_opts {
-	const char *out;
+	const char *out, *all;
 	bool force;
 };
 
 static const struct gyr_opt log2csv_opts[] = {
 	{ "out", "FILE|-", "the CSV into FILE (a new file unless --force; -: stdout,\n"
-	  "the default)", GYR_OPT_STRING, .off = offsetof(struct log2csv_opts, out) },
-	{ "force", NULL, "--out may overwrite an existing file (never the log)", GYR_OPT_FLAG,
-	  .off = offsetof(struct log2csv_opts, force), .needs = "out" },
+	  "the default)", GYR_OPT_STRING, .off = offsetof(struct log2csv_opts, out),
+	  .excludes = "all" },
+	{ "all", "DIR", "every channel of a known type into DIR/CHANNEL.csv (LOG alone)",
+	  GYR_OPT_STRING, .off = offsetof(struct log2csv_opts, all) },
+	{ "force", NULL, "--out or --all may overwrite existing files (never the log)",
+	  GYR_OPT_FLAG, .off = offsetof(struct log2csv_opts, force) },
 };
 static const struct gyr_opt_cmd log2csv_cmd = {
-	"gyroctl log2csv", "LOG CHANNEL [OPTIONS]", "One channel of an LCM log as CSV.", NULL,
-	log2csv_opts, GYR_OPT_N(log2csv_opts), 2, 2,
+	"gyroctl log2csv", "LOG [CHANNEL] [OPTIONS]",
+	"One channel of an LCM log as CSV; with LOG alone, its channels (messages and\n"
+	"type of each), or with --all DIR every channel into DIR.", NULL,
+	log2csv_opts, GYR_OPT_N(log2csv_opts), 1, 2,
 };
 
 static int cmd_log2csv(int argc, char **argv)
@@ -559,12 +741,24 @@ static int cmd_log2csv(int argc, char **argv)
 	char why[600];
 	FILE *out;
 
-	struct log2csv_opts lo = { "-", false };
+	struct log2csv_opts lo = { "-", NULL, false };
 	struct gyr_opt_args args;
 	int rc = gyr_opt_parse(&log2csv_cmd, argc, argv, &lo, &args);
 
 	if (rc != GYR_OPT_GO)
 		return rc == GYR_OPT_DONE ? 0 : 2;
+	if (args.n == 1 && lo.all)
+		return export_all(args.v[0], lo.all, lo.force);
+	if (args.n == 1 && gyr_opt_given(&log2csv_cmd, "out"))
+		return gyr_opt_usage(&log2csv_cmd, "--out needs a CHANNEL");
+	if (args.n == 1 && lo.force)
+		return gyr_opt_usage(&log2csv_cmd, "--force needs --out or --all");
+	if (args.n == 1)
+		return list_channels(args.v[0]);
+	if (lo.all)
+		return gyr_opt_usage(&log2csv_cmd, "--all DIR takes LOG alone, no CHANNEL");
+	if (lo.force && !gyr_opt_given(&log2csv_cmd, "out"))
+		return gyr_opt_usage(&log2csv_cmd, "--force needs --out or --all");
 	out_path = lo.out;
 	force = lo.force;
 	pos[0] = args.v[0];

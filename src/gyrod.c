@@ -39,7 +39,10 @@
 
 #include "gyr_clock.h"
 #include "gyr_config.h"
+#include "gyr_configmsg.h"
 #include "gyr_file.h"
+#include "gyr_flightlog.h"
+#include "gyr_journal.h"
 #include "gyr_lcm.h"
 #include "gyr_loop.h"
 #include "gyr_notify.h"
@@ -248,6 +251,11 @@ static int parse_args(int argc, char **argv, struct options *o)
  * cross-checks and the designs.  0, or -1 with "FILE:LINE: reason" in why.
  * Warnings go to stderr as "FILE:LINE: warning: ...", and into warn (may
  * be NULL). */
+/* The text of the configuration file last loaded successfully (for
+ * GYROD_CONFIG), and the one being loaded; owned by the loading thread
+ * (main, then the helper). */
+static char *loaded_text, *loading_text;
+
 static int load_config(const char *path, const struct options *o, struct gyr_config *c,
 		       struct gyr_discrete d[GYR_LOOP_CHANNELS], struct gyr_config_warnings *warn,
 		       char *why, size_t why_len)
@@ -256,6 +264,8 @@ static int load_config(const char *path, const struct options *o, struct gyr_con
 	struct gyr_config_warnings local;
 
 	gyr_config_default(c);
+	free(loading_text);
+	loading_text = NULL;
 	if (path) {
 		size_t len = 0;
 		char *text = gyr_file_read(path, CONFIG_MAX_BYTES, &len, why, why_len);
@@ -264,6 +274,13 @@ static int load_config(const char *path, const struct options *o, struct gyr_con
 		if (!text)
 			return -1;
 		rc = gyr_config_parse(c, text, len, &err);
+		/* kept as a string when it is one (a NUL inside fails the parse) */
+		char *kept = rc ? NULL : malloc(len + 1);
+		if (kept) {
+			memcpy(kept, text, len);
+			kept[len] = '\0';
+		}
+		loading_text = kept;
 		free(text);
 		if (rc) {
 			snprintf(why, why_len, "%s:%u: %s", path, err.line, err.reason);
@@ -291,9 +308,10 @@ static int load_config(const char *path, const struct options *o, struct gyr_con
 	}
 	for (unsigned i = 0; i < warn->n; i++) {
 		if (path && warn->w[i].line)
-			fprintf(stderr, "%s:%u: %s\n", path, warn->w[i].line, warn->w[i].reason);
+			fprintf(stderr, GYR_LOG_WARN "%s:%u: %s\n", path, warn->w[i].line,
+				warn->w[i].reason);
 		else
-			fprintf(stderr, "gyrod: %s\n", warn->w[i].reason);
+			fprintf(stderr, GYR_LOG_WARN "gyrod: %s\n", warn->w[i].reason);
 	}
 	return 0;
 }
@@ -304,21 +322,21 @@ static int load_config(const char *path, const struct options *o, struct gyr_con
 static void apply_rt_options(const struct gyr_config *c)
 {
 	if (c->rt_mlock && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
-		fprintf(stderr, "gyrod: mlockall: %s; continuing without locked memory\n",
+		fprintf(stderr, GYR_LOG_WARN "gyrod: mlockall: %s; continuing without locked memory\n",
 			strerror(errno));
 	if (c->rt_cpu >= 0) {
 		cpu_set_t set;
 		CPU_ZERO(&set);
 		CPU_SET((size_t)c->rt_cpu, &set);
 		if (sched_setaffinity(0, sizeof set, &set) != 0)
-			fprintf(stderr, "gyrod: CPU affinity %d: %s; continuing unpinned\n",
+			fprintf(stderr, GYR_LOG_WARN "gyrod: CPU affinity %d: %s; continuing unpinned\n",
 				c->rt_cpu, strerror(errno));
 	}
 	if (c->rt_priority > 0) {
 		struct sched_param sp = { .sched_priority = c->rt_priority };
 		if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0)
 			fprintf(stderr,
-				"gyrod: SCHED_FIFO priority %d: %s; continuing with normal "
+				GYR_LOG_WARN "gyrod: SCHED_FIFO priority %d: %s; continuing with normal "
 				"scheduling\n",
 				c->rt_priority, strerror(errno));
 	}
@@ -331,6 +349,9 @@ static void sleep_ms(long ms)
 }
 
 /* ---- reload (helper thread) ------------------------------------------------- */
+
+static void publish_config(struct gyrod *d, const struct options *o, const struct gyr_config *c,
+			   const struct gyr_discrete *dd, int32_t seq);
 
 /* Parse, validate and design here; the cycle only copies the result in. */
 static void reload(struct gyrod *d, const struct options *o, struct gyr_config *running)
@@ -345,7 +366,7 @@ static void reload(struct gyrod *d, const struct options *o, struct gyr_config *
 		 (long long)(gyr_clock_mono_ns() / 1000));
 	gyr_notify_send(&d->notify, msg);
 	if (!o->config) {
-		fprintf(stderr, "gyrod: SIGHUP: no --config file; nothing to reload\n");
+		fprintf(stderr, GYR_LOG_WARN "gyrod: SIGHUP: no --config file; nothing to reload\n");
 		gyr_notify_send(&d->notify, "READY=1\nSTATUS=running (no config file to reload)");
 		return;
 	}
@@ -360,7 +381,8 @@ static void reload(struct gyrod *d, const struct options *o, struct gyr_config *
 	}
 	if (why[0]) {
 		atomic_fetch_add_explicit(&d->reloads_refused, 1, memory_order_relaxed);
-		fprintf(stderr, "gyrod: reload refused: %s; the running configuration stays\n",
+		fprintf(stderr, GYR_LOG_WARN "gyrod: reload refused: %s; the running configuration "
+				"stays\n",
 			why);
 		snprintf(msg, sizeof msg, "READY=1\nSTATUS=running; reload refused: %.500s", why);
 		gyr_notify_send(&d->notify, msg);
@@ -374,7 +396,9 @@ static void reload(struct gyrod *d, const struct options *o, struct gyr_config *
 	d->swap_strides = strides;
 	atomic_store_explicit(&d->swap_ready, 1, memory_order_release);
 	*running = nc;
-	fprintf(stderr, "gyrod: reloaded %s: new design handed to the loop\n", o->config);
+	publish_config(d, o, &nc, dd, (int32_t)++d->configs_sent);
+	fprintf(stderr, GYR_LOG_NOTICE "gyrod: reloaded %s: new design handed to the loop\n",
+		o->config);
 	gyr_notify_send(&d->notify, "READY=1\nSTATUS=running; configuration reloaded");
 }
 
@@ -418,9 +442,99 @@ static void run(struct gyrod *d)
 	gyrod_finish(d);
 }
 
-/* --replay: offline, no bus.  The exit status. */
-static int replay(const struct options *o, const struct gyr_config *c)
+/* GYROD_CONFIG (lcmtypes/config_t.lcm): the configuration just loaded
+ * (loading_text, which becomes loaded_text), the command line's overrides
+ * and the designs, handed to the publisher's thread, which publishes it and
+ * writes it first in each of its log files.  Off the cycle (main, helper). */
+static void publish_config(struct gyrod *d, const struct options *o, const struct gyr_config *c,
+			   const struct gyr_discrete *dd, int32_t seq)
 {
+	gyrod_config_t m;
+	char ovr[MAX_OVERRIDES * (GYR_CONFIG_URL_MAX + 48)];
+	size_t used = 0, len = 0;
+	unsigned char *buf;
+
+	free(loaded_text);
+	loaded_text = loading_text;
+	loading_text = NULL;
+	if (!d->lcm_on)
+		return;
+	ovr[0] = '\0';
+	for (unsigned i = 0; i < o->n_ov && used < sizeof ovr; i++) {
+		int n = snprintf(ovr + used, sizeof ovr - used, "%s.%s=%s\n", o->ov[i].section,
+				 o->ov[i].key, o->ov[i].value);
+		used += n > 0 ? (size_t)n : 0u;
+	}
+	gyr_configmsg_fill(&m, c, dd, seq, gyr_lcm_utime_now(), GYR_VERSION,
+			   o->config ? o->config : "built-in defaults", loaded_text, ovr);
+	buf = gyr_configmsg_encode(&m, &len);
+	if (!buf || gyr_lcm_pub_config(&d->pub, buf, len) != 0)
+		fprintf(stderr, GYR_LOG_WARN "gyrod: GYROD_CONFIG %d could not be handed over\n", (int)seq);
+	free(buf);
+}
+
+/* --replay without --config: the design from the log's first GYROD_CONFIG
+ * when it has one (its text and overrides, then this command line's
+ * options on top), else the current behaviour (the built-in defaults and
+ * the options).  0, or -1 with why. */
+static int replay_config_from_log(const struct options *o, struct gyr_config *out,
+				  struct gyr_discrete d[GYR_LOOP_CHANNELS], char *why, size_t why_len)
+{
+	gyrod_config_t m;
+	struct gyr_config_error err;
+	struct gyr_config c;
+	unsigned count = 0;
+	char chk[300];
+	int found;
+
+	found = gyr_configmsg_find(o->replay, &m, &count);
+	if (o->config) { /* an explicit file wins */
+		if (found > 0) {
+			fprintf(stderr, "gyrod: replay: the design from --config %s, not from the "
+					"log's %s\n",
+				o->config, GYR_CONFIGMSG_CHANNEL);
+			gyrod_config_t_decode_cleanup(&m);
+		}
+		return 0;
+	}
+	if (found <= 0) {
+		if (found == 0)
+			fprintf(stderr, "gyrod: replay: %s has no %s: the design from the "
+					"built-in defaults and the command line\n",
+				o->replay, GYR_CONFIGMSG_CHANNEL);
+		return 0; /* unreadable: gyr_replay_run says why */
+	}
+	int rc = gyr_configmsg_load(&m, &c, why, why_len);
+	for (unsigned i = 0; rc == 0 && i < o->n_ov; i++) {
+		const struct override *ov = &o->ov[i];
+		if (gyr_config_set(&c, ov->section, ov->key, ov->value, 0, &err)) {
+			snprintf(why, why_len, "%s: %s", ov->text, err.reason);
+			rc = -1;
+		}
+	}
+	if (rc == 0 && gyr_config_finish(&c, d, &err)) {
+		snprintf(why, why_len, "the log's %s: %s", GYR_CONFIGMSG_CHANNEL, err.reason);
+		rc = -1;
+	}
+	if (rc == 0) {
+		*out = c;
+		fprintf(stderr, "gyrod: replay: the design from the log's %s (gyrod %s, %s, seq %d)"
+				"%s; %u in the log%s\n",
+			GYR_CONFIGMSG_CHANNEL, m.version, m.source, (int)m.seq,
+			o->n_ov ? " with this command line's options on top" : "", count,
+			count > 1 ? ": the reloads after the first are not replayed" : "");
+		if (gyr_configmsg_check(&m, &c, d, chk, sizeof chk) != 0)
+			fprintf(stderr, GYR_LOG_WARN "gyrod: replay: the design differs from the logged one: %s\n",
+				chk);
+	}
+	gyrod_config_t_decode_cleanup(&m);
+	return rc;
+}
+
+/* --replay: offline, no bus.  The exit status. */
+static int replay(const struct options *o, struct gyr_config *c)
+{
+	struct gyr_discrete dd[GYR_LOOP_CHANNELS];
 	const char *inputs[] = { o->replay, o->config };
 	struct gyr_replay_report rep;
 	char why[600];
@@ -431,6 +545,10 @@ static int replay(const struct options *o, const struct gyr_config *c)
 	}
 	if (o->replay_out && gyr_output_check(o->replay_out, inputs, 2, o->force, why, sizeof why)) {
 		fprintf(stderr, "gyrod: --replay-out %s\n", why);
+		return 1;
+	}
+	if (replay_config_from_log(o, c, dd, why, sizeof why) != 0) {
+		fprintf(stderr, "gyrod: replay: %s\n", why);
 		return 1;
 	}
 	if (gyr_replay_run(o->replay, o->replay_out, &c->loop, &rep, why, sizeof why)) {
@@ -489,6 +607,7 @@ int main(int argc, char **argv)
 	char why[600];
 	int rc;
 
+	gyr_journal_init(); /* "<N>" priorities: to the journal, else dropped */
 	gyrod_init(d);
 	rc = parse_args(argc, argv, &cli);
 	if (rc != GYR_OPT_GO)
@@ -506,7 +625,7 @@ int main(int argc, char **argv)
 		return 0;
 	}
 	if (load_config(cli.config, &cli, &d->cfg, dd, NULL, why, sizeof why)) {
-		fprintf(stderr, "gyrod: %s\n", why);
+		fprintf(stderr, GYR_LOG_ERR "gyrod: %s\n", why);
 		return 1;
 	}
 	if (cli.replay)
@@ -517,7 +636,7 @@ int main(int argc, char **argv)
 	d->stop = &stop_requested;
 	d->clock = (struct gyrod_clock){ clock_now, clock_sleep_until, NULL };
 	if (gyr_loop_init(&d->loop, &d->cfg.loop, why, sizeof why) != GYR_OK) {
-		fprintf(stderr, "gyrod: design rejected: %s\n", why);
+		fprintf(stderr, GYR_LOG_ERR "gyrod: design rejected: %s\n", why);
 		return 1;
 	}
 	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
@@ -525,27 +644,48 @@ int main(int argc, char **argv)
 	ids[n_ids++] = d->cfg.loop.ids.sensor_fd;
 	ids[n_ids++] = d->cfg.loop.ids.sync;
 	if (gyr_socketcan_open(&can, d->cfg.iface, ids, n_ids, d->cfg.loop.fd, why, sizeof why) != 0) {
-		fprintf(stderr, "gyrod: %s\n", why);
+		fprintf(stderr, GYR_LOG_ERR "gyrod: %s\n", why);
 		return 1;
 	}
 	d->port = gyr_socketcan_port(&can);
 	if (gyr_notify_open(&d->notify, getenv("NOTIFY_SOCKET"), getenv("WATCHDOG_USEC"),
 			    getenv("WATCHDOG_PID"), (long)getpid(), why, sizeof why) != 0)
-		fprintf(stderr, "gyrod: %s\n", why);
+		fprintf(stderr, GYR_LOG_WARN "gyrod: %s\n", why);
 	block_signals();
 	/* The publisher's and the helper's threads start before the real-time
 	 * options, so that they keep normal priority and no CPU pinning. */
 	if (d->cfg.lcm_url[0]) {
-		rc = gyr_lcm_pub_start(&d->pub, d->cfg.lcm_url, d->cfg.lcm_slots, d->cfg.lcm_batch);
+		struct gyr_flightlog_config lc;
+
+		if (gyr_flightlog_config_from(&lc, d->cfg.log_dir, d->cfg.log_max_size_mb,
+					      d->cfg.log_max_age_s, d->cfg.log_keep,
+					      getenv("STATE_DIRECTORY")) != 0) {
+			fprintf(stderr, GYR_LOG_ERR "gyrod: [log] dir '%s': too long\n", d->cfg.log_dir);
+			return 1;
+		}
+		rc = gyr_lcm_pub_start_log(&d->pub, d->cfg.lcm_url, d->cfg.lcm_slots,
+					   d->cfg.lcm_batch, &lc);
 		if (rc != 0) {
-			fprintf(stderr, "gyrod: LCM %s: %s\n", d->cfg.lcm_url, strerror(-rc));
+			fprintf(stderr, GYR_LOG_ERR "gyrod: LCM %s: %s\n", d->cfg.lcm_url,
+				strerror(-rc));
 			return 1;
 		}
 		d->lcm_on = true;
+		if (lc.dir[0])
+			fprintf(stderr, "gyrod: logging to %s/gyrod-NNNNNN.lcm (%g MB, %g s a file, "
+					"keeping %u)\n",
+				lc.dir, d->cfg.log_max_size_mb, d->cfg.log_max_age_s, d->cfg.log_keep);
+		publish_config(d, &cli, &d->cfg, dd, 0);
+		/* STATUS tells a change of the log's state, not its start */
+		d->log_state_told = atomic_load(&d->pub.flog.state);
+	} else if (strcmp(d->cfg.log_dir, "auto") && d->cfg.log_dir[0]) {
+		fprintf(stderr, GYR_LOG_WARN "gyrod: [log] dir needs [lcm] url (memq:// logs "
+				"without a network); not logging\n");
 	}
 	rc = pthread_create(&d->helper, NULL, helper_main, d);
 	if (rc != 0)
-		fprintf(stderr, "gyrod: reload thread: %s; SIGHUP will be ignored\n", strerror(rc));
+		fprintf(stderr, GYR_LOG_WARN "gyrod: reload thread: %s; SIGHUP will be ignored\n",
+			strerror(rc));
 	d->helper_on = rc == 0;
 	unblock_stops();
 	apply_rt_options(&d->cfg);

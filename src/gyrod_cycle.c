@@ -11,6 +11,8 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "gyr_flightlog.h"
+#include "gyr_journal.h"
 #include "gyrod.h"
 
 static bool stopping(const struct gyrod *d)
@@ -139,17 +141,17 @@ static void link_check(struct gyrod *d, int64_t now)
 		ev = gyr_link_reopened(&d->link, now, rc == 0);
 	}
 	if ((ev & GYR_LINK_WENT_DOWN) && !(ev & GYR_LINK_REOPEN_FAILED)) {
-		gyrod_rt_log(d, "gyrod: CAN %s is down; running on, retrying every %lld ms "
+		gyrod_rt_log(d, GYR_LOG_WARN "gyrod: CAN %s is down; running on, retrying every %lld ms "
 			     "(samples accepted so far: %llu)\n",
 			     d->cfg.iface, GYROD_HOUSEKEEPING_NS / 1000000, samples);
 		gyr_notify_send(&d->notify, "STATUS=CAN link down; retrying");
 	}
 	if (ev & GYR_LINK_REOPENED)
-		gyrod_rt_log(d, "gyrod: CAN %s was re-created; socket reopened (samples accepted "
+		gyrod_rt_log(d, GYR_LOG_WARN "gyrod: CAN %s was re-created; socket reopened (samples accepted "
 			     "so far: %llu)\n",
 			     d->cfg.iface, samples);
 	if (ev & GYR_LINK_RECOVERED) {
-		gyrod_rt_log(d, "gyrod: CAN %s is back after %.3f s (samples accepted so far: %llu)\n",
+		gyrod_rt_log(d, GYR_LOG_NOTICE "gyrod: CAN %s is back after %.3f s (samples accepted so far: %llu)\n",
 			     d->cfg.iface, (double)d->link.last_outage_ns * 1e-9, samples);
 		gyr_notify_send(&d->notify, "STATUS=running; CAN link recovered");
 	}
@@ -165,14 +167,24 @@ static void housekeeping(struct gyrod *d, int64_t now)
 	if (d->notify.watchdog_ns)
 		gyr_notify_send(&d->notify, "WATCHDOG=1");
 	link_check(d, now);
-	if (gyr_notify_on(&d->notify) && now >= d->status_next_ns && !d->link.down) {
-		char msg[160];
+	/* a change of the own log's state is told at once, not at the next 10 s */
+	int log_state = d->lcm_on ? atomic_load_explicit(&d->pub.flog.state, memory_order_relaxed)
+				  : 0;
+	if (gyr_notify_on(&d->notify) && (now >= d->status_next_ns || log_state != d->log_state_told) &&
+	    !d->link.down) {
+		char msg[224], logtxt[64] = "";
 		d->status_next_ns = now + GYROD_STATUS_NS;
+		d->log_state_told = log_state;
+		if (log_state == GYR_FLIGHTLOG_FAILING)
+			snprintf(logtxt, sizeof logtxt, "; LOG FAILING (errno %d), retrying",
+				 atomic_load_explicit(&d->pub.flog.last_errno, memory_order_relaxed));
+		else if (log_state == GYR_FLIGHTLOG_WRITING)
+			snprintf(logtxt, sizeof logtxt, "; logging");
 		snprintf(msg, sizeof msg,
-			 "STATUS=running: %llu cycles, %llu overruns, %llu samples, %llu rejected",
+			 "STATUS=running: %llu cycles, %llu overruns, %llu samples, %llu rejected%s",
 			 (unsigned long long)d->sched.cycles, (unsigned long long)d->sched.overruns,
 			 (unsigned long long)d->loop.n.rx_samples,
-			 (unsigned long long)gyr_loop_rx_rejected(&d->loop.n));
+			 (unsigned long long)gyr_loop_rx_rejected(&d->loop.n), logtxt);
 		gyr_notify_send(&d->notify, msg);
 	}
 }

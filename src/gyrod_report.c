@@ -272,6 +272,23 @@ int gyrod_write_summary(FILE *f, const struct gyrod *d, const char *version)
 			gyr_json_end(&j);
 		}
 		gyr_json_end(&j);
+{
+		/* gyrod's own log ([log], gyr_flightlog.h) */
+		struct gyr_flightlog_stats ls;
+		gyr_lcm_pub_log_stats(&d->pub, &ls);
+		gyr_json_obj(&j, "flight_log");
+		gyr_json_str(&j, "dir", d->pub.flog.cfg.dir);
+		gyr_json_str(&j, "state", gyr_flightlog_state_name(ls.state));
+		gyr_json_u64(&j, "events", ls.events);
+		gyr_json_u64(&j, "bytes", ls.bytes);
+		gyr_json_u64(&j, "files", ls.files);
+		gyr_json_u64(&j, "deleted", ls.deleted);
+		gyr_json_u64(&j, "dropped", ls.dropped);
+		gyr_json_u64(&j, "write_errors", ls.write_errors);
+		gyr_json_u64(&j, "open_failures", ls.open_failures);
+		gyr_json_i64(&j, "last_errno", ls.last_errno);
+		gyr_json_end(&j);
+}
 	}
 	gyr_json_obj(&j, "supervisor");
 	gyr_json_bool(&j, "on", d->cfg.loop.supervise);

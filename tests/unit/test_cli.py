@@ -84,7 +84,8 @@ class Conventions(unittest.TestCase):
     def test_usage_errors_exit_2(self):
         for prog, args in (("gyrod", ["--bogus"]), ("gyrosim", ["--bogus"]),
                            ("gyroctl", ["--bogus"]), ("gyroctl", ["gains", "--bogus"]),
-                           ("gyroctl", []), ("gyroctl", ["log2csv", "only-one"]),
+                           ("gyroctl", []), ("gyroctl", ["log2csv"]), ("gyroctl", ["log2csv", "a", "b", "c"]),
+                           ("gyroctl", ["log2csv", "LOG", "--all", "D", "CH"]),
                            ("gyrod", ["--fd=yes"]), ("gyrod", ["--rate"])):
             rc, out, err = run(prog, *args)
             self.assertEqual(rc, 2, (prog, args, err))

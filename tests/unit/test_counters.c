@@ -63,12 +63,14 @@ static unsigned parse_lcm(const char *path, struct field *f, unsigned max)
 }
 
 /* Fields that are not counters of the list: the header, the link state
- * (a boolean), the publisher's per-channel arrays (gyr_lcm_pub_fill_health). */
+ * (a boolean), and the publisher's own block, which its thread fills
+ * (gyr_lcm_pub_fill_health): the per-channel lcm_* arrays and the own
+ * log's log_* state and counters. */
 static int not_a_counter(const struct field *f)
 {
 	return !strcmp(f->name, "utime") || !strcmp(f->name, "tick") ||
 	       !strcmp(f->name, "state") || !strcmp(f->name, "link_up") ||
-	       !strncmp(f->name, "lcm_", 4);
+	       !strncmp(f->name, "lcm_", 4) || !strncmp(f->name, "log_", 4);
 }
 
 static void test_list_matches_health_lcm(void **state)
@@ -98,8 +100,9 @@ static void test_list_matches_health_lcm(void **state)
 	}
 	if (r != N_ROWS)
 		fail_msg("GYR_COUNTERS row %s is not in health_t.lcm", rows[r].name);
-	/* utime, tick, state, link_up and the three lcm_* arrays */
-	assert_int_equal(skipped, 7);
+	/* utime, tick, state, link_up, the three lcm_* arrays and the own
+	 * log's eight log_* fields */
+	assert_int_equal(skipped, 15);
 }
 
 static void test_rows_are_documented(void **state)
