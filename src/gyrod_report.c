@@ -93,6 +93,8 @@ int gyrod_print_check(FILE *f, const char *path, const struct gyr_config *c,
 	gyr_json_bool(&j, "supervise", l->supervise);
 	gyr_json_num(&j, "restart_x3_tau_s", l->restart_x3_tau_s);
 	gyr_json_num(&j, "gamma_rate_max_rad_s", l->gamma_rate_max_rad_s);
+	gyr_json_num(&j, "excite_A", l->excite_A);
+	gyr_json_num(&j, "excite_hold_s", l->excite_hold_s);
 	gyr_json_num(&j, "sync_timeout_s", c->sync_timeout_s);
 	gyr_json_end(&j);
 	gyr_json_obj(&j, "can");
@@ -121,6 +123,31 @@ int gyrod_print_check(FILE *f, const char *path, const struct gyr_config *c,
 	gyr_json_u64(&j, "slots", c->lcm_slots);
 	gyr_json_u64(&j, "batch", c->lcm_batch);
 	gyr_json_end(&j);
+	gyr_json_obj(&j, "log");
+	gyr_json_str(&j, "dir", c->log_dir);
+	gyr_json_num(&j, "max_size_mb", c->log_max_size_mb);
+	gyr_json_num(&j, "max_age_s", c->log_max_age_s);
+	gyr_json_u64(&j, "keep", c->log_keep);
+	gyr_json_end(&j);
+	{
+		const struct gyr_comp_config *cc = &l->comp;
+
+		gyr_json_obj(&j, "comp");
+		gyr_json_str(&j, "mode", cc->mode == GYR_COMP_CIRCUIT       ? "circuit"
+					 : cc->mode == GYR_COMP_ALGORITHMIC ? "algorithmic"
+									    : "none");
+		gyr_json_str(&j, "accel", cc->accel_mode == GYR_COMP_ACCEL_X3 ? "x3" : "fused");
+		gyr_json_u64(&j, "fuse_order", cc->fuse_order);
+		gyr_json_num(&j, "fuse_tau_s", cc->fuse_tau_s);
+		gyr_json_num(&j, "fuse_x3", cc->fuse_x3);
+		gyr_json_num(&j, "fuse_lead", cc->fuse_lead);
+		gyr_json_num(&j, "gate_noise_rad_s", cc->gate_noise_rad_s);
+		gyr_json_num(&j, "gate_factor", cc->gate_factor);
+		gyr_json_num(&j, "gate_tau_s", cc->gate_tau_s);
+		gyr_json_num(&j, "gate_band_hz", cc->gate_band_hz);
+		gyr_json_num(&j, "track_tau_s", cc->track_tau_s);
+		gyr_json_end(&j);
+	}
 	gyr_json_obj(&j, "rt");
 	gyr_json_i64(&j, "priority", c->rt_priority);
 	gyr_json_i64(&j, "cpu", c->rt_cpu);
