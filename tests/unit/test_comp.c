@@ -29,6 +29,15 @@ static void config_test(struct gyr_comp_config *c, enum gyr_comp_mode mode)
 	assert_int_equal(gyr_comp_config_validate(c), GYR_COMP_OK);
 }
 
+/* cp from c, and inputs with every channel valid and nothing else set. */
+static void start(struct gyr_comp *cp, const struct gyr_comp_config *c, struct gyr_comp_in *in)
+{
+	gyr_comp_init(cp, c);
+	memset(in, 0, sizeof *in);
+	for (unsigned j = 0; j < 3; j++)
+		in->valid[j] = true;
+}
+
 /* k_d i_total of gyro j by eq. (2) with beta = beta' = beta'' = 0. */
 static double forward_torque(const struct gyr_comp_gyro *g, double w_in, double w_spin,
 			     double a_out, double a_spin, double gd)
@@ -92,10 +101,7 @@ static void test_scale_factor_closed_form(void **state)
 	c.mode = GYR_COMP_ALGORITHMIC;
 	for (unsigned j = 0; j < 3; j++)
 		c.gyro[j].theta_O = c.gyro[j].theta_R = 0.0;
-	gyr_comp_init(&cp, &c);
-	memset(&in, 0, sizeof in);
-	for (unsigned j = 0; j < 3; j++)
-		in.valid[j] = true;
+	start(&cp, &c, &in);
 	/* i = (H + J_S gd) w / k_d: the rotor's momentum is J_S (Omega + gd) */
 	in.i_A[0] = (GYR_PLANT_DEFAULT_J_S * (GYR_PLANT_DEFAULT_OMEGA + gd)) * w /
 		    GYR_PLANT_DEFAULT_K_D;
@@ -361,10 +367,7 @@ static void run_fused_ramps(unsigned order, double tau, double k, bool track)
 		c.track_tau_s = tau;
 	}
 	assert_int_equal(gyr_comp_config_validate(&c), GYR_COMP_OK);
-	gyr_comp_init(&cp, &c);
-	memset(&in, 0, sizeof in);
-	for (unsigned j = 0; j < 3; j++)
-		in.valid[j] = true;
+	start(&cp, &c, &in);
 	for (unsigned n = 0; n < 4 * sizeof DT_IRREGULAR / sizeof DT_IRREGULAR[0]; n++) {
 		double w[3];
 
@@ -452,10 +455,7 @@ static void test_friction_window_counts_periods(void **state)
 	c.friction_mode = GYR_COMP_FRICTION_STARTUP;
 	c.settle_ticks = 10;
 	c.window_ticks = 100;
-	gyr_comp_init(&cp, &c);
-	memset(&in, 0, sizeof in);
-	for (unsigned j = 0; j < 3; j++)
-		in.valid[j] = true;
+	start(&cp, &c, &in);
 	/* steps of 2 periods: ticks 0, 2, .., 8 settle; then 50 steps of 2
 	 * periods fill the window of 100; X3 alternates 3 and 1 */
 	in.dt_s = 2e-3;
@@ -514,10 +514,7 @@ static void test_lead_takes_back_the_half_step(void **state)
 		c.fuse_lead = leads[l];
 		c.gate_noise_rad_s = 0.0;
 		assert_int_equal(gyr_comp_config_validate(&c), GYR_COMP_OK);
-		gyr_comp_init(&cp, &c);
-		memset(&in, 0, sizeof in);
-		for (unsigned j = 0; j < 3; j++)
-			in.valid[j] = true;
+		start(&cp, &c, &in);
 		for (unsigned n = 0; n <= 400; n++) {
 			double w[3];
 
@@ -547,10 +544,7 @@ static void test_lead_takes_back_the_half_step(void **state)
 		config_test(&c, GYR_COMP_ALGORITHMIC);
 		c.fuse_lead = 0.5;
 		c.gate_noise_rad_s = 0.0;
-		gyr_comp_init(&cp, &c);
-		memset(&in, 0, sizeof in);
-		for (unsigned j = 0; j < 3; j++)
-			in.valid[j] = true;
+		start(&cp, &c, &in);
 		for (unsigned n = 0; n < 4 * nd; n++) {
 			double w[3];
 
