@@ -647,11 +647,14 @@ static int export_all(const char *path, const char *dir, bool force)
 			ch[i].type = NULL;
 			continue;
 		}
-		if (snprintf(ch[i].path, sizeof ch[i].path, "%s/%s.csv", dir, ch[i].name) >=
-		    (int)sizeof ch[i].path) {
+		/* through a buffer of its own: the name and the path are one struct's */
+		char file[sizeof ch[i].path];
+
+		if (snprintf(file, sizeof file, "%s/%s.csv", dir, ch[i].name) >= (int)sizeof file) {
 			fprintf(stderr, "gyroctl: log2csv --all %s: the path is too long\n", dir);
 			return 1;
 		}
+		memcpy(ch[i].path, file, sizeof file);
 		if (gyr_output_check(ch[i].path, inputs, 1, force, why, sizeof why)) {
 			fprintf(stderr, "gyroctl: log2csv: %s\n", why);
 			return 1;
