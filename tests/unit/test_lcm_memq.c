@@ -524,7 +524,13 @@ static void run_batches(unsigned batch, int count, struct batches *r, struct gyr
 	double t_end = now_s() + 5.0;
 	while (!all_cycles(r) && now_s() < t_end)
 		lcm_handle_timeout(lcm, 20);
+	/* memq hands a message over inside lcm_publish, so the last batch can
+	 * arrive here before the drainer counts it published: wait for the count */
 	gyr_lcm_pub_stats(&pub, GYR_LCM_CYCLE, st);
+	while (st->published < st->pushed && now_s() < t_end) {
+		lcm_handle_timeout(lcm, 20);
+		gyr_lcm_pub_stats(&pub, GYR_LCM_CYCLE, st);
+	}
 	gyrod_cycle_batch_t_unsubscribe(lcm, sub);
 	assert_int_equal(gyr_lcm_pub_stop(&pub), 0);
 }
