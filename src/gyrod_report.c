@@ -192,6 +192,8 @@ static void json_quantiles_us(struct gyr_json *j, const char *key, const struct 
 {
 	gyr_json_obj(j, key);
 	gyr_json_numf(j, "p50", "%.3f", (double)gyr_hist_quantile_ns(h, 0.5) * 1e-3);
+	if (tail)
+		gyr_json_numf(j, "p90", "%.3f", (double)gyr_hist_quantile_ns(h, 0.9) * 1e-3);
 	gyr_json_numf(j, "p99", "%.3f", (double)gyr_hist_quantile_ns(h, 0.99) * 1e-3);
 	if (tail)
 		gyr_json_numf(j, "p999", "%.3f", (double)gyr_hist_quantile_ns(h, 0.999) * 1e-3);
