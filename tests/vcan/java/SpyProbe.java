@@ -3,7 +3,8 @@
 // screenshot of the screen.  Used by tests/vcan/guest_lcm_spy.sh to check
 // that lcm-spy stays up beside a live run and decodes every channel.
 //
-// usage: java -cp ... SpyProbe SECONDS SCREENSHOT.png [lcm-spy args...]
+// usage: java -cp ... [-Dprobe.until=FILE] [-Dprobe.view=CHANNEL] SpyProbe SECONDS
+//        SCREENSHOT.png [lcm-spy args...]
 import java.awt.Component;
 import java.awt.Container;
 import java.awt.Frame;
@@ -42,8 +43,15 @@ public class SpyProbe {
         System.arraycopy(args, 2, spyArgs, 0, spyArgs.length);
         step("starting lcm-spy");
         lcm.spy.Spy.main(spyArgs);
-        step("lcm-spy up, watching for " + seconds + " s");
-        Thread.sleep(seconds * 1000L);
+        // -Dprobe.until=FILE: stop watching as soon as FILE exists (a test
+        // makes it once it has played a log), SECONDS at most
+        final String until = System.getProperty("probe.until");
+        step("lcm-spy up, watching for " + seconds + " s" + (until != null ? " or until " + until : ""));
+        long end = System.currentTimeMillis() + seconds * 1000L;
+        while (System.currentTimeMillis() < end && (until == null || !new File(until).exists()))
+            Thread.sleep(until == null ? Math.max(1L, end - System.currentTimeMillis()) : 100L);
+        if (until != null)
+            step(new File(until).exists() ? until + " is there" : until + " never came");
         final StringBuilder out = new StringBuilder();
         SwingUtilities.invokeAndWait(() -> {
             for (Frame f : Frame.getFrames()) {
