@@ -1,52 +1,79 @@
 #!/usr/bin/env bash
-# The cycle's lateness with gyrod's own log on and off, alternated (A B A B
-# ...) so that a drift of the host's load hits both alike: gyrod (timer
-# mode, 1 kHz, SCHED_FIFO where permitted) with gyrosim for S seconds per
-# run, the log into a tmpfs directory or off.  Prints each run's lateness
-# p50/p99 and the medians of the p99s per setting.  Run where vcan0 is up
-# (scripts/vcan-run.sh).  Not a test: a measurement (docs/lcm.md).
-# usage: scripts/flight-log-ab.sh BUILD OUT [PAIRS] [SECONDS]
+# The cycle's lateness with gyrod's own log on (A) and off (B), as many
+# short runs in ONE boot, in the order A B B A, A B B A, ...: each adjacent
+# (A, B) or (B, A) is a pair, so a drift of the host's load hits both of a
+# pair alike, and the order within a pair alternates.  A run: gyrod (timer
+# mode, 1 kHz, SCHED_FIFO 80 where permitted, mlock) with gyrosim (realtime,
+# SCHED_FIFO 70) for S seconds, the log into a tmpfs directory or off.
+# scripts/flight-log-ab.py then gives the per-pair ratios of the lateness
+# quantiles (p50, p90, p99), their median with a sign-test and a bootstrap
+# 95 % interval, and whether the interval lies within +-10 %.  Run where
+# vcan0 is up (scripts/vcan-run.sh).  Not a test: a measurement
+# (docs/lcm.md, "gyrod's own log").
+# usage: scripts/flight-log-ab.sh BUILD OUT [QUADS] [SECONDS]
+#   QUADS A-B-B-A groups (2 pairs each; default 12), SECONDS per run (2)
+# GYR_AB_PIN=1: the cycle alone on the last CPU (gyrod --cpu), gyrod's other
+#   threads (the publisher, which writes the log) and gyrosim on the others
+#   (taskset; gyrod pins its cycle after starting them).
+# GYR_AB_ANALYSE=0: no analysis here (Python in an emulated guest is slow);
+#   run scripts/flight-log-ab.py OUT on the host after.
 set -euo pipefail
 BUILD=${1:-build}
 OUT=${2:-out/flight-log-ab}
-PAIRS=${3:-3}
-S=${4:-5}
+QUADS=${3:-12}
+S=${4:-2}
 PY=${GYR_PYTHON:-/usr/bin/python3}
 URL="udpm://239.255.76.67:7667?ttl=0&recv_buf_size=8388608"
 mkdir -p "$OUT"
+rm -f "$OUT"/run*.json "$OUT"/run*.err "$OUT/runs.txt"
 RUN=$(mktemp -d)
 trap 'rm -rf "$RUN"' EXIT
+sysctl -qw net.core.rmem_max=16777216 2>/dev/null || true
 rt() { if chrt -f "$1" true 2>/dev/null; then echo chrt -f "$1"; fi; }
-one() { # one NAME LOGDIR
-	"$BUILD/gyrod" --iface vcan0 --rt-prio 80 --mlock --lcm-url "$URL" \
-		--summary "$OUT/$1.json" --set log.dir="$2" >/dev/null 2>"$OUT/$1.err" &
+pin=() simpin=() cpu=()
+if [ "${GYR_AB_PIN:-0}" = 1 ]; then
+	last=$(($(nproc) - 1))
+	[ "$last" -ge 1 ] || { echo "flight-log-ab: GYR_AB_PIN needs 2 CPUs" >&2; exit 2; }
+	pin=(taskset -c "0-$((last - 1))") simpin=("${pin[@]}") cpu=(--cpu "$last")
+fi
+# one N KIND: run number N, KIND log or nolog
+one() {
+	local name dir
+	name=$(printf 'run%03d' "$1")
+	if [ "$2" = log ]; then dir=$RUN/log; else dir=none; fi
+	"${pin[@]}" "$BUILD/gyrod" --iface vcan0 --rt-prio 80 "${cpu[@]}" --mlock --lcm-url "$URL" \
+		--summary "$OUT/$name.json" --set log.dir="$dir" >/dev/null 2>"$OUT/$name.err" &
 	local g=$!
-	sleep 0.3
-	$(rt 70) "$BUILD/gyrosim" --iface vcan0 --mode realtime --duration "$S" \
+	# gyrod's start line: the cycle is about to run
+	for _ in $(seq 200); do
+		grep -Eq '^gyrod [^ ]+: (timer|sync) mode at ' "$OUT/$name.err" && break
+		sleep 0.02
+	done
+	# the policy the kernel gave gyrod's threads (the cycle's is the main one)
+	if [ "$1" -le 2 ]; then
+		chrt -p "$g" >>"$OUT/sched.txt" 2>&1 || true
+		for t in /proc/"$g"/task/*; do
+			echo "thread ${t##*/} $(cat "$t/comm"): $(taskset -pc "${t##*/}" 2>&1 | sed 's/.*: //')"
+		done >>"$OUT/sched.txt"
+	fi
+	"${simpin[@]}" $(rt 70) "$BUILD/gyrosim" --iface vcan0 --mode realtime --duration "$S" \
 		--scenario combined --no-lcm >/dev/null 2>&1
 	kill -TERM "$g"
 	wait "$g"
 	rm -rf "${RUN:?}"/log/*
+	echo "$name $2" >>"$OUT/runs.txt"
 }
 mkdir -p "$RUN/log"
-for i in $(seq 1 "$PAIRS"); do
-	one "log$i" "$RUN/log"
-	one "nolog$i" none
+rm -f "$OUT/sched.txt"
+n=0
+t0=$(date +%s)
+for _ in $(seq 1 "$QUADS"); do
+	for k in log nolog nolog log; do
+		n=$((n + 1))
+		one "$n" "$k"
+	done
 done
-"$PY" - "$OUT" "$PAIRS" <<'PYEOF'
-import json, os, statistics, sys
-out, n = sys.argv[1], int(sys.argv[2])
-p99 = {"log": [], "nolog": []}
-for i in range(1, n + 1):
-    for k in ("log", "nolog"):
-        g = json.load(open(os.path.join(out, "%s%d.json" % (k, i))))
-        lt = g["lateness_us"]
-        fl = g.get("flight_log", {})
-        p99[k].append(lt["p99"])
-        print("%-7s p50 %8.1f us  p99 %8.1f us  overruns %5d  cycles %6d  log events %s" % (
-            "%s%d" % (k, i), lt["p50"], lt["p99"], g["overruns"], g["cycles"],
-            fl.get("events", "-")))
-ml, mn = statistics.median(p99["log"]), statistics.median(p99["nolog"])
-print("median p99: %.1f us with the log, %.1f us without (%+.1f %%)" % (
-    ml, mn, 100.0 * (ml - mn) / mn if mn else 0.0))
-PYEOF
+echo "flight-log-ab: $n runs of $S s in $(($(date +%s) - t0)) s (GYR_AB_PIN=${GYR_AB_PIN:-0})"
+if [ "${GYR_AB_ANALYSE:-1}" != 0 ]; then
+	"$PY" "$(dirname "$0")/flight-log-ab.py" "$OUT"
+fi
