@@ -250,6 +250,44 @@ def check_lcm_spy(argv):
     sys.exit(1 if bad else 0)
 
 
+def check_flight_log_spy(argv):
+    """tests/vcan/guest_flight_log_spy.sh: lcm-spy's table (probe.txt) after
+    lcm-logplayer played gyrod's own log, against the log's own listing
+    (gyroctl log2csv LOG: channel,messages,type).  Every channel of the log
+    is in lcm-spy, with the type gyroctl read from the log's fingerprints
+    (lcm-spy resolves it from the types jar), messages > 0, nothing
+    undecodable; GYROD_CONFIG as often as the log holds it (2: the start and
+    one reload)."""
+    import csv, sys
+    rows = {}
+    for line in open(argv[1]):
+        if line.startswith("row: "):
+            f = line[5:].rstrip("\n").split("\t")
+            rows[f[0]] = f
+    logged = {r["channel"]: r for r in csv.DictReader(open(argv[2]))}
+    bad = []
+    for ch, lr in logged.items():
+        r = rows.get(ch)
+        # columns: Channel, Type, Num Msgs, Hz, 1/Hz, Jitter, Bandwidth, Undecodable
+        if not r or r[1] != lr["type"] or int(r[2]) < 1 or int(r[7]) != 0:
+            bad.append((ch, r))
+    extra = sorted(set(rows) - set(logged))
+    nconf = int(logged.get("GYROD_CONFIG", {}).get("messages", 0))
+    sconf = int(rows["GYROD_CONFIG"][2]) if "GYROD_CONFIG" in rows else 0
+    print("result: lcm-spy decoded %d of %d channels of gyrod's own log played by lcm-logplayer "
+          "(spy/log messages: %s)%s%s" % (
+              len(logged) - len(bad), len(logged),
+              ", ".join("%s %s/%s %s" % (c, rows[c][2] if c in rows else 0, logged[c]["messages"],
+                                         rows[c][1] if c in rows else "-") for c in logged),
+              "" if not bad else "; missing, untyped or undecodable: %s" % bad,
+              "" if not extra else "; channels not in the log: %s" % extra))
+    ok = (not bad and not extra and "GYROD_CYCLE" in logged and nconf >= 2 and sconf == nconf)
+    if nconf < 2 or sconf != nconf:
+        print("FAILED: GYROD_CONFIG: %d in the log (want 2: start and reload), %d in lcm-spy" % (
+            nconf, sconf))
+    sys.exit(0 if ok else 1)
+
+
 def check_loaded_loop(argv):
     """tests/vcan/guest_loaded_loop.sh (was embedded there)."""
     import csv, json, os, sys

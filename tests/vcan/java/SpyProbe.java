@@ -1,6 +1,7 @@
 // SpyProbe: run Debian's lcm-spy (lcm.spy.Spy, the real GUI) in this JVM,
 // wait, then read what its channel table shows, row by row, and save a
-// screenshot of the screen.  Used by tests/vcan/guest_lcm_spy.sh to check
+// screenshot of the screen.  Used by tests/vcan/guest_lcm_spy.sh (and
+// guest_flight_log_spy.sh, on a played log) to check
 // that lcm-spy stays up beside a live run and decodes every channel.
 //
 // usage: java -cp ... [-Dprobe.until=FILE] [-Dprobe.view=CHANNEL] SpyProbe SECONDS
