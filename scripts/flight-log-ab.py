@@ -89,6 +89,12 @@ def main():
                   min(arm["log"][q]), max(arm["log"][q]), min(arm["nolog"][q]), max(arm["nolog"][q]),
                   statistics.median(r), 100.0 * cov, lo, hi, blo, bhi,
                   sr[int(0.1 * (n - 1))], sr[int(math.ceil(0.9 * (n - 1)))], up, n))
+    up = sum(1 for x in ratios["p99"] if x > 1.0)
+    ties = sum(1 for x in ratios["p99"] if x == 1.0)
+    m = n - ties
+    tail = sum(math.comb(m, j) for j in range(min(up, m - up) + 1)) / 2.0 ** m if m else 1.0
+    print("sign test, p99: %d of %d untied pairs higher with the log, two-sided p = %.4f" % (
+        up, m, min(1.0, 2.0 * tail)))
     lo, hi, _ = sign_interval(ratios["p99"])
     blo, bhi = boot_interval(ratios["p99"])
     # the wider of the two (the sign test needs 6 pairs or more)
