@@ -54,6 +54,7 @@
 
 #include "gyr_can.h"
 #include "gyr_config.h"
+#include "gyr_configmsg.h"
 #include "gyr_design.h"
 #include "gyr_design_json.h"
 #include "gyr_eval.h"
@@ -1345,18 +1346,31 @@ static long read_text(const char *path, char *buf, size_t cap)
 
 /* Defaults, --config FILE, then the design options and --set in order;
  * the designs checked as gyrod checks them.  0 or -1 after a message. */
+/* The design evaluate ran, for the GYROD_CONFIG that --log writes first:
+ * the file's text as read, the options as "section.key=value" lines in the
+ * order applied, the finished configuration and its designs. */
+static struct {
+	struct gyr_config c;
+	struct gyr_discrete d[GYR_LOOP_CHANNELS];
+	char text[1u << 20];
+	char overrides[EVAL_MAX_SETS * sizeof(struct eval_set)];
+} eval_used;
+
 static int eval_design(const struct eval_opts *o, struct gyr_eval_config *cfg)
 {
 	static struct gyr_config c;
-	static char text[1u << 20];
+	char *text = eval_used.text;
 	struct gyr_config_error err;
+	size_t ov = 0;
 
 	gyr_config_default(&c);
+	text[0] = '\0';
 	if (o->config) {
-		long n = read_text(o->config, text, sizeof text);
+		long n = read_text(o->config, text, sizeof eval_used.text);
 
 		if (n < 0)
 			return -1;
+		text[n] = '\0';
 		if (gyr_config_parse(&c, text, (size_t)n, &err)) {
 			fprintf(stderr, "gyroctl: %s:%u: %s\n", o->config, err.line, err.reason);
 			return -1;
@@ -1370,8 +1384,16 @@ static int eval_design(const struct eval_opts *o, struct gyr_eval_config *cfg)
 				s->key, s->value, err.reason);
 			return -1;
 		}
+		int w = snprintf(eval_used.overrides + ov, sizeof eval_used.overrides - ov,
+				 "%s.%s=%s\n", s->section, s->key, s->value);
+		if (w < 0 || (size_t)w >= sizeof eval_used.overrides - ov) {
+			fprintf(stderr, "gyroctl: evaluate: too many or too long design options\n");
+			return -1;
+		}
+		ov += (size_t)w;
 	}
-	if (gyr_config_finish(&c, NULL, &err)) {
+	eval_used.overrides[ov] = '\0';
+	if (gyr_config_finish(&c, eval_used.d, &err)) {
 		/* the overrides are numbered from 1 in the order applied above */
 		if (err.set >= 1 && err.set <= o->n_set)
 			fprintf(stderr, "gyroctl: evaluate: %s %s.%s=%s: %s\n",
@@ -1383,6 +1405,7 @@ static int eval_design(const struct eval_opts *o, struct gyr_eval_config *cfg)
 			fprintf(stderr, "gyroctl: evaluate: %s\n", err.reason);
 		return -1;
 	}
+	eval_used.c = c;
 	cfg->loop = c.loop;
 	return 0;
 }
@@ -1578,6 +1601,38 @@ static void eval_log_flush(struct eval_log *l)
 		l->failed = true;
 }
 
+/* The log's first event, as gyrod's own log has it: GYROD_CONFIG (seq 0,
+ * utime 0 like the cycles' clock), the design evaluate ran, so identify
+ * reads the model's J, the rate and FD from it.  0, or -1 after a message. */
+static int eval_log_config(struct eval_log *l, const char *config)
+{
+	gyrod_config_t m;
+	lcm_eventlog_event_t ev;
+	unsigned char *buf;
+	size_t len;
+	int rc;
+
+	gyr_configmsg_fill(&m, &eval_used.c, eval_used.d, 0, 0, GYR_VERSION,
+			   config ? config : "built-in defaults", eval_used.text,
+			   eval_used.overrides);
+	buf = gyr_configmsg_encode(&m, &len);
+	if (!buf) {
+		fprintf(stderr, "gyroctl: evaluate: --log: cannot encode %s\n",
+			GYR_CONFIGMSG_CHANNEL);
+		return -1;
+	}
+	memset(&ev, 0, sizeof ev);
+	ev.eventnum = l->eventnum++;
+	ev.timestamp = 0;
+	ev.channellen = (int32_t)strlen(GYR_CONFIGMSG_CHANNEL);
+	ev.channel = (char *)GYR_CONFIGMSG_CHANNEL;
+	ev.datalen = (int32_t)len;
+	ev.data = buf;
+	rc = lcm_eventlog_write_event(l->log, &ev);
+	free(buf);
+	return rc == 0 ? 0 : -1;
+}
+
 static void eval_log_tick(void *ctx, const struct gyr_loop_output *out)
 {
 	struct eval_log *l = ctx;
@@ -1637,6 +1692,11 @@ static int cmd_evaluate(int argc, char **argv)
 			return 1;
 		}
 		elog.period_ns = (int64_t)llround(1e9 / cfg.loop.rate_hz);
+		if (eval_log_config(&elog, o.config) != 0) {
+			fprintf(stderr, "gyroctl: evaluate: writing %s failed\n", o.log);
+			lcm_eventlog_destroy(elog.log);
+			return 1;
+		}
 		cfg.tick_fn = eval_log_tick;
 		cfg.tick_ctx = &elog;
 	}
@@ -1893,11 +1953,116 @@ static const struct gyr_opt_cmd identify_cmd = {
 	NULL, identify_opts, GYR_OPT_N(identify_opts), 1, 1,
 };
 
+/* Where identify's design came from: --config FILE (it wins), else the
+ * log's first GYROD_CONFIG (gyrod's own log, lcm-logger's of its traffic,
+ * evaluate --log), else the built-in defaults. */
+struct ident_design {
+	enum { IDENT_FROM_DEFAULTS, IDENT_FROM_CONFIG, IDENT_FROM_LOG } from;
+	char source[512];     /* the file, or the log's message's source */
+	char version[64];     /* the logging gyrod's (from the log) */
+	int seq;              /* the message's (from the log) */
+	unsigned in_log;      /* GYROD_CONFIG messages in the log */
+	char differs[300];    /* from the log: the logged gains and poles differ ("" same) */
+};
+
+static const char *const ident_from_names[] = { "defaults", "config", "log" };
+
+/* c: the design identify fits around and designs with.  0, or the exit
+ * status after a message. */
+static int ident_design(const char *config, const char *path, struct gyr_config *c,
+			struct ident_design *o)
+{
+	static char text[1u << 20];
+	struct gyr_discrete d[GYR_LOOP_CHANNELS];
+	struct gyr_config_error err;
+	gyrod_config_t m;
+	char why[300];
+	int found;
+
+	memset(o, 0, sizeof *o);
+	gyr_config_default(c);
+	found = gyr_configmsg_find(path, &m, &o->in_log);
+	if (found <= 0)
+		o->in_log = 0; /* none, or unreadable: ident_read says why */
+	if (config) {
+		long n = read_text(config, text, sizeof text);
+
+		o->from = IDENT_FROM_CONFIG;
+		snprintf(o->source, sizeof o->source, "%s", config);
+		if (found > 0)
+			gyrod_config_t_decode_cleanup(&m);
+		if (n < 0)
+			return 2;
+		if (gyr_config_parse(c, text, (size_t)n, &err)) {
+			fprintf(stderr, "gyroctl: %s:%u: %s\n", config, err.line, err.reason);
+			return 2;
+		}
+		if (gyr_config_finish(c, NULL, &err)) {
+			fprintf(stderr, "gyroctl: identify: %s\n", err.reason);
+			return 2;
+		}
+		return 0;
+	}
+	if (found <= 0) {
+		if (gyr_config_finish(c, NULL, &err)) {
+			fprintf(stderr, "gyroctl: identify: %s\n", err.reason);
+			return 2;
+		}
+		return 0;
+	}
+	o->from = IDENT_FROM_LOG;
+	snprintf(o->source, sizeof o->source, "%s", m.source);
+	snprintf(o->version, sizeof o->version, "%s", m.version);
+	o->seq = m.seq;
+	why[0] = '\0';
+	if (gyr_configmsg_load(&m, c, why, sizeof why) != 0) {
+		if (!why[0])
+			snprintf(why, sizeof why, "its configuration does not parse");
+	} else if (gyr_config_finish(c, d, &err)) {
+		snprintf(why, sizeof why, "%s", err.reason);
+	}
+	if (why[0]) {
+		fprintf(stderr, "gyroctl: identify: the log's %s: %s; give the design with "
+				"--config FILE\n", GYR_CONFIGMSG_CHANNEL, why);
+		gyrod_config_t_decode_cleanup(&m);
+		return 1;
+	}
+	if (gyr_configmsg_check(&m, c, d, o->differs, sizeof o->differs) != 0 &&
+	    o->differs[0] == '\0')
+		snprintf(o->differs, sizeof o->differs, "the logged gains or poles");
+	gyrod_config_t_decode_cleanup(&m);
+	return 0;
+}
+
+/* The text output's line on where the model's J, the rate and FD came from. */
+static void ident_say_design(const struct ident_design *o, const struct gyr_config *c)
+{
+	printf("Design (the model's J, the rate, FD; %g Hz, %s): ", c->loop.rate_hz,
+	       c->loop.fd ? "FD" : "classic CAN");
+	switch (o->from) {
+	case IDENT_FROM_LOG:
+		printf("from the log's %s (gyrod %s, %s, seq %d)", GYR_CONFIGMSG_CHANNEL,
+		       o->version, o->source, o->seq);
+		if (o->in_log > 1)
+			printf("; %u in the log: the first's, not the reloads'", o->in_log);
+		break;
+	case IDENT_FROM_CONFIG:
+		printf("from --config %s", o->source);
+		if (o->in_log)
+			printf(", not from the log's %s", GYR_CONFIGMSG_CHANNEL);
+		break;
+	case IDENT_FROM_DEFAULTS:
+		printf("the built-in defaults (no %s in the log, no --config)",
+		       GYR_CONFIGMSG_CHANNEL);
+		break;
+	}
+	printf("\n");
+}
+
 static int cmd_identify(int argc, char **argv)
 {
 	static struct gyr_config c;
-	static char text[1u << 20];
-	struct gyr_config_error err;
+	struct ident_design des;
 	struct ident_log l;
 	const char *path = NULL, *config = NULL;
 	int channel = -1, status = 0;
@@ -1919,21 +2084,12 @@ static int cmd_identify(int argc, char **argv)
 		config = io.config;
 		path = args.v[0];
 	}
-	gyr_config_default(&c);
-	if (config) {
-		long n = read_text(config, text, sizeof text);
-
-		if (n < 0)
-			return 2;
-		if (gyr_config_parse(&c, text, (size_t)n, &err)) {
-			fprintf(stderr, "gyroctl: %s:%u: %s\n", config, err.line, err.reason);
-			return 2;
-		}
-	}
-	if (gyr_config_finish(&c, NULL, &err)) {
-		fprintf(stderr, "gyroctl: identify: %s\n", err.reason);
-		return 2;
-	}
+	if ((status = ident_design(config, path, &c, &des)) != 0)
+		return status;
+	if (des.differs[0])
+		fprintf(stderr, "gyroctl: identify: warning: the log's %s does not give its "
+				"logged design here: %s\n",
+			GYR_CONFIGMSG_CHANNEL, des.differs);
 	memset(&l, 0, sizeof l);
 	l.fd = c.loop.fd;
 	if (ident_read(path, &l) != 0) {
@@ -1977,6 +2133,18 @@ static int cmd_identify(int argc, char **argv)
 		gyr_json_u64(&j, "ticks_fitted", fitted_ticks);
 		gyr_json_str(&j, "identifiable",
 			     "ratios to J only: n/J, m/J, chi/J, M/J (J is the configured model's)");
+		gyr_json_obj(&j, "design");
+		gyr_json_str(&j, "from", ident_from_names[des.from]);
+		if (des.from != IDENT_FROM_DEFAULTS)
+			gyr_json_str(&j, "source", des.source);
+		if (des.from == IDENT_FROM_LOG) {
+			gyr_json_str(&j, "version", des.version);
+			gyr_json_u64(&j, "seq", (uint64_t)(des.seq < 0 ? 0 : des.seq));
+		}
+		gyr_json_u64(&j, "configs_in_log", des.in_log);
+		gyr_json_num(&j, "rate_hz", c.loop.rate_hz);
+		gyr_json_bool(&j, "fd", c.loop.fd);
+		gyr_json_end(&j);
 		gyr_json_arr(&j, "channels");
 	} else {
 		printf("%s: %zu cycles at %g Hz in %zu run%s of consecutive ticks; fitted: the "
@@ -1984,6 +2152,7 @@ static int cmd_identify(int argc, char **argv)
 		       "state, combined\n",
 		       path, l.cycles, rate_log, l.runs, l.runs == 1 ? "" : "s", fitted_runs,
 		       min_run, fitted_ticks, (double)fitted_ticks * h);
+		ident_say_design(&des, &c);
 		printf("Identification excitation: %s\n",
 		       l.saw_excite ? "on (flag EXCITE in the log)" : "off (start-up and control only)");
 		printf("From gamma and the current only the ratios to J are identifiable: n/J, "

@@ -52,6 +52,29 @@ def run(prog, *args):
     return p.returncode, p.stdout, p.stderr
 
 
+def lcm_log_drop(src, dst, channel):
+    """Copy the LCM log src to dst without channel's events (the log format:
+    per event the sync word 0xEDA1DA01, eventnum, timestamp, the channel's
+    and the data's lengths, big-endian, then both).  The channels of src's
+    events, in order."""
+    import struct
+    seen = []
+    with open(src, "rb") as f, open(dst, "wb") as g:
+        while True:
+            head = f.read(28)
+            if len(head) < 28:
+                break
+            sync, num, ts, clen, dlen = struct.unpack(">IqqII", head)
+            if sync != 0xEDA1DA01:
+                raise ValueError("not an LCM log event at %d" % (f.tell() - 28))
+            body = f.read(clen + dlen)
+            name = body[:clen].decode()
+            seen.append(name)
+            if name != channel:
+                g.write(head + body)
+    return seen
+
+
 def observer_form(name, T):
     """Monic 3rd-order standard forms, coefficients [1, a2, a1, a0]."""
     if name == "paper":  # the paper's (4/T, 8/T^2, 8/T^3)
@@ -284,6 +307,66 @@ class SimulateEvaluateOptions(unittest.TestCase):
             w0 = PAPER["w0"]
             self.assertAlmostEqual((mod["m"] + mod["chi"] * g["p1"]) / mod["J"] / w0 ** 2, 1, 6)
             self.assertAlmostEqual((mod["n"] + mod["chi"] * g["p2"]) / mod["J"] / (2 * w0), 1, 6)
+
+    def test_identify_design_from_the_log(self):
+        """evaluate --log writes GYROD_CONFIG first, as gyrod's logs have it:
+        identify then takes the model's J, the rate and FD from it without
+        --config and says so (the fitted model at the logged J, the ratios
+        the plant's); --config FILE wins over it, and a log without
+        GYROD_CONFIG falls back to the built-in defaults."""
+        J, n = (0.03, 0.03, 0.036), (0.2, 0.2, 0.24)
+        with tempfile.TemporaryDirectory() as d:
+            log = os.path.join(d, "id.lcm")
+            rc, _, err = run("gyroctl", "evaluate", "--scenario", "paper", "--duration", "5",
+                             "--draws", "0", "--set", "loop.excite_A=0.02",
+                             "--set", "loop.rate_hz=500", "--set", "can.fd=true",
+                             "--set", "channel.2.J=0.036", "--log", log,
+                             "--plant-J", ",".join(map(str, J)),
+                             "--plant-n", ",".join(map(str, n)))
+            self.assertEqual(rc, 0, err)
+            rc, out, err = run("gyroctl", "identify", log, "--json")
+            self.assertEqual(rc, 0, err)
+            self.assertNotIn("the configuration at", err)  # no rate mismatch
+            fit = json.loads(out)
+            rc, text, err = run("gyroctl", "identify", log)
+            self.assertEqual(rc, 0, err)
+            self.assertIn("500 Hz, FD): from the log's GYROD_CONFIG", text)
+            conf = os.path.join(d, "other.ini")
+            with open(conf, "w") as f:
+                f.write("[channel.2]\nJ = 0.05\n")
+            rc, out, err = run("gyroctl", "identify", log, "--json", "--config", conf)
+            self.assertEqual(rc, 0, err)
+            self.assertIn("the log ran at 500 Hz, the configuration at 1000 Hz", err)
+            other = json.loads(out)
+            rc, text, err = run("gyroctl", "identify", log, "--config", conf)
+            self.assertIn("from --config %s, not from the log's GYROD_CONFIG" % conf, text)
+            # an older log: the same events without GYROD_CONFIG
+            older = os.path.join(d, "older.lcm")
+            channels = lcm_log_drop(log, older, "GYROD_CONFIG")
+            self.assertEqual(channels[0], "GYROD_CONFIG")  # the first event
+            rc, out, err = run("gyroctl", "identify", older, "--json")
+            self.assertEqual(rc, 0, err)
+            self.assertIn("the log ran at 500 Hz, the configuration at 1000 Hz", err)
+            bare = json.loads(out)
+        des = fit["design"]
+        self.assertEqual((des["from"], des["configs_in_log"], des["rate_hz"], des["fd"]),
+                         ("log", 1, 500, True))
+        self.assertEqual(fit["rate_hz"], 500)
+        for c in fit["channels"]:
+            j = c["channel"]
+            mod = c["model"]
+            self.assertEqual(mod["J"], 0.036 if j == 2 else 0.03)
+            # the plant's ratios, and the model at the logged J carries them
+            self.assertLess(abs(c["n_J"]["value"] - n[j] / J[j]), 2 * c["n_J"]["ci95"], j)
+            self.assertLess(abs(c["m_J"]["value"] - 12.0 / J[j]), 2 * c["m_J"]["ci95"], j)
+            self.assertAlmostEqual(mod["n"] / mod["J"], c["n_J"]["value"], places=5)
+        des = other["design"]
+        self.assertEqual((des["from"], des["source"], des["rate_hz"], des["fd"]),
+                         ("config", conf, 1000, False))
+        self.assertEqual([c["model"]["J"] for c in other["channels"]], [0.03, 0.03, 0.05])
+        self.assertEqual((bare["design"]["from"], bare["design"]["configs_in_log"]),
+                         ("defaults", 0))
+        self.assertEqual([c["model"]["J"] for c in bare["channels"]], [0.03] * 3)
 
     def test_sweep_plot_not_overwritten(self):
         with tempfile.TemporaryDirectory() as d:
