@@ -17,10 +17,12 @@
  *                    [--fuse-order N] [--fuse-tau S] [--fuse-x3 K] [--fuse-lead L]
  *                    [--gate-noise S] [--gate-factor B] [--gate-tau S] [--gate-band HZ]
  *                    [--track-tau S]
- *                    [--log FILE [--force]]  (the CONTROL run as gyrod's LCM log)
+ *                    [--log FILE [--force]]  (the CONTROL run as gyrod's LCM log,
+ *                    GYROD_CONFIG first)
  *   gyroctl identify LOG [--channel J] [--json] [--config FILE]
  *                    (each motor's n/J, m/J, chi/J, M/J fitted from a gyrod log,
- *                    the model and the design they give; gyr_ident.h)
+ *                    the model and the design they give; gyr_ident.h; the
+ *                    design from --config, else the log's GYROD_CONFIG)
  *
  * Outputs (gyr_output.h): an existing file is overwritten only with --force,
  * the input never; "-" is stdout.
@@ -1252,7 +1254,8 @@ static const struct gyr_opt eval_opts_table[] = {
 	{ "force", NULL, "--plot or --log may overwrite its files", GYR_OPT_FLAG,
 	  .off = OFF(force) },
 	{ "log", "FILE", "the CONTROL run of one --scenario as gyrod's LCM log\n"
-	  "(GYROD_CYCLE), for identify (a new file unless --force)", GYR_OPT_STRING,
+	  "(GYROD_CONFIG, then GYROD_CYCLE), for identify (a new file unless --force)",
+	  GYR_OPT_STRING,
 	  .off = OFF(log), .excludes = "sweep" },
 	{ "json", NULL, "the results as JSON", GYR_OPT_FLAG, .off = OFF(json) },
 	{ "seed", "N", "noise and Monte-Carlo seed (1)", GYR_OPT_CALL, .fn = opt_eval_num,
@@ -1560,8 +1563,9 @@ static int eval_sweep(const struct eval_opts *o, struct gyr_eval_config *cfg,
 	return 0;
 }
 
-/* evaluate --log FILE: the CONTROL run's cycles as gyrod logs them
- * (GYROD_CYCLE batches of LOG_BATCH), for gyroctl identify offline. */
+/* evaluate --log FILE: the design as GYROD_CONFIG, then the CONTROL run's
+ * cycles as gyrod logs them (GYROD_CYCLE batches of LOG_BATCH), for
+ * gyroctl identify offline. */
 #define LOG_BATCH 10
 struct eval_log {
 	lcm_eventlog_t *log;
@@ -1941,7 +1945,9 @@ static const struct gyr_opt identify_opts[] = {
 	  .fn = opt_channel },
 	{ "json", NULL, "the result as JSON", GYR_OPT_FLAG,
 	  .off = offsetof(struct identify_opts, json) },
-	{ "config", "FILE", "gyrod's configuration: the model's J, the rate, FD", GYR_OPT_STRING,
+	{ "config", "FILE",
+	  "gyrod's configuration: the model's J, the rate, FD (default: the log's GYROD_CONFIG, "
+	  "else the built-in defaults)", GYR_OPT_STRING,
 	  .off = offsetof(struct identify_opts, config) },
 };
 static const struct gyr_opt_cmd identify_cmd = {
