@@ -8,9 +8,9 @@ it, `gyroctl identify` fits it, and each ratio's error against the true
 plant is printed.  Then `gyroctl evaluate --scenario scale` with that plant
 runs three designs: the matched model (model = plant), the nominal model,
 and the fitted one (identify's --set lines), and prints the hunting-rate
-damping (open / control peak per motor) and the compensation ratio (open /
-algorithmic rms per axis) of the nominal and fitted designs relative to the
-matched one.
+damping (open / control peak per motor) and the compensation ratios (open /
+algorithmic and control / algorithmic rate-error rms per axis) of the
+nominal and fitted designs relative to the matched one.
 
   scripts/ident-check.py [--gyroctl B/gyroctl] [--seeds 1,2,3,4,5]
                          [--level 0.2] [--excite-A 0.01] [--hold-s 0.1]
@@ -57,7 +57,8 @@ def scale_figures(gyroctl, seed, plant, sets):
     damp = [a["gammadot_peak_motor"]["open"] / a["gammadot_peak_motor"]["control"]
             for a in sc["axes"]]
     comp = [a["ratio_rms"]["open_algorithmic"] for a in sc["axes"]]
-    return damp, comp
+    ctl = [a["ratio_rms"]["control_algorithmic"] for a in sc["axes"]]
+    return damp, comp + ctl
 
 
 def main():
@@ -108,11 +109,14 @@ def main():
         for name, d, c in (("nominal", d_n, c_n), ("fitted", d_f, c_f)):
             rel = [x / y - 1 for x, y in zip(d + c, d_m + c_m)]
             worst_design[name] = max(worst_design[name], max(abs(r) for r in rel))
-            print("  scale, %-7s model vs matched: damping %s  comp ratio %s" %
+            print("  scale, %-7s model vs matched: damping %s  comp ratio open/alg %s  "
+                  "control/alg %s" %
                   (name, " ".join("%+.2f%%" % (100 * r) for r in rel[:3]),
-                   " ".join("%+.2f%%" % (100 * r) for r in rel[3:])))
-        print("  matched: damping %s  comp ratio %s" %
-              (" ".join("%.3f" % x for x in d_m), " ".join("%.2f" % x for x in c_m)))
+                   " ".join("%+.2f%%" % (100 * r) for r in rel[3:6]),
+                   " ".join("%+.2f%%" % (100 * r) for r in rel[6:])))
+        print("  matched: damping %s  comp ratio open/alg %s  control/alg %s" %
+              (" ".join("%.3f" % x for x in d_m), " ".join("%.2f" % x for x in c_m[:3]),
+               " ".join("%.3f" % x for x in c_m[3:])))
     print("worst |error|: " + "  ".join("%s %.3f %%" % (k, 100 * v) for k, v in worst.items()))
     if not o.no_design:
         print("worst |design - matched|: nominal %.2f %%, fitted %.2f %%" %
