@@ -2,19 +2,27 @@
 # Identification over vcan: gyrosim runs motors off gyrod's model by +-20 %
 # (each of J, n, m, chi, mixed signs per channel), gyrod (sync mode, the
 # identification excitation on: [loop] excite_A = 0.02 A) logs through
-# lcm-logger, gyroctl identify fits each motor from the log.  Then the
-# fitted model is written into gyrod's config and reloaded with SIGHUP (the
-# excitation off), and gyrosim's "scale" run (0.12 cN*cm steps at 0.6 s
-# under body rates) is flown with it, with the matched model (= the plant)
-# and with the nominal one, each after its own SIGHUP.  Asserted: every
-# ratio (n/J, m/J, chi/J, M/J) within 1 % of the plant's; each reload
-# applied; the peak |gamma| after the step with the fitted model within 5 %
-# of the matched model's.  The nominal model's figure is reported beside.
-set -euo pipefail
-: "${BUILD:=build}" "${OUT:=out/vcan-test/guest_identify}"
-PY=${GYR_PYTHON:-/usr/bin/python3}
+# lcm-logger, gyroctl identify fits each motor from the log, the model's J,
+# the rate and FD taken from the log's GYROD_CONFIG (no --config).  The
+# fitted model is written into that gyrod's config and reloaded with SIGHUP
+# (the excitation off), and gyrosim's "scale" run (0.12 cN*cm steps at
+# 0.6 s under body rates) is flown with it.  Then per model (fitted,
+# matched = the plant, nominal) a fresh gyrod (comp.mode = algorithmic,
+# comp.friction = startup, as gyroctl evaluate runs scale) gets the model by
+# SIGHUP before its first flight (the start-up friction window is kept
+# across reloads, so the logging gyrod's would be the identification
+# run's), flies scale, and lcm-logger records it: the peak |gamma| after the
+# step, and the compensation ratio, its published rates against gyrosim's
+# truth tick by tick, control (rate_uncorrected, k_d i / H_nom, what
+# comp.mode = none publishes, the control current being the same) over
+# algorithmic (rate) error rms, t >= 0.5 s.  gyroctl evaluate gives the
+# same offline.  Asserted (tests/vcan/summary.py identify): every ratio
+# (n/J, m/J, chi/J, M/J) within 1 % of the plant's; the design from the
+# log; each reload applied; with the fitted model (both gyrods) the peak
+# |gamma| and the compensation ratios (vcan and offline) within 5 % of the
+# matched model's.  The nominal model's figures are reported beside.
+. "$(dirname "$0")/lib.sh"
 URL="udpm://239.255.76.67:7667?ttl=0&recv_buf_size=8388608"
-mkdir -p "$OUT"
 RUN=$(mktemp -d)
 sysctl -qw net.core.rmem_max=16777216 2>/dev/null || true
 PLANT=(--plant-J 0.036,0.024,0.036 --plant-n 0.16,0.24,0.24 --plant-m 14.4,9.6,9.6
@@ -22,6 +30,10 @@ PLANT=(--plant-J 0.036,0.024,0.036 --plant-n 0.16,0.24,0.24 --plant-m 14.4,9.6,9
 SIM=("$BUILD/gyrosim" --iface vcan0 --mode lockstep --rate 1000 --noise --seed 3
 	--sync-timeout-ms 5000 "${PLANT[@]}")
 INI="$RUN/gyrod.ini"
+epids=()
+# the plant as tests/vcan/summary.py identify and model_sets read it
+echo '{"J": [0.036, 0.024, 0.036], "n": [0.16, 0.24, 0.24], "m": [14.4, 9.6, 9.6],
+ "chi": [0.8, 1.2, 0.8]}' >"$OUT/plant.json"
 
 # ini KEY=VALUE...: set [section] keys of $INI in place (SECTION.KEY=VALUE)
 ini() {
@@ -49,7 +61,7 @@ PYEOF
 cp etc/gyrod.ini "$INI"
 ini loop.mode=sync loop.sync_timeout_s=300 loop.excite_A=0.02 loop.excite_hold_s=0.1 \
 	"lcm.url=$URL"
-cleanup() { kill "${lpid:-}" "${gpid:-}" 2>/dev/null || true; }
+cleanup() { kill "${lpid:-}" "${gpid:-}" "${epids[@]}" 2>/dev/null || true; }
 trap cleanup EXIT
 lcm-logger -f --lcm-url="$URL" "$RUN/log.lcm" >/dev/null 2>&1 &
 lpid=$!
@@ -62,26 +74,27 @@ sleep 0.5
 kill "$lpid"
 wait "$lpid" 2>/dev/null || true
 lpid=
-"$BUILD/gyroctl" identify "$RUN/log.lcm" --json --config "$INI" >"$OUT/identify.json"
+"$BUILD/gyroctl" identify "$RUN/log.lcm" --json >"$OUT/identify.json"
 
-# reload: N expected "reloaded" lines in gyrod's stderr
+# reload N [ERR]: SIGHUP to $gpid, then N "reloaded" lines expected in its
+# stderr ERR (gyrod.err)
 reload() {
+	local err=${2:-$OUT/gyrod.err}
 	kill -HUP "$gpid"
 	for _ in $(seq 100); do
-		[ "$(grep -c 'gyrod: reloaded' "$OUT/gyrod.err" || true)" -ge "$1" ] && return 0
-		grep -q 'reload refused' "$OUT/gyrod.err" && break
+		[ "$(grep -c 'gyrod: reloaded' "$err" || true)" -ge "$1" ] && return 0
+		grep -q 'reload refused' "$err" && break
 		sleep 0.1
 	done
 	echo "guest_identify: reload $1 not applied:" >&2
-	cat "$OUT/gyrod.err" >&2
+	cat "$err" >&2
 	return 1
 }
 model_sets() { # the model from identify.json (fitted) or the plant (matched)
-	"$PY" - "$OUT/identify.json" "$1" <<'PYEOF'
+	"$PY" - "$OUT/identify.json" "$1" "$OUT/plant.json" <<'PYEOF'
 import json, sys
 fit, which = json.load(open(sys.argv[1])), sys.argv[2]
-plant = {"J": (0.036, 0.024, 0.036), "n": (0.16, 0.24, 0.24), "m": (14.4, 9.6, 9.6),
-         "chi": (0.8, 1.2, 0.8)}
+plant = json.load(open(sys.argv[3]))
 nominal = {"J": 0.03, "n": 0.2, "m": 12.0, "chi": 1.0}
 for c in fit["channels"]:
     j = c["channel"]
@@ -91,62 +104,69 @@ for c in fit["channels"]:
         print("channel.%d.%s=%.10g" % (j, k, v))
 PYEOF
 }
-n=0
+# offline (gyroctl evaluate): the same plant, the three models, the noise
+# seed, beside the guest's runs (lockstep is deterministic at any speed)
 for which in fitted matched nominal; do
 	# shellcheck disable=SC2046
-	ini loop.excite_A=0 $(model_sets "$which")
-	n=$((n + 1))
-	reload "$n"
-	"${SIM[@]}" --scenario scale --duration 1.5 --truth "$OUT/truth_$which.csv" \
-		--summary "$OUT/sim_$which.json" >/dev/null
+	"$BUILD/gyroctl" evaluate --scenario scale --draws 0 --json --seed 3 "${PLANT[@]}" \
+		$(model_sets "$which" | sed 's/^/--set /') >"$OUT/offline_$which.json" &
+	epids+=($!)
 done
+
+# the gyrod that logged, the fitted model reloaded (the excitation off)
+# shellcheck disable=SC2046
+ini loop.excite_A=0 $(model_sets fitted)
+reload 1
+"${SIM[@]}" --scenario scale --duration 1.5 --truth "$OUT/truth_reloaded.csv" \
+	--summary "$OUT/sim_reloaded.json" >/dev/null
 kill -TERM "$gpid"
 wait "$gpid" || true
 gpid=
 cp "$INI" "$OUT/gyrod.ini"
 
-if "$PY" - "$OUT" <<'PYEOF'
-import csv, json, sys
-out = sys.argv[1]
-fit = json.load(open(out + "/identify.json"))
-plant = {"J": (0.036, 0.024, 0.036), "n": (0.16, 0.24, 0.24), "m": (14.4, 9.6, 9.6),
-         "chi": (0.8, 1.2, 0.8)}
-worst, lines = 0.0, []
-for c in fit["channels"]:
-    j = c["channel"]
-    J = plant["J"][j]
-    true = {"n_J": plant["n"][j] / J, "m_J": plant["m"][j] / J, "chi_J": plant["chi"][j] / J,
-            "M_J": 0.12 / J}
-    err = {k: c[k]["value"] / v - 1 for k, v in true.items()}
-    worst = max(worst, max(abs(e) for e in err.values()))
-    lines.append("ch%d " % j + " ".join("%s %+.2f%%" % (k, 100 * e) for k, e in err.items()))
+# Per model, a fresh gyrod with comp.mode = algorithmic and the start-up
+# friction window (as evaluate runs scale), the model by SIGHUP before its
+# first cycle (applied after that cycle: tick 0 runs on the nominal model),
+# one 2 s scale run logged: the peak |gamma| and the compensation ratio.
+INI="$RUN/comp_base.ini"
+cp etc/gyrod.ini "$INI"
+ini loop.mode=sync loop.sync_timeout_s=300 comp.mode=algorithmic comp.friction=startup \
+	"lcm.url=$URL"
+INI="$RUN/comp.ini"
+for which in fitted matched nominal; do
+	lcm-logger -f --lcm-url="$URL" "$RUN/comp_$which.lcm" >/dev/null 2>&1 &
+	lpid=$!
+	cp "$RUN/comp_base.ini" "$INI"
+	err="$OUT/gyrod_comp_$which.err"
+	"$BUILD/gyrod" --config "$INI" >/dev/null 2>"$err" &
+	gpid=$!
+	wait_gyrod "$err"
+	# shellcheck disable=SC2046
+	ini $(model_sets "$which")
+	reload 1 "$err"
+	"${SIM[@]}" --scenario scale --duration 2 --truth "$OUT/truth_comp_$which.csv" \
+		--summary "$OUT/sim_comp_$which.json" >/dev/null
+	kill -TERM "$gpid"
+	wait "$gpid" || true
+	gpid=
+	sleep 0.5
+	kill "$lpid"
+	wait "$lpid" 2>/dev/null || true
+	lpid=
+	# into $RUN first: log2csv keeps an existing file (an earlier run's)
+	"$BUILD/gyroctl" log2csv "$RUN/comp_$which.lcm" GYROD_CYCLE \
+		--out "$RUN/cycle_comp_$which.csv"
+	cp "$RUN/cycle_comp_$which.csv" "$OUT/"
+done
+for p in "${epids[@]}"; do
+	wait "$p"
+done
 
-def peak(which):
-    p = [0.0, 0.0, 0.0]
-    for r in csv.DictReader(open("%s/truth_%s.csv" % (out, which))):
-        if float(r["t"]) >= 0.6:
-            for j in range(3):
-                p[j] = max(p[j], abs(float(r["gamma%d" % j])))
-    return p
-
-pk = {w: peak(w) for w in ("fitted", "matched", "nominal")}
-rel = {w: [a / b - 1 for a, b in zip(pk[w], pk["matched"])] for w in ("fitted", "nominal")}
-timeouts = sum(json.load(open("%s/sim_%s.json" % (out, w)))["command_timeouts"]
-               for w in ("ident", "fitted", "matched", "nominal"))
-print("result: identify from %d of %d cycles (%d runs): %s; worst |error| %.2f %%; "
-      "peak |gamma| after the step vs the matched model: fitted %s, nominal %s; "
-      "command timeouts %d" % (
-          fit["ticks_fitted"], fit["cycles"], fit["runs"], "; ".join(lines), 100 * worst,
-          " ".join("%+.2f%%" % (100 * r) for r in rel["fitted"]),
-          " ".join("%+.2f%%" % (100 * r) for r in rel["nominal"]), timeouts))
-ok = worst <= 0.01 and all(abs(r) <= 0.05 for r in rel["fitted"])
-sys.exit(0 if ok else 1)
-PYEOF
-then
+if "$PY" tests/vcan/summary.py identify "$OUT"; then
 	rm -rf "$RUN"
 else
-	mv "$RUN"/log.lcm "$OUT"/ 2>/dev/null || true
+	mv "$RUN"/*.lcm "$OUT"/ 2>/dev/null || true
 	rm -rf "$RUN"
-	echo "guest_identify: failed; the log is in $OUT/log.lcm" >&2
+	echo "guest_identify: failed; the logs are in $OUT/*.lcm" >&2
 	exit 1
 fi

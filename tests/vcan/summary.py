@@ -53,9 +53,31 @@ def check_babble(argv):
     sys.exit(0 if ok else 1)
 
 
+def rate_err_rms(truth_csv, cycle_csv, columns=("rate.rate",), skip_ticks=500):
+    """gyrod's published rates against gyrosim's true body rates, tick by
+    tick: for each column prefix (GYROD_CYCLE's "rate.rate", the compensated
+    rate, or "rate.rate_uncorrected", k_d i / H_nom), the rms over the
+    ticks >= skip_ticks that both files hold, per axis; and that count.
+    A fresh gyrod's tick k is gyrosim's tick k (lockstep, 1 kHz)."""
+    import csv, math
+    truth = {int(round(float(r["t"]) * 1000)): r for r in csv.DictReader(open(truth_csv))}
+    err = {c: [[], [], []] for c in columns}
+    for r in csv.DictReader(open(cycle_csv)):
+        k = int(r["tick"])
+        if k < skip_ticks or k not in truth:
+            continue
+        for c in columns:
+            for a in range(3):
+                err[c][a].append(float(r["%s%d" % (c, a)]) - float(truth[k]["w%d" % a]))
+    n = len(err[columns[0]][0])
+    if n == 0:
+        raise SystemExit("rate_err_rms: no tick of %s in %s" % (cycle_csv, truth_csv))
+    return {c: [math.sqrt(sum(e * e for e in ea) / n) for ea in err[c]] for c in columns}, n
+
+
 def check_comp(argv):
     """tests/vcan/guest_comp.sh (was embedded there)."""
-    import csv, json, math, sys
+    import json, sys
     run = argv[1]
     names = ["xi", "eta", "zeta"]
     ok = True
@@ -63,17 +85,10 @@ def check_comp(argv):
         sc = sd.split(":")[0]
         res = {}
         for mode in ("none", "algorithmic"):
-            truth = {int(round(float(r["t"]) * 1000)): r
-                     for r in csv.DictReader(open("%s/truth_%s_%s.csv" % (run, sc, mode)))}
-            err = [[], [], []]
-            for r in csv.DictReader(open("%s/cycle_%s_%s.csv" % (run, sc, mode))):
-                k = int(r["tick"])
-                if k < 500 or k not in truth:
-                    continue
-                for a in range(3):
-                    err[a].append(float(r["rate.rate%d" % a]) - float(truth[k]["w%d" % a]))
-            res[mode] = [math.sqrt(sum(e * e for e in ea) / len(ea)) for ea in err]
-            res[mode + "_n"] = len(err[0])
+            rms, n = rate_err_rms("%s/truth_%s_%s.csv" % (run, sc, mode),
+                                  "%s/cycle_%s_%s.csv" % (run, sc, mode))
+            res[mode] = rms["rate.rate"]
+            res[mode + "_n"] = n
         off = json.load(open("%s/offline_%s.json" % (run, sc)))["scenarios"][0]["axes"]
         for a in range(3):
             r = res["none"][a] / res["algorithmic"][a]
@@ -188,6 +203,84 @@ def check_faults(argv):
              rx["netdown"], [c["dead_ticks"] for c in ch], [c["observer_restarts"] for c in ch],
              after, rx["samples"], link["reopens"], after_reopen))
     sys.exit(0 if all(ok for _, ok in checks) else 1)
+
+
+def check_identify(argv):
+    """tests/vcan/guest_identify.sh: OUT [PLANT_JSON]. The ratios identify
+    fitted from the log against the plant's; the design it says it took
+    from the log's GYROD_CONFIG; per model (fitted, matched = the plant,
+    nominal; each a fresh gyrod reloaded before its first flight): the peak
+    |gamma| after the 0.6 s step, and the compensation ratio per axis
+    (control / algorithmic rate-error rms against gyrosim's truth, t >=
+    0.5 s) over vcan and offline (gyroctl evaluate, the same plant, models
+    and seed); the peak |gamma| of the gyrod that logged, reloaded with the
+    fitted model.  Asserted: every ratio within 1 % of the plant's, and
+    with the fitted model (both gyrods) the peak |gamma| and the vcan and
+    offline compensation ratios within 5 % of the matched model's."""
+    import csv, json, sys
+    out = argv[1]
+    plant = json.load(open(out + "/plant.json"))
+    fit = json.load(open(out + "/identify.json"))
+    models = ("fitted", "matched", "nominal")
+    names = ["xi", "eta", "zeta"]
+    worst, lines = 0.0, []
+    for c in fit["channels"]:
+        j = c["channel"]
+        J = plant["J"][j]
+        true = {"n_J": plant["n"][j] / J, "m_J": plant["m"][j] / J,
+                "chi_J": plant["chi"][j] / J, "M_J": 0.12 / J}
+        err = {k: c[k]["value"] / v - 1 for k, v in true.items()}
+        worst = max(worst, max(abs(e) for e in err.values()))
+        lines.append("ch%d " % j + " ".join("%s %+.2f%%" % (k, 100 * e) for k, e in err.items()))
+
+    def peak(name):
+        p = [0.0, 0.0, 0.0]
+        for r in csv.DictReader(open("%s/truth_%s.csv" % (out, name))):
+            if float(r["t"]) >= 0.6:
+                for j in range(3):
+                    p[j] = max(p[j], abs(float(r["gamma%d" % j])))
+        return p
+
+    pk = {w: peak("comp_" + w) for w in models}
+    pk["reloaded"] = peak("reloaded")
+    rel = {w: [a / b - 1 for a, b in zip(pk[w], pk["matched"])]
+           for w in ("reloaded", "fitted", "nominal")}
+    sims = ["ident", "reloaded"] + ["comp_" + w for w in models]
+    timeouts = sum(load("%s/sim_%s.json" % (out, w))["command_timeouts"] for w in sims)
+    des = fit["design"]
+    print("result: identify from %d of %d cycles (%d runs), the design from the %s (%s): %s; "
+          "worst |error| %.2f %%" % (fit["ticks_fitted"], fit["cycles"], fit["runs"],
+                                     des["from"], des.get("source", ""), "; ".join(lines),
+                                     100 * worst))
+    print("result: peak |gamma| after the step vs the matched model: fitted %s (the logging "
+          "gyrod reloaded: %s), nominal %s; command timeouts %d" % (
+              " ".join("%+.2f%%" % (100 * r) for r in rel["fitted"]),
+              " ".join("%+.2f%%" % (100 * r) for r in rel["reloaded"]),
+              " ".join("%+.2f%%" % (100 * r) for r in rel["nominal"]), timeouts))
+    comp, off, nt = {}, {}, {}
+    for w in models:
+        rms, nt[w] = rate_err_rms("%s/truth_comp_%s.csv" % (out, w),
+                                  "%s/cycle_comp_%s.csv" % (out, w),
+                                  ("rate.rate_uncorrected", "rate.rate"))
+        comp[w] = [u / a for u, a in zip(rms["rate.rate_uncorrected"], rms["rate.rate"])]
+        ax = load("%s/offline_%s.json" % (out, w))["scenarios"][0]["axes"]
+        off[w] = [ax[a]["ratio_rms"]["control_algorithmic"] for a in range(3)]
+        print("result: compensation ratio (control / algorithmic rms), %-7s model: vcan %s; "
+              "offline %s; vcan/offline %s (%d ticks)" % (
+                  w, " ".join("%s %.3f" % (names[a], comp[w][a]) for a in range(3)),
+                  " ".join("%.3f" % x for x in off[w]),
+                  " ".join("%.4f" % (x / y) for x, y in zip(comp[w], off[w])), nt[w]))
+    crel = {w: [a / b - 1 for a, b in zip(comp[w], comp["matched"])] for w in models}
+    orel = {w: [a / b - 1 for a, b in zip(off[w], off["matched"])] for w in models}
+    print("result: compensation ratio vs the matched model: vcan fitted %s, nominal %s; "
+          "offline fitted %s, nominal %s" % tuple(
+              " ".join("%+.2f%%" % (100 * r) for r in x)
+              for x in (crel["fitted"], crel["nominal"], orel["fitted"], orel["nominal"])))
+    ok = (worst <= 0.01 and des["from"] == "log"
+          and all(abs(r) <= 0.05 for r in rel["fitted"] + rel["reloaded"] + crel["fitted"]
+                  + orel["fitted"])
+          and min(nt.values()) >= 1000)
+    sys.exit(0 if ok else 1)
 
 
 def check_lcm_log(argv):
