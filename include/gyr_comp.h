@@ -193,9 +193,11 @@ struct gyr_comp {
 	double friction[3];     /* f = M_O/J from the config / window, rad/s^2 (tracked:
 	                           X3 - accel is the tracked f) */
 	uint64_t icorr_clamped; /* ticks x channels clamped to icorr_max_A */
-	double decay_h, decay_tau, decay_e; /* exp(-h/tau) of the last (h, tau) */
-	double gate_h, gate_e;  /* exp(-h/gate_tau_s) of the last h */
-	double band_h, band_e;  /* exp(-h gate_band_hz) of the last h */
+	struct gyr_comp_decay {
+		double h, tau, e; /* e = exp(-h/tau) of the last (h, tau); h 0: none */
+	} lp_decay, gate_decay, band_decay; /* the low-passes', the gate's, the band's */
+	double band_tau_s;      /* the band's averaging time constant,
+	                           GYR_COMP_BAND_PERIODS / gate_band_hz */
 	double band_p[3][2], band_pd[3][2]; /* mean squares of the estimate and of
 	                                       its change per second: two stages */
 	double band_rho[2];     /* 4 sin^2(pi f dt) at f = 1 and FADE x gate_band_hz */

@@ -159,8 +159,8 @@ void gyr_comp_init(struct gyr_comp *c, const struct gyr_comp_config *cfg)
 	c->cfg = *cfg;
 	c->gate_noise2 = gate ? cfg->gate_noise_rad_s * cfg->gate_noise_rad_s *
 					fused_noise_gain(cfg) : 0.0;
-	c->gate_h = c->band_h = 0.0;
-	c->gate_e = c->band_e = 1.0;
+	c->lp_decay = c->gate_decay = c->band_decay = (struct gyr_comp_decay){ 0.0, 0.0, 1.0 };
+	c->band_tau_s = cfg->gate_band_hz > 0.0 ? GYR_COMP_BAND_PERIODS / cfg->gate_band_hz : 0.0;
 	for (unsigned k = 0; k < 2; k++) {
 		/* f at or above Nyquist: rho's ceiling 4 (a band there cuts nothing) */
 		double x = (k ? GYR_COMP_BAND_FADE : 1.0) * cfg->gate_band_hz * cfg->dt_s;
@@ -172,8 +172,6 @@ void gyr_comp_init(struct gyr_comp *c, const struct gyr_comp_config *cfg)
 	c->ticks = 0;
 	c->n_sum = 0;
 	c->icorr_clamped = 0;
-	c->decay_h = c->decay_tau = 0.0; /* no (h, tau) yet: h is never 0 in a step */
-	c->decay_e = 1.0;
 	for (unsigned j = 0; j < 3; j++) {
 		c->sum[j] = 0.0;
 		c->friction[j] = cfg->friction_x3[j];
@@ -268,15 +266,16 @@ static void cascade_start(struct gyr_comp_cascade *f, double u, double z)
 }
 
 /* exp(-h / tau), computed once per distinct (h, tau): the cycle's steps
- * are nearly all one period, and the six filter stages share it. */
-static double decay(struct gyr_comp *c, double h, double tau)
+ * are nearly all one period (the six filter stages share one cache, the
+ * gate and the band one each). */
+static double decay(struct gyr_comp_decay *d, double h, double tau)
 {
-	if (memcmp(&h, &c->decay_h, sizeof h) != 0 || memcmp(&tau, &c->decay_tau, sizeof tau) != 0) {
-		c->decay_h = h;
-		c->decay_tau = tau;
-		c->decay_e = exp(-h / tau);
+	if (memcmp(&h, &d->h, sizeof h) != 0 || memcmp(&tau, &d->tau, sizeof tau) != 0) {
+		d->h = h;
+		d->tau = tau;
+		d->e = exp(-h / tau);
 	}
-	return c->decay_e;
+	return d->e;
 }
 
 static void cascade_step(struct gyr_comp_cascade *f, unsigned order, double tau, double h,
@@ -318,22 +317,12 @@ static double complementary(struct gyr_comp *c, unsigned a, unsigned order, doub
 		cascade_start(&c->lp_x[a], x, 0.0);
 		c->lp_on[a] = true;
 	} else if (pos(h)) {
-		double e = decay(c, h, tau);
+		double e = decay(&c->lp_decay, h, tau);
 
 		cascade_step(&c->lp_w[a], order, tau, h, e, w);
 		cascade_step(&c->lp_x[a], order, tau, h, e, x);
 	}
 	return cascade_rate(&c->lp_w[a], order, tau) + k * cascade_rest(&c->lp_x[a], order);
-}
-
-/* The gate's decay exp(-h / gate_tau_s), computed once per distinct h. */
-static double gate_decay(struct gyr_comp *c, double h)
-{
-	if (memcmp(&h, &c->gate_h, sizeof h) != 0) {
-		c->gate_h = h;
-		c->gate_e = exp(-h / c->cfg.gate_tau_s);
-	}
-	return c->gate_e;
 }
 
 /*
@@ -365,13 +354,8 @@ static double band_step(struct gyr_comp *c, unsigned a, double h, double y, doub
 		memset(c->band_p[a], 0, sizeof c->band_p[a]);
 		memset(c->band_pd[a], 0, sizeof c->band_pd[a]);
 	} else if (pos(h)) {
-		double e;
+		double e = decay(&c->band_decay, h, c->band_tau_s);
 
-		if (memcmp(&h, &c->band_h, sizeof h) != 0) {
-			c->band_h = h;
-			c->band_e = exp(-h * c->cfg.gate_band_hz / GYR_COMP_BAND_PERIODS);
-		}
-		e = c->band_e;
 		c->band_p[a][0] = e * c->band_p[a][0] + (1.0 - e) * y * y;
 		c->band_p[a][1] = e * c->band_p[a][1] + (1.0 - e) * c->band_p[a][0];
 		c->band_pd[a][0] = e * c->band_pd[a][0] + (1.0 - e) * dy * dy;
@@ -403,8 +387,9 @@ static double fused_step(struct gyr_comp *c, unsigned a, double h, double w, dou
 		return g;
 	if (restart)
 		c->gate_power[a] = c->gate_noise2;
-	return g * gate(&c->gate_power[a], y, c->gate_noise2, pos(h) ? gate_decay(c, h) : 1.0,
-			cfg->gate_factor, !restart && pos(h));
+	return g * gate(&c->gate_power[a], y, c->gate_noise2,
+			pos(h) ? decay(&c->gate_decay, h, cfg->gate_tau_s) : 1.0, cfg->gate_factor,
+			!restart && pos(h));
 }
 
 /* Body acceleration per axis a, from motor m = (a+1)%3 and the rates w0
@@ -463,10 +448,10 @@ void gyr_comp_step(struct gyr_comp *c, const struct gyr_comp_in *in, struct gyr_
 			/* the cross term of gyro (j+1)%3 uses the rate about j */
 			double n2 = c->cfg.gate_noise_rad_s * c->cfg.gate_noise_rad_s;
 			bool adv = pos(in->dt_s);
+			double e = adv ? decay(&c->gate_decay, in->dt_s, c->cfg.gate_tau_s) : 1.0;
 
-			out->rate_gain[j] = gate(&c->rate_power[j], w[j], n2,
-						 adv ? gate_decay(c, in->dt_s) : 1.0,
-						 c->cfg.gate_factor, adv);
+			out->rate_gain[j] = gate(&c->rate_power[j], w[j], n2, e, c->cfg.gate_factor,
+						 adv);
 		}
 	}
 	for (unsigned j = 0; j < 3; j++) {
