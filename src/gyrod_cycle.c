@@ -170,14 +170,16 @@ static void housekeeping(struct gyrod *d, int64_t now)
 	/* a change of the own log's state is told at once, not at the next 10 s */
 	int log_state = d->lcm_on ? atomic_load_explicit(&d->pub.flog.state, memory_order_relaxed)
 				  : 0;
-	if (gyr_notify_on(&d->notify) && (now >= d->status_next_ns || log_state != d->log_state_told) &&
-	    !d->link.down) {
+	bool due = now >= d->status_next_ns || log_state != d->log_state_told;
+
+	if (gyr_notify_on(&d->notify) && due && !d->link.down) {
 		char msg[224], logtxt[64] = "";
+		int err = atomic_load_explicit(&d->pub.flog.last_errno, memory_order_relaxed);
+
 		d->status_next_ns = now + GYROD_STATUS_NS;
 		d->log_state_told = log_state;
 		if (log_state == GYR_FLIGHTLOG_FAILING)
-			snprintf(logtxt, sizeof logtxt, "; LOG FAILING (errno %d), retrying",
-				 atomic_load_explicit(&d->pub.flog.last_errno, memory_order_relaxed));
+			snprintf(logtxt, sizeof logtxt, "; LOG FAILING (errno %d), retrying", err);
 		else if (log_state == GYR_FLIGHTLOG_WRITING)
 			snprintf(logtxt, sizeof logtxt, "; logging");
 		snprintf(msg, sizeof msg,

@@ -281,6 +281,7 @@ int gyrod_write_summary(FILE *f, const struct gyrod *d, const char *version)
 	gyr_json_end(&j);
 	if (d->lcm_on) {
 		struct gyr_lcm_stats cs;
+		struct gyr_flightlog_stats ls;
 
 		gyr_lcm_pub_stats(&d->pub, GYR_LCM_CYCLE, &cs);
 		gyr_json_obj(&j, "lcm");
@@ -301,9 +302,7 @@ int gyrod_write_summary(FILE *f, const struct gyrod *d, const char *version)
 			gyr_json_end(&j);
 		}
 		gyr_json_end(&j);
-{
 		/* gyrod's own log ([log], gyr_flightlog.h) */
-		struct gyr_flightlog_stats ls;
 		gyr_lcm_pub_log_stats(&d->pub, &ls);
 		gyr_json_obj(&j, "flight_log");
 		gyr_json_str(&j, "dir", d->pub.flog.cfg.dir);
@@ -317,7 +316,6 @@ int gyrod_write_summary(FILE *f, const struct gyrod *d, const char *version)
 		gyr_json_u64(&j, "open_failures", ls.open_failures);
 		gyr_json_i64(&j, "last_errno", ls.last_errno);
 		gyr_json_end(&j);
-}
 	}
 	gyr_json_obj(&j, "supervisor");
 	gyr_json_bool(&j, "on", d->cfg.loop.supervise);
