@@ -9,6 +9,7 @@
 #ifndef GYR_SCHED_H
 #define GYR_SCHED_H
 
+#include <sched.h>
 #include <stdint.h>
 
 struct gyr_sched {
@@ -20,6 +21,14 @@ struct gyr_sched {
 	int64_t step_ns;     /* the observers' time base: where the last step
 	                        stands, a whole number of periods on (0: none yet) */
 };
+
+/* The CPUs for the threads that are not the cycle when the cycle is pinned
+ * to `cpu`: those of `allowed` but `cpu`, into *out; their count.  0 when
+ * no other CPU is allowed (one CPU; or `allowed` is `cpu` alone): then the
+ * caller leaves the threads where they are (they share the cycle's CPU
+ * anyway, at normal priority).  A `cpu` outside `allowed` or out of range
+ * leaves `allowed` whole. */
+int gyr_sched_cpus_but(const cpu_set_t *allowed, int cpu, cpu_set_t *out);
 
 void gyr_sched_start(struct gyr_sched *s, int64_t period_ns, int64_t now_ns);
 

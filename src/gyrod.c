@@ -190,7 +190,7 @@ static const struct gyr_opt opt_defs[] = {
 	{ "rt-prio", "N", "SCHED_FIFO priority N (1..99), falls back if not permitted\n"
 	  "                                   [rt] priority",
 	  GYR_OPT_CALL, .fn = opt_key, .data = "rt.priority", .lo = 1.0, .hi = 99.0 },
-	{ "cpu", "N", "pin to CPU N, falls back if not permitted  [rt] cpu", GYR_OPT_CALL,
+	{ "cpu", "N", "pin the loop to CPU N, other threads off it; best effort  [rt] cpu", GYR_OPT_CALL,
 	  .fn = opt_key, .data = "rt.cpu" },
 	{ "mlock", NULL, "lock memory (mlockall), falls back if not permitted  [rt] mlock",
 	  GYR_OPT_CALL, .fn = opt_key, .data = "rt.mlock=true" },
@@ -340,6 +340,21 @@ static void apply_rt_options(const struct gyr_config *c)
 				"scheduling\n",
 				c->rt_priority, strerror(errno));
 	}
+}
+
+/* Before the other threads start: with the cycle to be pinned to cpu, the
+ * CPUs they inherit are the allowed ones but that (apply_rt_options then
+ * pins the cycle's thread, the main one, to it alone). */
+static void keep_threads_off(int cpu)
+{
+	cpu_set_t allowed, others;
+
+	if (cpu < 0 || sched_getaffinity(0, sizeof allowed, &allowed) != 0)
+		return;
+	if (gyr_sched_cpus_but(&allowed, cpu, &others) > 0 &&
+	    sched_setaffinity(0, sizeof others, &others) != 0)
+		fprintf(stderr, GYR_LOG_WARN "gyrod: keeping threads off CPU %d: %s\n", cpu,
+			strerror(errno));
 }
 
 static void sleep_ms(long ms)
@@ -653,7 +668,10 @@ int main(int argc, char **argv)
 		fprintf(stderr, GYR_LOG_WARN "gyrod: %s\n", why);
 	block_signals();
 	/* The publisher's and the helper's threads start before the real-time
-	 * options, so that they keep normal priority and no CPU pinning. */
+	 * options, so that they keep normal priority; with the cycle pinned,
+	 * on the other CPUs (docs/daemon.md): the publisher's writes of the
+	 * own log are then never on the cycle's CPU. */
+	keep_threads_off(d->cfg.rt_cpu);
 	if (d->cfg.lcm_url[0]) {
 		struct gyr_flightlog_config lc;
 

@@ -3,6 +3,14 @@
 
 #include <string.h>
 
+int gyr_sched_cpus_but(const cpu_set_t *allowed, int cpu, cpu_set_t *out)
+{
+	*out = *allowed;
+	if (cpu >= 0 && cpu < CPU_SETSIZE)
+		CPU_CLR((size_t)cpu, out);
+	return CPU_COUNT(out);
+}
+
 void gyr_sched_start(struct gyr_sched *s, int64_t period_ns, int64_t now_ns)
 {
 	memset(s, 0, sizeof *s);

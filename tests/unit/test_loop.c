@@ -437,6 +437,30 @@ static void test_saturation_flagged(void **state)
 	assert_true(lp.n.saturated_ticks[1] > 0);
 }
 
+/* The cycle pinned to a CPU: the other threads get the allowed CPUs but
+ * that one, and stay where they are when it is the only one. */
+static void test_sched_cpus_but(void **state)
+{
+	cpu_set_t all, rest;
+
+	(void)state;
+	CPU_ZERO(&all);
+	CPU_SET(0, &all);
+	CPU_SET(1, &all);
+	CPU_SET(3, &all);
+	assert_int_equal(gyr_sched_cpus_but(&all, 1, &rest), 2);
+	assert_true(CPU_ISSET(0, &rest) && !CPU_ISSET(1, &rest) && CPU_ISSET(3, &rest));
+	/* a CPU not allowed, or none: the allowed set whole */
+	assert_int_equal(gyr_sched_cpus_but(&all, 2, &rest), 3);
+	assert_true(CPU_EQUAL(&rest, &all));
+	assert_int_equal(gyr_sched_cpus_but(&all, -1, &rest), 3);
+	assert_int_equal(gyr_sched_cpus_but(&all, CPU_SETSIZE + 5, &rest), 3);
+	/* the cycle's CPU the only one: nothing left */
+	CPU_ZERO(&all);
+	CPU_SET(2, &all);
+	assert_int_equal(gyr_sched_cpus_but(&all, 2, &rest), 0);
+}
+
 static void test_schedule_skips_never_bursts(void **state)
 {
 	struct gyr_sched s;
@@ -1471,6 +1495,7 @@ int main(void)
 		cmocka_unit_test(test_rejections_are_counted),
 		cmocka_unit_test(test_saturation_flagged),
 		cmocka_unit_test(test_schedule_skips_never_bursts),
+		cmocka_unit_test(test_sched_cpus_but),
 		cmocka_unit_test(test_comp_removes_output_axis_term),
 		cmocka_unit_test(test_comp_friction_window_converges),
 		cmocka_unit_test(test_comp_circuit_corrects_in_the_plant),
