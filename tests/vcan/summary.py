@@ -732,7 +732,15 @@ def main():
     if len(sys.argv) < 2 or sys.argv[1] not in checks:
         sys.stderr.write("usage: summary.py CHECK ARGS...; checks: %s\n" % " ".join(sorted(checks)))
         sys.exit(2)
-    sys.exit(checks[sys.argv[1]](sys.argv[1:]) or 0)
+    try:
+        rc = checks[sys.argv[1]](sys.argv[1:])
+    except (IndexError, OSError) as e:
+        # too few arguments, or a file the test should have left: a failed
+        # check with one line that says which, not a traceback
+        sys.stderr.write("summary.py %s: %s: %s\n%s\n" % (
+            sys.argv[1], type(e).__name__, e, (checks[sys.argv[1]].__doc__ or "").strip()))
+        sys.exit(2)
+    sys.exit(rc or 0)
 
 
 if __name__ == "__main__":
