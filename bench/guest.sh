@@ -28,6 +28,9 @@ log() { printf 'bench-guest: %s\n' "$*" >&2; }
 		"$(cyclictest --help 2>&1 | sed -n '1s/.*V \{0,1\}\([0-9][0-9.]*\).*/\1/p')"
 } >"$OUT/env.json"
 
+# gyrod unpinned (its default pins the loop: [rt] cpu = auto), as cyclictest
+# and canreply run here: like against like
+UNPIN="--set rt.cpu=-1"
 # 1. lateness: cyclictest (its histogram, 1 us bins) and gyrod (its summary)
 for pol in other fifo; do
 	if [ $pol = fifo ]; then ct_prio=(-p 80); gd_prio=(--rt-prio 80); else ct_prio=(); gd_prio=(); fi
@@ -36,7 +39,7 @@ for pol in other fifo; do
 		--histfile="$OUT/cyclictest_$pol.hist" >"$OUT/cyclictest_$pol.log" 2>&1 ||
 		log "cyclictest $pol failed (see $OUT/cyclictest_$pol.log)"
 	log "gyrod $pol ${SECS}s"
-	"$BUILD/gyrod" --iface vcan0 --no-lcm --mlock --duration "$SECS" "${gd_prio[@]}" \
+	"$BUILD/gyrod" --iface vcan0 --no-lcm --mlock --duration "$SECS" "${gd_prio[@]}" $UNPIN \
 		--summary "$OUT/gyrod_$pol.json" >/dev/null 2>"$OUT/gyrod_$pol.log" ||
 		log "gyrod $pol failed (see $OUT/gyrod_$pol.log)"
 done
@@ -48,7 +51,7 @@ lat_count=$((SECS * 150))
 lat_secs=$(((SECS + 1) / 2))
 
 log "latency: gyrod --mode sync, $lat_count stimuli"
-"$BUILD/gyrod" --iface vcan0 --mode sync --no-lcm --mlock --rt-prio 80 --sync-timeout 30 \
+"$BUILD/gyrod" --iface vcan0 --mode sync --no-lcm --mlock --rt-prio 80 --sync-timeout 30 $UNPIN \
 	>/dev/null 2>"$OUT/lat_gyrod_sync.log" &
 pid=$!
 sleep 0.5
@@ -67,7 +70,7 @@ chrt -f 70 "$BUILD/bench/canlat" --mode sync --count "$lat_count" --rate 500 \
 stop_pid $pid
 
 log "latency: gyrod --mode timer, ${lat_secs}s"
-"$BUILD/gyrod" --iface vcan0 --mode timer --rate 1000 --no-lcm --mlock --rt-prio 80 \
+"$BUILD/gyrod" --iface vcan0 --mode timer --rate 1000 --no-lcm --mlock --rt-prio 80 $UNPIN \
 	>/dev/null 2>"$OUT/lat_gyrod_timer.log" &
 pid=$!
 sleep 0.5

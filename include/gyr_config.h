@@ -84,6 +84,9 @@ enum gyr_config_section {
 	GYR_CS_CHANNEL1, GYR_CS_CHANNEL2, GYR_CS_LOG, GYR_CS_COUNT
 };
 
+/* [rt] cpu = auto (gyr_sched_pick_cpu resolves it at start) */
+#define GYR_CONFIG_CPU_AUTO (-2)
+
 struct gyr_config {
 	struct gyr_loop_config loop;  /* design, limits, timeouts, ids, fd */
 	enum gyr_config_mode mode;
@@ -102,7 +105,9 @@ struct gyr_config {
 	double log_max_age_s;         /* a new file after this long */
 	unsigned log_keep;            /* gyrod's own files kept in dir, the current one included */
 	int rt_priority;              /* SCHED_FIFO priority, 0 = normal scheduling */
-	int rt_cpu;                   /* CPU to pin to, -1 = none */
+	int rt_cpu;                   /* CPU to pin the loop to, -1 = none,
+					 GYR_CONFIG_CPU_AUTO = the last one gyrod
+					 may use when it may use two or more */
 	bool rt_mlock;
 	double stale_after_periods;   /* stale_after_s = this / rate_hz unless given */
 	/* Where each value came from: its line in the file, 0 = default or

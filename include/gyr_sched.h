@@ -30,6 +30,12 @@ struct gyr_sched {
  * leaves `allowed` whole. */
 int gyr_sched_cpus_but(const cpu_set_t *allowed, int cpu, cpu_set_t *out);
 
+/* The CPU to pin the loop to for [rt] cpu = want (gyr_config.h): want
+ * itself when >= 0, -1 (none) for -1, and for GYR_CONFIG_CPU_AUTO the
+ * highest-numbered CPU of `allowed` when it holds two or more, else -1 (on
+ * one CPU the loop shares it with everything anyway). */
+int gyr_sched_pick_cpu(const cpu_set_t *allowed, int want);
+
 void gyr_sched_start(struct gyr_sched *s, int64_t period_ns, int64_t now_ns);
 
 /* Before sleeping: if now_ns is already past next_ns (the last cycle ran

@@ -319,18 +319,18 @@ static int load_config(const char *path, const struct options *o, struct gyr_con
 /* ---- real-time options ------------------------------------------------------ */
 
 /* Real-time options are best effort: a clear message, then go on without. */
-static void apply_rt_options(const struct gyr_config *c)
+static void apply_rt_options(const struct gyr_config *c, int cpu)
 {
 	if (c->rt_mlock && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
 		fprintf(stderr, GYR_LOG_WARN "gyrod: mlockall: %s; continuing without locked memory\n",
 			strerror(errno));
-	if (c->rt_cpu >= 0) {
+	if (cpu >= 0) {
 		cpu_set_t set;
 		CPU_ZERO(&set);
-		CPU_SET((size_t)c->rt_cpu, &set);
+		CPU_SET((size_t)cpu, &set);
 		if (sched_setaffinity(0, sizeof set, &set) != 0)
 			fprintf(stderr, GYR_LOG_WARN "gyrod: CPU affinity %d: %s; continuing unpinned\n",
-				c->rt_cpu, strerror(errno));
+				cpu, strerror(errno));
 	}
 	if (c->rt_priority > 0) {
 		struct sched_param sp = { .sched_priority = c->rt_priority };
@@ -340,6 +340,18 @@ static void apply_rt_options(const struct gyr_config *c)
 				"scheduling\n",
 				c->rt_priority, strerror(errno));
 	}
+}
+
+/* [rt] cpu resolved: auto is the last CPU gyrod may use, when two or more. */
+static int loop_cpu(int want)
+{
+	cpu_set_t allowed;
+
+	if (want >= -1)
+		return want;
+	if (sched_getaffinity(0, sizeof allowed, &allowed) != 0)
+		return -1;
+	return gyr_sched_pick_cpu(&allowed, want);
 }
 
 /* Before the other threads start: with the cycle to be pinned to cpu, the
@@ -620,7 +632,7 @@ int main(int argc, char **argv)
 	uint32_t ids[8];
 	unsigned n_ids = 0;
 	char why[600];
-	int rc;
+	int rc, cpu;
 
 	gyr_journal_init(); /* "<N>" priorities: to the journal, else dropped */
 	gyrod_init(d);
@@ -671,7 +683,8 @@ int main(int argc, char **argv)
 	 * options, so that they keep normal priority; with the cycle pinned,
 	 * on the other CPUs (docs/daemon.md): the publisher's writes of the
 	 * own log are then never on the cycle's CPU. */
-	keep_threads_off(d->cfg.rt_cpu);
+	cpu = loop_cpu(d->cfg.rt_cpu);
+	keep_threads_off(cpu);
 	if (d->cfg.lcm_url[0]) {
 		struct gyr_flightlog_config lc;
 
@@ -706,7 +719,7 @@ int main(int argc, char **argv)
 			strerror(rc));
 	d->helper_on = rc == 0;
 	unblock_stops();
-	apply_rt_options(&d->cfg);
+	apply_rt_options(&d->cfg, cpu);
 
 	mode = d->cfg.mode == GYR_CONFIG_MODE_TIMER ? "timer" : "sync";
 	fprintf(stderr, "gyrod %s: %s mode at %g Hz on %s%s, config %s\n", GYR_VERSION, mode,

@@ -150,7 +150,10 @@ int gyrod_print_check(FILE *f, const char *path, const struct gyr_config *c,
 	}
 	gyr_json_obj(&j, "rt");
 	gyr_json_i64(&j, "priority", c->rt_priority);
-	gyr_json_i64(&j, "cpu", c->rt_cpu);
+	if (c->rt_cpu == GYR_CONFIG_CPU_AUTO)
+		gyr_json_str(&j, "cpu", "auto");
+	else
+		gyr_json_i64(&j, "cpu", c->rt_cpu);
 	gyr_json_bool(&j, "mlock", c->rt_mlock);
 	gyr_json_end(&j);
 	gyr_json_arr(&j, "channels");

@@ -173,7 +173,7 @@ void gyr_config_default(struct gyr_config *c)
 	c->log_max_age_s = 3600.0;
 	c->log_keep = 48;
 	c->rt_priority = 0;
-	c->rt_cpu = -1;
+	c->rt_cpu = GYR_CONFIG_CPU_AUTO;
 	c->rt_mlock = false;
 }
 
@@ -493,8 +493,13 @@ static int store(struct gyr_config *c, enum gyr_config_key k, unsigned ch, const
 	case T_UINT:
 	case T_INT:
 	case T_POW2:
+		if (k == GYR_CK_RT_CPU && !strcmp(v, "auto")) {
+			c->rt_cpu = GYR_CONFIG_CPU_AUTO;
+			break;
+		}
 		if (!parse_int(v, false, kd->type == T_INT, &iv))
-			return fail(err, line, "%s: '%s' is not an integer", kd->name, v);
+			return fail(err, line, "%s: '%s' is not an integer%s", kd->name, v,
+				    k == GYR_CK_RT_CPU ? " or 'auto'" : "");
 		if ((double)iv < kd->lo || (double)iv > kd->hi)
 			return fail(err, line, "%s: %s is out of range [%.10g, %.10g]", kd->name, v,
 				    kd->lo, kd->hi);

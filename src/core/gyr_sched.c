@@ -3,6 +3,18 @@
 
 #include <string.h>
 
+int gyr_sched_pick_cpu(const cpu_set_t *allowed, int want)
+{
+	if (want >= -1)
+		return want;
+	if (CPU_COUNT(allowed) < 2)
+		return -1;
+	for (int c = CPU_SETSIZE - 1; c >= 0; c--)
+		if (CPU_ISSET((size_t)c, allowed))
+			return c;
+	return -1;
+}
+
 int gyr_sched_cpus_but(const cpu_set_t *allowed, int cpu, cpu_set_t *out)
 {
 	*out = *allowed;

@@ -207,7 +207,7 @@ static void test_defaults(void **state)
 	assert_int_equal(c.mode, GYR_CONFIG_MODE_TIMER);
 	assert_string_equal(c.iface, "vcan0");
 	assert_memory_equal(&c.loop.ids, &ref.ids, sizeof ref.ids);
-	assert_int_equal(c.rt_cpu, -1);
+	assert_int_equal(c.rt_cpu, GYR_CONFIG_CPU_AUTO);
 	assert_int_equal(c.rt_priority, 0);
 }
 
@@ -331,6 +331,23 @@ static void test_log_section(void **state)
 	text = "[log]\nkeep = 2\n[log]\n";
 	assert_int_equal(gyr_config_parse(&c, text, strlen(text), &e), -1);
 	assert_int_equal(e.line, 3);
+}
+
+/* [rt] cpu: a CPU, -1 (none) or auto; nothing else. */
+static void test_rt_cpu(void **state)
+{
+	struct gyr_config c;
+	struct gyr_config_error e;
+
+	(void)state;
+	assert_int_equal(load("[rt]\ncpu = auto\n", &c, &e), 0);
+	assert_int_equal(c.rt_cpu, GYR_CONFIG_CPU_AUTO);
+	assert_int_equal(load("[rt]\ncpu = -1\n", &c, &e), 0);
+	assert_int_equal(c.rt_cpu, -1);
+	assert_int_equal(load("[rt]\ncpu = 0\n", &c, &e), 0);
+	assert_int_equal(c.rt_cpu, 0);
+	expect_error("[rt]\ncpu = last\n", 2, "is not an integer or 'auto'");
+	expect_error("[rt]\ncpu = -2\n", 2, "out of range");
 }
 
 /* Command-line overrides: line 0, never duplicates, "channel" = all. */
@@ -924,6 +941,7 @@ int main(void)
 		cmocka_unit_test(test_derived),
 		cmocka_unit_test(test_timer_mode_delay),
 		cmocka_unit_test(test_example_file),
+		cmocka_unit_test(test_rt_cpu),
 		cmocka_unit_test(test_overrides),
 		cmocka_unit_test(test_log_section),
 		cmocka_unit_test(test_syntax_errors),

@@ -455,10 +455,15 @@ static void test_sched_cpus_but(void **state)
 	assert_true(CPU_EQUAL(&rest, &all));
 	assert_int_equal(gyr_sched_cpus_but(&all, -1, &rest), 3);
 	assert_int_equal(gyr_sched_cpus_but(&all, CPU_SETSIZE + 5, &rest), 3);
-	/* the cycle's CPU the only one: nothing left */
+	/* auto: the highest allowed CPU when two or more are allowed */
+	assert_int_equal(gyr_sched_pick_cpu(&all, -2), 3);
+	assert_int_equal(gyr_sched_pick_cpu(&all, -1), -1);
+	assert_int_equal(gyr_sched_pick_cpu(&all, 0), 0);
+	/* the cycle's CPU the only one: nothing left; auto pins nothing */
 	CPU_ZERO(&all);
 	CPU_SET(2, &all);
 	assert_int_equal(gyr_sched_cpus_but(&all, 2, &rest), 0);
+	assert_int_equal(gyr_sched_pick_cpu(&all, -2), -1);
 }
 
 static void test_schedule_skips_never_bursts(void **state)
