@@ -6,7 +6,8 @@ summary) the per-pair ratio log/nolog; their median with two 95 % intervals:
 the sign test's (distribution-free: the order statistics x(k), x(n+1-k) with
 P(Binomial(n, 1/2) < k) <= 0.025) and a percentile bootstrap of the median
 (10000 resamples, fixed seed).  The verdict: is the p99 interval inside
-[0.90, 1.10]?
+[0.90, 1.10]?  And, apart, its upper end: does the log raise the p99 by
+more than 10 %?  Per arm, the CPU ticks of gyrod's threads (runNNN.cpu).
 
 usage: scripts/flight-log-ab.py OUT"""
 import json
@@ -43,6 +44,47 @@ def boot_interval(xs, level=0.95, reps=10000, seed=15):
     return meds[int(a * reps)], meds[int((1.0 - a) * reps) - 1]
 
 
+def read_cpu(path):
+    """runNNN.cpu: {thread name: (utime, stime)} summed over threads of a
+    name, and the system's busy share over the run; None without the file."""
+    if not os.path.exists(path):
+        return None
+    thr, busy = {}, float("nan")
+    for line in open(path):
+        f = line.split()
+        if f[0] == "thread" and len(f) == 4:
+            u, s = thr.get(f[1], (0, 0))
+            thr[f[1]] = (u + int(f[2]), s + int(f[3]))
+        elif f[0] == "system" and len(f) == 5:
+            b = int(f[3]) - int(f[1])
+            i = int(f[4]) - int(f[2])
+            busy = b / float(b + i) if b + i > 0 else float("nan")
+    return thr, busy
+
+
+def cpu_report(out, runs):
+    """Mean CPU ticks per run of each of gyrod's threads, by arm: what the
+    log costs the publisher, and whether the cycle's own use moved."""
+    per = {"log": [], "nolog": []}
+    for name, kind in runs:
+        c = read_cpu(os.path.join(out, name + ".cpu"))
+        if c is not None:
+            per[kind].append(c)
+    if not per["log"] or not per["nolog"]:
+        return
+    names = sorted(set(t for k in per for thr, _ in per[k] for t in thr))
+    for t in names:
+        row = []
+        for k in ("log", "nolog"):
+            us = [thr.get(t, (0, 0)) for thr, _ in per[k]]
+            row.append((statistics.mean(u for u, _ in us), statistics.mean(s for _, s in us)))
+        print("cpu, thread %s: %.1f user + %.1f system ticks per run with the log, "
+              "%.1f + %.1f without" % (t, row[0][0], row[0][1], row[1][0], row[1][1]))
+    print("cpu, system busy: %.1f %% with the log, %.1f %% without (runs %d and %d)" % (
+        100.0 * statistics.mean(b for _, b in per["log"]),
+        100.0 * statistics.mean(b for _, b in per["nolog"]), len(per["log"]), len(per["nolog"])))
+
+
 def main():
     out = sys.argv[1]
     runs = [l.split() for l in open(os.path.join(out, "runs.txt")) if l.strip()]
@@ -75,6 +117,7 @@ def main():
             arm["nolog"][q].append(nl[2][q])
             ratios[q].append(lg[2][q] / nl[2][q] if nl[2][q] > 0 else float("inf"))
     n = len(ratios["p99"])
+    cpu_report(out, runs)
     print("pairs: %d (A B B A order; %d runs with the log not writing)" % (n, bad_log))
     for q in qs:
         r = ratios[q]
@@ -111,6 +154,10 @@ def main():
     else:
         verdict = "not inside +-10 %: these runs cannot resolve a 10 % change"
     print("verdict: p99 ratio's 95 %% intervals together [%.3f, %.3f], %s" % (lo, hi, verdict))
+    # what the log must not do is raise the cycle's lateness: the upper
+    # bound alone, beside the two-sided verdict
+    print("upper bound: the log raises the p99 by at most %+.1f %% (the intervals' upper end): "
+          "%s" % (100.0 * (hi - 1.0), "within +10 %" if hi <= 1.1 else "NOT within +10 %"))
 
 
 if __name__ == "__main__":
