@@ -16,8 +16,15 @@
 URL="udpm://239.255.76.67:7667?ttl=0"
 RUN=$(mktemp -d)
 pids=()
+# lcm-spy's JVM on one emulated vCPU falls behind the player in bursts: with
+# the default socket buffer (212992 bytes) it lost about a quarter of the
+# messages.  Java's LCM takes no recv_buf_size from the URL, so the default
+# is raised for this test (and put back after).
+rmem=$(sysctl -n net.core.rmem_default 2>/dev/null || echo)
+[ -z "$rmem" ] || sysctl -qw net.core.rmem_default=8388608 net.core.rmem_max=16777216 || true
 # stopped and waited for: nothing of this test outlives it
-trap 'for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; wait; rm -rf "$RUN"' EXIT
+trap 'for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; wait; rm -rf "$RUN"
+	[ -z "$rmem" ] || sysctl -qw net.core.rmem_default="$rmem" || true' EXIT
 
 # 1. a run with its own log, and one reload
 CONF=$RUN/gyrod.ini
