@@ -342,31 +342,24 @@ static void apply_rt_options(const struct gyr_config *c, int cpu)
 	}
 }
 
-/* [rt] cpu resolved: auto is the last CPU gyrod may use, when two or more. */
-static int loop_cpu(int want)
-{
-	cpu_set_t allowed;
-
-	if (want >= -1)
-		return want;
-	if (sched_getaffinity(0, sizeof allowed, &allowed) != 0)
-		return -1;
-	return gyr_sched_pick_cpu(&allowed, want);
-}
-
-/* Before the other threads start: with the cycle to be pinned to cpu, the
- * CPUs they inherit are the allowed ones but that (apply_rt_options then
- * pins the cycle's thread, the main one, to it alone). */
-static void keep_threads_off(int cpu)
+/* [rt] cpu resolved against the CPUs gyrod may use (auto: the last of two
+ * or more, gyr_sched_pick_cpu), before the other threads start: with a CPU
+ * to pin to, they inherit the allowed CPUs but that one (apply_rt_options
+ * then pins the loop's thread, the main one, to it alone).  The loop's CPU,
+ * or -1. */
+static int place_threads(int want)
 {
 	cpu_set_t allowed, others;
+	int cpu;
 
-	if (cpu < 0 || sched_getaffinity(0, sizeof allowed, &allowed) != 0)
-		return;
-	if (gyr_sched_cpus_but(&allowed, cpu, &others) > 0 &&
+	if (want == -1 || sched_getaffinity(0, sizeof allowed, &allowed) != 0)
+		return want == GYR_CONFIG_CPU_AUTO ? -1 : want;
+	cpu = gyr_sched_pick_cpu(&allowed, want);
+	if (cpu >= 0 && gyr_sched_cpus_but(&allowed, cpu, &others) > 0 &&
 	    sched_setaffinity(0, sizeof others, &others) != 0)
 		fprintf(stderr, GYR_LOG_WARN "gyrod: keeping threads off CPU %d: %s\n", cpu,
 			strerror(errno));
+	return cpu;
 }
 
 static void sleep_ms(long ms)
@@ -683,8 +676,7 @@ int main(int argc, char **argv)
 	 * options, so that they keep normal priority; with the cycle pinned,
 	 * on the other CPUs (docs/daemon.md): the publisher's writes of the
 	 * own log are then never on the cycle's CPU. */
-	cpu = loop_cpu(d->cfg.rt_cpu);
-	keep_threads_off(cpu);
+	cpu = place_threads(d->cfg.rt_cpu);
 	if (d->cfg.lcm_url[0]) {
 		struct gyr_flightlog_config lc;
 
