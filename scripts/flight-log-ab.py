@@ -119,10 +119,12 @@ def main():
     n = len(ratios["p99"])
     cpu_report(out, runs)
     print("pairs: %d (A B B A order; %d runs with the log not writing)" % (n, bad_log))
+    iv = {}
     for q in qs:
         r = ratios[q]
         lo, hi, cov = sign_interval(r)
         blo, bhi = boot_interval(r)
+        iv[q] = (lo, hi, blo, bhi)
         sr = sorted(r)
         up = sum(1 for x in r if x > 1.0)
         print("%s: median %.1f us with the log, %.1f us without (range %.1f-%.1f and %.1f-%.1f); "
@@ -138,8 +140,7 @@ def main():
     tail = sum(math.comb(m, j) for j in range(min(up, m - up) + 1)) / 2.0 ** m if m else 1.0
     print("sign test, p99: %d of %d untied pairs higher with the log, two-sided p = %.4f" % (
         up, m, min(1.0, 2.0 * tail)))
-    lo, hi, _ = sign_interval(ratios["p99"])
-    blo, bhi = boot_interval(ratios["p99"])
+    lo, hi, blo, bhi = iv["p99"]
     # the wider of the two (the sign test needs 6 pairs or more)
     lo, hi = (blo, bhi) if math.isnan(lo) else (min(lo, blo), max(hi, bhi))
     if 0.9 <= lo and hi <= 1.1:
