@@ -88,6 +88,7 @@ void gyr_design_model(const struct gyr_motor_params *model, struct gyr_mat *a, s
  *   x[k+1] = am x[k] + bm I[k],  am = exp(A h).
  * The sampled-data loop of the model's motor (continuous, ZOH current) with
  * this observer and control has 5 poles z_i; rho = max|z_i|. */
+#define GYR_DESIGN_MAX_STRIDE 64 /* the longest step with its own observer gain */
 #define GYR_COAST_BITS 20 /* coasts of up to 2^20 - 1 periods (17 min at 1 kHz) */
 struct gyr_discrete {
 	double h;          /* s */
@@ -98,6 +99,17 @@ struct gyr_discrete {
 	 *   am_pow[i] = exp(A 2^i h),  bm_pow[i] = integral_0^{2^i h} exp(A t) dt b,
 	 * each from its own matrix exponential (not by squaring). */
 	double am_pow[GYR_COAST_BITS][3][3], bm_pow[GYR_COAST_BITS][3];
+	/* The observer over a step that comes k periods after the last, 2 <= k
+	 * <= GYR_DESIGN_MAX_STRIDE (gyr_observer_catch_up): a predictor from
+	 * that step's estimate x and sample gamma,
+	 *   x <- am^k x + S(k) I + lk[k] (gamma - x1),
+	 * lk[k] placing the eigenvalues of am^k - lk[k] c at exp(s_i k h), s_i
+	 * the observer's continuous poles (Ackermann on exp(A k h)).  Its error
+	 * then decays over the k periods as the design's does, where the
+	 * one-period step followed by k - 1 periods of coasting corrects once
+	 * for k periods.  lk[k][0] is NaN where (am^k, c) is not observable
+	 * (the motor's mode aliased): that stride coasts.  lk[0], lk[1] unused. */
+	double lk[GYR_DESIGN_MAX_STRIDE + 1][3];
 	double p1, p2;
 	double _Complex cl_poles[5]; /* sampled closed loop, sorted by real part */
 	double rho;                 /* max |cl_poles| */
@@ -140,16 +152,19 @@ int gyr_design_delay_rho(const struct gyr_design_spec *spec, const struct gyr_di
 
 /* The sampled loop when every step of the loop comes `stride` periods
  * after the last (a loop that falls behind), with the observer time-true:
- * at each step it takes the sample and the command as usual, then coasts
- * the stride - 1 periods the loop does not run on the model under the held
- * command.  One step's map of [motor gamma, gamma', observer] is
+ * the command computed at a step is held for the stride, and the next step
+ * predicts from this step's estimate and sample over the stride with the
+ * stride's own gain (gyr_observer_catch_up).  One step's map of [motor
+ * gamma, gamma', observer] is
  *   motor:    x <- F(stride h) x + G(stride h) p xo
- *   observer: xo <- am^(stride-1) (ad xo + by gamma + bi p xo) + S(stride-1) p xo
- * (F, G the motor's ZOH, S(n) = sum_{i<n} am^i bm).  *rho = its spectral
- * radius, per step; the design's margin holds at that stride when
- * rho <= d->rho_limit^stride.  1 <= stride <= GYR_DESIGN_MAX_STRIDE; stride
- * 1 gives d->rho.  GYR_OK, GYR_EINVAL, GYR_ENOCONV. */
-#define GYR_DESIGN_MAX_STRIDE 64
+ *   observer: xo <- am^stride xo + S(stride) p xo + lk[stride] (gamma - xo1)
+ * (F, G the motor's ZOH, S(n) = sum_{i<n} am^i bm); at stride 1, and at a
+ * stride whose lk is NaN, the observer's one-period step and the coast,
+ *   observer: xo <- am^(stride-1) (ad xo + by gamma + bi p xo) + S(stride-1) p xo.
+ * *rho = its spectral radius, per step; the supervisor's table compares
+ * it with d->rho_limit (gyr_loop_strides).  1 <= stride <=
+ * GYR_DESIGN_MAX_STRIDE; stride 1 gives d->rho.  GYR_OK, GYR_EINVAL,
+ * GYR_ENOCONV. */
 int gyr_design_stride_rho(const struct gyr_design_spec *spec, const struct gyr_discrete *d,
 			  unsigned stride, double *rho);
 

@@ -141,6 +141,12 @@ struct gyr_loop_config {
 	double innovation_max_rad; /* |gamma - x1| above this: the observer diverged */
 	double stuck_after_s;  /* identical samples this long: stuck (0: off) */
 	bool supervise;        /* the supervisor's safe output (on by default) */
+	bool stride_gain;      /* a step after missed periods predicts with the
+	                          stride's own observer gain (gyr_observer_catch_up);
+	                          false (the default): it coasts them, one correction
+	                          a step, as gyrod 0.3 did (gyr_loop_prepare leaves
+	                          the designs' lk NaN).  Off until the guest's
+	                          loaded runs are no worse with it (docs/daemon.md). */
 	double restart_x3_tau_s; /* X3 kept over an outage decays with this, s
 	                          (0: restart from zero) */
 	double gamma_rate_max_rad_s; /* the largest plausible |gamma'|: a sample
@@ -234,6 +240,8 @@ struct gyr_loop_channel {
 	uint8_t gate_counter;
 	uint64_t gate_ns;   /* its arrival */
 	uint64_t quiet_periods; /* periods since the last tick that used a sample */
+	uint8_t step_counter; /* the counter of the sample that tick used */
+	bool step_known;      /* step_counter is set */
 };
 
 struct gyr_loop {

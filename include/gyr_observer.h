@@ -14,10 +14,18 @@
  *
  * Time-true steps: when the loop did not run for n periods (an overrun, a
  * stalled host), the motor got the last command for all of them.  Before
- * the next step the observer coasts them on the model under that held
- * command, x <- am^n x + S(n) I (gyr_observer_coast), so its time base
- * stays the plant's.  The cost is at most GYR_COAST_BITS small products:
- * n is composed from the precomputed powers am^(2^i), S(2^i).
+ * the next step the observer catches up on them (gyr_observer_catch_up),
+ * so its time base stays the plant's.  When the last step had a sample,
+ * it predicts from that step over the whole stride k = n + 1 with the
+ * stride's own gain,
+ *   x <- am^k x_last + S(k) I + lk[k] (gamma_last - x1_last),
+ * so the estimate converges as fast in time as at one step a period (the
+ * one-period step followed by n periods of coasting would correct once per
+ * k periods: k times slower, the first swing of a loop that falls behind
+ * then goes undamped).  Past GYR_DESIGN_MAX_STRIDE, or without a sample,
+ * it coasts the rest on the model, x <- am^n x + S(n) I
+ * (gyr_observer_coast).  The cost is at most 2 GYR_COAST_BITS small
+ * products: n is composed from the precomputed powers am^(2^i), S(2^i).
  *
  * Inhibit (the supervisor's safe output): the command applied is 0 A
  * whatever the estimate, and the observer is fed that 0 A, the current the
@@ -40,6 +48,10 @@ struct gyr_observer {
 	                       identification excitation, set by gyr_loop each
 	                       tick; 0 normally).  The observer is fed the sum,
 	                       the current the motor gets. */
+	/* the last step's estimate and sample, for the next catch-up (valid
+	 * after gyr_observer_step, until anything else moves the estimate) */
+	bool last_ok;
+	double last_x[3], last_gamma;
 };
 
 struct gyr_observer_out {
@@ -64,6 +76,12 @@ double gyr_observer_predict(struct gyr_observer *obs, struct gyr_observer_out *o
 /* Coast n periods (0 < n < 2^GYR_COAST_BITS; larger n are clamped) on the
  * model under the held current i_held (A):  x <- am^n x + S(n) i_held. */
 void gyr_observer_coast(struct gyr_observer *obs, unsigned long n, double i_held);
+
+/* The n periods (n >= 1) the loop missed since the last step, the motor
+ * holding i_held (A, the current that step applied): the stride's
+ * predictor from the last step's sample (see above), or the coast when
+ * that step had none or the stride's gain is NaN.  n = 0 does nothing. */
+void gyr_observer_catch_up(struct gyr_observer *obs, unsigned long n, double i_held);
 
 /* Zero the estimates (after a divergence). */
 void gyr_observer_reset(struct gyr_observer *obs);

@@ -43,7 +43,18 @@ struct gyr_sim_config {
 	bool time_true;                /* with skips: the observer coasts the periods
 					  skipped (gyrod's rule); false: it steps one
 					  period a cycle whatever passed */
+	bool stride_gain;              /* with time_true: it predicts over them with
+					  the stride's own gain instead
+					  (gyr_observer_catch_up; gyr_loop_config's
+					  stride_gain) */
 	uint64_t seed;                 /* of the skips (gyr_plant_rng, nonzero) */
+	/* sampled: the periods at which the loop steps (a schedule a real loop
+	 * kept, e.g. from gyrod's log), strictly increasing; before the first
+	 * the motor gets 0 A and the observer has not started, after the last
+	 * it steps every period.  NULL / 0: every period (or skip_max).  Not
+	 * with delay_ticks or skip_max. */
+	const uint32_t *schedule;
+	size_t schedule_n;
 };
 
 #define GYR_SIM_MAX_DELAY 64

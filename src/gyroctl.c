@@ -3,7 +3,8 @@
  *
  *   gyroctl gains    [design options] [--rate HZ]
  *   gyroctl simulate --scenario paper [--csv FILE|-] [--plot DIR] [--force] [--rate HZ]
- *                    [--delay N | --skip N | --stride N [--step-one]] [design options]
+ *                    [--delay N | --skip N | --stride N [--step-one | --stride-gain]]
+ *                    [design options]
  *                    [plant options] [--M TORQUE] [--duration S]
  *   gyroctl dbc [--config FILE]  (the DBC text of the CAN protocol, from the
  *                    codec's table; with FILE's identifiers)
@@ -100,6 +101,7 @@ struct opts {
 	double skip;  /* simulate --skip, periods */
 	bool force;   /* simulate --force: overwrite existing outputs */
 	bool step_one;
+	const char *schedule; /* simulate --schedule FILE */
 };
 
 /* A number into the double at row->off; row->data "SECTION.KEY": checked
@@ -184,9 +186,16 @@ static const struct gyr_opt simulate_opts[] = {
 	{ "stride", "N", "every step N periods after the last", GYR_OPT_CALL, .fn = opt_skip,
 	  .excludes = "skip" },
 	{ "step-one", NULL, "it steps one period whatever passed (gyrod before\n"
-	  "time-true steps)", GYR_OPT_FLAG, .off = OFF(step_one) },
+	  "time-true steps)", GYR_OPT_FLAG, .off = OFF(step_one), .excludes = "stride-gain" },
+	{ "stride-gain", NULL, "after skipped periods it predicts with the stride's own\n"
+	  "observer gain (not yet gyrod's rule)", GYR_OPT_FLAG, .off = OFF(sim.stride_gain) },
+	{ "schedule", "FILE", "it steps at the periods listed in FILE (increasing\n"
+	  "integers, e.g. the steps of a logged run); 0 A before the first",
+	  GYR_OPT_STRING, .off = OFF(schedule), .excludes = "skip" },
 	{ "M", "TORQUE", "the disturbance step (cN*cm)", GYR_OPT_CALL, .fn = opt_num,
 	  .off = OFF(sim.M) },
+	{ "i-limit", "A", "the current limit (gyrod's [loop] i_limit_A; default none)",
+	  GYR_OPT_CALL, .fn = opt_num, .off = OFF(sim.i_limit), .data = "loop.i_limit_A" },
 	{ "duration", "S", "simulated time", GYR_OPT_CALL, .fn = opt_num, .off = OFF(sim.duration) },
 	DESIGN_ROWS,
 	{ "plant-J", "X", "the plant (the true motor), the paper's unless given", GYR_OPT_CALL,
@@ -236,7 +245,71 @@ static int parse_opts(int argc, char **argv, struct opts *o, int simulate)
 		return gyr_opt_usage(cmd, "--skip must be an integer 0..1000, needs --rate > 0 and "
 				     "excludes --delay");
 	o->sim.skip_max = (unsigned)o->skip;
+	if (o->schedule && (!(o->sim.rate_hz > 0.0) || o->delay > 0.0 || o->skip > 1.0))
+		return gyr_opt_usage(cmd, "--schedule needs --rate > 0 and excludes --delay and "
+				     "--stride");
 	return GYR_OPT_GO;
+}
+
+/* --schedule FILE: whitespace-separated tick numbers, strictly increasing,
+ * each below 2^32.  A malloc'd array into *out, or -1 with why. */
+static int read_schedule(const char *path, uint32_t **out, size_t *n, char *why, size_t wn)
+{
+	FILE *f = fopen(path, "r");
+	uint32_t *v = NULL;
+	size_t cap = 0, len = 0;
+	char tok[32];
+	int rc = 0;
+
+	if (!f) {
+		snprintf(why, wn, "%s: %s", path, strerror(errno));
+		return -1;
+	}
+	while (rc == 0 && fscanf(f, "%31s", tok) == 1) {
+		char *end;
+		unsigned long long t;
+
+		errno = 0;
+		t = strtoull(tok, &end, 10);
+		if (errno || *end || tok[0] == '-' || t > UINT32_MAX) {
+			snprintf(why, wn, "%s: entry %zu '%s': not a tick number", path, len + 1, tok);
+			rc = -1;
+		} else if (len > 0 && t <= v[len - 1]) {
+			snprintf(why, wn, "%s: entry %zu (%llu): not after the one before", path,
+				 len + 1, t);
+			rc = -1;
+		} else {
+			if (len == cap) {
+				size_t nc = cap ? 2 * cap : 1024;
+				uint32_t *nv = realloc(v, nc * sizeof *v);
+
+				if (!nv) {
+					snprintf(why, wn, "%s: out of memory", path);
+					rc = -1;
+					break;
+				}
+				v = nv;
+				cap = nc;
+			}
+			v[len++] = (uint32_t)t;
+		}
+	}
+	if (rc == 0 && ferror(f)) {
+		snprintf(why, wn, "%s: read error", path);
+		rc = -1;
+	}
+	if (rc == 0 && len == 0) {
+		snprintf(why, wn, "%s: no tick numbers", path);
+		rc = -1;
+	}
+	fclose(f);
+	if (rc != 0) {
+		free(v);
+		return -1;
+	}
+	*out = v;
+	*n = len;
+	return 0;
 }
 
 static int cmd_gains(int argc, char **argv)
@@ -393,6 +466,7 @@ static int cmd_simulate(int argc, char **argv)
 	FILE *f = NULL;
 	int rc;
 	struct gyr_json j;
+	uint32_t *sched = NULL;
 
 	rc = parse_opts(argc, argv, &o, 1);
 	if (rc != GYR_OPT_GO)
@@ -402,6 +476,11 @@ static int cmd_simulate(int argc, char **argv)
 				"single-motor scenario; the block scenarios run in gyrosim)\n");
 		return 2;
 	}
+	if (o.schedule && read_schedule(o.schedule, &sched, &o.sim.schedule_n, why, sizeof why) != 0) {
+		fprintf(stderr, "gyroctl: simulate --schedule %s\n", why);
+		return 1;
+	}
+	o.sim.schedule = sched;
 	csv = o.csv;
 	if (!csv && o.plot) {
 		snprintf(csvbuf, sizeof csvbuf, "%s/paper.csv", o.plot);
@@ -410,22 +489,27 @@ static int cmd_simulate(int argc, char **argv)
 	/* Everything that could fail is checked before anything is written. */
 	if (csv && gyr_output_check(csv, NULL, 0, o.force, why, sizeof why) != 0) {
 		fprintf(stderr, "gyroctl: simulate: %s\n", why);
+		free(sched);
 		return 1;
 	}
 	if (o.plot && prepare_plot(o.plot, csv, o.force, why, sizeof why) != 0) {
 		fprintf(stderr, "gyroctl: simulate --plot: %s\n", why);
+		free(sched);
 		return 1;
 	}
 	if (csv) {
 		f = gyr_output_open(csv, NULL, 0, o.force, why, sizeof why);
 		if (!f) {
 			fprintf(stderr, "gyroctl: simulate --csv: %s\n", why);
+			free(sched);
 			return 1;
 		}
 		fprintf(f, "t,gamma_ol,gammadot_ol,gamma,gammadot,gamma_est,gammadot_est,x3_est,"
 			   "current\n");
 	}
 	rc = gyr_sim_paper(&o.sim, f ? csv_row : NULL, f, &s, why, sizeof why);
+	free(sched);
+	o.sim.schedule = NULL;
 	if (f && gyr_output_close(f) != 0) {
 		fprintf(stderr, "gyroctl: %s: write failed\n", csv);
 		return 1;
@@ -455,7 +539,9 @@ static int cmd_simulate(int argc, char **argv)
 		gyr_json_u64(&j, "skip_max", o.sim.skip_max);
 		gyr_json_bool(&j, "skip_fixed", o.sim.skip_fixed);
 		gyr_json_bool(&j, "time_true", o.sim.time_true);
+		gyr_json_bool(&j, "stride_gain", o.sim.stride_gain);
 		gyr_json_num(&j, "periods_per_cycle", s.periods_per_cycle);
+		gyr_json_u64(&j, "schedule_steps", o.sim.schedule_n);
 	}
 	gyr_json_u64(&j, "rows", s.rows);
 	gyr_json_end(&j);

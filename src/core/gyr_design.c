@@ -3,6 +3,7 @@
 
 #include <complex.h>
 #include <limits.h>
+#include <stdbool.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -330,19 +331,23 @@ int gyr_design_stride_rho(const struct gyr_design_spec *spec, const struct gyr_d
 			  unsigned stride, double *rho)
 {
 	struct gyr_mat a, b, c, f, gp, an, sn, m;
-	double e[3][3], eb[3], p[2];
+	double p[2];
 	double complex poles[5];
 	double hs;
+	bool pred;
 	int rc;
 
 	if (!spec || !d || !rho || stride < 1 || stride > GYR_DESIGN_MAX_STRIDE || !(d->h > 0.0))
 		return GYR_EINVAL;
 	hs = d->h * (double)stride;
+	pred = stride > 1 && !isnan(d->lk[stride][0]);
 	gyr_design_model(&spec->model, &a, &b, &c);
 	if (motor_zoh(&a, &b, hs, &f, &gp) != GYR_OK)
 		return GYR_EINVAL;
-	if (stride > 1) {
-		if (zoh(&a, &b, d->h * (double)(stride - 1), &an, &sn) != GYR_OK)
+	/* an, sn: am^n, S(n) over the stride (the predictor) or over the
+	 * stride's coast */
+	if (pred || stride > 1) {
+		if (zoh(&a, &b, pred ? hs : d->h * (double)(stride - 1), &an, &sn) != GYR_OK)
 			return GYR_EINVAL;
 	} else {
 		gyr_mat_identity(&an, 3);
@@ -350,24 +355,30 @@ int gyr_design_stride_rho(const struct gyr_design_spec *spec, const struct gyr_d
 	}
 	p[0] = d->p1;
 	p[1] = d->p2;
-	/* e = am^(stride-1) ad, eb = am^(stride-1) [by | bi] columns */
 	gyr_mat_zero(&m, 5, 5);
 	for (unsigned i = 0; i < 3; i++) {
-		double by = 0.0, bi = 0.0;
+		/* the observer's row i: e xo + ey gamma + eb I */
+		double e[3], ey = 0.0, eb = sn.a[i][0];
 
 		for (unsigned j = 0; j < 3; j++) {
-			e[i][j] = 0.0;
-			for (unsigned k = 0; k < 3; k++)
-				e[i][j] += an.a[i][k] * d->ad[k][j];
-			by += an.a[i][j] * d->by[j];
-			bi += an.a[i][j] * d->bi[j];
+			e[j] = an.a[i][j];
+			if (!pred) { /* am^(stride-1) ad, am^(stride-1) by, am^(stride-1) bi */
+				e[j] = 0.0;
+				for (unsigned k = 0; k < 3; k++)
+					e[j] += an.a[i][k] * d->ad[k][j];
+				ey += an.a[i][j] * d->by[j];
+				eb += an.a[i][j] * d->bi[j];
+			}
 		}
-		eb[i] = bi + sn.a[i][0];
-		m.a[2 + i][0] = by;
+		if (pred) { /* am^stride - lk c, lk, S(stride) */
+			e[0] -= d->lk[stride][i];
+			ey = d->lk[stride][i];
+		}
+		m.a[2 + i][0] = ey;
 		for (unsigned j = 0; j < 3; j++)
-			m.a[2 + i][2 + j] = e[i][j];
-		m.a[2 + i][2] += eb[i] * p[0];
-		m.a[2 + i][3] += eb[i] * p[1];
+			m.a[2 + i][2 + j] = e[j];
+		m.a[2 + i][2] += eb * p[0];
+		m.a[2 + i][3] += eb * p[1];
 	}
 	for (unsigned i = 0; i < 2; i++) {
 		m.a[i][0] = f.a[i][0];
@@ -379,6 +390,37 @@ int gyr_design_stride_rho(const struct gyr_design_spec *spec, const struct gyr_d
 	if (rc == GYR_OK)
 		*rho = radius(poles, 5);
 	return rc;
+}
+
+/* d->lk (gyr_design.h): per stride k, Ackermann on (exp(A k h), c) for the
+ * roots z_i = exp(s_i k h), monic z^3 - e1 z^2 + e2 z - e3 with e1, e2, e3
+ * their elementary symmetric functions (real: the s_i are real or pairs).
+ * An unobservable (am^k, c) leaves NaN: that stride coasts. */
+static int stride_gains(const struct gyr_mat *a, const struct gyr_mat *b, const struct gyr_mat *c,
+			const double complex *s, double h, struct gyr_discrete *d)
+{
+	for (unsigned i = 0; i < 3; i++)
+		d->lk[0][i] = d->lk[1][i] = NAN;
+	for (unsigned k = 2; k <= GYR_DESIGN_MAX_STRIDE; k++) {
+		struct gyr_mat ak, bk, l;
+		double complex z[3];
+		double poly[3];
+		bool ok;
+
+		if (zoh(a, b, h * (double)k, &ak, &bk) != GYR_OK)
+			return GYR_EINVAL;
+		for (unsigned i = 0; i < 3; i++)
+			z[i] = cexp(s[i] * h * (double)k);
+		poly[0] = -creal(z[0] * z[1] * z[2]);
+		poly[1] = creal(z[0] * z[1] + z[0] * z[2] + z[1] * z[2]);
+		poly[2] = -creal(z[0] + z[1] + z[2]);
+		ok = gyr_ackermann_observer(&ak, c, poly, &l) == GYR_OK;
+		for (unsigned i = 0; ok && i < 3; i++)
+			ok = isfinite(l.a[i][0]);
+		for (unsigned i = 0; i < 3; i++)
+			d->lk[k][i] = ok ? l.a[i][0] : (double)NAN;
+	}
+	return GYR_OK;
 }
 
 int gyr_design_discretize(const struct gyr_design_spec *spec, const struct gyr_gains *g,
@@ -432,6 +474,9 @@ int gyr_design_discretize(const struct gyr_design_spec *spec, const struct gyr_g
 			d->bm_pow[k][i] = bk.a[i][0];
 		}
 	}
+
+	if (stride_gains(&a, &b, &c, g->observer_poles, h, d) != GYR_OK)
+		return fail(GYR_EINVAL, why, why_len, "matrix exponential failed at h = %g s", h);
 
 	/* The sampled-data loop: the model's motor [gamma, gamma'] under a held
 	 * current, the discrete observer, I = p1 xo1 + p2 xo2. */

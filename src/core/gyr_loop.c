@@ -23,6 +23,7 @@ void gyr_loop_config_default(struct gyr_loop_config *cfg)
 	cfg->innovation_max_rad = 0.05;
 	cfg->stuck_after_s = 0.0;
 	cfg->supervise = true;
+	cfg->stride_gain = false;
 	cfg->restart_x3_tau_s = 1.0;
 	cfg->gamma_rate_max_rad_s = 2.0;
 	cfg->excite_A = 0.0;
@@ -241,6 +242,11 @@ int gyr_loop_prepare(const struct gyr_loop_config *cfg, struct gyr_discrete d[GY
 				snprintf(why, why_len, "channel %u: %s", j, sub);
 			return rc;
 		}
+		/* without the stride gain every stride coasts, in the cycle and in
+		 * the supervisor's table alike */
+		for (unsigned k = 0; !cfg->stride_gain && k <= GYR_DESIGN_MAX_STRIDE; k++)
+			for (unsigned i = 0; i < 3; i++)
+				d[j].lk[k][i] = (double)NAN;
 	}
 	return GYR_OK;
 }
@@ -599,7 +605,7 @@ static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns, uint32
 	/* Time-true: the periods the loop missed passed for the motor too,
 	 * under the command it held. */
 	if (periods > 1u && c->ever)
-		gyr_observer_coast(&c->obs, periods - 1u, c->i_applied);
+		gyr_observer_catch_up(&c->obs, periods - 1u, c->i_applied);
 	judge_trust(lp, c);
 	if (c->have_sample)
 		take_sample(c);
@@ -672,6 +678,20 @@ static void run_channel(struct gyr_loop *lp, unsigned j, uint64_t now_ns, uint32
 		out->gamma_meas[j] = c->gamma_rad;
 		out->fresh[j] = true;
 		out->current[j] = gyr_observer_step(&c->obs, c->gamma_rad, &out->obs[j]);
+		{
+			/* The next step's predictor takes this sample as taken at this
+			 * step: so it is only if its counter advanced (nearly) as many
+			 * periods as passed since the last sample a step used.  A
+			 * sample that waited in a stalled sender (or the kernel) is
+			 * older; the next step then coasts (gyr_observer_catch_up). */
+			uint64_t expect = c->quiet_periods + periods;
+			unsigned adv = (uint8_t)(c->counter - c->step_counter);
+
+			if (!c->step_known || expect > 255u || adv + 1u < expect)
+				c->obs.last_ok = false;
+			c->step_counter = c->counter;
+			c->step_known = true;
+		}
 		if (c->run_ticks < UINT32_MAX)
 			c->run_ticks++;
 	} else if (!c->dead && within_hold) {

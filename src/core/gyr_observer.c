@@ -1,6 +1,7 @@
 /* gyr_observer.c - the discrete observer/control step (see gyr_observer.h). */
 #include "gyr_observer.h"
 
+#include <limits.h>
 #include <math.h>
 
 void gyr_observer_init(struct gyr_observer *obs, const struct gyr_discrete *d, double i_limit)
@@ -21,6 +22,7 @@ void gyr_observer_reset(struct gyr_observer *obs)
 {
 	obs->x[0] = obs->x[1] = obs->x[2] = 0.0;
 	obs->innovation = 0.0;
+	obs->last_ok = false;
 }
 
 static double command(const struct gyr_observer *obs, struct gyr_observer_out *out)
@@ -54,7 +56,7 @@ static void advance(struct gyr_observer *obs, double (*a)[3], const double *bu, 
 	obs->x[2] = n[2];
 }
 
-void gyr_observer_coast(struct gyr_observer *obs, unsigned long n, double i_held)
+static void coast(struct gyr_observer *obs, unsigned long n, double i_held)
 {
 	const unsigned long max = (1ul << GYR_COAST_BITS) - 1u;
 
@@ -65,12 +67,46 @@ void gyr_observer_coast(struct gyr_observer *obs, unsigned long n, double i_held
 			advance(obs, obs->d.am_pow[k], obs->d.bm_pow[k], i_held, 0, 0.0);
 }
 
+void gyr_observer_coast(struct gyr_observer *obs, unsigned long n, double i_held)
+{
+	coast(obs, n, i_held);
+	obs->last_ok = false;
+}
+
+void gyr_observer_catch_up(struct gyr_observer *obs, unsigned long n, double i_held)
+{
+	unsigned long k, m;
+	double e;
+
+	if (n == 0)
+		return;
+	k = n < ULONG_MAX ? n + 1u : n; /* the stride since the last step */
+	m = k < GYR_DESIGN_MAX_STRIDE ? k : GYR_DESIGN_MAX_STRIDE;
+	if (!obs->last_ok || isnan(obs->d.lk[m][0])) {
+		gyr_observer_coast(obs, n, i_held);
+		return;
+	}
+	/* from the last step: m periods and its sample, then the rest */
+	e = obs->last_gamma - obs->last_x[0];
+	for (unsigned r = 0; r < 3; r++)
+		obs->x[r] = obs->last_x[r];
+	coast(obs, m, i_held);
+	for (unsigned r = 0; r < 3; r++)
+		obs->x[r] += obs->d.lk[m][r] * e;
+	coast(obs, k - m, i_held);
+	obs->last_ok = false;
+}
+
 double gyr_observer_step(struct gyr_observer *obs, double gamma, struct gyr_observer_out *out)
 {
 	double i = command(obs, out);
 
 	obs->innovation = gamma - obs->x[0];
 	out->innovation = obs->innovation;
+	obs->last_ok = true;
+	obs->last_gamma = gamma;
+	for (unsigned r = 0; r < 3; r++)
+		obs->last_x[r] = obs->x[r];
 	advance(obs, obs->d.ad, obs->d.bi, i, obs->d.by, gamma);
 	return i;
 }
@@ -81,6 +117,7 @@ double gyr_observer_predict(struct gyr_observer *obs, struct gyr_observer_out *o
 
 	obs->innovation = 0.0;
 	out->innovation = 0.0;
+	obs->last_ok = false;
 	advance(obs, obs->d.am, obs->d.bm, i, 0, 0.0);
 	return i;
 }

@@ -3,6 +3,7 @@
 
 #include <math.h>
 #include <stdio.h>
+#include <string.h>
 
 #include "gyr_observer.h"
 #include "gyr_plant.h"
@@ -22,6 +23,9 @@ void gyr_sim_config_default(struct gyr_sim_config *cfg)
 	cfg->skip_max = 0;
 	cfg->skip_fixed = false;
 	cfg->time_true = true;
+	cfg->stride_gain = false;
+	cfg->schedule = NULL;
+	cfg->schedule_n = 0;
 	cfg->seed = 1;
 }
 
@@ -94,6 +98,19 @@ static void track(struct tracker *tr, struct gyr_sim_summary *s, const struct gy
 	s->rows++;
 }
 
+/* A schedule, if any: increasing ticks, not with delays or skips. */
+static bool schedule_ok(const struct gyr_sim_config *cfg)
+{
+	if (cfg->schedule_n == 0)
+		return true;
+	if (!cfg->schedule || cfg->delay_ticks > 0u || cfg->skip_max > 1u || !(cfg->rate_hz > 0.0))
+		return false;
+	for (size_t i = 1; i < cfg->schedule_n; i++)
+		if (cfg->schedule[i] <= cfg->schedule[i - 1])
+			return false;
+	return true;
+}
+
 int gyr_sim_paper(const struct gyr_sim_config *cfg, gyr_sim_row_fn row, void *ctx,
 		  struct gyr_sim_summary *sum, char *why, size_t why_len)
 {
@@ -114,7 +131,8 @@ int gyr_sim_paper(const struct gyr_sim_config *cfg, gyr_sim_row_fn row, void *ct
 	    !(cfg->rate_hz >= 0.0) || !isfinite(cfg->rate_hz) ||
 	    cfg->delay_ticks > GYR_SIM_MAX_DELAY ||
 	    (cfg->skip_max > 1u && (cfg->delay_ticks > 0u || cfg->seed == 0u ||
-				    cfg->skip_max > 1000u))) {
+				    cfg->skip_max > 1000u)) ||
+	    !schedule_ok(cfg)) {
 		if (why)
 			snprintf(why, why_len, "bad simulation settings (M, duration, dt, rate)");
 		return GYR_EINVAL;
@@ -146,21 +164,41 @@ int gyr_sim_paper(const struct gyr_sim_config *cfg, gyr_sim_row_fn row, void *ct
 		 * are the plant's. */
 		{
 			struct gyr_plant_rng rng;
-			unsigned long k = 0, k_step = 0, steps = 0, n = 1;
+			unsigned long k = 0, k_step = 0, k_first = 0, steps = 0, n = 1;
 			const unsigned long nd = cfg->delay_ticks + 1u;
+			size_t si = 0; /* the schedule's next step */
+			/* a schedule whose first step is late: 0 A until then */
+			bool before = cfg->schedule_n > 0 && cfg->schedule[0] > 0;
 
 			gyr_plant_rng_seed(&rng, cfg->seed);
 
 			for (;;) {
-				if (n > 1u && cfg->time_true)
-					gyr_observer_coast(&obs, n - 1u, r.current);
-				r.current = gyr_observer_step(&obs, x[0], &o);
-				k_step = k;
-				steps++;
-				if (cfg->skip_max > 1u)
-					n = cfg->skip_fixed ? cfg->skip_max
+				if (before) {
+					memset(&o, 0, sizeof o);
+					r.current = 0.0;
+					n = cfg->schedule[0];
+					before = false;
+				} else {
+					if (steps > 0 && n > 1u && cfg->time_true && cfg->stride_gain)
+						gyr_observer_catch_up(&obs, n - 1u, r.current);
+					else if (steps > 0 && n > 1u && cfg->time_true)
+						gyr_observer_coast(&obs, n - 1u, r.current);
+					r.current = gyr_observer_step(&obs, x[0], &o);
+					if (steps == 0)
+						k_first = k;
+					k_step = k;
+					steps++;
+					if (cfg->skip_max > 1u) {
+						n = cfg->skip_fixed
+							    ? cfg->skip_max
 							    : 1u + (unsigned long)(gyr_plant_rng_u64(&rng) %
 										   cfg->skip_max);
+					} else if (cfg->schedule_n > 0) {
+						if (si < cfg->schedule_n && cfg->schedule[si] <= k)
+							si++;
+						n = si < cfg->schedule_n ? cfg->schedule[si] - k : 1u;
+					}
+				}
 				for (unsigned long q = 0; q < n; q++, k++) {
 					r.t = (double)k * h;
 					r.gamma_ol = ol[0];
@@ -188,7 +226,8 @@ int gyr_sim_paper(const struct gyr_sim_config *cfg, gyr_sim_row_fn row, void *ct
 			}
 done:
 			/* the mean stride between the steps taken */
-			s.periods_per_cycle = steps > 1u ? (double)k_step / (double)(steps - 1u) : 1.0;
+			s.periods_per_cycle =
+				steps > 1u ? (double)(k_step - k_first) / (double)(steps - 1u) : 1.0;
 		}
 		s.sampling_error = peak_cont > 0.0 ? max_diff / peak_cont : 0.0;
 	} else {

@@ -288,6 +288,7 @@ static int replay_logged(struct replay *r, const gyrod_raw_t *raw, const gyrod_o
 			r->lp.ch[j].obs.x[0] = live->gamma_est[j];
 			r->lp.ch[j].obs.x[1] = live->gammadot_est[j];
 			r->lp.ch[j].obs.x[2] = live->x3_est[j];
+			r->lp.ch[j].obs.last_ok = false; /* no step to predict from */
 			/* dead before this tick: still without data now, or
 			 * restarted by this tick's sample */
 			r->lp.ch[j].dead =

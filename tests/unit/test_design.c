@@ -9,6 +9,7 @@
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <string.h>
@@ -730,10 +731,153 @@ static void test_coast_matches_repeated_prediction(void **state)
 	}
 }
 
+/* am^k by k single-period products (not the stride's own exponential). */
+static void am_power(const struct gyr_discrete *d, unsigned k, double p[3][3])
+{
+	double t[3][3];
+
+	memset(p, 0, 9 * sizeof(double));
+	for (unsigned i = 0; i < 3; i++)
+		p[i][i] = 1.0;
+	for (unsigned q = 0; q < k; q++) {
+		for (unsigned i = 0; i < 3; i++)
+			for (unsigned j = 0; j < 3; j++)
+				t[i][j] = d->am[i][0] * p[0][j] + d->am[i][1] * p[1][j] +
+					  d->am[i][2] * p[2][j];
+		memcpy(p, t, sizeof t);
+	}
+}
+
+/* The stride gain lk[k] places the eigenvalues of am^k - lk[k] c at
+ * exp(s_i k h).  The paper's observer form s^3 + 80 s^2 + 3200 s + 64000 =
+ * (s + 40)(s^2 + 40 s + 1600) has the roots -40 and -20 +- j 20 sqrt(3);
+ * with a = e^{-40 kh}, b = e^{-20 kh}, th = 20 sqrt(3) kh the wanted
+ * polynomial is (z - a)(z^2 - 2 b cos(th) z + b^2) =
+ * z^3 - (a + 2 b cos th) z^2 + (2 a b cos th + b^2) z - a b^2.  The matrix's
+ * is z^3 - tr z^2 + (sum of principal 2x2 minors) z - det, by hand. */
+static void test_stride_gain_places_the_poles(void **state)
+{
+	struct gyr_design_spec spec;
+	struct gyr_gains g;
+	struct gyr_discrete d;
+	const unsigned ks[] = { 2, 3, 5, 8, 20, 21, 40, 64 };
+	const double h = 1e-3;
+
+	(void)state;
+	gyr_design_spec_default(&spec);
+	assert_int_equal(gyr_design_gains(&spec, &g, NULL, 0), GYR_OK);
+	assert_int_equal(gyr_design_discretize(&spec, &g, h, &d, NULL, 0), GYR_OK);
+	assert_true(isnan(d.lk[0][0]) && isnan(d.lk[1][0]));
+	for (unsigned t = 0; t < sizeof ks / sizeof ks[0]; t++) {
+		unsigned k = ks[t];
+		double m[3][3], a = exp(-40.0 * k * h), b = exp(-20.0 * k * h);
+		double th = 20.0 * sqrt(3.0) * k * h, tr, minors, det;
+
+		am_power(&d, k, m);
+		for (unsigned i = 0; i < 3; i++)
+			m[i][0] -= d.lk[k][i];
+		tr = m[0][0] + m[1][1] + m[2][2];
+		minors = m[0][0] * m[1][1] - m[0][1] * m[1][0] + m[0][0] * m[2][2] -
+			 m[0][2] * m[2][0] + m[1][1] * m[2][2] - m[1][2] * m[2][1];
+		det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) -
+		      m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+		      m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+		assert_close(tr, a + 2.0 * b * cos(th), 1e-9);
+		assert_close(minors, 2.0 * a * b * cos(th) + b * b, 1e-9);
+		assert_close(det, a * b * b, 1e-9);
+	}
+	/* at 100 Hz the motor's mode (sqrt(m/J - (n/2J)^2) = 19.72 rad/s)
+	 * aliases at k h = pi / 19.72: no gain can place poles for (am^16, c)
+	 * unless the test's own exponentials say it is observable; every stride
+	 * has a gain or a NaN, never a non-finite gain */
+	assert_int_equal(gyr_design_discretize(&spec, &g, 1e-2, &d, NULL, 0), GYR_OK);
+	for (unsigned k = 2; k <= GYR_DESIGN_MAX_STRIDE; k++)
+		for (unsigned i = 0; i < 3; i++)
+			assert_true(isnan(d.lk[k][0]) ? isnan(d.lk[k][i]) : isfinite(d.lk[k][i]));
+}
+
+/* A step k periods after the last (gyr_observer_catch_up) on the model
+ * itself (the augmented state [gamma, gamma', X3] under a held current,
+ * one period at a time): the estimate's error after each step is
+ * (am^k - lk[k] c) times the one before, for the stride's own gain (k <=
+ * 64), and am^(k-64) (am^64 - lk[64] c) beyond; after a step without a
+ * sample the next catch-up only coasts. */
+static void test_catch_up_error_map(void **state)
+{
+	struct gyr_design_spec spec;
+	struct gyr_gains g;
+	struct gyr_discrete d;
+	struct gyr_observer obs;
+	struct gyr_observer_out o;
+	const unsigned ks[] = { 2, 5, 20, 64, 100 };
+
+	(void)state;
+	gyr_design_spec_default(&spec);
+	assert_int_equal(gyr_design_gains(&spec, &g, NULL, 0), GYR_OK);
+	assert_int_equal(gyr_design_discretize(&spec, &g, 1e-3, &d, NULL, 0), GYR_OK);
+	for (unsigned t = 0; t < sizeof ks / sizeof ks[0]; t++) {
+		unsigned k = ks[t], km = k < 64 ? k : 64;
+		double xt[3] = { 0.004, -0.05, 4.0 }, m[3][3], rest[3][3], e[3], me[3],
+		       want[3] = { 0 }, i_held = 0.0;
+
+		am_power(&d, km, m);
+		for (unsigned i = 0; i < 3; i++)
+			m[i][0] -= d.lk[km][i];
+		am_power(&d, k - km, rest);
+		gyr_observer_init(&obs, &d, 0.0);
+		for (unsigned step = 0; step < 6; step++) {
+			double i_cmd;
+
+			if (step > 0)
+				gyr_observer_catch_up(&obs, k - 1u, i_held);
+			for (unsigned r = 0; r < 3; r++)
+				e[r] = xt[r] - obs.x[r];
+			if (step > 0) {
+				double err = 0.0, scale = 0.0;
+
+				for (unsigned r = 0; r < 3; r++) {
+					err = fmax(err, fabs(e[r] - want[r]));
+					scale = fmax(scale, fabs(want[r]));
+				}
+				assert_true(err <= 1e-9 * scale);
+			}
+			i_cmd = gyr_observer_step(&obs, xt[0], &o);
+			i_held = i_cmd;
+			/* the error the next step should see: rest m e */
+			for (unsigned r = 0; r < 3; r++)
+				me[r] = m[r][0] * e[0] + m[r][1] * e[1] + m[r][2] * e[2];
+			for (unsigned r = 0; r < 3; r++)
+				want[r] = rest[r][0] * me[0] + rest[r][1] * me[1] + rest[r][2] * me[2];
+			/* the model under the held command, one period at a time */
+			for (unsigned q = 0; q < k; q++) {
+				double n[3];
+
+				for (unsigned r = 0; r < 3; r++)
+					n[r] = d.am[r][0] * xt[0] + d.am[r][1] * xt[1] +
+					       d.am[r][2] * xt[2] + d.bm[r] * i_cmd;
+				memcpy(xt, n, sizeof n);
+			}
+		}
+	}
+	/* after a prediction (no sample) the catch-up is the coast */
+	{
+		struct gyr_observer a, b;
+
+		gyr_observer_init(&a, &d, 0.0);
+		gyr_observer_step(&a, 0.003, &o);
+		gyr_observer_predict(&a, &o);
+		b = a;
+		gyr_observer_catch_up(&a, 9, 0.2);
+		gyr_observer_coast(&b, 9, 0.2);
+		assert_memory_equal(a.x, b.x, sizeof a.x);
+	}
+}
+
 /* The stride-m loop's spectral radius (gyr_design_stride_rho: the stride's
  * ZOH and a characteristic polynomial) against the map built from single
- * periods, the motor's ZOH over h and the observer's own step and
- * predictions, its radius by power iteration. */
+ * periods, the motor's ZOH over h and the observer's single-period
+ * predictions am, bm (m of them, then the stride's gain on the sample; at
+ * stride 1 its own step), its radius by power iteration. */
 static void test_stride_rho_by_power_iteration(void **state)
 {
 	struct gyr_design_spec spec;
@@ -761,8 +905,14 @@ static void test_stride_rho_by_power_iteration(void **state)
 		f[i][1] = ex.a[i][1];
 		gp[i] = ex.a[i][2];
 	}
-	for (unsigned t = 0; t < sizeof strides / sizeof strides[0]; t++) {
-		unsigned m = strides[t];
+	/* v 0: the coast (lk NaN, gyrod's default); v 1: the stride gain */
+	for (unsigned t = 0; t < 2 * sizeof strides / sizeof strides[0]; t++) {
+		unsigned m = strides[t / 2];
+		struct gyr_discrete dv = d;
+		bool pred = (t & 1u) && m > 1;
+
+		for (unsigned k = 0; !(t & 1u) && k <= GYR_DESIGN_MAX_STRIDE; k++)
+			dv.lk[k][0] = dv.lk[k][1] = dv.lk[k][2] = NAN;
 		double M[5][5], v[5] = { 1, 0.3, -0.2, 0.5, 0.1 }, logsum = 0.0, want;
 		const unsigned burn = 3000, n = 30000;
 
@@ -775,9 +925,11 @@ static void test_stride_rho_by_power_iteration(void **state)
 				double xo[3], g0 = x[0];
 
 				for (unsigned r = 0; r < 3; r++)
-					xo[r] = d.ad[r][0] * x[2] + d.ad[r][1] * x[3] + d.ad[r][2] * x[4] +
-						d.by[r] * g0 + d.bi[r] * u;
-				for (unsigned q = 1; q < m; q++) {
+					xo[r] = !pred ? d.ad[r][0] * x[2] + d.ad[r][1] * x[3] +
+								d.ad[r][2] * x[4] + d.by[r] * g0 +
+								d.bi[r] * u
+						      : x[2 + r];
+				for (unsigned q = pred ? 0 : 1; q < m; q++) {
 					double nx[3];
 
 					for (unsigned r = 0; r < 3; r++)
@@ -785,6 +937,8 @@ static void test_stride_rho_by_power_iteration(void **state)
 							d.am[r][2] * xo[2] + d.bm[r] * u;
 					memcpy(xo, nx, sizeof nx);
 				}
+				for (unsigned r = 0; pred && r < 3; r++)
+					xo[r] += d.lk[m][r] * (g0 - x[2]);
 				for (unsigned q = 0; q < m; q++) {
 					double p0 = f[0][0] * x[0] + f[0][1] * x[1] + gp[0] * u;
 					double p1 = f[1][0] * x[0] + f[1][1] * x[1] + gp[1] * u;
@@ -814,7 +968,7 @@ static void test_stride_rho_by_power_iteration(void **state)
 				logsum += log(norm);
 		}
 		want = exp(logsum / (double)(n - burn));
-		assert_int_equal(gyr_design_stride_rho(&spec, &d, m, &rho), GYR_OK);
+		assert_int_equal(gyr_design_stride_rho(&spec, &dv, m, &rho), GYR_OK);
 		assert_true(fabs(rho - want) <= 1e-3 * want);
 	}
 	/* stable up to stride 20 at 1 kHz, not at 24 (what the table shows) */
@@ -844,6 +998,8 @@ int main(void)
 		cmocka_unit_test(test_saturation_feeds_applied_current),
 		cmocka_unit_test(test_poly_and_expm),
 		cmocka_unit_test(test_coast_matches_repeated_prediction),
+		cmocka_unit_test(test_stride_gain_places_the_poles),
+		cmocka_unit_test(test_catch_up_error_map),
 		cmocka_unit_test(test_stride_rho_by_power_iteration),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);

@@ -25,6 +25,7 @@
 static struct gyr_loop lp;
 static struct gyr_loop_output out;
 static unsigned lp_periods_pending; /* strided_peak: periods since the last step */
+static bool lp_stride_gain;         /* strided_peak: cfg.stride_gain */
 
 /* The defaults, with STATUS on every tick: these tests read each tick's
  * STATUS frame (test_tx_schedule checks the default rates). */
@@ -733,19 +734,20 @@ static double strided_peak(unsigned max_stride, bool time_true, bool supervise)
 				      GYR_MOTOR_PAPER_CHI };
 	double x[3][2] = { { 0 } }, peak = 0.0;
 	uint64_t rng = 0x9E3779B97F4A7C15ull;
-	unsigned k = 0, ctr = 0;
+	unsigned k = 0;
 	char why[200];
 
 	config_status_every_tick(&cfg);
 	cfg.supervise = supervise;
+	cfg.stride_gain = lp_stride_gain;
 	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
 	while (k < 2000) {
 		unsigned n = 1u + (unsigned)(rng_next(&rng) % max_stride);
 		uint64_t now = (uint64_t)k * MS;
 
+		/* the sensor counts its own periods: the plant's ticks */
 		for (unsigned j = 0; j < 3; j++)
-			send_sensor(j, x[j][0], (uint8_t)ctr, now);
-		ctr++;
+			send_sensor(j, x[j][0], (uint8_t)k, now);
 		gyr_loop_step_n(&lp, now, time_true ? (k == 0 ? 1u : lp_periods_pending) : 1u, &out);
 		for (unsigned q = 0; q < n; q++, k++)
 			for (unsigned j = 0; j < 3; j++) {
@@ -792,6 +794,65 @@ static void test_time_true_steps_keep_control(void **state)
 	assert_true(one > ol);
 }
 
+/* The stride's own observer gain (gyr_observer_catch_up) keeps the
+ * damping of a loop that falls far behind: at 1..10 periods a step (mean
+ * 5.5) the peak is within 20 % of the loop's at one step a period (1.09x).
+ * The default, the one-period step and a blind coast (one correction a
+ * step), peaked 1.9x higher in the same run (0.00823 rad). */
+static void test_catch_up_keeps_the_damping(void **state)
+{
+	double base, far, blind;
+
+	(void)state;
+	lp_stride_gain = true;
+	base = strided_peak(1, true, true);
+	far = strided_peak(10, true, true);
+	lp_stride_gain = false;
+	print_message("peak at one period a step %.5f, at 1..10 %.5f rad (%.3fx)\n", base, far,
+		      far / base);
+	assert_int_equal((int)lp.n.supervisor_trips, 0);
+	assert_true(lp.n.periods_skipped > 1500u);
+	assert_true(far <= 1.2 * base);
+	blind = strided_peak(10, true, true);
+	print_message("the same at 1..10 with the default blind coast %.5f rad\n", blind);
+	assert_true(blind > 1.5 * base);
+}
+
+/* The stride predictor takes a step's sample as taken at that step: only
+ * when its counter advanced (nearly) the periods that passed since the
+ * sample the step before used.  A sample that waited in a stalled sender
+ * (10 periods passed, its counter 1 on) leaves the next step to coast. */
+static void test_catch_up_needs_a_sample_on_time(void **state)
+{
+	struct gyr_loop_config cfg;
+	uint64_t t = 0;
+	char why[200];
+
+	(void)state;
+	config_status_every_tick(&cfg);
+	cfg.stride_gain = true;
+	assert_int_equal(gyr_loop_init(&lp, &cfg, why, sizeof why), GYR_OK);
+	for (unsigned k = 0; k < 5; k++, t += MS) {
+		send_sensor(0, 0.001, (uint8_t)k, t);
+		gyr_loop_step(&lp, t, &out);
+	}
+	assert_true(lp.ch[0].obs.last_ok);
+	t += 9 * MS; /* 10 periods, the counter 9 on (within one): on time */
+	send_sensor(0, 0.001, 13, t);
+	gyr_loop_step_n(&lp, t, 10, &out);
+	assert_true(out.fresh[0]);
+	assert_true(lp.ch[0].obs.last_ok);
+	t += 9 * MS; /* 10 periods, the counter 1 on: 8 periods old */
+	send_sensor(0, 0.001, 14, t);
+	gyr_loop_step_n(&lp, t, 10, &out);
+	assert_true(out.fresh[0]);
+	assert_false(lp.ch[0].obs.last_ok);
+	t += MS; /* on time again */
+	send_sensor(0, 0.001, 15, t);
+	gyr_loop_step(&lp, t, &out);
+	assert_true(lp.ch[0].obs.last_ok);
+}
+
 /* The timing supervisor, step by step.  The excess e(m) = log rho(m) -
  * log rho_limit comes from gyr_design_stride_rho (checked against power
  * iteration in test_design), each step's capped at -e(1).  One stall of 64
@@ -805,16 +866,16 @@ static void test_time_true_steps_keep_control(void **state)
 static void test_supervisor_trips_and_recovers(void **state)
 {
 	struct gyr_loop_config cfg;
-	struct gyr_gains g;
-	struct gyr_discrete d;
+	struct gyr_discrete dd[GYR_LOOP_CHANNELS], d;
 	uint64_t t = 0;
 	unsigned ctr = 0, k_trip, k_back;
 	double r1, r21, e1, e21;
 
 	(void)state;
 	gyr_loop_config_default(&cfg);
-	assert_int_equal(gyr_design_gains(&cfg.spec[0], &g, NULL, 0), GYR_OK);
-	assert_int_equal(gyr_design_discretize(&cfg.spec[0], &g, 1e-3, &d, NULL, 0), GYR_OK);
+	/* the loop's own designs (the default: every stride coasts) */
+	assert_int_equal(gyr_loop_prepare(&cfg, dd, NULL, 0), GYR_OK);
+	d = dd[0];
 	assert_int_equal(gyr_design_stride_rho(&cfg.spec[0], &d, 1, &r1), GYR_OK);
 	assert_int_equal(gyr_design_stride_rho(&cfg.spec[0], &d, 21, &r21), GYR_OK);
 	e1 = log(r1) - log(d.rho_limit);
@@ -1505,6 +1566,8 @@ int main(void)
 		cmocka_unit_test(test_comp_friction_window_converges),
 		cmocka_unit_test(test_comp_circuit_corrects_in_the_plant),
 		cmocka_unit_test(test_time_true_steps_keep_control),
+		cmocka_unit_test(test_catch_up_keeps_the_damping),
+		cmocka_unit_test(test_catch_up_needs_a_sample_on_time),
 		cmocka_unit_test(test_supervisor_trips_and_recovers),
 		cmocka_unit_test(test_babbling_sensor_is_gated),
 		cmocka_unit_test(test_babble_across_an_outage),

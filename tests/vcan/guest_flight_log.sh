@@ -96,7 +96,7 @@ STALL_SIM=1 run ro --set log.dir="$RUN/ro"
 
 cp "$RUN"/*.json "$RUN"/*.err "$OUT"/
 cp "$RUN/cycle.csv" "$OUT"/
-"$PY" - "$RUN" "$OUT" <<'PYEOF'
+"$PY" - "$RUN" "$OUT" "$DUR" <<'PYEOF'
 import csv, json, sys, os
 run, out = sys.argv[1], sys.argv[2]
 g = {n: json.load(open(os.path.join(run, n + ".json")))
@@ -152,16 +152,28 @@ print("result: disk full: %d write errors (errno %d), %d dropped, %d events, %d 
           g["full"]["cycles"], g["full"]["overruns"]))
 check(F["write_errors"] >= 1 and F["last_errno"] == 28, "ENOSPC counted")
 check(F["files"] >= 2, "logging resumed in a new file after space returned")
-check(g["full"]["cycles"] >= 0.9 * L["cycles"], "the loop kept its cycles on a full disk")
+# the loop's share of its periods it ran (the rest skipped as overruns):
+# the host's load sets it, so a fault of the log must not take it below
+# half, nor end the run early (each run lasts the plant's DUR s and more)
+def kept(n):
+    return g[n]["cycles"] / float(g[n]["cycles"] + g[n]["skipped"])
+def ran_on(n):
+    return kept(n) >= 0.5 and g[n]["elapsed_s"] >= DUR
+DUR = float(sys.argv[3])
+check(ran_on("full"), "the loop kept its cycles on a full disk")
 ferr = open(os.path.join(run, "full.err")).read()
 check("No space left" in ferr and "resumed in" in ferr, "stderr says it failed and resumed")
 # 4
 R = g["ro"]["flight_log"]
 print("result: read-only dir: %d open failures (errno %d), state %s, %d dropped; %d cycles" % (
     R["open_failures"], R["last_errno"], R["state"], R["dropped"], g["ro"]["cycles"]))
+print("result: periods run (the rest skipped as overruns): logging %.3f, not %.3f, disk full %.3f, "
+      "read-only %.3f; run lengths %s s" % (
+          kept("logged"), kept("unlogged"), kept("full"), kept("ro"),
+          " ".join("%.2f" % g[n]["elapsed_s"] for n in ("logged", "unlogged", "full", "ro"))))
 check(R["open_failures"] >= 1 and R["last_errno"] == 30 and R["state"] == "failing",
       "EROFS counted")
-check(g["ro"]["cycles"] >= 0.9 * L["cycles"], "the loop ran on")
+check(ran_on("ro"), "the loop ran on")
 sim = json.load(open(os.path.join(run, "ro.sim.json")))
 tr = list(csv.DictReader(open(os.path.join(run, "ro.truth.csv"))))
 unsent = sum(1 for r in tr if r["sent"] == "0")
