@@ -31,7 +31,15 @@
  *     past stride_max, 20 periods for the paper's design at 1 kHz (a loop
  *     at 50 Hz): at every stride up to it the loop damps a torque step
  *     better than no control at all (docs/design.md), and from 22 it is
- *     unstable;
+ *     unstable.  The mean is per step: a loop that runs fast between long
+ *     stalls keeps it low while most of the time passes in the stalls.  So
+ *     it also trips when more than half the recent time passed in steps
+ *     longer than stride_max (late_share, each step weighted by its
+ *     periods and forgotten over strides.window periods, two time
+ *     constants of the design's slowest pole), and is back only when that
+ *     is at most a quarter too.  One stall of 64 periods among steps of
+ *     one does not trip it (1 - e^-0.64 = 0.47); four steps of 21 in a row
+ *     do;
  *   - data, per channel: once the observer has settled (5 T after its
  *     start or restart), a sample whose innovation |gamma - x1| exceeds
  *     innovation_max_rad, or that lies further from the last accepted one
@@ -142,11 +150,10 @@ struct gyr_loop_config {
 	double stuck_after_s;  /* identical samples this long: stuck (0: off) */
 	bool supervise;        /* the supervisor's safe output (on by default) */
 	bool stride_gain;      /* a step after missed periods predicts with the
-	                          stride's own observer gain (gyr_observer_catch_up);
-	                          false (the default): it coasts them, one correction
-	                          a step, as gyrod 0.3 did (gyr_loop_prepare leaves
-	                          the designs' lk NaN).  Off until the guest's
-	                          loaded runs are no worse with it (docs/daemon.md). */
+	                          stride's own observer gain (gyr_observer_catch_up;
+	                          the default); false: it coasts them, one
+	                          correction a step, as gyrod 0.3 did
+	                          (gyr_loop_prepare leaves the designs' lk NaN) */
 	double restart_x3_tau_s; /* X3 kept over an outage decays with this, s
 	                          (0: restart from zero) */
 	double gamma_rate_max_rad_s; /* the largest plausible |gamma'|: a sample
@@ -209,6 +216,9 @@ struct gyr_loop_counters {
 struct gyr_loop_strides {
 	unsigned max;
 	double excess[GYR_DESIGN_MAX_STRIDE + 1]; /* [0] unused */
+	double window; /* periods the late share forgets over: two of the
+	                  slowest design pole's time constants, -1/log rho_limit
+	                  (worst channel; 100 for the paper's design at 1 kHz) */
 };
 
 struct gyr_loop_channel {
@@ -260,6 +270,9 @@ struct gyr_loop {
 	struct gyr_loop_strides strides; /* the supervisor's table for the design */
 	double stride_win[GYR_LOOP_SUPER_WINDOW]; /* excess of the last steps */
 	double stride_sum;      /* their sum (recomputed each window: no drift) */
+	double late_share;      /* the share of the recent time (forgotten over
+	                           strides.window periods) spent in steps longer
+	                           than strides.max */
 	uint32_t stride_n;      /* steps in the window (<= GYR_LOOP_SUPER_WINDOW) */
 	bool safe;              /* the timing supervisor holds zero current */
 	bool trust_from_log;    /* replay: channels' trust from untrusted_log */

@@ -44,9 +44,9 @@ struct gyr_sim_config {
 					  skipped (gyrod's rule); false: it steps one
 					  period a cycle whatever passed */
 	bool stride_gain;              /* with time_true: it predicts over them with
-					  the stride's own gain instead
-					  (gyr_observer_catch_up; gyr_loop_config's
-					  stride_gain) */
+					  the stride's own gain (gyr_observer_catch_up;
+					  gyr_loop_config's stride_gain, the default);
+					  false: it coasts them, one correction a step */
 	uint64_t seed;                 /* of the skips (gyr_plant_rng, nonzero) */
 	/* sampled: the periods at which the loop steps (a schedule a real loop
 	 * kept, e.g. from gyrod's log), strictly increasing; before the first

@@ -3,7 +3,7 @@
  *
  *   gyroctl gains    [design options] [--rate HZ]
  *   gyroctl simulate --scenario paper [--csv FILE|-] [--plot DIR] [--force] [--rate HZ]
- *                    [--delay N | --skip N | --stride N [--step-one | --stride-gain]]
+ *                    [--delay N | --skip N | --stride N [--step-one | --blind-coast]]
  *                    [design options]
  *                    [plant options] [--M TORQUE] [--duration S]
  *   gyroctl dbc [--config FILE]  (the DBC text of the CAN protocol, from the
@@ -102,6 +102,7 @@ struct opts {
 	bool force;   /* simulate --force: overwrite existing outputs */
 	bool step_one;
 	const char *schedule; /* simulate --schedule FILE */
+	bool blind_coast;     /* simulate --blind-coast */
 };
 
 /* A number into the double at row->off; row->data "SECTION.KEY": checked
@@ -181,14 +182,14 @@ static const struct gyr_opt simulate_opts[] = {
 	{ "delay", "N", "the motor gets each command N periods late (needs --rate)",
 	  GYR_OPT_DOUBLE, .off = OFF(delay), .lo = 0.0, .hi = GYR_SIM_MAX_DELAY },
 	{ "skip", "N", "each step comes a random 1..N periods after the last (a\n"
-	  "loop that falls behind), the observer coasting the periods skipped",
+	  "loop that falls behind), the observer catching up on the periods skipped",
 	  GYR_OPT_CALL, .fn = opt_skip, .excludes = "delay" },
 	{ "stride", "N", "every step N periods after the last", GYR_OPT_CALL, .fn = opt_skip,
 	  .excludes = "skip" },
 	{ "step-one", NULL, "it steps one period whatever passed (gyrod before\n"
-	  "time-true steps)", GYR_OPT_FLAG, .off = OFF(step_one), .excludes = "stride-gain" },
-	{ "stride-gain", NULL, "after skipped periods it predicts with the stride's own\n"
-	  "observer gain (not yet gyrod's rule)", GYR_OPT_FLAG, .off = OFF(sim.stride_gain) },
+	  "time-true steps)", GYR_OPT_FLAG, .off = OFF(step_one), .excludes = "blind-coast" },
+	{ "blind-coast", NULL, "it coasts the periods skipped and corrects once a step\n"
+	  "(gyrod 0.3; [loop] stride_gain = false)", GYR_OPT_FLAG, .off = OFF(blind_coast) },
 	{ "schedule", "FILE", "it steps at the periods listed in FILE (increasing\n"
 	  "integers, e.g. the steps of a logged run); 0 A before the first",
 	  GYR_OPT_STRING, .off = OFF(schedule), .excludes = "skip" },
@@ -236,6 +237,7 @@ static int parse_opts(int argc, char **argv, struct opts *o, int simulate)
 	if (o->sim.rate_hz < 0.0)
 		return gyr_opt_usage(cmd, "--rate must be >= 0");
 	o->sim.time_true = !o->step_one;
+	o->sim.stride_gain = !o->blind_coast;
 	if (fabs(o->delay - floor(o->delay)) > 0.0 || (o->delay > 0.0 && !(o->sim.rate_hz > 0.0)))
 		return gyr_opt_usage(cmd, "--delay must be an integer 0..%d and needs --rate > 0",
 				     GYR_SIM_MAX_DELAY);

@@ -91,6 +91,7 @@ int gyrod_print_check(FILE *f, const char *path, const struct gyr_config *c,
 	gyr_json_num(&j, "innovation_max_rad", l->innovation_max_rad);
 	gyr_json_num(&j, "stuck_after_s", l->stuck_after_s);
 	gyr_json_bool(&j, "supervise", l->supervise);
+	gyr_json_bool(&j, "stride_gain", l->stride_gain);
 	gyr_json_num(&j, "restart_x3_tau_s", l->restart_x3_tau_s);
 	gyr_json_num(&j, "gamma_rate_max_rad_s", l->gamma_rate_max_rad_s);
 	gyr_json_num(&j, "excite_A", l->excite_A);
@@ -323,6 +324,9 @@ int gyrod_write_summary(FILE *f, const struct gyrod *d, const char *version)
 	gyr_json_obj(&j, "supervisor");
 	gyr_json_bool(&j, "on", d->cfg.loop.supervise);
 	gyr_json_u64(&j, "stride_max", d->loop.strides.max);
+	gyr_json_num(&j, "window_periods", d->loop.strides.window);
+	gyr_json_num(&j, "late_share", d->loop.late_share);
+	gyr_json_bool(&j, "stride_gain", d->cfg.loop.stride_gain);
 	gyr_json_u64(&j, "periods_skipped", n->periods_skipped);
 	gyr_json_u64(&j, "trips", n->supervisor_trips);
 	gyr_json_u64(&j, "safe_ticks", n->safe_ticks);

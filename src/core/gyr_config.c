@@ -62,6 +62,7 @@ static const struct keydef keys[GYR_CK_COUNT] = {
 	[GYR_CK_INNOVATION_MAX_RAD] = { "innovation_max_rad", S_LOOP, T_REAL, 0.0, 1.0, true, "rad" },
 	[GYR_CK_STUCK_AFTER_S] = { "stuck_after_s", S_LOOP, T_REAL, 0.0, 60.0, false, "s" },
 	[GYR_CK_SUPERVISE] = { "supervise", S_LOOP, T_BOOL, 0, 0, false, "" },
+	[GYR_CK_STRIDE_GAIN] = { "stride_gain", S_LOOP, T_BOOL, 0, 0, false, "" },
 	[GYR_CK_RESTART_X3_TAU_S] = { "restart_x3_tau_s", S_LOOP, T_REAL, 0.0, 1000.0, false, "s" },
 	[GYR_CK_GAMMA_RATE_MAX_RAD_S] = { "gamma_rate_max_rad_s", S_LOOP, T_REAL, 0.0, 1000.0, true,
 					  "rad/s" },
@@ -283,7 +284,7 @@ static double *real_field(struct gyr_config *c, enum gyr_config_key k, unsigned 
 	case GYR_CK_COMP_MODE: case GYR_CK_COMP_FRICTION: case GYR_CK_COMP_ACCEL:
 	case GYR_CK_COMP_FUSE_ORDER:
 	case GYR_CK_MODE: case GYR_CK_OBSERVER_FORM: case GYR_CK_CONTROL_FORM:
-	case GYR_CK_SUPERVISE: case GYR_CK_LOG_DIR: case GYR_CK_LOG_KEEP:
+	case GYR_CK_SUPERVISE: case GYR_CK_STRIDE_GAIN: case GYR_CK_LOG_DIR: case GYR_CK_LOG_KEEP:
 	case GYR_CK_INTERFACE: case GYR_CK_FD: case GYR_CK_ID_SYNC: case GYR_CK_ID_SENSOR0:
 	case GYR_CK_ID_SENSOR1: case GYR_CK_ID_SENSOR2: case GYR_CK_ID_SENSOR_FD:
 	case GYR_CK_ID_COMMAND: case GYR_CK_ID_CORRECTION:
@@ -314,7 +315,8 @@ static uint32_t *id_field(struct gyr_can_ids *ids, enum gyr_config_key k)
 	case GYR_CK_GAMMA_MAX_RAD: case GYR_CK_STALE_AFTER_PERIODS: case GYR_CK_STALE_AFTER_S:
 	case GYR_CK_HOLD_MAX_S:
 	case GYR_CK_SYNC_TIMEOUT_S: case GYR_CK_INNOVATION_MAX_RAD: case GYR_CK_STUCK_AFTER_S: case GYR_CK_J: case GYR_CK_N: case GYR_CK_M:
-	case GYR_CK_SUPERVISE: case GYR_CK_RESTART_X3_TAU_S: case GYR_CK_GAMMA_RATE_MAX_RAD_S:
+	case GYR_CK_SUPERVISE: case GYR_CK_STRIDE_GAIN: case GYR_CK_RESTART_X3_TAU_S:
+	case GYR_CK_GAMMA_RATE_MAX_RAD_S:
 	case GYR_CK_EXCITE_A: case GYR_CK_EXCITE_HOLD_S:
 	case GYR_CK_CHI: case GYR_CK_OBSERVER_FORM: case GYR_CK_T: case GYR_CK_CONTROL_FORM:
 	case GYR_CK_W0: case GYR_CK_H_NOM: case GYR_CK_K_D: case GYR_CK_INTERFACE:
@@ -539,6 +541,8 @@ static int store(struct gyr_config *c, enum gyr_config_key k, unsigned ch, const
 			c->loop.fd = bv;
 		else if (k == GYR_CK_SUPERVISE)
 			c->loop.supervise = bv;
+		else if (k == GYR_CK_STRIDE_GAIN)
+			c->loop.stride_gain = bv;
 		else
 			c->rt_mlock = bv;
 		break;
@@ -1114,6 +1118,8 @@ static bool key_differs(const struct gyr_config *a, const struct gyr_config *b,
 			return a->loop.fd != b->loop.fd;
 		if (k == GYR_CK_SUPERVISE)
 			return a->loop.supervise != b->loop.supervise;
+		if (k == GYR_CK_STRIDE_GAIN)
+			return a->loop.stride_gain != b->loop.stride_gain;
 		return a->rt_mlock != b->rt_mlock;
 	case T_FORM3:
 		return a->loop.spec[ch].observer_form != b->loop.spec[ch].observer_form;

@@ -23,7 +23,7 @@ void gyr_loop_config_default(struct gyr_loop_config *cfg)
 	cfg->innovation_max_rad = 0.05;
 	cfg->stuck_after_s = 0.0;
 	cfg->supervise = true;
-	cfg->stride_gain = false;
+	cfg->stride_gain = true;
 	cfg->restart_x3_tau_s = 1.0;
 	cfg->gamma_rate_max_rad_s = 2.0;
 	cfg->excite_A = 0.0;
@@ -161,6 +161,9 @@ int gyr_loop_strides(const struct gyr_loop_config *cfg, const struct gyr_discret
 	}
 	st->max = 0;
 	st->excess[0] = 0.0;
+	st->window = 0.0;
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+		st->window = fmax(st->window, -1.0 / log(d[j].rho_limit));
 	for (unsigned m = 1; m <= GYR_DESIGN_MAX_STRIDE; m++) {
 		st->excess[m] = ex[0][m];
 		for (unsigned j = 1; j < GYR_LOOP_CHANNELS; j++)
@@ -757,10 +760,17 @@ static void supervise_timing(struct gyr_loop *lp, uint32_t periods)
 		lp->stride_sum += lp->stride_win[slot] - old;
 	}
 	mean = lp->stride_sum / (double)lp->stride_n;
-	if (!lp->safe && mean > 0.0) {
+	/* the time in steps past the stable strides, weighted by periods */
+	{
+		double keep = exp(-(double)periods / lp->strides.window);
+
+		lp->late_share = lp->late_share * keep +
+				 (periods > lp->strides.max ? 1.0 - keep : 0.0);
+	}
+	if (!lp->safe && (mean > 0.0 || lp->late_share > 0.5)) {
 		lp->safe = true;
 		lp->n.supervisor_trips++;
-	} else if (lp->safe && mean <= 0.5 * lp->strides.excess[1]) {
+	} else if (lp->safe && mean <= 0.5 * lp->strides.excess[1] && lp->late_share <= 0.25) {
 		lp->safe = false;
 	}
 	if (lp->safe && lp->cfg.supervise)

@@ -23,7 +23,7 @@ void gyr_sim_config_default(struct gyr_sim_config *cfg)
 	cfg->skip_max = 0;
 	cfg->skip_fixed = false;
 	cfg->time_true = true;
-	cfg->stride_gain = false;
+	cfg->stride_gain = true;
 	cfg->schedule = NULL;
 	cfg->schedule_n = 0;
 	cfg->seed = 1;

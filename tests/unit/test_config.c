@@ -350,6 +350,21 @@ static void test_rt_cpu(void **state)
 	expect_error("[rt]\ncpu = -2\n", 2, "out of range");
 }
 
+/* [loop] stride_gain: on by default, a boolean, not a restart key. */
+static void test_stride_gain(void **state)
+{
+	struct gyr_config a, b;
+	struct gyr_config_error e;
+
+	(void)state;
+	assert_int_equal(load("", &a, &e), 0);
+	assert_true(a.loop.stride_gain);
+	assert_int_equal(load("[loop]\nstride_gain = false\n", &b, &e), 0);
+	assert_false(b.loop.stride_gain);
+	assert_int_equal(gyr_config_restart_key(&a, &b), GYR_CK_COUNT);
+	expect_error("[loop]\nstride_gain = often\n", 2, "stride_gain: 'often' is not a boolean");
+}
+
 /* Command-line overrides: line 0, never duplicates, "channel" = all. */
 static void test_overrides(void **state)
 {
@@ -942,6 +957,7 @@ int main(void)
 		cmocka_unit_test(test_timer_mode_delay),
 		cmocka_unit_test(test_example_file),
 		cmocka_unit_test(test_rt_cpu),
+		cmocka_unit_test(test_stride_gain),
 		cmocka_unit_test(test_overrides),
 		cmocka_unit_test(test_log_section),
 		cmocka_unit_test(test_syntax_errors),

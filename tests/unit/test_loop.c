@@ -25,7 +25,7 @@
 static struct gyr_loop lp;
 static struct gyr_loop_output out;
 static unsigned lp_periods_pending; /* strided_peak: periods since the last step */
-static bool lp_stride_gain;         /* strided_peak: cfg.stride_gain */
+static bool lp_stride_gain = true;  /* strided_peak: cfg.stride_gain */
 
 /* The defaults, with STATUS on every tick: these tests read each tick's
  * STATUS frame (test_tx_schedule checks the default rates). */
@@ -797,24 +797,25 @@ static void test_time_true_steps_keep_control(void **state)
 /* The stride's own observer gain (gyr_observer_catch_up) keeps the
  * damping of a loop that falls far behind: at 1..10 periods a step (mean
  * 5.5) the peak is within 20 % of the loop's at one step a period (1.09x).
- * The default, the one-period step and a blind coast (one correction a
- * step), peaked 1.9x higher in the same run (0.00823 rad). */
+ * With stride_gain = false, the one-period step and a blind coast (one
+ * correction a step, gyrod 0.3), the same run peaked 1.9x higher (0.00823
+ * rad). */
 static void test_catch_up_keeps_the_damping(void **state)
 {
 	double base, far, blind;
 
 	(void)state;
-	lp_stride_gain = true;
 	base = strided_peak(1, true, true);
 	far = strided_peak(10, true, true);
-	lp_stride_gain = false;
 	print_message("peak at one period a step %.5f, at 1..10 %.5f rad (%.3fx)\n", base, far,
 		      far / base);
 	assert_int_equal((int)lp.n.supervisor_trips, 0);
 	assert_true(lp.n.periods_skipped > 1500u);
 	assert_true(far <= 1.2 * base);
+	lp_stride_gain = false;
 	blind = strided_peak(10, true, true);
-	print_message("the same at 1..10 with the default blind coast %.5f rad\n", blind);
+	lp_stride_gain = true;
+	print_message("the same at 1..10 with the blind coast %.5f rad\n", blind);
 	assert_true(blind > 1.5 * base);
 }
 
@@ -853,27 +854,33 @@ static void test_catch_up_needs_a_sample_on_time(void **state)
 	assert_true(lp.ch[0].obs.last_ok);
 }
 
-/* The timing supervisor, step by step.  The excess e(m) = log rho(m) -
- * log rho_limit comes from gyr_design_stride_rho (checked against power
- * iteration in test_design), each step's capped at -e(1).  One stall of 64
- * periods among steps of 1 does not trip it.  A window of 64 steps of 1
- * period; then steps of 21, the first stride past the margin (rho(21) =
- * 0.9993, under the cap): the window's sum is (64 - k) e(1) + k e(21), and
- * its mean passes 0 at the first k > 64 (-e(1)) / (e(21) - e(1)).  Once
- * the window is all 21s, steps of 1: the sum is (64 - k) e(21) + k e(1),
- * at most 64 e(1) / 2 from the first k >= 64 (e(21) - e(1) / 2) /
- * (e(21) - e(1)). */
+/* The timing supervisor, step by step.  Two rules (gyr_loop.h).  The mean
+ * excess e(m) = log rho(m) - log rho_limit over the last 64 steps, from
+ * gyr_design_stride_rho (checked against power iteration in test_design),
+ * each step's capped at -e(1); and the late share f, the time in steps
+ * longer than stride_max = 20, each step of m periods f <- f a^m + (m > 20)
+ * (1 - a^m), a = e^{-1/W}, W = -1/log rho_limit = 1/(0.5 * 20 rad/s * h) =
+ * 100 periods for the paper's design (its slowest pole, -20 rad/s).
+ *   - One stall of 64 periods among steps of 1 trips neither: f = 1 -
+ *     e^{-0.64} = 0.47, and the mean stays below 0.
+ *   - 99 steps of 1 later (f0 = 0.47 e^{-0.99}), steps of 21: f passes 1/2
+ *     at the first k with (1 - f0) e^{-0.21 k} < 1/2, long before the mean
+ *     would (the first k > 64 (-e(1)) / (e(21) - e(1)) = 38; rho(21) =
+ *     0.9966).
+ *   - Then steps of 1: back when f <= 1/4 (f70 e^{-k/W} <= 1/4) and the
+ *     mean is at most e(1)/2 (sum (64 - k) e(21) + k e(1)), whichever is
+ *     later. */
 static void test_supervisor_trips_and_recovers(void **state)
 {
 	struct gyr_loop_config cfg;
 	struct gyr_discrete dd[GYR_LOOP_CHANNELS], d;
 	uint64_t t = 0;
-	unsigned ctr = 0, k_trip, k_back;
-	double r1, r21, e1, e21;
+	unsigned ctr = 0, k_trip, k_mean, k_back, k_share;
+	double r1, r21, e1, e21, w, f0, f70;
 
 	(void)state;
 	gyr_loop_config_default(&cfg);
-	/* the loop's own designs (the default: every stride coasts) */
+	/* the loop's own designs (the default: the stride gain) */
 	assert_int_equal(gyr_loop_prepare(&cfg, dd, NULL, 0), GYR_OK);
 	d = dd[0];
 	assert_int_equal(gyr_design_stride_rho(&cfg.spec[0], &d, 1, &r1), GYR_OK);
@@ -881,9 +888,12 @@ static void test_supervisor_trips_and_recovers(void **state)
 	e1 = log(r1) - log(d.rho_limit);
 	e21 = log(r21) - log(d.rho_limit);
 	assert_true(e1 < 0.0 && e21 > 0.0 && e21 < -e1);
-	k_trip = (unsigned)floor(64.0 * -e1 / (e21 - e1)) + 1u;
-	k_back = (unsigned)ceil(64.0 * (e21 - 0.5 * e1) / (e21 - e1));
+	w = 1.0 / (0.5 * 20.0 * 1e-3);
+	f0 = (1.0 - exp(-64.0 / w)) * exp(-99.0 / w);
+	k_trip = (unsigned)floor(log(2.0 * (1.0 - f0)) / (21.0 / w)) + 1u;
+	k_mean = (unsigned)floor(64.0 * -e1 / (e21 - e1)) + 1u;
 	init_loop();
+	assert_true(fabs(lp.strides.window - w) < 1e-9 * w);
 	assert_true(fabs(lp.strides.excess[21] - e21) < 1e-12);
 	assert_int_equal((int)lp.strides.max, 20);
 	for (unsigned k = 0; k < 300; k++, t += MS, ctr++) {
@@ -892,12 +902,14 @@ static void test_supervisor_trips_and_recovers(void **state)
 		if (k == 200) {
 			t += 63 * MS; /* one stall of 64 periods */
 			gyr_loop_step_n(&lp, t, 64, &out);
+			assert_true(fabs(lp.late_share - (1.0 - exp(-64.0 / w))) < 1e-12);
 		} else {
 			gyr_loop_step(&lp, t, &out);
 		}
 	}
 	assert_int_equal((int)lp.n.supervisor_trips, 0);
 	assert_int_equal(out.state, GYR_CAN_STATE_RUN);
+	assert_true(fabs(lp.late_share - f0) < 1e-12);
 	for (unsigned k = 1; k <= 70; k++, ctr++) {
 		t += 21 * MS;
 		for (unsigned j = 0; j < 3; j++)
@@ -917,17 +929,24 @@ static void test_supervisor_trips_and_recovers(void **state)
 			}
 		}
 	}
-	assert_int_equal((int)k_trip, 33);
+	assert_int_equal((int)k_trip, 3);
+	assert_int_equal((int)k_mean, 39);
 	assert_int_equal((int)lp.n.supervisor_trips, 1);
 	assert_int_equal((int)lp.n.safe_ticks, 70 - (int)k_trip + 1);
 	assert_int_equal((int)lp.n.periods_skipped, 63 + 70 * 20);
-	for (unsigned k = 1; k <= 70; k++, ctr++) {
+	f70 = 1.0 - (1.0 - f0) * exp(-70.0 * 21.0 / w);
+	k_share = (unsigned)ceil(w * log(4.0 * f70) - 1e-9);
+	k_back = (unsigned)ceil(64.0 * (e21 - 0.5 * e1) / (e21 - e1));
+	if (k_share > k_back)
+		k_back = k_share;
+	for (unsigned k = 1; k <= 200; k++, ctr++) {
 		t += MS;
 		for (unsigned j = 0; j < 3; j++)
 			send_sensor(j, 0.004, (uint8_t)ctr, t);
 		gyr_loop_step(&lp, t, &out);
 		assert_int_equal(out.state, k < k_back ? GYR_CAN_STATE_FAULT : GYR_CAN_STATE_RUN);
 	}
+	assert_int_equal((int)k_back, 139);
 	assert_int_equal((int)lp.n.supervisor_trips, 1);
 	assert_int_equal((int)lp.n.safe_ticks, 70 - (int)k_trip + 1 + (int)k_back - 1);
 }

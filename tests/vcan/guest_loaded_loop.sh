@@ -6,7 +6,7 @@
 # really passed (time-true) and the supervisor holds 0 A while the loop
 # cannot keep up.  The schedule the loop really kept (its own log, memq: no
 # network) is run offline by gyroctl simulate --schedule, as gyrod runs it
-# and with the stride gain (--stride-gain) beside it.  Asserted: the
+# and with gyrod 0.3's blind coast (--blind-coast) beside it.  Asserted: the
 # plant's peak gamma (gyrosim's truth, every tick, the first swing
 # included) no larger than the open loop's 0.01588 rad; issue 11's bound,
 # half the open loop's, is reported with the offline runs of the schedule
@@ -27,8 +27,10 @@ for _ in $(seq "${GYR_BUSY_LOOPS:-2}"); do
 	busy+=($!)
 done
 mkdir -p "$OUT/log"
+# GYR_GYROD_ARGS: more gyrod options (e.g. --set loop.stride_gain=true)
+# shellcheck disable=SC2086
 "$BUILD/gyrod" --iface vcan0 --mode timer --rate 1000 --lcm-url memq:// --set log.dir="$OUT/log" \
-	--summary "$OUT/gyrod.json" >/dev/null 2>"$OUT/gyrod.err" &
+	${GYR_GYROD_ARGS:-} --summary "$OUT/gyrod.json" >/dev/null 2>"$OUT/gyrod.err" &
 gpid=$!
 wait_gyrod "$OUT/gyrod.err"
 $(rt 70) "$BUILD/gyrosim" --iface vcan0 --mode timer --rate 1000 --duration 4 --scenario paper \
@@ -38,10 +40,10 @@ wait "$gpid"
 stop_busy
 "$BUILD/gyroctl" log2csv "$OUT/log/gyrod-000001.lcm" GYROD_CYCLE --out "$OUT/cycle.csv" 2>/dev/null
 "$PY" tests/vcan/summary.py schedule "$OUT/cycle.csv" "$OUT/schedule.txt"
-for arm in sim stride; do
+for arm in sim blind; do
 	"$BUILD/gyroctl" simulate --scenario paper --rate 1000 --duration 4 --i-limit 1 \
-		--schedule "$OUT/schedule.txt" $([ $arm = stride ] && echo --stride-gain) \
+		--schedule "$OUT/schedule.txt" $([ $arm = blind ] && echo --blind-coast) \
 		>"$OUT/$arm.json"
 done
 "$PY" tests/vcan/summary.py loaded_loop "$OUT/gyrod.json" "$OUT/truth.csv" "$OUT/sim.json" \
-	"$OUT/stride.json"
+	"$OUT/blind.json"

@@ -419,10 +419,10 @@ def check_schedule(argv):
 
 
 def check_loaded_loop(argv):
-    """loaded_loop GYROD_JSON TRUTH_CSV SIM_JSON STRIDE_JSON: the plant's
+    """loaded_loop GYROD_JSON TRUTH_CSV SIM_JSON BLIND_JSON: the plant's
     peak (gyrosim's truth, every tick) beside gyroctl simulate on the
-    schedule gyrod really kept (SIM_JSON, gyrod's observer; STRIDE_JSON the
-    same with --stride-gain).  Asserted: no worse than no control at all;
+    schedule gyrod really kept (SIM_JSON, gyrod's observer; BLIND_JSON the
+    same with --blind-coast, gyrod 0.3's).  Asserted: no worse than no control at all;
     reported: whether it is within half the open loop's (issue 11's bound,
     which a loop stalled through the first swing cannot meet) and its ratio
     to the offline run of the same schedule (which has no stalled plant:
@@ -430,7 +430,7 @@ def check_loaded_loop(argv):
     import csv, json, os, sys
     s = json.load(open(argv[1]))
     rows = list(csv.DictReader(open(argv[2])))
-    sim, stride = json.load(open(argv[3])), json.load(open(argv[4]))
+    sim, blind = json.load(open(argv[3])), json.load(open(argv[4]))
     peak = max(abs(float(r["gamma%d" % j])) for r in rows for j in range(3))
     ol = sim["peak_gamma_ol"]
     sv = s["supervisor"]
@@ -443,10 +443,10 @@ def check_loaded_loop(argv):
               sv["stride_max"], sv["trips"], sv["safe_ticks"], zero))
     print("result: loaded timer mode: plant peak gamma %.5f rad over %d ticks (open loop %.5f: %s); "
           "half the open loop's %s; gyroctl simulate on the same schedule (%d steps, %.2f periods "
-          "a step) %.5f (guest %.3fx), with --stride-gain %.5f" % (
+          "a step) %.5f (guest %.3fx), with --blind-coast %.5f" % (
               peak, len(rows), ol, "no worse" if peak <= ol else "WORSE", "met" if peak <= 0.5 * ol
               else "not met", sim["schedule_steps"], sim["periods_per_cycle"], sim["peak_gamma"],
-              peak / sim["peak_gamma"], stride["peak_gamma"]))
+              peak / sim["peak_gamma"], blind["peak_gamma"]))
     sys.exit(0 if ok else 1)
 
 
