@@ -314,6 +314,31 @@ static int read_schedule(const char *path, uint32_t **out, size_t *n, char *why,
 	return 0;
 }
 
+/* The stride-m loop's spectral radius per step, m = 1..64
+ * (gyr_design_stride_rho), with the stride gain (gyrod's default) and with
+ * the blind coast ([loop] stride_gain = false); null where it failed. */
+static void stride_table(struct gyr_json *j, const struct gyr_design_spec *spec,
+			 const struct gyr_discrete *d)
+{
+	struct gyr_discrete blind = *d;
+
+	for (unsigned k = 0; k <= GYR_DESIGN_MAX_STRIDE; k++)
+		for (unsigned i = 0; i < 3; i++)
+			blind.lk[k][i] = (double)NAN;
+	for (unsigned v = 0; v < 2; v++) {
+		gyr_json_arr(j, v ? "stride_rho_blind_coast" : "stride_rho");
+		for (unsigned m = 1; m <= GYR_DESIGN_MAX_STRIDE; m++) {
+			double rho;
+
+			if (gyr_design_stride_rho(spec, v ? &blind : d, m, &rho) == GYR_OK)
+				gyr_json_num(j, NULL, rho);
+			else
+				gyr_json_null(j, NULL);
+		}
+		gyr_json_end(j);
+	}
+}
+
 static int cmd_gains(int argc, char **argv)
 {
 	struct opts o;
@@ -352,6 +377,8 @@ static int cmd_gains(int argc, char **argv)
 		gyr_json_obj(&j, NULL);
 		gyr_design_json(&j, &g, o.sim.rate_hz, o.sim.rate_hz > 0.0 ? &d : NULL,
 				o.sim.rate_hz > 0.0 ? &dm : NULL);
+		if (o.sim.rate_hz > 0.0)
+			stride_table(&j, &o.sim.spec, &d);
 		gyr_json_end(&j);
 	}
 	gyr_json_end(&j);

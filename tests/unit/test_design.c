@@ -971,6 +971,14 @@ static void test_stride_rho_by_power_iteration(void **state)
 		assert_int_equal(gyr_design_stride_rho(&spec, &dv, m, &rho), GYR_OK);
 		assert_true(fabs(rho - want) <= 1e-3 * want);
 	}
+	/* With the stride gain the step map's eigenvalues are the observer
+	 * error's, exp(s_i m h) by placement, and the state feedback's over
+	 * the held stride (separation): up to m = 15 the slowest observer
+	 * pair, -20 rad/s, sets the radius exactly, exp(-20 m h). */
+	for (unsigned m = 2; m <= 15; m++) {
+		assert_int_equal(gyr_design_stride_rho(&spec, &d, m, &rho), GYR_OK);
+		assert_true(fabs(rho - exp(-20.0 * 1e-3 * m)) < 1e-8);
+	}
 	/* stable up to stride 20 at 1 kHz, not at 24 (what the table shows) */
 	assert_int_equal(gyr_design_stride_rho(&spec, &d, 20, &rho), GYR_OK);
 	assert_true(rho < 1.0);

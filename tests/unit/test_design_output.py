@@ -194,6 +194,8 @@ class Design(unittest.TestCase):
         for j, ref in ((0, g0), (1, g1), (2, g0)):
             want = json.loads(ref)["channels"][j]
             for k, v in want.items():
+                if k.startswith("stride_rho"):
+                    continue  # gyroctl gains' own table (gyr_design_stride_rho)
                 self.assertEqual(chans[j][k], v, "channel %d %s" % (j, k))
         self.check_channel(chans[1], dict(J=0.05, n=0.4, m=20.0, chi=2.0, T=0.08, w0=30.0),
                            500.0, "binomial", "butterworth")
