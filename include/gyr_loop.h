@@ -152,7 +152,7 @@ struct gyr_loop_config {
 	bool stride_gain;      /* a step after missed periods predicts with the
 	                          stride's own observer gain (gyr_observer_catch_up;
 	                          the default); false: it coasts them, one
-	                          correction a step, as gyrod 0.3 did
+	                          correction a step, the earlier rule
 	                          (gyr_loop_prepare leaves the designs' lk NaN) */
 	double restart_x3_tau_s; /* X3 kept over an outage decays with this, s
 	                          (0: restart from zero) */

@@ -189,7 +189,7 @@ static const struct gyr_opt simulate_opts[] = {
 	{ "step-one", NULL, "it steps one period whatever passed (gyrod before\n"
 	  "time-true steps)", GYR_OPT_FLAG, .off = OFF(step_one), .excludes = "blind-coast" },
 	{ "blind-coast", NULL, "it coasts the periods skipped and corrects once a step\n"
-	  "(gyrod 0.3; [loop] stride_gain = false)", GYR_OPT_FLAG, .off = OFF(blind_coast) },
+	  "(the earlier rule; [loop] stride_gain = false)", GYR_OPT_FLAG, .off = OFF(blind_coast) },
 	{ "schedule", "FILE", "it steps at the periods listed in FILE (increasing\n"
 	  "integers, e.g. the steps of a logged run); 0 A before the first",
 	  GYR_OPT_STRING, .off = OFF(schedule), .excludes = "skip" },

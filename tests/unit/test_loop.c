@@ -798,7 +798,7 @@ static void test_time_true_steps_keep_control(void **state)
  * damping of a loop that falls far behind: at 1..10 periods a step (mean
  * 5.5) the peak is within 20 % of the loop's at one step a period (1.09x).
  * With stride_gain = false, the one-period step and a blind coast (one
- * correction a step, gyrod 0.3), the same run peaked 1.9x higher (0.00823
+ * correction a step, the earlier rule), the same run peaked 1.9x higher (0.00823
  * rad). */
 static void test_catch_up_keeps_the_damping(void **state)
 {

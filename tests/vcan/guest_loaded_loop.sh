@@ -6,7 +6,7 @@
 # really passed (time-true) and the supervisor holds 0 A while the loop
 # cannot keep up.  The schedule the loop really kept (its own log, memq: no
 # network) is run offline by gyroctl simulate --schedule, as gyrod runs it
-# and with gyrod 0.3's blind coast (--blind-coast) beside it.  Asserted: the
+# and with the earlier blind coast (--blind-coast) beside it.  Asserted: the
 # plant's peak gamma (gyrosim's truth, every tick, the first swing
 # included) no larger than the open loop's 0.01588 rad; issue 11's bound,
 # half the open loop's, is reported with the offline runs of the schedule

@@ -422,7 +422,7 @@ def check_loaded_loop(argv):
     """loaded_loop GYROD_JSON TRUTH_CSV SIM_JSON BLIND_JSON: the plant's
     peak (gyrosim's truth, every tick) beside gyroctl simulate on the
     schedule gyrod really kept (SIM_JSON, gyrod's observer; BLIND_JSON the
-    same with --blind-coast, gyrod 0.3's).  Asserted: no worse than no control at all;
+    same with --blind-coast, the earlier rule).  Asserted: no worse than no control at all;
     reported: whether it is within half the open loop's (issue 11's bound,
     which a loop stalled through the first swing cannot meet) and its ratio
     to the offline run of the same schedule (which has no stalled plant:
