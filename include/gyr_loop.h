@@ -35,11 +35,12 @@
  *     stalls keeps it low while most of the time passes in the stalls.  So
  *     it also trips when more than half the recent time passed in steps
  *     longer than stride_max (late_share, each step weighted by its
- *     periods and forgotten over strides.window periods, two time
- *     constants of the design's slowest pole), and is back only when that
- *     is at most a quarter too.  One stall of 64 periods among steps of
- *     one does not trip it (1 - e^-0.64 = 0.47); four steps of 21 in a row
- *     do;
+ *     periods up to 2 stride_max and forgotten over strides.window
+ *     periods, two time constants of the design's slowest pole), and is
+ *     back only when that is at most a quarter too.  One stall however
+ *     long does not trip it (1 - e^-0.4 = 0.33); two in a row, or four
+ *     steps of 21, do.  Neither rule runs before the first sample, and
+ *     the mean trips only once it has its 64 steps;
  *   - data, per channel: once the observer has settled (5 T after its
  *     start or restart), a sample whose innovation |gamma - x1| exceeds
  *     innovation_max_rad, or that lies further from the last accepted one

@@ -743,6 +743,14 @@ static void supervise_timing(struct gyr_loop *lp, uint32_t periods)
 	unsigned m = periods > GYR_DESIGN_MAX_STRIDE ? GYR_DESIGN_MAX_STRIDE : periods;
 	double old = lp->stride_n == GYR_LOOP_SUPER_WINDOW ? lp->stride_win[slot] : 0.0;
 	double mean;
+	bool data = false;
+
+	/* nothing to guard before the first sample (every channel at 0 A):
+	 * a loop starved while it waits for its sensors starts untainted */
+	for (unsigned j = 0; j < GYR_LOOP_CHANNELS; j++)
+		data = data || lp->ch[j].ever;
+	if (!data)
+		return;
 
 	if (lp->stride_n < GYR_LOOP_SUPER_WINDOW)
 		lp->stride_n++;
@@ -760,13 +768,19 @@ static void supervise_timing(struct gyr_loop *lp, uint32_t periods)
 		lp->stride_sum += lp->stride_win[slot] - old;
 	}
 	mean = lp->stride_sum / (double)lp->stride_n;
-	/* the time in steps past the stable strides, weighted by periods */
+	/* the time in steps past the stable strides, weighted by periods up
+	 * to two of the longest stable strides: one stall counts as harm
+	 * done, a run of them as a loop that cannot keep up */
 	{
-		double keep = exp(-(double)periods / lp->strides.window);
+		uint32_t cap = 2u * (lp->strides.max > 0 ? lp->strides.max : 1u);
+		double keep = exp(-(double)(periods < cap ? periods : cap) / lp->strides.window);
 
 		lp->late_share = lp->late_share * keep +
 				 (periods > lp->strides.max ? 1.0 - keep : 0.0);
 	}
+	/* the mean speaks for 64 steps only once it has them */
+	if (lp->stride_n < GYR_LOOP_SUPER_WINDOW)
+		mean = fmin(mean, 0.0);
 	if (!lp->safe && (mean > 0.0 || lp->late_share > 0.5)) {
 		lp->safe = true;
 		lp->n.supervisor_trips++;

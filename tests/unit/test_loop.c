@@ -858,12 +858,14 @@ static void test_catch_up_needs_a_sample_on_time(void **state)
  * excess e(m) = log rho(m) - log rho_limit over the last 64 steps, from
  * gyr_design_stride_rho (checked against power iteration in test_design),
  * each step's capped at -e(1); and the late share f, the time in steps
- * longer than stride_max = 20, each step of m periods f <- f a^m + (m > 20)
- * (1 - a^m), a = e^{-1/W}, W = -1/log rho_limit = 1/(0.5 * 20 rad/s * h) =
- * 100 periods for the paper's design (its slowest pole, -20 rad/s).
+ * longer than stride_max = 20, each step of m periods f <- f a^m' + (m >
+ * 20) (1 - a^m'), m' = min(m, 40), a = e^{-1/W}, W = -1/log rho_limit =
+ * 1/(0.5 * 20 rad/s * h) = 100 periods for the paper's design (its slowest
+ * pole, -20 rad/s).
+ *   - Starved before any sample (steps of 64 periods), it does not count.
  *   - One stall of 64 periods among steps of 1 trips neither: f = 1 -
- *     e^{-0.64} = 0.47, and the mean stays below 0.
- *   - 99 steps of 1 later (f0 = 0.47 e^{-0.99}), steps of 21: f passes 1/2
+ *     e^{-0.4} = 0.33, and the mean stays below 0.
+ *   - 99 steps of 1 later (f0 = 0.33 e^{-0.99}), steps of 21: f passes 1/2
  *     at the first k with (1 - f0) e^{-0.21 k} < 1/2, long before the mean
  *     would (the first k > 64 (-e(1)) / (e(21) - e(1)) = 38; rho(21) =
  *     0.9966).
@@ -889,10 +891,16 @@ static void test_supervisor_trips_and_recovers(void **state)
 	e21 = log(r21) - log(d.rho_limit);
 	assert_true(e1 < 0.0 && e21 > 0.0 && e21 < -e1);
 	w = 1.0 / (0.5 * 20.0 * 1e-3);
-	f0 = (1.0 - exp(-64.0 / w)) * exp(-99.0 / w);
+	f0 = (1.0 - exp(-40.0 / w)) * exp(-99.0 / w);
 	k_trip = (unsigned)floor(log(2.0 * (1.0 - f0)) / (21.0 / w)) + 1u;
 	k_mean = (unsigned)floor(64.0 * -e1 / (e21 - e1)) + 1u;
 	init_loop();
+	for (unsigned k = 0; k < 10; k++) { /* no sample yet: nothing to guard */
+		t += 64 * MS;
+		gyr_loop_step_n(&lp, t, 64, &out);
+	}
+	assert_true(lp.late_share <= 0.0);
+	assert_int_equal((int)lp.n.supervisor_trips, 0);
 	assert_true(fabs(lp.strides.window - w) < 1e-9 * w);
 	assert_true(fabs(lp.strides.excess[21] - e21) < 1e-12);
 	assert_int_equal((int)lp.strides.max, 20);
@@ -902,7 +910,7 @@ static void test_supervisor_trips_and_recovers(void **state)
 		if (k == 200) {
 			t += 63 * MS; /* one stall of 64 periods */
 			gyr_loop_step_n(&lp, t, 64, &out);
-			assert_true(fabs(lp.late_share - (1.0 - exp(-64.0 / w))) < 1e-12);
+			assert_true(fabs(lp.late_share - (1.0 - exp(-40.0 / w))) < 1e-12);
 		} else {
 			gyr_loop_step(&lp, t, &out);
 		}
@@ -933,7 +941,7 @@ static void test_supervisor_trips_and_recovers(void **state)
 	assert_int_equal((int)k_mean, 39);
 	assert_int_equal((int)lp.n.supervisor_trips, 1);
 	assert_int_equal((int)lp.n.safe_ticks, 70 - (int)k_trip + 1);
-	assert_int_equal((int)lp.n.periods_skipped, 63 + 70 * 20);
+	assert_int_equal((int)lp.n.periods_skipped, 10 * 63 + 63 + 70 * 20);
 	f70 = 1.0 - (1.0 - f0) * exp(-70.0 * 21.0 / w);
 	k_share = (unsigned)ceil(w * log(4.0 * f70) - 1e-9);
 	k_back = (unsigned)ceil(64.0 * (e21 - 0.5 * e1) / (e21 - e1));
