@@ -124,6 +124,11 @@ struct gyr_discrete {
 int gyr_design_discretize(const struct gyr_design_spec *spec, const struct gyr_gains *gains,
 			  double h, struct gyr_discrete *d, char *why, size_t why_len);
 
+/* Drop d's stride gains (every lk NaN): each stride then coasts, in
+ * gyr_observer_catch_up and gyr_design_stride_rho alike ([loop]
+ * stride_gain = false, the earlier rule). */
+void gyr_design_coast_strides(struct gyr_discrete *d);
+
 /* The sampled loop's spectral radius with every command reaching the
  * motor `late` periods after it was computed (0..GYR_DESIGN_MAX_LATE; 0
  * gives d->rho), from the eigenvalues of the state-space loop with the

@@ -322,9 +322,7 @@ static void stride_table(struct gyr_json *j, const struct gyr_design_spec *spec,
 {
 	struct gyr_discrete blind = *d;
 
-	for (unsigned k = 0; k <= GYR_DESIGN_MAX_STRIDE; k++)
-		for (unsigned i = 0; i < 3; i++)
-			blind.lk[k][i] = (double)NAN;
+	gyr_design_coast_strides(&blind);
 	for (unsigned v = 0; v < 2; v++) {
 		gyr_json_arr(j, v ? "stride_rho_blind_coast" : "stride_rho");
 		for (unsigned m = 1; m <= GYR_DESIGN_MAX_STRIDE; m++) {

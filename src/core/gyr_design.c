@@ -399,8 +399,7 @@ int gyr_design_stride_rho(const struct gyr_design_spec *spec, const struct gyr_d
 static int stride_gains(const struct gyr_mat *a, const struct gyr_mat *b, const struct gyr_mat *c,
 			const double complex *s, double h, struct gyr_discrete *d)
 {
-	for (unsigned i = 0; i < 3; i++)
-		d->lk[0][i] = d->lk[1][i] = NAN;
+	gyr_design_coast_strides(d); /* lk[0], lk[1] stay NaN */
 	for (unsigned k = 2; k <= GYR_DESIGN_MAX_STRIDE; k++) {
 		struct gyr_mat ak, bk, l;
 		double complex z[3];
@@ -421,6 +420,13 @@ static int stride_gains(const struct gyr_mat *a, const struct gyr_mat *b, const 
 			d->lk[k][i] = ok ? l.a[i][0] : (double)NAN;
 	}
 	return GYR_OK;
+}
+
+void gyr_design_coast_strides(struct gyr_discrete *d)
+{
+	for (unsigned k = 0; k <= GYR_DESIGN_MAX_STRIDE; k++)
+		for (unsigned i = 0; i < 3; i++)
+			d->lk[k][i] = (double)NAN;
 }
 
 int gyr_design_discretize(const struct gyr_design_spec *spec, const struct gyr_gains *g,

@@ -247,9 +247,8 @@ int gyr_loop_prepare(const struct gyr_loop_config *cfg, struct gyr_discrete d[GY
 		}
 		/* without the stride gain every stride coasts, in the cycle and in
 		 * the supervisor's table alike */
-		for (unsigned k = 0; !cfg->stride_gain && k <= GYR_DESIGN_MAX_STRIDE; k++)
-			for (unsigned i = 0; i < 3; i++)
-				d[j].lk[k][i] = (double)NAN;
+		if (!cfg->stride_gain)
+			gyr_design_coast_strides(&d[j]);
 	}
 	return GYR_OK;
 }

@@ -911,8 +911,8 @@ static void test_stride_rho_by_power_iteration(void **state)
 		struct gyr_discrete dv = d;
 		bool pred = (t & 1u) && m > 1;
 
-		for (unsigned k = 0; !(t & 1u) && k <= GYR_DESIGN_MAX_STRIDE; k++)
-			dv.lk[k][0] = dv.lk[k][1] = dv.lk[k][2] = NAN;
+		if (!(t & 1u))
+			gyr_design_coast_strides(&dv);
 		double M[5][5], v[5] = { 1, 0.3, -0.2, 0.5, 0.1 }, logsum = 0.0, want;
 		const unsigned burn = 3000, n = 30000;
 
