@@ -778,9 +778,8 @@ static void supervise_timing(struct gyr_loop *lp, uint32_t periods)
 				 (periods > lp->strides.max ? 1.0 - keep : 0.0);
 	}
 	/* the mean speaks for 64 steps only once it has them */
-	if (lp->stride_n < GYR_LOOP_SUPER_WINDOW)
-		mean = fmin(mean, 0.0);
-	if (!lp->safe && (mean > 0.0 || lp->late_share > 0.5)) {
+	if (!lp->safe && ((lp->stride_n == GYR_LOOP_SUPER_WINDOW && mean > 0.0) ||
+			  lp->late_share > 0.5)) {
 		lp->safe = true;
 		lp->n.supervisor_trips++;
 	} else if (lp->safe && mean <= 0.5 * lp->strides.excess[1] && lp->late_share <= 0.25) {

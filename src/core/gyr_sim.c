@@ -179,10 +179,10 @@ int gyr_sim_paper(const struct gyr_sim_config *cfg, gyr_sim_row_fn row, void *ct
 					n = cfg->schedule[0];
 					before = false;
 				} else {
-					if (steps > 0 && n > 1u && cfg->time_true && cfg->stride_gain)
-						gyr_observer_catch_up(&obs, n - 1u, r.current);
-					else if (steps > 0 && n > 1u && cfg->time_true)
-						gyr_observer_coast(&obs, n - 1u, r.current);
+					if (steps > 0 && n > 1u && cfg->time_true)
+						(cfg->stride_gain ? gyr_observer_catch_up
+								  : gyr_observer_coast)(&obs, n - 1u,
+											r.current);
 					r.current = gyr_observer_step(&obs, x[0], &o);
 					if (steps == 0)
 						k_first = k;
